@@ -1,0 +1,48 @@
+# thinwall — every target bootstraps .venv itself (python3 -m venv + pip install -e .[test]).
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+TW     := $(BIN)/thinwall
+OUT    := results
+
+.PHONY: venv demo test smoke figures clean fig-3.3 table-3.2 table-3.3 modes-converged
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+## demo: the default case end to end (FEM modes, checks, figures) -> results/table_3_2/
+demo: $(STAMP)
+	$(TW) validate configs/table_3_2.yaml
+	$(TW) modes configs/table_3_2.yaml --out $(OUT)/table_3_2
+
+## test: the test suite (a few minutes on 2 cores)
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+## smoke: every shipped case validates; the CLI runs on the small cases
+smoke: $(STAMP)
+	for f in configs/*.yaml; do $(TW) validate $$f || exit 1; done
+	$(TW) modes configs/table_3_2.yaml --out $(OUT)/smoke --no-plots
+	$(TW) plot $(OUT)/smoke/table_3_2.h5
+
+## figures: every figure and table reproduced so far
+figures: fig-3.3 table-3.2 table-3.3 modes-converged
+
+fig-3.3 table-3.3: $(STAMP)
+	$(TW) modes configs/table_3_2.yaml --out $(OUT)/table_3_2
+
+table-3.2: $(STAMP)
+	$(TW) calibrate configs/table_3_2.yaml --out $(OUT)/table_3_2
+	$(TW) modes configs/table_3_2.yaml --out $(OUT)/table_3_2
+
+modes-converged: $(STAMP)
+	$(TW) modes configs/tube_converged.yaml --out $(OUT)/tube_converged
+
+clean:
+	rm -rf $(OUT)/*/ .pytest_cache

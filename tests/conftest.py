@@ -1,0 +1,19 @@
+from pathlib import Path
+
+import pytest
+
+from thinwall_cli.case import load_case
+from thinwall_cli.workpiece import build_workpiece
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = ROOT / "configs"
+
+
+@pytest.fixture(scope="session")
+def paper_case():
+    return load_case(CONFIGS / "table_3_2.yaml").case
+
+
+@pytest.fixture(scope="session")
+def paper_work(paper_case):
+    return build_workpiece(paper_case)

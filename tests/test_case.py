@@ -1,0 +1,97 @@
+"""Case-file validation through the CLI: every kind of bad input → exit 2, key path, nothing written."""
+import re
+
+import pytest
+import yaml
+from click.testing import CliRunner
+
+from thinwall_cli.case import CaseError, parse_case
+from thinwall_cli.cli import main
+
+from .conftest import CONFIGS
+
+GOOD = (CONFIGS / "table_3_2.yaml").read_text()
+
+
+def edited(edit):
+    data = yaml.safe_load(GOOD)
+    edit(data)
+    return yaml.safe_dump(data, sort_keys=False)
+
+
+def _set(path, value):
+    def edit(d):
+        *head, last = path
+        for k in head:
+            d = d[k]
+        d[last] = value
+    return edit
+
+
+def _delete(path):
+    def edit(d):
+        *head, last = path
+        for k in head:
+            d = d[k]
+        del d[last]
+    return edit
+
+
+BAD = {
+    "missing key": (edited(_delete(("tube", "length"))), "tube.length", "missing"),
+    "wrong type": (edited(_set(("material", "density"), "heavy")), "material.density", "'heavy'"),
+    "negative length": (edited(_set(("tube", "length"), -0.3)), "tube.length", "-0.3"),
+    "zero length": (edited(_set(("tube", "length"), 0)), "tube.length", "0"),
+    "poisson 0.5": (edited(_set(("material", "poisson_ratio"), 0.5)), "material.poisson_ratio", "0.5"),
+    "poisson above": (edited(_set(("material", "poisson_ratio"), 0.7)), "material.poisson_ratio", "0.7"),
+    "unknown key": (edited(_set(("mesh", "elements"), 4)), "mesh.elements", "unknown key"),
+    "unknown section": (edited(_set(("spindle",), {"rpm": 900})), "spindle", "unknown key"),
+    "bad element": (edited(_set(("mesh", "element"), "tet4")), "mesh.element", "'tet4'"),
+    "keep > compute": (edited(_set(("modes", "keep"), 12)), "modes.keep", "12"),
+    "damping list length": (edited(_set(("damping", "ratio"), [0.02, 0.03])), "damping.ratio", "2 values"),
+    "static position": (edited(_set(("checks", "static", "position"), 19)), "checks.static.position", "19"),
+    "malformed yaml": ("tube: [inner_radius: 0.1\nmaterial: {", "line", "syntax error"),
+    "not a mapping": ("- 1\n- 2\n", "top level", "[1, 2]"),
+}
+
+
+@pytest.mark.parametrize("name", list(BAD))
+def test_bad_case_exits_2_with_key_path_and_writes_nothing(name, tmp_path):
+    text, key, found = BAD[name]
+    case = tmp_path / "bad.yaml"
+    case.write_text(text)
+    out = tmp_path / "out"
+    for command in (["validate", str(case)], ["modes", str(case), "--out", str(out)],
+                    ["calibrate", str(case), "--out", str(out)]):
+        result = CliRunner().invoke(main, command)
+        assert result.exit_code == 2, (command, result.output)
+        assert str(case) in result.output and key in result.output and found in result.output
+        assert "expected" in result.output
+    assert not out.exists()
+
+
+def test_message_gives_line_number():
+    text = GOOD.replace("length: 0.3191", "length: -1")
+    line = next(i for i, ln in enumerate(text.splitlines(), 1) if "length: -1" in ln)
+    with pytest.raises(CaseError, match=rf"tube\.length \(line {line}\): expected .*greater than 0.*found -1"):
+        parse_case(text, "x.yaml")
+
+
+def test_missing_file_exits_2(tmp_path):
+    result = CliRunner().invoke(main, ["validate", str(tmp_path / "nope.yaml")])
+    assert result.exit_code == 2
+
+
+def test_shipped_configs_are_valid():
+    for path in CONFIGS.glob("*.yaml"):
+        assert CliRunner().invoke(main, ["validate", str(path)]).exit_code == 0, path
+
+
+def test_defaults_reproduce_the_paper_mesh():
+    minimal = "tube: {inner_radius: 0.12, thickness: 0.006, length: 0.3}\n" \
+              "material: {density: 7800, youngs_modulus: 2.1e8, poisson_ratio: 0.3}\n" \
+              "damping: {ratio: 0.02}\n"
+    case = parse_case(minimal)
+    assert (case.mesh.axial, case.mesh.circumferential, case.mesh.radial) == (4, 18, 1)
+    assert case.clamp.jaws == 3 and case.modes.keep == 7
+    assert re.match("hex8", case.mesh.element)

@@ -1,0 +1,84 @@
+"""The hex8/hex27 elements against references we did not write: Euler–Bernoulli beam
+frequencies, rigid-body modes, exact mass, and the constant-strain patch test."""
+import numpy as np
+import pytest
+import skfem
+
+from thinwall_cli.fem.mesh import TubeGeometry, clamped_nodes, tube_mesh
+from thinwall_cli.fem.modal import Material, assemble, natural_modes, structural_model
+
+E, RHO, L, H = 2e11, 7800.0, 1.0, 0.05
+BETA = np.array([1.875104068711961, 4.694091132974175])  # cos β cosh β = −1
+
+
+def euler_bernoulli():
+    return BETA**2 * np.sqrt(E * H**2 / 12 / RHO) / L**2
+
+
+def cantilever(element, nx, ny):
+    mesh = skfem.MeshHex.init_tensor(np.linspace(0, L, nx + 1), np.linspace(0, H, ny + 1),
+                                     np.linspace(0, H, ny + 1))
+    if element == "hex27":
+        mesh = skfem.MeshHex2.from_mesh(mesh)
+    fixed = np.flatnonzero(mesh.doflocs[0] < 1e-12)
+    model = structural_model(mesh, element, Material(RHO, E, 0.0), fixed)
+    w2, _ = natural_modes(model, 4)
+    return np.sqrt(w2[[0, 2]]) / euler_bernoulli() - 1.0
+
+
+def test_cantilever_hex27_matches_euler_bernoulli():
+    err = cantilever("hex27", 40, 2)
+    # slender (L/h = 20): shear and rotary inertia lower the 3-D result slightly below E-B
+    assert -0.005 < err[0] < 0
+    assert -0.02 < err[1] < 0
+
+
+def test_cantilever_hex8_converges_to_euler_bernoulli():
+    coarse = cantilever("hex8", 40, 2)
+    fine = cantilever("hex8", 80, 4)
+    assert abs(fine[0]) < 0.02
+    assert abs(fine[0]) < abs(coarse[0]) / 3  # locking error falls with refinement
+
+
+@pytest.mark.parametrize("element", ["hex8", "hex27"])
+def test_free_tube_has_six_rigid_body_modes_and_exact_mass(element):
+    g = TubeGeometry(0.12, 0.006, 0.3)
+    mesh = tube_mesh(g, 2, 18, 1, element)
+    mat = Material(7800.0, 2.1e8, 0.3)
+    model = structural_model(mesh.skfem_mesh, element, mat, clamped_nodes(mesh, jaws=0))
+    w2, _ = natural_modes(model, 8)
+    assert np.all(np.abs(w2[:6]) < 1e-8 * w2[6])
+    assert w2[6] > 1.0
+    # total mass: translation along x gives uᵀMu = ρ V
+    ux = np.zeros(model.n_dofs)
+    ux[model.dof_component == 0] = 1.0
+    mass = ux @ (model.M @ ux)
+    n = mesh.n_circumferential
+    ro, ri = g.outer_radius, g.inner_radius
+    if element == "hex8":  # faceted: the annulus between two regular 18-gons
+        area = 0.5 * n * np.sin(2 * np.pi / n) * (ro**2 - ri**2)
+        assert mass == pytest.approx(mat.density * area * g.length, rel=1e-12)
+    else:  # curved quadratic: close to the true annulus
+        area = np.pi * (ro**2 - ri**2)
+        assert mass == pytest.approx(mat.density * area * g.length, rel=1e-4)
+
+
+@pytest.mark.parametrize("element", ["hex8", "hex27"])
+def test_patch_test_constant_strain(element):
+    """A linear displacement field gives zero nodal forces at every interior node."""
+    mesh = skfem.MeshHex.init_tensor(*(np.linspace(0, 1, 4),) * 3)
+    p = mesh.p.copy()
+    interior = np.flatnonzero(np.all((p > 1e-9) & (p < 1 - 1e-9), axis=0))
+    rng = np.random.default_rng(0)
+    p[:, interior] += rng.uniform(-0.08, 0.08, (3, interior.size))  # distorted elements
+    mesh = skfem.MeshHex(p, mesh.t)
+    if element == "hex27":
+        mesh = skfem.MeshHex2.from_mesh(mesh)
+    K, _ = assemble(mesh, element, Material(1.0, 1.0, 0.3))
+    x = mesh.doflocs
+    G = np.array([[1e-3, 2e-3, 0.0], [0.5e-3, -1e-3, 3e-3], [0.0, 1e-3, 2e-3]])
+    u = (G @ x).T.ravel()  # interleaved: node-major, components x, y, z
+    f = (K @ u).reshape(-1, 3)
+    inside = np.all((x > 1e-9) & (x < 1 - 1e-9), axis=0)
+    assert np.abs(f[inside]).max() < 1e-12 * np.abs(f).max() + 1e-15
+    assert np.abs(f[~inside]).max() > 0

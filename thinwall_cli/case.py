@@ -1,0 +1,289 @@
+"""Case files: YAML → validated `Case` (pydantic v2).
+
+Every section is a strict model: unknown keys, wrong types and out-of-range values are
+errors. `load_case` raises `CaseError`, whose message names the file, the key path (and the
+line, where the YAML parser knows it), what was expected and what was found. Later stages
+add their own optional sections here; see README "Case-file reference".
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Literal
+
+import yaml
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+)
+
+PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegativeFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+PositiveInt = Annotated[int, Field(ge=1)]
+
+
+class Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
+
+
+class Tube(Section):
+    """Tube dimensions (m). Table 3.1: inner diameter 24 cm, wall 6 mm; length not given."""
+
+    inner_radius: PositiveFloat
+    thickness: PositiveFloat
+    length: PositiveFloat
+
+
+class MaterialSection(Section):
+    """Isotropic material (SI). Table 3.1: 7800 kg/m³, 21e7 Pa, ν = 0.3."""
+
+    density: PositiveFloat
+    youngs_modulus: PositiveFloat
+    poisson_ratio: Annotated[float, Field(gt=-1.0, lt=0.5, allow_inf_nan=False)]
+
+
+class MeshSection(Section):
+    """Structured tube mesh; the dissertation's is 4 × 18 × 1 hex8 (fig 3.2)."""
+
+    axial: PositiveInt = 4
+    circumferential: Annotated[int, Field(ge=3)] = 18
+    radial: PositiveInt = 1
+    element: Literal["hex8", "hex27"] = "hex8"
+    first_element_deg: FiniteFloat = -90.0
+
+
+class Clamp(Section):
+    """Chuck jaws at the z = 0 end: nodes within `length` of the chuck end and within half a
+    jaw width of a jaw centre are encastred (default: three jaws 120° apart, each one paper
+    element wide and one paper element row long)."""
+
+    jaws: Annotated[int, Field(ge=0)] = 3
+    first_jaw_deg: FiniteFloat = -90.0
+    jaw_width_deg: Annotated[float, Field(gt=0, le=360, allow_inf_nan=False)] = 20.0
+    length_fraction: Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)] = 0.25
+
+
+class Contact(Section):
+    """Contact positions of the tool (inner face) and arm (outer face) over one revolution."""
+
+    positions: Annotated[int, Field(ge=1)] = 18
+    first_deg: FiniteFloat = -90.0
+    distance_from_free_end: PositiveFloat | None = None
+
+
+class Modes(Section):
+    """`compute` modes are solved and stored; the plant keeps the first `keep` (2.12)."""
+
+    compute: PositiveInt = 10
+    keep: PositiveInt = 7
+
+
+class Damping(Section):
+    """Modal damping ratio ξ: one value for all modes or one per computed mode (3.1)."""
+
+    ratio: NonNegativeFloat | list[NonNegativeFloat]
+
+
+class StaticCheck(Section):
+    """Static radial load check (table 3.3): force (N, outward positive) at a contact
+    position (1-based, as the paper's element numbers), on the tool (inner) or arm face.
+    Optional reference columns (m) are compared with ours in the result."""
+
+    force: FiniteFloat = 8.0
+    position: PositiveInt = 1
+    face: Literal["inner", "outer"] = "inner"
+    reference_fem_y: list[FiniteFloat] | None = None
+    reference_modal_y: list[FiniteFloat] | None = None
+
+
+class Checks(Section):
+    static: StaticCheck | None = None
+
+
+class Calibration(Section):
+    """Model updating: fit the tube length (and optionally E) to target ω² (rad²/s²)."""
+
+    target_omega2: Annotated[list[PositiveFloat], Field(min_length=1)]
+    fit: list[Literal["length", "youngs_modulus"]] = ["length"]
+    length_bounds: tuple[PositiveFloat, PositiveFloat] = (0.05, 2.0)
+
+    @field_validator("fit")
+    @classmethod
+    def _fit_has_length(cls, v):
+        if "length" not in v:
+            raise ValueError("fit must include 'length'")
+        return v
+
+    @field_validator("length_bounds")
+    @classmethod
+    def _ordered(cls, v):
+        if not v[0] < v[1]:
+            raise ValueError("length_bounds must be [low, high] with low < high")
+        return v
+
+
+class Case(Section):
+    """A whole case file."""
+
+    name: str | None = None
+    description: str | None = None
+    tube: Tube
+    material: MaterialSection
+    mesh: MeshSection = MeshSection()
+    clamp: Clamp = Clamp()
+    contact: Contact = Contact()
+    modes: Modes = Modes()
+    damping: Damping
+    checks: Checks = Checks()
+    calibration: Calibration | None = None
+
+
+def _cross_checks(case: Case):
+    """Constraints between sections: yields (key path, expected, found)."""
+    if case.modes.keep > case.modes.compute:
+        yield (("modes", "keep"), f"at most modes.compute = {case.modes.compute}", str(case.modes.keep))
+    r = case.damping.ratio
+    if isinstance(r, list) and len(r) != case.modes.compute:
+        yield (("damping", "ratio"), f"one value per computed mode ({case.modes.compute})",
+               f"{len(r)} values")
+    sc = case.checks.static
+    n = case.contact.positions
+    if sc is not None:
+        if sc.position > n:
+            yield (("checks", "static", "position"),
+                   f"a contact position between 1 and contact.positions = {n}", str(sc.position))
+        for key in ("reference_fem_y", "reference_modal_y"):
+            ref = getattr(sc, key)
+            if ref is not None and len(ref) != n:
+                yield (("checks", "static", key), f"one value per contact position ({n})",
+                       f"{len(ref)} values")
+
+
+class CaseError(Exception):
+    """A case file that cannot be used; ``str()`` is the message for the user."""
+
+
+def _line_of(root, path) -> int | None:
+    """1-based line of the YAML node at key path ``path`` (None when unknown)."""
+    node = root
+    line = None
+    for key in path:
+        if isinstance(node, yaml.MappingNode):
+            for k, v in node.value:
+                if k.value == str(key):
+                    line = k.start_mark.line + 1
+                    node = v
+                    break
+            else:
+                return line
+        elif isinstance(node, yaml.SequenceNode) and isinstance(key, int) and key < len(node.value):
+            node = node.value[key]
+            line = node.start_mark.line + 1
+        else:
+            return line
+    return line
+
+
+def _describe(value) -> str:
+    if isinstance(value, dict):
+        return "a mapping" if value else "an empty mapping"
+    if value is None:
+        return "nothing (null)"
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+_TYPE_TAGS = {"float", "int", "str", "bool", "list", "tuple", "dict"}
+
+
+def _key_path(err: dict) -> tuple:
+    """The user's key path: pydantic's location without union-member and validator tags."""
+    return tuple(p for p in err["loc"] if isinstance(p, int)
+                 or not ("-" in p or "[" in p or p in _TYPE_TAGS))
+
+
+def _expected(msg: str) -> str:
+    msg = msg.removeprefix("Value error, ").split(", unable to parse")[0]
+    rest = msg.removeprefix("Input should be ")
+    if rest != msg and rest.startswith(("greater", "less")):
+        return "a value " + rest
+    return rest[0].lower() + rest[1:] if rest else rest
+
+
+def _relevant(errors: list[dict]) -> list[dict]:
+    """One error per key path; for a union (number or list) keep the most specific member."""
+    paths = [_key_path(e) for e in errors]
+    keep, seen = [], set()
+    for e, p in zip(errors, paths):
+        deeper = any(len(q) > len(p) and q[: len(p)] == p for q in paths)
+        if p not in seen and not deeper:
+            keep.append(e)
+            seen.add(p)
+    return keep
+
+
+def _format_error(file: str, root, err: dict) -> str:
+    loc = _key_path(err)
+    path = ".".join(str(p) for p in loc) or "(top level)"
+    line = _line_of(root, loc) if root is not None else None
+    where = f"{file}: {path}" + (f" (line {line})" if line else "")
+    kind = err["type"]
+    if kind == "missing":
+        return f"{where}: expected a value, found nothing (key missing)"
+    if kind == "extra_forbidden":
+        return f"{where}: expected no such key (unknown key), found {_describe(err['input'])}"
+    return f"{where}: expected {_expected(err['msg'])}; found {_describe(err['input'])}"
+
+
+def parse_case(text: str, file: str = "<case>") -> "Case":
+    """Validate case text; raise `CaseError` with every problem found."""
+    try:
+        data = yaml.safe_load(text)
+        root = yaml.compose(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise CaseError(f"{file}{where}: expected valid YAML; found a syntax error: {problem}") from None
+    if not isinstance(data, dict):
+        raise CaseError(f"{file}: (top level): expected a mapping of sections; found {_describe(data)}")
+    try:
+        case = Case.model_validate(data)
+    except ValidationError as exc:
+        lines = [_format_error(file, root, e) for e in _relevant(exc.errors())]
+        raise CaseError("\n".join(lines)) from None
+    problems = []
+    for path, expected, found in _cross_checks(case):
+        line = _line_of(root, path)
+        where = f"{file}: {'.'.join(path)}" + (f" (line {line})" if line else "")
+        problems.append(f"{where}: expected {expected}; found {found}")
+    if problems:
+        raise CaseError("\n".join(problems))
+    return case
+
+
+class LoadedCase:
+    """A validated case with its source: ``case``, ``path``, ``text`` and ``name``."""
+
+    def __init__(self, case: Case, path: Path, text: str):
+        self.case = case
+        self.path = path
+        self.text = text
+
+    @property
+    def name(self) -> str:
+        return self.case.name or self.path.stem
+
+
+def load_case(path) -> LoadedCase:
+    """Read and validate a case file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise CaseError(f"{path}: expected a readable case file; found {exc.strerror}") from None
+    return LoadedCase(parse_case(text, str(path)), path, text)
+

@@ -1,0 +1,220 @@
+"""The `thinwall` command line: the only place that reads argv, prints and sets exit codes.
+
+Exit codes: 0 success, 2 bad usage or bad input (nothing written), 1 unexpected failure.
+"""
+from __future__ import annotations
+
+import functools
+import sys
+from pathlib import Path
+
+import click
+import numpy as np
+
+from .case import CaseError, LoadedCase, load_case
+
+INPUT_ERROR = 2
+
+
+def _fail(message: str) -> None:
+    click.echo(f"error: {message}", err=True)
+    sys.exit(INPUT_ERROR)
+
+
+def input_errors(fn):
+    """Turn `CaseError` into a message on stderr and exit code 2."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except CaseError as exc:
+            _fail(str(exc))
+
+    return wrapper
+
+
+def _case(path) -> LoadedCase:
+    return load_case(path)
+
+
+def _result_path(loaded: LoadedCase, out: str | None) -> Path:
+    out_dir = Path(out) if out else Path("results") / loaded.name
+    return out_dir / f"{loaded.name}.h5"
+
+
+def _warn(messages) -> None:
+    for m in messages:
+        if m:
+            click.echo(f"warning: {m}", err=True)
+
+
+def _write_plots(result_file: Path, out_dir: Path | None = None) -> list[Path]:
+    from .plots import figures_for
+    from .store import read_result
+
+    result = read_result(result_file)
+    out_dir = out_dir or result_file.parent
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, fig in figures_for(result).items():
+        target = out_dir / f"{result_file.stem}_{name}.png"
+        tmp = target.with_name(f".{target.name}.tmp.png")
+        fig.savefig(tmp, dpi=130)
+        tmp.replace(target)
+        written.append(target)
+    return written
+
+
+CASE = click.argument("case", type=click.Path(exists=True, dir_okay=False))
+OUT = click.option("--out", type=click.Path(file_okay=False),
+                   help="Output directory (default: results/<case name>).")
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="thinwall")
+def main():
+    """thinwall: chatter stability and active control for machining thin-walled parts.
+
+    Each command reads one YAML case file and writes an HDF5 result file (plus PNG plots)
+    under results/<case name>/. See README.md for the case-file reference.
+    """
+
+
+@main.command()
+@CASE
+@input_errors
+def validate(case):
+    """Check a case file without running anything.
+
+    Example: thinwall validate configs/table_3_2.yaml
+    """
+    from .workpiece import build_mesh
+
+    loaded = _case(case)
+    mesh, fixed = build_mesh(loaded.case)
+    from .fem.mesh import coarseness_warnings
+
+    _warn(coarseness_warnings(mesh))
+    c = loaded.case
+    click.echo(f"{case}: valid. Tube L = {c.tube.length:g} m, mesh {c.mesh.axial}x"
+               f"{c.mesh.circumferential}x{c.mesh.radial} {c.mesh.element}, "
+               f"{mesh.n_nodes} nodes ({fixed.size} clamped), "
+               f"{3 * (mesh.n_nodes - fixed.size)} DOF.")
+
+
+@main.command()
+@CASE
+@OUT
+@click.option("--plots/--no-plots", default=True, show_default=True, help="Also write the PNG figures.")
+@input_errors
+def modes(case, out, plots):
+    """FEM modal model of the tube: mesh, mass-normalised modes, shape functions, checks.
+
+    Writes /mesh, /modes, /contacts and /checks to results/<name>/<name>.h5 and the figures
+    fig 3.3 (mode shapes), table 3.2 (eigenvalues) and table 3.3 (static check).
+
+    Example: thinwall modes configs/table_3_2.yaml --out results/table_3_2
+    """
+    from .records import modes_tree
+    from .store import write_result
+    from .workpiece import build_workpiece
+
+    loaded = _case(case)
+    work = build_workpiece(loaded.case)
+    _warn(work.warnings)
+    path = write_result(_result_path(loaded, out), modes_tree(work, loaded.case),
+                        loaded.text, str(loaded.path))
+    _print_modes_summary(path)
+    click.echo(f"wrote {path}")
+    if plots:
+        for p in _write_plots(path):
+            click.echo(f"wrote {p}")
+
+
+def _print_modes_summary(path: Path) -> None:
+    from .store import read_result
+
+    res = read_result(path)
+    modes_, checks = res["modes"], res["checks"]
+    ev = checks.get("eigenvalues")
+    click.echo(f"{'mode':>4} {'omega^2':>12} {'f (Hz)':>9}" + (f" {'target':>12} {'error':>8}" if ev else ""))
+    for i, w2 in enumerate(modes_["omega2"]):
+        line = f"{i + 1:>4} {w2:12.6g} {modes_['frequency_hz'][i]:9.3f}"
+        if ev is not None and i < len(ev["target_omega2"]):
+            line += f" {ev['target_omega2'][i]:12.6g} {100 * ev['relative_error'][i]:7.2f}%"
+        click.echo(line)
+    orth = checks["orthonormality"]
+    click.echo(f"max |phi'M phi - 1| = {np.abs(orth['mass_diagonal_error']).max():.2e}, "
+               f"max |phi'K phi / w2 - 1| = {np.abs(orth['stiffness_diagonal_error']).max():.2e}")
+    st = checks.get("static")
+    if st is not None:
+        m = st["@attrs"]["modes_in_sum"]
+        head = f"{'elem':>4} {'FEM y (mm)':>12} {f'{m}-mode y':>12} {'rel err':>9}"
+        has_ref = "fem_y_reference" in st
+        if has_ref:
+            head += f" {'paper FEM':>12} {'paper modal':>12}"
+        click.echo(f"static radial {st['@attrs']['force']:g} N at position {st['@attrs']['position']}:")
+        click.echo(head)
+        for i in range(len(st["fem_y"])):
+            line = (f"{i + 1:>4} {1e3 * st['fem_y'][i]:12.6f} {1e3 * st['modal_y'][i]:12.6f} "
+                    f"{st['relative_error'][i]:9.4f}")
+            if has_ref:
+                line += f" {1e3 * st['fem_y_reference'][i]:12.6f}"
+                if "modal_y_reference" in st:
+                    line += f" {1e3 * st['modal_y_reference'][i]:12.6f}"
+            click.echo(line)
+
+
+@main.command()
+@CASE
+@OUT
+@input_errors
+def calibrate(case, out):
+    """Fit the tube length (and optionally E) to the case's target eigenvalues.
+
+    Uses calibration.target_omega2 and calibration.fit; writes /calibration to the case's
+    result file and prints the residual per mode.
+
+    Example: thinwall calibrate configs/table_3_2.yaml
+    """
+    from .records import calibration_tree
+    from .store import write_result
+    from .workpiece import calibrate_case
+
+    loaded = _case(case)
+    if loaded.case.calibration is None:
+        _fail(f"{case}: calibration: expected a calibration section with target_omega2; found none")
+    result = calibrate_case(loaded.case)
+    E = result.modulus_scale * loaded.case.material.youngs_modulus
+    click.echo(f"fitted length = {result.length:.6g} m"
+               + (f", Young's modulus = {E:.6g} Pa" if "youngs_modulus" in loaded.case.calibration.fit else ""))
+    click.echo(f"{'mode':>4} {'target':>12} {'fitted':>12} {'error':>8}")
+    for i, (t, w) in enumerate(zip(result.target_omega2, result.omega2)):
+        click.echo(f"{i + 1:>4} {t:12.6g} {w:12.6g} {100 * (w / t - 1):7.2f}%")
+    click.echo(f"rms log error = {result.rms_log_error:.4f}")
+    path = write_result(_result_path(loaded, out), calibration_tree(result, loaded.case),
+                        loaded.text, str(loaded.path))
+    click.echo(f"wrote {path}")
+
+
+@main.command()
+@click.argument("result", type=click.Path(exists=True, dir_okay=False))
+@click.option("--out", type=click.Path(file_okay=False), help="Directory for the PNGs (default: beside the result).")
+def plot(result, out):
+    """Re-draw every figure a result file has data for (reads HDF5, never recomputes).
+
+    Example: thinwall plot results/table_3_2/table_3_2.h5
+    """
+    import h5py
+
+    try:
+        paths = _write_plots(Path(result), Path(out) if out else None)
+    except (OSError, KeyError) as exc:
+        if isinstance(exc, OSError) and not h5py.is_hdf5(result):
+            _fail(f"{result}: expected a thinwall HDF5 result file; found something else")
+        raise
+    if not paths:
+        click.echo(f"{result}: nothing to plot", err=True)
+    for p in paths:
+        click.echo(f"wrote {p}")

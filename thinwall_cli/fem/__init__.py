@@ -1,0 +1,1 @@
+"""Finite element model of the workpiece: mesh, modal model, shape functions, calibration."""

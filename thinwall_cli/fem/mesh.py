@@ -1,0 +1,233 @@
+"""Structured hexahedral meshes of a thin-walled tube (ch. 3.1, fig 3.2).
+
+The tube is the image of a parametric box (r, θ, z) ∈ [r_i, r_o] × [0, 2π) × [0, L]
+under (r, θ, z) ↦ (r cos θ, r sin θ, z), closed on itself in θ. The chuck end is z = 0,
+the free end (where the tool cuts) is z = L.
+
+Every element is the image of one parametric sub-box, and its skfem reference coordinates
+X ∈ [0, 1]³ are exactly the local parametric coordinates (X0 along r, X1 along θ, X2 along z;
+right-handed, so Jacobians are positive). A point given by element and local coordinates is
+therefore the paper's "natural coordinates" point of fig 2.3, up to the shift ξ = 2X − 1.
+
+`hex8` elements have straight edges (a faceted tube, as in Abaqus' C3D8); `hex27` elements
+are isoparametric triquadratic with every node on the true cylinder.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import skfem
+
+ELEMENTS = ("hex8", "hex27")
+
+
+@dataclass(frozen=True)
+class TubeGeometry:
+    """Tube dimensions in metres."""
+
+    inner_radius: float
+    thickness: float
+    length: float
+
+    @property
+    def outer_radius(self) -> float:
+        return self.inner_radius + self.thickness
+
+
+@dataclass(frozen=True)
+class TubeMesh:
+    """A structured tube mesh.
+
+    Attributes
+    ----------
+    geometry : TubeGeometry
+    n_axial, n_circumferential, n_radial : int
+        Element counts.
+    element : str
+        ``"hex8"`` or ``"hex27"``.
+    theta_start : float
+        Angle (rad) of the first circumferential element boundary.
+    skfem_mesh : skfem.MeshHex | skfem.MeshHex2
+    points : ndarray (N, 3)
+        Node coordinates (for hex27 all 27 nodes of every element, skfem's dof locations).
+    cells : ndarray (E, 8) or (E, 27)
+        Node indices of every element in skfem's local order.
+    """
+
+    geometry: TubeGeometry
+    n_axial: int
+    n_circumferential: int
+    n_radial: int
+    element: str
+    theta_start: float
+    skfem_mesh: object
+    points: np.ndarray
+    cells: np.ndarray
+
+    @property
+    def n_nodes(self) -> int:
+        return self.points.shape[0]
+
+    @property
+    def d_theta(self) -> float:
+        return 2.0 * np.pi / self.n_circumferential
+
+    def element_index(self, axial: int, circumferential: int, radial: int) -> int:
+        """Cell index of element (axial row, circumferential column, radial layer)."""
+        c = circumferential % self.n_circumferential
+        return (axial * self.n_circumferential + c) * self.n_radial + radial
+
+    def locate(self, theta: float, z: float, radial_position: float) -> tuple[int, np.ndarray]:
+        """Element and reference coordinates X ∈ [0,1]³ of a parametric point.
+
+        ``radial_position`` is the fraction through the wall (0 = inner, 1 = outer face).
+        A point on an element boundary is given to the element nearer the free end, the
+        larger θ and the outer side; the interpolated field is the same either way.
+        """
+        g = self.geometry
+        s_theta = ((theta - self.theta_start) / self.d_theta) % self.n_circumferential
+        s_z = z / g.length * self.n_axial
+        s_r = radial_position * self.n_radial
+        idx = []
+        loc = []
+        for s, n in ((s_r, self.n_radial), (s_theta, self.n_circumferential), (s_z, self.n_axial)):
+            i = int(np.clip(np.floor(s + 1e-12), 0, n - 1))
+            idx.append(i)
+            loc.append(s - i)
+        return self.element_index(idx[2], idx[1], idx[0]), np.array(loc)
+
+
+def _parametric_to_cartesian(r, theta, z):
+    return np.vstack([r * np.cos(theta), r * np.sin(theta), z])
+
+
+def tube_mesh(
+    geometry: TubeGeometry,
+    n_axial: int = 4,
+    n_circumferential: int = 18,
+    n_radial: int = 1,
+    element: str = "hex8",
+    first_element_angle: float = -np.pi / 2,
+) -> TubeMesh:
+    """Build the structured tube mesh.
+
+    Parameters
+    ----------
+    geometry : TubeGeometry
+    n_axial, n_circumferential, n_radial : int
+        Element counts; the dissertation's mesh is 4 × 18 × 1 (fig 3.2).
+    element : {"hex8", "hex27"}
+    first_element_angle : float
+        Angle (rad) of the centre of circumferential element 0 ("element 1" of the paper).
+        The default −π/2 puts it at the bottom of the tube, on the −y axis, so that a radial
+        force on it acts along global y as in table 3.3.
+
+    Returns
+    -------
+    TubeMesh
+    """
+    if element not in ELEMENTS:
+        raise ValueError(f"element must be one of {ELEMENTS}, got {element!r}")
+    if min(n_axial, n_circumferential, n_radial) < 1 or n_circumferential < 3:
+        raise ValueError("element counts must be ≥ 1 (circumferential ≥ 3)")
+    na, nc, nr = n_axial, n_circumferential, n_radial
+    d_theta = 2.0 * np.pi / nc
+    theta_start = first_element_angle - d_theta / 2.0
+
+    a, j, k = np.meshgrid(np.arange(na + 1), np.arange(nc), np.arange(nr + 1), indexing="ij")
+    r = geometry.inner_radius + k.ravel() * geometry.thickness / nr
+    theta = theta_start + j.ravel() * d_theta
+    z = a.ravel() * geometry.length / na
+    p = _parametric_to_cartesian(r, theta, z)
+
+    def node(ai, ji, ki):
+        return (ai * nc + ji % nc) * (nr + 1) + ki
+
+    ea, ej, ek = np.meshgrid(np.arange(na), np.arange(nc), np.arange(nr), indexing="ij")
+    ea, ej, ek = ea.ravel(), ej.ravel(), ek.ravel()
+    corners = skfem.ElementHex1().doflocs.astype(int)  # local vertex -> (X0, X1, X2) ∈ {0,1}
+    t = np.vstack([node(ea + dz, ej + dt, ek + dr) for dr, dt, dz in corners])
+
+    mesh = skfem.MeshHex(p, t)
+    if element == "hex27":
+        mesh = _curved_quadratic(mesh, geometry, theta_start, d_theta)
+        basis = skfem.Basis(mesh, skfem.ElementHex2())
+        points = basis.doflocs.T.copy()
+        cells = basis.element_dofs.T.copy()
+    else:
+        points = mesh.p.T.copy()
+        cells = mesh.t.T.copy()
+    return TubeMesh(geometry, na, nc, nr, element, theta_start, mesh, points, cells)
+
+
+def _curved_quadratic(mesh, geometry, theta_start, d_theta):
+    """MeshHex2 whose mid-edge, mid-face and centre nodes lie on the true cylinder.
+
+    `MeshHex2.from_mesh` puts them on straight chords; a node half-way between two node
+    angles sits at radius ρ cos(Δθ/2) on the chord, so dividing by cos(Δθ/2) moves it out to
+    its parametric radius while its angle (the bisector) is already exact.
+    """
+    m2 = skfem.MeshHex2.from_mesh(mesh)
+    x = m2.doflocs.copy()
+    rho = np.hypot(x[0], x[1])
+    theta = np.arctan2(x[1], x[0])
+    frac = ((theta - theta_start) / d_theta) % 1.0
+    mid = np.abs(frac - 0.5) < 0.25
+    rho = np.where(mid, rho / np.cos(d_theta / 2.0), rho)
+    x[0], x[1] = rho * np.cos(theta), rho * np.sin(theta)
+    return skfem.MeshHex2(x, m2.t)
+
+
+def clamped_nodes(
+    mesh: TubeMesh,
+    jaws: int = 3,
+    jaw_width: float = np.deg2rad(20.0),
+    first_jaw_angle: float = -np.pi / 2,
+    clamp_length: float | None = None,
+) -> np.ndarray:
+    """Nodes held by the chuck jaws (ch. 3.1: three encastred elements of the chuck-end row).
+
+    A node is fixed when it lies within ``clamp_length`` of the chuck end (z = 0) and within
+    half a jaw width (in angle) of a jaw centre; jaw centres are ``first_jaw_angle + 2πj/jaws``.
+    On the paper's 4 × 18 × 1 mesh the defaults (width 20°, length L/4) select exactly the 24
+    nodes of three elements 120° apart. ``jaws = 0`` leaves the tube free.
+    """
+    g = mesh.geometry
+    if clamp_length is None:
+        clamp_length = g.length / 4.0
+    if jaws == 0:
+        return np.zeros(0, dtype=int)
+    x = mesh.points
+    theta = np.arctan2(x[:, 1], x[:, 0])
+    tol = 1e-9 * max(g.length, g.outer_radius)
+    in_length = x[:, 2] <= clamp_length + tol
+    centres = first_jaw_angle + 2.0 * np.pi * np.arange(jaws) / jaws
+    dist = np.abs(np.angle(np.exp(1j * (theta[:, None] - centres[None, :]))))
+    in_jaw = (dist <= jaw_width / 2.0 + 1e-9).any(axis=1)
+    return np.flatnonzero(in_length & in_jaw)
+
+
+def coarseness_warnings(mesh: TubeMesh, max_aspect: float = 3.0) -> list[str]:
+    """Warnings for hex8 meshes whose elements are long compared with their wall share.
+
+    Fully integrated 8-node bricks lock in bending (shear and membrane locking) when the
+    element's in-plane size exceeds a few times its through-thickness size; the modes then
+    come out too stiff. Returns human-readable messages (empty when the mesh is fine).
+    """
+    if mesh.element != "hex8":
+        return []
+    g = mesh.geometry
+    h = g.thickness / mesh.n_radial
+    arc = g.outer_radius * mesh.d_theta
+    axial = g.length / mesh.n_axial
+    aspect = max(arc, axial) / h
+    if aspect <= max_aspect:
+        return []
+    return [
+        f"hex8 mesh is coarse for a {g.thickness * 1e3:g} mm wall: element aspect ratio "
+        f"{aspect:.1f} > {max_aspect:g} (circumferential {arc * 1e3:.1f} mm, axial "
+        f"{axial * 1e3:.1f} mm, radial {h * 1e3:.1f} mm); fully integrated bricks lock in "
+        "bending and overestimate stiffness. Use mesh.element: hex27 or refine the mesh "
+        "to see the converged answer."
+    ]

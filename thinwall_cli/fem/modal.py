@@ -1,0 +1,206 @@
+"""Assembly, modal analysis and static checks of the workpiece (ch. 2.2, 3.1).
+
+K and M are assembled with scikit-fem (full Gauss integration: 2×2×2 points for hex8,
+3×3×3 for hex27), the clamped degrees of freedom are removed, and the generalised
+eigenproblem (K − ω²M) D̄ = 0 (2.6) is solved by shift-invert Lanczos. Eigenvectors are
+mass-normalised so that φᵀMφ = I and φᵀKφ = [ω²] (2.7–2.9).
+
+Degree-of-freedom order (the public order of every `phi` and `gamma` in thinwall): the
+free DOFs of the mesh, node by node in ascending node index, components x, y, z within a
+node; DOF d of the full mesh is node d // 3, component d % 3.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+import skfem
+from skfem.helpers import dot
+from skfem.models.elasticity import lame_parameters, linear_elasticity
+
+
+@dataclass(frozen=True)
+class Material:
+    """Isotropic linear elastic material (SI units)."""
+
+    density: float
+    youngs_modulus: float
+    poisson_ratio: float
+
+
+@dataclass(frozen=True)
+class StructuralModel:
+    """Stiffness and mass of the free DOFs.
+
+    Attributes
+    ----------
+    K, M : scipy.sparse.csr_matrix (n, n)
+    free_dofs : ndarray (n,)
+        Full-mesh DOF index (3·node + component) of every free DOF, ascending.
+    n_nodes : int
+    """
+
+    K: sp.csr_matrix
+    M: sp.csr_matrix
+    free_dofs: np.ndarray
+    n_nodes: int
+
+    @property
+    def n_dofs(self) -> int:
+        return self.free_dofs.size
+
+    @property
+    def dof_node(self) -> np.ndarray:
+        return self.free_dofs // 3
+
+    @property
+    def dof_component(self) -> np.ndarray:
+        return self.free_dofs % 3
+
+    def free_index(self) -> np.ndarray:
+        """Map full-mesh DOF → position among free DOFs (−1 where fixed)."""
+        idx = -np.ones(3 * self.n_nodes, dtype=int)
+        idx[self.free_dofs] = np.arange(self.n_dofs)
+        return idx
+
+    def expand(self, u: np.ndarray) -> np.ndarray:
+        """Free-DOF vector(s) (n,) or (n, m) → nodal displacements (N, 3) or (m, N, 3)."""
+        u = np.asarray(u)
+        cols = u[:, None] if u.ndim == 1 else u
+        full = np.zeros((3 * self.n_nodes, cols.shape[1]))
+        full[self.free_dofs] = cols
+        out = full.T.reshape(cols.shape[1], self.n_nodes, 3)
+        return out[0] if u.ndim == 1 else out
+
+
+def assemble(skfem_mesh, element: str, material: Material) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """Global K and M of a hexahedral mesh (all DOFs, skfem's interleaved order 3·node + c)."""
+    scalar = {"hex8": skfem.ElementHex1, "hex27": skfem.ElementHex2}[element]()
+    # full integration: 2×2×2 Gauss points for hex8 (as C3D8), 3×3×3 for hex27
+    intorder = {"hex8": 3, "hex27": 5}[element]
+    basis = skfem.Basis(skfem_mesh, skfem.ElementVector(scalar), intorder=intorder)
+    scalar_basis = skfem.Basis(skfem_mesh, scalar, intorder=intorder)
+    # thinwall's DOF order relies on skfem interleaving vector components node by node
+    if not np.allclose(basis.doflocs, np.repeat(scalar_basis.doflocs, 3, axis=1)):
+        raise RuntimeError("unexpected scikit-fem vector DOF order")
+    lam, mu = lame_parameters(material.youngs_modulus, material.poisson_ratio)
+    rho = material.density
+
+    @skfem.BilinearForm
+    def mass(u, v, w):
+        return rho * dot(u, v)
+
+    K = skfem.asm(linear_elasticity(lam, mu), basis).tocsr()
+    M = skfem.asm(mass, basis).tocsr()
+    return K, M
+
+
+def structural_model(skfem_mesh, element: str, material: Material, fixed_nodes) -> StructuralModel:
+    """Assemble and remove the DOFs of ``fixed_nodes`` (encastred: all three components)."""
+    K, M = assemble(skfem_mesh, element, material)
+    n_nodes = K.shape[0] // 3
+    fixed = np.zeros(3 * n_nodes, dtype=bool)
+    fixed_nodes = np.asarray(fixed_nodes, dtype=int)
+    for c in range(3):
+        fixed[3 * fixed_nodes + c] = True
+    free = np.flatnonzero(~fixed)
+    K = K[free][:, free].tocsr()
+    M = M[free][:, free].tocsr()
+    # exact symmetry (assembly leaves round-off asymmetry of order 1e-16 relative)
+    K = ((K + K.T) * 0.5).tocsr()
+    M = ((M + M.T) * 0.5).tocsr()
+    return StructuralModel(K, M, free, n_nodes)
+
+
+@dataclass(frozen=True)
+class ModalModel:
+    """Mass-normalised modal model with modal damping (2.11, 3.1).
+
+    Attributes
+    ----------
+    omega2 : ndarray (m,)
+        Squared natural frequencies (rad²/s²), ascending.
+    phi : ndarray (n, m)
+        Mass-normalised mode shapes over the free DOFs.
+    damping_ratio : ndarray (m,)
+        ξ_i; the modal damping matrix is diag(2 ξ_i ω_i).
+    """
+
+    omega2: np.ndarray
+    phi: np.ndarray
+    damping_ratio: np.ndarray
+
+    @property
+    def omega(self) -> np.ndarray:
+        return np.sqrt(self.omega2)
+
+    @property
+    def modal_damping(self) -> np.ndarray:
+        """Diagonal of C_φ = diag(2 ξ_i ω_i) (ch. 3.1)."""
+        return 2.0 * self.damping_ratio * self.omega
+
+    @property
+    def n_modes(self) -> int:
+        return self.omega2.size
+
+    def truncate(self, m: int) -> "ModalModel":
+        """Keep the first m modes (2.12)."""
+        if not 1 <= m <= self.n_modes:
+            raise ValueError(f"cannot keep {m} of {self.n_modes} modes")
+        return ModalModel(self.omega2[:m], self.phi[:, :m], self.damping_ratio[:m])
+
+
+def natural_modes(model: StructuralModel, count: int, shift: float | None = None):
+    """Lowest ``count`` eigenpairs of (K − ω²M) D̄ = 0 (2.6), mass-normalised (2.7).
+
+    Shift-invert Lanczos about ``shift`` (default: slightly below zero, so that a free
+    structure with rigid-body modes factorises too). Each mode's sign is fixed so that its
+    largest-magnitude component is positive. Dense for tiny models where ARPACK cannot run.
+
+    Returns
+    -------
+    omega2 : ndarray (count,)
+    phi : ndarray (n, count), φᵀMφ = I
+    """
+    n = model.n_dofs
+    if not 1 <= count <= n:
+        raise ValueError(f"count must be in [1, {n}], got {count}")
+    K, M = model.K, model.M
+    if shift is None:
+        shift = -1e-6 * float(np.median(K.diagonal() / M.diagonal()))
+    if count >= n - 1 or n <= 200:
+        import scipy.linalg as sla
+
+        w, v = sla.eigh(K.toarray(), M.toarray())
+        w, v = w[:count], v[:, :count]
+    else:
+        v0 = np.ones(n)
+        w, v = spla.eigsh(K, k=count, M=M, sigma=shift, which="LM", v0=v0)
+        order = np.argsort(w)
+        w, v = w[order], v[:, order]
+    norms = np.sqrt(np.einsum("ij,ij->j", v, M @ v))
+    v = v / norms
+    signs = np.sign(v[np.argmax(np.abs(v), axis=0), np.arange(v.shape[1])])
+    v = v * np.where(signs == 0, 1.0, signs)
+    return w, v
+
+
+def modal_model(model: StructuralModel, count: int, damping_ratio) -> ModalModel:
+    """Modes and modal damping: ``damping_ratio`` is a scalar or one value per mode."""
+    omega2, phi = natural_modes(model, count)
+    xi = np.broadcast_to(np.asarray(damping_ratio, dtype=float), (count,)).copy()
+    return ModalModel(omega2, phi, xi)
+
+
+def static_full(model: StructuralModel, force: np.ndarray) -> np.ndarray:
+    """Full FEM static displacement: K u = F."""
+    return spla.spsolve(model.K.tocsc(), force)
+
+
+def static_modal(modes: ModalModel, force: np.ndarray, m: int | None = None) -> np.ndarray:
+    """Modal-sum static displacement with the first m modes: u ≈ Σ φ_i φ_iᵀF / ω_i² (2.12)."""
+    m = modes.n_modes if m is None else m
+    phi = modes.phi[:, :m]
+    return phi @ ((phi.T @ force) / modes.omega2[:m])

@@ -1,0 +1,140 @@
+"""Workpiece figures: mode shapes (fig 3.3), eigenvalues (table 3.2), static check (table 3.3)."""
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+
+def _outer_lines(points, outer_radius, decimals=9):
+    """Polylines along the outer surface: closed rings (fixed z) and axial lines (fixed θ)."""
+    r = np.hypot(points[:, 0], points[:, 1])
+    outer = np.flatnonzero(np.abs(r - outer_radius) < 1e-6 * outer_radius)
+    theta = np.round(np.arctan2(points[outer, 1], points[outer, 0]), decimals)
+    z = np.round(points[outer, 2], decimals)
+    lines = []
+    for zv in np.unique(z):
+        sel = outer[z == zv]
+        order = np.argsort(np.arctan2(points[sel, 1], points[sel, 0]))
+        lines.append(np.append(sel[order], sel[order][0]))
+    for tv in np.unique(theta):
+        sel = outer[theta == tv]
+        lines.append(sel[np.argsort(points[sel, 2])])
+    return lines
+
+
+def _nodal(phi_column, dof_node, dof_component, n_nodes):
+    u = np.zeros((n_nodes, 3))
+    u[dof_node, dof_component] = phi_column
+    return u
+
+
+def plot_mode_shapes(result: dict, count: int | None = None) -> Figure:
+    """Fig 3.3: the first ``count`` (default: kept) mode shapes.
+
+    Top row: the outer surface in 3-D (grey: undeformed; black dots: clamped nodes).
+    Bottom row: the free-end outer ring seen along the axis, where the circumferential wave
+    number is easiest to read.
+    """
+    mesh, modes = result["mesh"], result["modes"]
+    attrs = mesh["@attrs"]
+    pts = mesh["points"]
+    ro = attrs["inner_radius"] + attrs["thickness"]
+    count = count or int(modes["@attrs"]["keep"])
+    lines = _outer_lines(pts, ro)
+    ring = max((ln for ln in lines if ln[0] == ln[-1]), key=lambda ln: pts[ln[0], 2])
+    fig = Figure(figsize=(2.3 * count, 5.2))
+    fixed = mesh["fixed_nodes"]
+    for i in range(count):
+        u = _nodal(modes["phi"][:, i], modes["dof_node"], modes["dof_component"], len(pts))
+        scale = 0.25 * ro / max(np.abs(u).max(), 1e-300)
+        xd = pts + scale * u
+        ax = fig.add_subplot(2, count, i + 1, projection="3d")
+        for ln in lines:
+            ax.plot(*pts[ln].T, color="0.85", lw=0.5)
+            ax.plot(*xd[ln].T, color="C0", lw=0.8)
+        ax.scatter(*pts[fixed].T, color="k", s=3)
+        ax.view_init(elev=25, azim=-60)
+        ax.set_box_aspect((1, 1, attrs["length"] / (2 * ro)), zoom=1.4)
+        ax.set_axis_off()
+        ax.set_title(f"mode {i + 1}\n{modes['frequency_hz'][i]:.1f} Hz, "
+                     f"ω² = {modes['omega2'][i]:.4g}", fontsize=8)
+        ax2 = fig.add_subplot(2, count, count + i + 1)
+        ax2.plot(*pts[ring, :2].T, color="0.8", lw=1)
+        ax2.plot(*xd[ring, :2].T, color="C0", lw=1.2)
+        ax2.set_aspect("equal")
+        ax2.set_axis_off()
+        if i == 0:
+            ax2.set_title("free end, top view", fontsize=7)
+    fig.suptitle(f"First {count} modes ({attrs['element']}, {attrs['axial']}×"
+                 f"{attrs['circumferential']}×{attrs['radial']} mesh, L = {attrs['length']:.4g} m)",
+                 fontsize=9)
+    fig.subplots_adjust(left=0.01, right=0.99, top=0.86, bottom=0.02, wspace=0.05, hspace=0.05)
+    return fig
+
+
+def plot_eigenvalues(result: dict) -> Figure:
+    """Table 3.2: target ω² against the model's, with relative errors."""
+    ev = result["checks"]["eigenvalues"]
+    n = len(ev["target_omega2"])
+    idx = np.arange(1, n + 1)
+    fig = Figure(figsize=(7, 4))
+    ax, ax2 = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    ax.bar(idx - 0.2, ev["target_omega2"], 0.4, label="dissertation (table 3.2)")
+    ax.bar(idx + 0.2, ev["omega2"], 0.4, label="thinwall")
+    ax.set_ylabel("ω² (rad²/s²)")
+    ax.legend(fontsize=8)
+    ax2.bar(idx, 100 * ev["relative_error"], color="C3")
+    ax2.axhline(0, color="k", lw=0.5)
+    ax2.set_ylabel("error (%)")
+    ax2.set_xlabel("mode")
+    ax2.set_xticks(idx)
+    fig.tight_layout()
+    return fig
+
+
+def plot_static_check(result: dict) -> Figure:
+    """Table 3.3: y displacement of the outer first-row nodes, FEM against modal sum."""
+    st = result["checks"]["static"]
+    n = len(st["fem_y"])
+    idx = np.arange(1, n + 1)
+    fig = Figure(figsize=(7, 5))
+    ax, ax2 = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    m = st["@attrs"]["modes_in_sum"]
+    ax.plot(idx, 1e3 * st["fem_y"], "o-", label="thinwall full FEM")
+    ax.plot(idx, 1e3 * st["modal_y"], "s--", label=f"thinwall {m}-mode sum")
+    if "fem_y_reference" in st:
+        ax.plot(idx, 1e3 * st["fem_y_reference"], "k^-", label="dissertation Abaqus")
+    if "modal_y_reference" in st:
+        ax.plot(idx, 1e3 * st["modal_y_reference"], "kv--", label="dissertation modal")
+    ax.set_ylabel("y displacement (mm)")
+    ax.legend(fontsize=8)
+    ax2.plot(idx, st["relative_error"], "o-", label="thinwall (modal − FEM)/FEM")
+    if "fem_y_reference" in st and "modal_y_reference" in st:
+        ref = (st["modal_y_reference"] - st["fem_y_reference"]) / st["fem_y_reference"]
+        ax2.plot(idx, ref, "k^--", label="dissertation")
+    ax2.axhline(0, color="k", lw=0.5)
+    ax2.set_ylabel("relative error")
+    ax2.set_xlabel("element no.")
+    ax2.set_xticks(idx)
+    ax2.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def plot_calibration(result: dict) -> Figure:
+    """Calibration: the length scan's cost and the per-mode residuals at the fit."""
+    cal = result["calibration"]
+    fig = Figure(figsize=(8, 3.5))
+    ax, ax2 = fig.subplots(1, 2)
+    ax.semilogy(cal["scan_length"], cal["scan_cost"], "o-")
+    ax.axvline(float(cal["length"]), color="C3", label=f"fit L = {float(cal['length']):.4g} m")
+    ax.set_xlabel("tube length (m)")
+    ax.set_ylabel("Σ log² (ω²/target)")
+    ax.legend(fontsize=8)
+    idx = np.arange(1, len(cal["omega2"]) + 1)
+    ax2.bar(idx, 100 * cal["relative_error"])
+    ax2.set_xlabel("mode")
+    ax2.set_ylabel("error (%)")
+    ax2.set_xticks(idx)
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,101 @@
+"""Result-file trees of each stage (the layout of docs/file-format.md).
+
+Pure conversion of stage outputs into the dict trees `store.write_result` writes.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .case import Case
+from .fem.calibrate import CalibrationResult
+from .store import ATTRS
+from .workpiece import Workpiece, orthonormality_check, static_check
+
+DOF_ORDER = ("free DOFs of the mesh, ascending node index, components x, y, z per node; "
+             "row j is node dof_node[j], component dof_component[j]")
+
+
+def modes_tree(work: Workpiece, case: Case) -> dict:
+    """/mesh, /modes, /contacts and /checks for `thinwall modes`."""
+    mesh, g, mat = work.mesh, work.mesh.geometry, work.material
+    modes = work.modes
+    contacts = work.contacts
+    phi = modes.phi
+    tree = {
+        "mesh": {
+            "points": mesh.points,
+            "cells": mesh.cells,
+            "fixed_nodes": work.fixed_nodes,
+            ATTRS: {
+                "element": mesh.element,
+                "axial": mesh.n_axial,
+                "circumferential": mesh.n_circumferential,
+                "radial": mesh.n_radial,
+                "theta_start_deg": np.rad2deg(mesh.theta_start),
+                "inner_radius": g.inner_radius,
+                "thickness": g.thickness,
+                "length": g.length,
+                "density": mat.density,
+                "youngs_modulus": mat.youngs_modulus,
+                "poisson_ratio": mat.poisson_ratio,
+                "n_dofs": work.structure.n_dofs,
+                "warnings": "\n".join(work.warnings),
+            },
+        },
+        "modes": {
+            "omega2": modes.omega2,
+            "frequency_hz": modes.omega / (2 * np.pi),
+            "phi": phi,
+            "damping_ratio": modes.damping_ratio,
+            "dof_node": work.structure.dof_node,
+            "dof_component": work.structure.dof_component,
+            ATTRS: {"keep": work.keep, "count": modes.n_modes, "dof_order": DOF_ORDER},
+        },
+        "contacts": {
+            "angle_deg": np.rad2deg([c.angle for c in contacts]),
+            "element": np.array([c.element for c in contacts]),
+            "tool_point": np.array([c.tool_point for c in contacts]),
+            "arm_point": np.array([c.arm_point for c in contacts]),
+            "rotation": np.array([c.rotation for c in contacts]),
+            "gamma_tool": np.array([c.gamma_tool.toarray() for c in contacts]),
+            "gamma_arm": np.array([c.gamma_arm.toarray() for c in contacts]),
+            "tool_radial_modal": np.array([c.tool_row() @ phi for c in contacts]),
+            "arm_radial_modal": np.array([c.arm_row() @ phi for c in contacts]),
+        },
+        "checks": {"orthonormality": orthonormality_check(work)},
+    }
+    static = static_check(work, case)
+    if static is not None:
+        tree["checks"]["static"] = static
+        tree["checks"]["static"][ATTRS] = {
+            "force": case.checks.static.force,
+            "position": case.checks.static.position,
+            "face": case.checks.static.face,
+            "modes_in_sum": work.keep,
+        }
+    if case.calibration is not None:
+        n = min(len(case.calibration.target_omega2), modes.n_modes)
+        target = np.asarray(case.calibration.target_omega2[:n])
+        tree["checks"]["eigenvalues"] = {
+            "target_omega2": target,
+            "omega2": modes.omega2[:n],
+            "relative_error": modes.omega2[:n] / target - 1.0,
+        }
+    return tree
+
+
+def calibration_tree(result: CalibrationResult, case: Case) -> dict:
+    """/calibration for `thinwall calibrate`."""
+    return {
+        "calibration": {
+            "length": np.array(result.length),
+            "modulus_scale": np.array(result.modulus_scale),
+            "youngs_modulus": np.array(result.modulus_scale * case.material.youngs_modulus),
+            "omega2": result.omega2,
+            "target_omega2": result.target_omega2,
+            "relative_error": result.relative_error,
+            "scan_length": result.scan_length,
+            "scan_cost": result.scan_cost,
+            ATTRS: {"fit": ",".join(case.calibration.fit), "rms_log_error": result.rms_log_error},
+        }
+    }

@@ -1,0 +1,105 @@
+"""HDF5 result files (layout: docs/file-format.md).
+
+A result is a tree of plain dicts: a key holding an array (or number) is a dataset, a key
+holding a dict is a group, and the key ``"@attrs"`` holds a group's attributes. Writes are
+atomic: the file (or a copy of the existing one) is built under a temporary name in the same
+directory and renamed over the target, so a crash never leaves a half-written result.
+Root attributes record provenance: the latest case text, versions and time; each top-level
+group carries the SHA-256 of the case text it was computed from (``case_sha256``), so a group
+left from an earlier version of the case is recognisable.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+ATTRS = "@attrs"
+
+
+def versions() -> dict[str, str]:
+    import control
+    import scipy
+    import skfem
+
+    from . import __version__
+
+    return {
+        "thinwall_version": __version__,
+        "numpy_version": np.__version__,
+        "scipy_version": scipy.__version__,
+        "control_version": control.__version__,
+        "skfem_version": skfem.__version__,
+        "h5py_version": h5py.__version__,
+    }
+
+
+def _write_tree(group: h5py.Group, tree: dict) -> None:
+    for key, value in tree.items():
+        if key == ATTRS:
+            for k, v in value.items():
+                group.attrs[k] = v
+        elif isinstance(value, dict):
+            _write_tree(group.create_group(key), value)
+        else:
+            group.create_dataset(key, data=np.asarray(value))
+
+
+def write_result(path, tree: dict, case_text: str, case_file: str) -> Path:
+    """Write (or replace) the top-level groups of ``tree`` in the result file ``path``.
+
+    Groups already in the file and not in ``tree`` are kept, so the stages of one case
+    (modes, calibration, lobes, ...) accumulate in one file.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        if path.exists():
+            shutil.copy2(path, tmp)
+            mode = "a"
+        else:
+            mode = "w"
+        digest = hashlib.sha256(case_text.encode()).hexdigest()
+        with h5py.File(tmp, mode) as f:
+            for key in tree:
+                if key in f:
+                    del f[key]
+            _write_tree(f, tree)
+            for key in tree:  # which case text each stage's group was computed from
+                f[key].attrs["case_sha256"] = digest
+            f.attrs["case_text"] = case_text
+            f.attrs["case_sha256"] = digest
+            f.attrs["case_file"] = case_file
+            for k, v in versions().items():
+                f.attrs[k] = v
+            f.attrs["written_utc"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def _read(obj):
+    if isinstance(obj, h5py.Dataset):
+        value = obj[()]
+        return value.decode() if isinstance(value, bytes) else value
+    out = {key: _read(obj[key]) for key in obj}
+    if obj.attrs:
+        out[ATTRS] = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in obj.attrs.items()}
+    return out
+
+
+def read_result(path) -> dict:
+    """The whole result file as a tree of dicts and arrays."""
+    with h5py.File(path, "r") as f:
+        return _read(f)

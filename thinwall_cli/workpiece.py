@@ -1,0 +1,170 @@
+"""The workpiece stage: case → mesh, modal model, shape functions and model checks.
+
+Pure: a validated `Case` in, frozen dataclasses and arrays out (no files, no printing).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+import scipy.sparse as sp
+
+from .case import Case
+from .fem.calibrate import CalibrationResult, calibrate_length
+from .fem.mesh import TubeGeometry, TubeMesh, clamped_nodes, coarseness_warnings, tube_mesh
+from .fem.modal import (
+    Material,
+    ModalModel,
+    StructuralModel,
+    modal_model,
+    natural_modes,
+    static_full,
+    static_modal,
+    structural_model,
+)
+from .fem.shape import Contact, contact_positions, mapped_point, shape_matrix
+
+
+@dataclass(frozen=True)
+class Workpiece:
+    """Everything the plant needs from the FEM, for one case."""
+
+    mesh: TubeMesh
+    material: Material
+    fixed_nodes: np.ndarray
+    structure: StructuralModel
+    modes: ModalModel
+    keep: int
+    contacts: tuple[Contact, ...]
+    warnings: tuple[str, ...]
+
+    @property
+    def kept_modes(self) -> ModalModel:
+        return self.modes.truncate(self.keep)
+
+
+def geometry_of(case: Case) -> TubeGeometry:
+    t = case.tube
+    return TubeGeometry(t.inner_radius, t.thickness, t.length)
+
+
+def material_of(case: Case) -> Material:
+    m = case.material
+    return Material(m.density, m.youngs_modulus, m.poisson_ratio)
+
+
+def build_mesh(case: Case, geometry: TubeGeometry | None = None) -> tuple[TubeMesh, np.ndarray]:
+    """Tube mesh and clamped node indices for a case."""
+    g = geometry or geometry_of(case)
+    ms = case.mesh
+    mesh = tube_mesh(
+        g, ms.axial, ms.circumferential, ms.radial, ms.element, np.deg2rad(ms.first_element_deg)
+    )
+    c = case.clamp
+    fixed = clamped_nodes(
+        mesh, c.jaws, np.deg2rad(c.jaw_width_deg), np.deg2rad(c.first_jaw_deg),
+        c.length_fraction * g.length,
+    )
+    return mesh, fixed
+
+
+def build_workpiece(case: Case) -> Workpiece:
+    """Mesh, assemble, solve the modes and place the contact positions."""
+    mesh, fixed = build_mesh(case)
+    material = material_of(case)
+    structure = structural_model(mesh.skfem_mesh, mesh.element, material, fixed)
+    modes = modal_model(structure, case.modes.compute, case.damping.ratio)
+    ct = case.contact
+    contacts = contact_positions(
+        mesh, structure, ct.positions, np.deg2rad(ct.first_deg), ct.distance_from_free_end
+    )
+    return Workpiece(
+        mesh, material, fixed, structure, modes, case.modes.keep, tuple(contacts),
+        tuple(coarseness_warnings(mesh)),
+    )
+
+
+def orthonormality_check(work: Workpiece) -> dict[str, np.ndarray]:
+    """Tables 2.2, 2.3: φᵢᵀMφᵢ − 1 and (φᵢᵀKφᵢ − ω²ᵢ)/ω²ᵢ, and the largest off-diagonal terms."""
+    phi = work.modes.phi
+    mm = phi.T @ (work.structure.M @ phi)
+    kk = phi.T @ (work.structure.K @ phi)
+    w2 = work.modes.omega2
+    off = ~np.eye(len(w2), dtype=bool)
+    return {
+        "mass_diagonal_error": np.diag(mm) - 1.0,
+        "stiffness_diagonal_error": np.diag(kk) / w2 - 1.0,
+        "mass_offdiagonal_max": np.array(np.abs(mm[off]).max() if off.any() else 0.0),
+        "stiffness_offdiagonal_max_relative": np.array(
+            (np.abs(kk[off]) / w2.max()).max() if off.any() else 0.0
+        ),
+    }
+
+
+def static_check(work: Workpiece, case: Case) -> dict[str, np.ndarray] | None:
+    """Table 3.3: radial load at a contact position, full FEM against the kept-mode modal sum.
+
+    Reports the global-y displacement of the outer free-end edge half-way between contact
+    angles (on the paper's mesh the node between elements j and j+1, the paper's "element j"),
+    and the energy-norm error of the modal sum as modes are added (1 … computed).
+    """
+    sc = case.checks.static
+    if sc is None:
+        return None
+    n_pos = len(work.contacts)
+    contact = work.contacts[sc.position - 1]
+    gamma = contact.gamma_tool if sc.face == "inner" else contact.gamma_arm
+    force = np.asarray(gamma.T @ (contact.radial * sc.force)).ravel()
+    u_full = static_full(work.structure, force)
+    u_modal = static_modal(work.modes, force, work.keep)
+
+    g = work.mesh.geometry
+    angles = np.array([c.angle for c in work.contacts]) + np.pi / n_pos
+    y_rows = []
+    points = []
+    for a in angles:  # the outer free-end edge, interpolated (a node on the paper's mesh)
+        element, X = work.mesh.locate(a, g.length, 1.0)
+        y_rows.append(shape_matrix(work.mesh, work.structure, element, X)[1])
+        points.append(mapped_point(work.mesh, element, X))
+    y_rows = sp.vstack(y_rows).tocsr()
+    full_y = y_rows @ u_full
+    modal_y = y_rows @ u_modal
+
+    K = work.structure.K
+    energy = float(u_full @ (K @ u_full))
+    conv = []
+    for m in range(1, work.modes.n_modes + 1):
+        e = u_full - static_modal(work.modes, force, m)
+        conv.append(np.sqrt(max(float(e @ (K @ e)), 0.0) / energy))
+    out = {
+        "angle_deg": np.rad2deg(angles),
+        "point": np.array(points),
+        "fem_y": full_y,
+        "modal_y": modal_y,
+        "relative_error": (modal_y - full_y) / full_y,
+        "energy_error_by_modes": np.array(conv),
+        "force_vector_norm": np.array(np.linalg.norm(force)),
+    }
+    for key in ("reference_fem_y", "reference_modal_y"):
+        ref = getattr(sc, key)
+        if ref is not None:
+            out[key.removeprefix("reference_") + "_reference"] = np.asarray(ref)
+    return out
+
+
+def calibrate_case(case: Case) -> CalibrationResult:
+    """Fit the tube length (and E if asked) of ``case`` to ``calibration.target_omega2``."""
+    cal = case.calibration
+    if cal is None:
+        raise ValueError("the case has no calibration section")
+    n = len(cal.target_omega2)
+    base = geometry_of(case)
+    material = material_of(case)
+
+    def eigenvalues(length):
+        mesh, fixed = build_mesh(case, replace(base, length=length))
+        model = structural_model(mesh.skfem_mesh, mesh.element, material, fixed)
+        return natural_modes(model, n)[0]
+
+    return calibrate_length(eigenvalues, cal.target_omega2, tuple(cal.length_bounds),
+                            fit_modulus="youngs_modulus" in cal.fit)
