@@ -17,6 +17,7 @@ from pydantic import (
     Field,
     ValidationError,
     field_validator,
+    model_validator,
 )
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
@@ -125,24 +126,131 @@ class Calibration(Section):
         return v
 
 
+class Arm(Section):
+    """Two-mass robot arm with piezo actuator (fig 2.4a, (2.13), (2.14)); SI units."""
+
+    m2: PositiveFloat
+    m3: PositiveFloat
+    K2: NonNegativeFloat
+    K3: PositiveFloat
+    K4: PositiveFloat
+    C2: NonNegativeFloat
+    C3: NonNegativeFloat
+    C4: NonNegativeFloat
+    precompression: FiniteFloat = 0.0
+
+
+class Cutting(Section):
+    """Cutting law (2.15): overlap μ ∈ [0, 1] and static force F_c0 (N)."""
+
+    overlap: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = 1.0
+    static_force: FiniteFloat = 0.0
+
+
+class Sdm(Section):
+    """Semi-discretization: sub-steps m per element pass (k = positions · m), or "auto"
+    (enough steps per shortest kept modal period); delayed-state weights (2.22)."""
+
+    substeps: PositiveInt | Literal["auto"] = "auto"
+    steps_per_mode_period: PositiveFloat = 8.0
+    weights: tuple[NonNegativeFloat, NonNegativeFloat] = (0.5, 0.5)
+
+    @field_validator("weights")
+    @classmethod
+    def _sum_to_one(cls, v):
+        if abs(v[0] + v[1] - 1.0) > 1e-12:
+            raise ValueError("weights must sum to 1")
+        return v
+
+
+class SpeedGrid(Section):
+    """Spindle speeds (rpm): ``count`` values evenly spaced from ``start`` to ``stop``."""
+
+    start: PositiveFloat
+    stop: PositiveFloat
+    count: PositiveInt
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if self.stop < self.start:
+            raise ValueError("stop must not be below start")
+        return self
+
+
+class KappaGrid(Section):
+    """κ scan (N/m): 0 and ``scan_points`` geometric values from ``min`` to ``max``;
+    each crossing refined to relative tolerance ``rtol``."""
+
+    max: PositiveFloat = 1e7
+    min: PositiveFloat = 1e2
+    scan_points: Annotated[int, Field(ge=2)] = 60
+    rtol: Annotated[float, Field(gt=0, lt=0.1)] = 1e-4
+
+
+class Lobes(Section):
+    """Stability-lobe sweeps of the tube (`variants` × `methods`) or of the 1-DOF model."""
+
+    variants: list[Literal["no_arm", "passive_arm"]] = ["no_arm"]
+    methods: list[Literal["sdm", "isolated"]] = ["sdm"]
+    speed: SpeedGrid
+    kappa: KappaGrid = KappaGrid()
+
+
+class SdofSection(Section):
+    """The 1-DOF reference of ch. 5.2 (5.19): mass (kg), stiffness (N/m), damping ratio;
+    ``steps`` are the k of the semi-discretized lobes of fig 5.8; ``nyquist_rpm`` the speed
+    of the Nyquist plot of fig 5.5."""
+
+    mass: PositiveFloat
+    stiffness: PositiveFloat
+    damping_ratio: Annotated[float, Field(gt=0, lt=1, allow_inf_nan=False)]
+    steps: list[Annotated[int, Field(ge=2)]] = [18, 36, 72, 144]
+    nyquist_rpm: PositiveFloat = 400.0
+
+    @field_validator("steps")
+    @classmethod
+    def _even(cls, v):
+        if any(k % 2 for k in v):
+            raise ValueError("steps must be even numbers")
+        return v
+
+
 class Case(Section):
-    """A whole case file."""
+    """A whole case file: the tube sections, or an ``sdof`` section for the 1-DOF model."""
 
     name: str | None = None
     description: str | None = None
-    tube: Tube
-    material: MaterialSection
+    tube: Tube | None = None
+    material: MaterialSection | None = None
     mesh: MeshSection = MeshSection()
     clamp: Clamp = Clamp()
     contact: Contact = Contact()
     modes: Modes = Modes()
-    damping: Damping
+    damping: Damping | None = None
     checks: Checks = Checks()
     calibration: Calibration | None = None
+    arm: Arm | None = None
+    cutting: Cutting = Cutting()
+    sdm: Sdm = Sdm()
+    lobes: Lobes | None = None
+    sdof: SdofSection | None = None
+
+    @property
+    def has_tube(self) -> bool:
+        return self.tube is not None
 
 
 def _cross_checks(case: Case):
     """Constraints between sections: yields (key path, expected, found)."""
+    missing = [key for key in ("tube", "material", "damping") if getattr(case, key) is None]
+    if case.sdof is None:
+        for key in missing:
+            yield ((key,), "a value (required unless the case is a 1-DOF `sdof` case)",
+                   "nothing (key missing)")
+    if missing:
+        return
+    if case.lobes is not None and "passive_arm" in case.lobes.variants and case.arm is None:
+        yield (("lobes", "variants"), "an `arm` section for the passive_arm variant", "no arm section")
     if case.modes.keep > case.modes.compute:
         yield (("modes", "keep"), f"at most modes.compute = {case.modes.compute}", str(case.modes.keep))
     r = case.damping.ratio

@@ -198,6 +198,124 @@ def calibrate(case, out):
     click.echo(f"wrote {path}")
 
 
+class _Progress:
+    """Per-variant progress on stderr: a rewritten line on a terminal, a few lines otherwise."""
+
+    def __init__(self, quiet: bool):
+        self.quiet = quiet
+        self.tty = sys.stderr.isatty()
+        self.start = {}
+        self.reported = {}
+
+    def __call__(self, variant: str, done: int, total: int) -> None:
+        if self.quiet:
+            return
+        import time
+
+        t0 = self.start.setdefault(variant, time.monotonic())
+        elapsed = time.monotonic() - t0
+        line = f"lobes {variant}: {done}/{total} speeds, {elapsed:.1f} s"
+        if self.tty:
+            click.echo("\r" + line, err=True, nl=done == total)
+        else:
+            step = max(total // 10, 1)
+            if done == total or done // step > self.reported.get(variant, -1):
+                self.reported[variant] = done // step
+                click.echo(line, err=True)
+
+
+def _lobes(loaded: LoadedCase, out, jobs, backend, scheduler, resume, quiet) -> Path:
+    from .runner import run_lobes
+
+    if loaded.case.lobes is None:
+        _fail(f"{loaded.path}: lobes: expected a lobes section (speed grid, variants); found none")
+    path = _result_path(loaded, out)
+    tables = run_lobes(loaded, path, jobs, backend, scheduler, resume, _Progress(quiet))
+    for variant, t in tables.items():
+        k = t["kappa_crit"]
+        finite = k[np.isfinite(k)]
+        low = f"min {finite.min():.4g} N/m at {t['speed_rpm'][np.argmin(np.where(np.isfinite(k), k, np.inf))]:.0f} rpm" if finite.size else "no boundary in range"
+        zeros = int(np.sum(t["status"] == 1))
+        click.echo(f"{variant}: {len(k)} speeds, {low}" + (f", unstable at kappa = 0 at {zeros} speeds" if zeros else ""))
+    return path
+
+
+JOBS = click.option("--jobs", "-j", type=click.IntRange(min=1), default=1, show_default=True,
+                    help="Worker processes (one speed per task, BLAS pinned to one thread).")
+BACKEND = click.option("--backend", type=click.Choice(["loky", "dask"]), default="loky", show_default=True,
+                       help="joblib backend: loky (local processes) or dask (dask.distributed).")
+SCHEDULER = click.option("--scheduler", default=None, metavar="ADDR",
+                         help="dask scheduler address (tcp://host:8786); default: a LocalCluster of --jobs workers.")
+RESUME = click.option("--resume/--no-resume", default=True, show_default=True,
+                      help="Reuse speeds already in the result file (same case text and speed grid).")
+QUIET = click.option("--quiet", "-q", is_flag=True, help="No progress on stderr.")
+
+
+@main.command()
+@CASE
+@OUT
+@JOBS
+@BACKEND
+@SCHEDULER
+@RESUME
+@QUIET
+@click.option("--plots/--no-plots", default=True, show_default=True, help="Also write the PNG figures.")
+@input_errors
+def lobes(case, out, jobs, backend, scheduler, resume, quiet, plots):
+    """Stability lobes: critical cutting stiffness against spindle speed, per variant.
+
+    For a tube case: the variants (no_arm, passive_arm) x methods (sdm: ch. 2 discretization;
+    isolated: ch. 5) of the lobes section. For a 1-DOF case (sdof section): the closed-form
+    and Nyquist lobes and the semi-discretized ones for every k in sdof.steps. Finished speeds
+    are flushed to the result file as they complete; rerunning resumes.
+
+    Example: thinwall lobes configs/fig_4_1.yaml --jobs 2
+    """
+    loaded = _case(case)
+    path = _lobes(loaded, out, jobs, backend, scheduler, resume, quiet)
+    click.echo(f"wrote {path}")
+    if plots:
+        for p in _write_plots(path):
+            click.echo(f"wrote {p}")
+
+
+@main.command()
+@CASE
+@OUT
+@JOBS
+@BACKEND
+@SCHEDULER
+@RESUME
+@QUIET
+@input_errors
+def run(case, out, jobs, backend, scheduler, resume, quiet):
+    """Every stage the case asks for: modes (tube cases), calibration, lobes, then the figures.
+
+    Example: thinwall run configs/fig_5_6.yaml
+    """
+    from .records import calibration_tree, modes_tree
+    from .store import write_result
+    from .workpiece import build_workpiece, calibrate_case
+
+    loaded = _case(case)
+    c = loaded.case
+    path = _result_path(loaded, out)
+    if c.has_tube:
+        work = build_workpiece(c)
+        _warn(work.warnings)
+        write_result(path, modes_tree(work, c), loaded.text, str(loaded.path))
+        click.echo(f"modes: {work.modes.n_modes} computed, {work.keep} kept")
+        if c.calibration is not None:
+            result = calibrate_case(c)
+            write_result(path, calibration_tree(result, c), loaded.text, str(loaded.path))
+            click.echo(f"calibration: length {result.length:.6g} m, rms log error {result.rms_log_error:.4f}")
+    if c.lobes is not None:
+        _lobes(loaded, out, jobs, backend, scheduler, resume, quiet)
+    click.echo(f"wrote {path}")
+    for p in _write_plots(path):
+        click.echo(f"wrote {p}")
+
+
 @main.command()
 @click.argument("result", type=click.Path(exists=True, dir_okay=False))
 @click.option("--out", type=click.Path(file_okay=False), help="Directory for the PNGs (default: beside the result).")

@@ -52,10 +52,10 @@ def _write_tree(group: h5py.Group, tree: dict) -> None:
 
 
 def write_result(path, tree: dict, case_text: str, case_file: str) -> Path:
-    """Write (or replace) the top-level groups of ``tree`` in the result file ``path``.
+    """Write (or replace) the groups of ``tree`` in the result file ``path``.
 
-    Groups already in the file and not in ``tree`` are kept, so the stages of one case
-    (modes, calibration, lobes, ...) accumulate in one file.
+    Keys of ``tree`` are group paths (``"modes"``, ``"lobes/no_arm"``); groups already in the
+    file and not named are kept, so the stages of one case accumulate in one file.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -69,12 +69,12 @@ def write_result(path, tree: dict, case_text: str, case_file: str) -> Path:
             mode = "w"
         digest = hashlib.sha256(case_text.encode()).hexdigest()
         with h5py.File(tmp, mode) as f:
-            for key in tree:
+            for key, sub in tree.items():
                 if key in f:
                     del f[key]
-            _write_tree(f, tree)
-            for key in tree:  # which case text each stage's group was computed from
-                f[key].attrs["case_sha256"] = digest
+                parent, _, name = key.rpartition("/")
+                _write_tree(f.require_group(parent) if parent else f, {name: sub})
+                f[key].attrs["case_sha256"] = digest  # the case text this group came from
             f.attrs["case_text"] = case_text
             f.attrs["case_sha256"] = digest
             f.attrs["case_file"] = case_file
@@ -99,7 +99,9 @@ def _read(obj):
     return out
 
 
-def read_result(path) -> dict:
-    """The whole result file as a tree of dicts and arrays."""
+def read_result(path, group: str | None = None) -> dict | None:
+    """The whole result file (or one group of it, None if absent) as a tree of dicts and arrays."""
     with h5py.File(path, "r") as f:
-        return _read(f)
+        if group is None:
+            return _read(f)
+        return _read(f[group]) if group in f else None

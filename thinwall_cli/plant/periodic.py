@@ -1,0 +1,143 @@
+"""The time-periodic delayed state space of the machining system (2.18, 3.2).
+
+Per contact position i (one per element of the free-end row, 18 per revolution)
+
+    Ẋ = (A0_i − κ e_i f_iᵀ) X + κμ e_i f_iᵀ X(t − T) + b_a F_a + e_i F_c0 + d_i (K2 α1)
+
+with y_i = f_iᵀX the radial (outward) wall displacement under the tool, e_i the modal input
+of a unit radial force at the tool, and the sign of the cutting terms from plant/cutting.py.
+
+State order (2.18): [q (m modal displacements), q̇ (m), x2, ẋ2, x3, ẋ3]; without the arm
+only [q, q̇]. The arm contact is on the outer face of the same element as the tool.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..fem.modal import ModalModel
+from ..sdm.system import PeriodicDelaySystem
+from .arm import ArmParameters
+
+VARIANTS = ("no_arm", "passive_arm")
+
+
+@dataclass(frozen=True)
+class PeriodicPlant:
+    """κ-free segment matrices of the plant over one revolution (P segments).
+
+    Attributes
+    ----------
+    A0 : (P, n, n)    state matrix without cutting (A_1 of ch. 5)
+    e : (P, n)        input of the radial cutting force (B_2,i)
+    f : (P, n)        radial displacement under the tool, y = fᵀX (L_i of (5.3))
+    b_actuator : (n,) input of the actuator force F_a (B_1; zero without arm)
+    b_preload : (P, n) input of the contact pre-load K2 α1 (zero without arm)
+    state_names : tuple of str
+    """
+
+    A0: np.ndarray
+    e: np.ndarray
+    f: np.ndarray
+    b_actuator: np.ndarray
+    b_preload: np.ndarray
+    state_names: tuple
+
+    @property
+    def positions(self) -> int:
+        return self.A0.shape[0]
+
+    @property
+    def n(self) -> int:
+        return self.A0.shape[1]
+
+    def inputs(self) -> np.ndarray:
+        """B_i columns (P, n, 3): actuator F_a, static cutting force F_c0, pre-load K2α1."""
+        P = self.positions
+        return np.stack([np.broadcast_to(self.b_actuator, (P, self.n)), self.e, self.b_preload], axis=2)
+
+
+def tube_plant(modes: ModalModel, tool_rows: np.ndarray, arm_rows: np.ndarray,
+               arm: ArmParameters | None) -> PeriodicPlant:
+    """Assemble (2.18) from the kept modes and the radial modal rows of the contacts.
+
+    ``tool_rows``, ``arm_rows`` (P, m): (R_i e_y)ᵀ γ_i φ at the tool and arm points.
+    ``arm=None`` gives the ``no_arm`` variant.
+    """
+    m = modes.n_modes
+    P = tool_rows.shape[0]
+    n = 2 * m + (4 if arm else 0)
+    A0 = np.zeros((P, n, n))
+    e = np.zeros((P, n))
+    f = np.zeros((P, n))
+    b_act = np.zeros(n)
+    b_pre = np.zeros((P, n))
+    q, v = slice(0, m), slice(m, 2 * m)
+    for i in range(P):
+        A = A0[i]
+        A[q, v] = np.eye(m)
+        A[v, q] = -np.diag(modes.omega2)
+        A[v, v] = -np.diag(modes.modal_damping)
+        bt = tool_rows[i]
+        e[i, v] = bt
+        f[i, q] = bt
+        if arm:
+            ba = arm_rows[i]
+            x2, v2, x3, v3 = 2 * m, 2 * m + 1, 2 * m + 2, 2 * m + 3
+            A[v, q] -= arm.K2 * np.outer(ba, ba)
+            A[v, v] -= arm.C2 * np.outer(ba, ba)
+            A[v, x3] = arm.K2 * ba
+            A[v, v3] = arm.C2 * ba
+            A[x2, v2] = 1.0
+            A[v2, x2] = -(arm.K3 + arm.K4) / arm.m2
+            A[v2, v2] = -(arm.C3 + arm.C4) / arm.m2
+            A[v2, x3] = arm.K4 / arm.m2
+            A[v2, v3] = arm.C4 / arm.m2
+            A[x3, v3] = 1.0
+            A[v3, q] = arm.K2 * ba / arm.m3
+            A[v3, v] = arm.C2 * ba / arm.m3
+            A[v3, x2] = arm.K4 / arm.m3
+            A[v3, v2] = arm.C4 / arm.m3
+            A[v3, x3] = -(arm.K2 + arm.K4) / arm.m3
+            A[v3, v3] = -(arm.C2 + arm.C4) / arm.m3
+            b_pre[i, v] = -ba  # the compressed contact spring pushes the wall inward
+            b_pre[i, v3] = 1.0 / arm.m3
+    if arm:
+        b_act[2 * m + 1] = -1.0 / arm.m2
+        b_act[2 * m + 3] = 1.0 / arm.m3
+    names = tuple(f"q{j + 1}" for j in range(m)) + tuple(f"dq{j + 1}" for j in range(m))
+    if arm:
+        names += ("x2", "dx2", "x3", "dx3")
+    return PeriodicPlant(A0, e, f, b_act, b_pre, names)
+
+
+def sdof_plant(mass: float, stiffness: float, damping_ratio: float) -> PeriodicPlant:
+    """The 1-DOF cutting model of ch. 5.2 (5.19): m ẍ + c ẋ + k x = F, one 'position'.
+
+    The engine needs at least two steps per period, so the single segment is stored twice.
+    """
+    c = 2 * damping_ratio * np.sqrt(stiffness * mass)
+    A0 = np.array([[0.0, 1.0], [-stiffness / mass, -c / mass]])
+    e = np.array([0.0, 1.0 / mass])
+    f = np.array([1.0, 0.0])
+    return PeriodicPlant(np.stack([A0, A0]), np.stack([e, e]), np.stack([f, f]), np.zeros(2),
+                         np.zeros((2, 2)), ("x", "dx"))
+
+
+def delay_system(plant: PeriodicPlant, kappa: float, overlap: float, period: float,
+                 substeps: int = 1) -> PeriodicDelaySystem:
+    """The periodic DDE at cutting stiffness κ, k = P · substeps steps per revolution (ch. 2)."""
+    A = plant.A0 - kappa * np.einsum("pi,pj->pij", plant.e, plant.f)
+    E = (kappa * overlap) * plant.e[:, :, None]
+    F = plant.f[:, :, None]
+    return PeriodicDelaySystem.from_segments(A, E, F, plant.inputs(), period, substeps)
+
+
+def auto_substeps(plant_modes: ModalModel | float, period: float, positions: int,
+                  steps_per_period: float) -> int:
+    """Sub-steps m so that one step is at most 1/``steps_per_period`` of the shortest kept
+    modal period (k = positions · m). ``plant_modes`` may be the highest ω (rad/s) itself."""
+    w = plant_modes if isinstance(plant_modes, float) else float(np.max(plant_modes.omega))
+    shortest = 2 * np.pi / w
+    return max(1, int(np.ceil(steps_per_period * period / (positions * shortest))))

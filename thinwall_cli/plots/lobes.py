@@ -1,0 +1,126 @@
+"""Stability-lobe figures (figs 4.1, 4.2, 5.5, 5.6, 5.8, 5.9) from `/lobes` and `/sdof`."""
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+STYLE = {"no_arm": dict(color="k", ls="-", label="no arm"),
+         "passive_arm": dict(color="C3", ls="--", label="passive arm"),
+         "no_arm_isolated": dict(color="C0", ls="-", label="no arm, κ-isolated (ch. 5)"),
+         "passive_arm_isolated": dict(color="C1", ls="--", label="passive arm, κ-isolated (ch. 5)")}
+
+
+def _curve(ax, table, **style):
+    rpm, k = table["speed_rpm"], np.array(table["kappa_crit"], dtype=float)
+    done = table["status"] >= 0
+    k = np.where(np.isfinite(k), k, np.nan)
+    ax.plot(rpm[done], k[done], **style)
+    zero = done & (table["status"] == 1)
+    if zero.any():
+        ax.plot(rpm[zero], np.zeros(zero.sum()), "x", color=style.get("color"), ms=5,
+                label=f"{style.get('label', '')}: unstable at κ = 0")
+
+
+def _tube_variants(lobes):
+    return [v for v in lobes if not v.startswith("sdof")]
+
+
+def plot_tube_lobes(result: dict) -> Figure:
+    """Figs 4.1/4.2/5.9: critical κ against speed per variant, with a zoom on the speed where
+    the variants differ most (the inset of fig 4.1)."""
+    lobes = result["lobes"]
+    variants = _tube_variants(lobes)
+    fig = Figure(figsize=(8, 6.5))
+    ax, zoom = fig.subplots(2, 1, gridspec_kw={"height_ratios": [3, 2]})
+    for v in variants:
+        _curve(ax, lobes[v], **STYLE.get(v, {"label": v}))
+    ax.set_xlabel("spindle speed (rpm)")
+    ax.set_ylabel("critical cutting stiffness κ (N/m)")
+    ax.set_yscale("log")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    sub = lobes[variants[0]]["@attrs"]
+    ax.set_title(f"stability lobes ({sub.get('method')}, substeps: {sub.get('substeps_rule', '')})", fontsize=9)
+    if len(variants) >= 2:
+        a, b = (np.array(lobes[v]["kappa_crit"], dtype=float) for v in variants[:2])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rel = np.abs(np.log(b / a))
+        rel[~np.isfinite(rel)] = -1
+        i = int(np.argmax(rel))
+        rpm = lobes[variants[0]]["speed_rpm"]
+        lo, hi = max(0, i - len(rpm) // 12), min(len(rpm), i + len(rpm) // 12 + 1)
+        for v in variants[:2]:
+            t = {k: (val[lo:hi] if isinstance(val, np.ndarray) and val.ndim and len(val) == len(rpm) else val)
+                 for k, val in lobes[v].items()}
+            _curve(zoom, t, marker="o", ms=3, **STYLE.get(v, {"label": v}))
+        zoom.set_title("zoom: where the passive arm changes the boundary most", fontsize=9)
+    zoom.set_xlabel("spindle speed (rpm)")
+    zoom.set_ylabel("κ (N/m)")
+    zoom.grid(True, alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def plot_nyquist(result: dict) -> Figure:
+    """Fig 5.5: the Nyquist curve of the 1-DOF model at one speed, κ = 1."""
+    ny = result["sdof"]["nyquist"]
+    k = float(ny["kappa_crit"])
+    fig = Figure(figsize=(5.5, 5))
+    ax = fig.subplots()
+    ax.plot(ny["real"], ny["imag"], lw=1)
+    ax.plot([-1 / k], [0], "o", color="C3", label=f"leftmost real crossing: κ_crit = {k:.4g} N/m")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.axvline(0, color="k", lw=0.5)
+    ax.set_xlabel("Re L(iω)")
+    ax.set_ylabel("Im L(iω)")
+    ax.set_title(f"Nyquist, {ny['@attrs']['speed_rpm']:g} rpm, κ = 1", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def plot_sdof_exact(result: dict) -> Figure:
+    """Fig 5.6: the exact lobes (closed form, Nyquist) and the individual lobes j."""
+    lobes, sd = result["lobes"], result["sdof"]
+    fig = Figure(figsize=(8, 4.5))
+    ax = fig.subplots()
+    rpm = lobes["sdof_nyquist"]["speed_rpm"]
+    for key in sorted(k for k in sd if k.startswith("lobe_")):
+        ax.plot(sd[key]["speed_rpm"], sd[key]["kappa"], color="0.8", lw=0.8)
+    if "sdof_exact" in lobes:
+        ax.plot(rpm, lobes["sdof_exact"]["kappa_crit"], "k-", label="closed form")
+    ax.plot(rpm, lobes["sdof_nyquist"]["kappa_crit"], "C3--", label="Nyquist")
+    ax.axhline(sd["@attrs"]["minimum_kappa"], color="C2", lw=0.8, ls=":", label="2kζ(1+ζ)")
+    ax.set_xlim(rpm.min(), rpm.max())
+    top = np.nanmax(np.where(np.isfinite(lobes["sdof_nyquist"]["kappa_crit"]), lobes["sdof_nyquist"]["kappa_crit"], np.nan))
+    ax.set_ylim(0, 1.1 * top)
+    ax.set_xlabel("spindle speed (rpm)")
+    ax.set_ylabel("critical κ (N/m)")
+    ax.legend(fontsize=8)
+    ax.set_title("1-DOF exact stability lobes (grey: individual lobes j)", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def plot_sdof_convergence(result: dict) -> Figure:
+    """Fig 5.8: semi-discretized lobes (ch. 2 and κ-isolated ch. 5) for several k."""
+    lobes = result["lobes"]
+    ref = lobes.get("sdof_exact", lobes["sdof_nyquist"])
+    rpm = ref["speed_rpm"]
+    fig = Figure(figsize=(11, 4.5))
+    axes = fig.subplots(1, 2, sharey=True)
+    for ax, prefix, title in ((axes[0], "sdof_sdm_k", "ch. 2 (κ in the exponent)"),
+                              (axes[1], "sdof_isolated_k", "ch. 5 (κ-isolated, fig 5.7)")):
+        ax.plot(rpm, ref["kappa_crit"], "k-", lw=2, label="exact")
+        keys = sorted((k for k in lobes if k.startswith(prefix)), key=lambda k: int(k[len(prefix):]))
+        for j, key in enumerate(keys):
+            t = lobes[key]
+            ax.plot(t["speed_rpm"], t["kappa_crit"], color=f"C{j}", lw=1, label=f"k = {key[len(prefix):]}")
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("spindle speed (rpm)")
+        ax.legend(fontsize=7)
+    axes[0].set_ylabel("critical κ (N/m)")
+    top = np.nanmax(np.where(np.isfinite(ref["kappa_crit"]), ref["kappa_crit"], np.nan))
+    axes[0].set_ylim(0, 1.3 * top)
+    fig.tight_layout()
+    return fig

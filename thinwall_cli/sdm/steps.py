@@ -1,0 +1,54 @@
+"""Step maps of the semi-discretization (2.23–2.26) without inverting A_i.
+
+Over one step the delayed term and the inputs are held constant, so
+X_{i+1} = P_i X_i + V_i (Q_i X̄_delayed + B_i u_i) with P_i = e^{A_iΔt} and
+V_i = ∫₀^Δt e^{A_i s} ds. The dissertation writes V_i = (e^{A_iΔt} − I) A_i⁻¹ (2.26), which
+fails where A_i is singular (it is, at particular κ). Van Loan's block exponential
+
+    expm([[A, G], [0, 0]] Δt) = [[P, V G], [0, I]]
+
+gives P and V·G together for any A. Only V applied to the few columns G = [E_i, B_i] is
+ever needed (Q_i = E_i F_iᵀ), so the exponential is (n + r + p)², not (2n)².
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+from .system import PeriodicDelaySystem
+
+
+@dataclass(frozen=True)
+class StepMaps:
+    """P_i (k, n, n), V_i E_i (k, n, r) and V_i B_i (k, n, p)."""
+
+    P: np.ndarray
+    VE: np.ndarray
+    VB: np.ndarray
+
+
+def block_exponential(A: np.ndarray, G: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """(e^{AΔt}, ∫₀^Δt e^{As} ds · G) for stacked A (..., n, n) and G (..., n, q)."""
+    n, q = A.shape[-1], G.shape[-1]
+    M = np.zeros(A.shape[:-2] + (n + q, n + q))
+    M[..., :n, :n] = A * dt
+    M[..., :n, n:] = G * dt
+    X = expm(M)
+    return X[..., :n, :n], X[..., :n, n:]
+
+
+def step_maps(system: PeriodicDelaySystem) -> StepMaps:
+    """Step maps of every step; steps with identical matrices share one exponential."""
+    A, E, B = system.A, system.E, system.B
+    G = np.concatenate([E, B], axis=2)
+    # sub-steps of one segment repeat the same matrices: exponentiate each distinct step once
+    key = np.concatenate([A.reshape(len(A), -1), G.reshape(len(G), -1)], axis=1)
+    change = np.ones(len(A), dtype=bool)
+    change[1:] = np.any(key[1:] != key[:-1], axis=1)
+    first = np.flatnonzero(change)
+    owner = np.cumsum(change) - 1
+    P, VG = block_exponential(A[first], G[first], system.dt)
+    r = E.shape[2]
+    return StepMaps(P[owner], VG[owner][:, :, :r], VG[owner][:, :, r:])

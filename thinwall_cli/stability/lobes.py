@@ -1,0 +1,144 @@
+"""Boundary search: the critical κ at one spindle speed (DESIGN §3 "Boundaries, not grids").
+
+A coarse scan of ρ(κ) − 1 over [0, κ_min … κ_max] (κ = 0 and a geometric grid) brackets every
+crossing of the spectral radius through 1; Brent's method refines each to ``rtol``. All
+crossings are kept (stability pockets exist); the lobe value is the first stable → unstable
+crossing. If the system is unstable at κ = 0 — a stiff contact stepping around a
+non-axisymmetric tube is a periodically switched stiffness and can resonate parametrically —
+the lobe value is 0 and the status says so; if no crossing lies in range it is ∞.
+
+Evaluators (the ``model`` of `boundary_at_speed`) are small picklable objects: ``rho(rpm)``
+returns κ ↦ ρ for that speed, so per-speed work (a κ-free lifting) is done once.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..plant.periodic import PeriodicPlant, auto_substeps, delay_system
+from ..sdm.isolated import isolated_monodromy, isolated_steps
+from ..sdm.monodromy import literal_monodromy, reduced_monodromy, spectral_radius
+from .sdof import Sdof, closed_form_kappa, nyquist_kappa
+
+STABLE_TO_UNSTABLE, UNSTABLE_AT_ZERO, NO_CROSSING = 0, 1, 2
+STATUS_TEXT = {
+    STABLE_TO_UNSTABLE: "boundary found",
+    UNSTABLE_AT_ZERO: "unstable at kappa = 0 (parametric resonance of the moving contact)",
+    NO_CROSSING: "stable over the whole kappa range",
+}
+
+
+@dataclass(frozen=True)
+class KappaScan:
+    """κ scan: 0, then ``points`` geometric values from ``kappa_min`` to ``kappa_max``."""
+
+    kappa_max: float
+    kappa_min: float
+    points: int = 60
+    rtol: float = 1e-4
+
+    def grid(self) -> np.ndarray:
+        return np.concatenate([[0.0], np.geomspace(self.kappa_min, self.kappa_max, self.points)])
+
+
+@dataclass(frozen=True)
+class Boundary:
+    kappa_crit: float
+    crossings: np.ndarray
+    rho_at_zero: float
+    status: int
+    substeps: int = 1
+
+
+def find_boundary(rho, scan: KappaScan, substeps: int = 1) -> Boundary:
+    """All crossings of ρ(κ) = 1 in the scan range and the lowest stability limit."""
+    grid = scan.grid()
+    g = np.array([rho(k) - 1.0 for k in grid])
+    crossings = []
+    for i in np.flatnonzero(np.sign(g[:-1]) != np.sign(g[1:])):
+        a, b = grid[i], grid[i + 1]
+        if g[i] == 0.0:
+            crossings.append(a)
+            continue
+        crossings.append(brentq(lambda k: rho(k) - 1.0, a, b, rtol=scan.rtol, xtol=1e-12 * scan.kappa_max))
+    crossings = np.unique(np.array(crossings, dtype=float))
+    if g[0] >= 0:
+        return Boundary(0.0, crossings, g[0] + 1.0, UNSTABLE_AT_ZERO, substeps)
+    if crossings.size == 0:
+        return Boundary(np.inf, crossings, g[0] + 1.0, NO_CROSSING, substeps)
+    return Boundary(float(crossings[0]), crossings, g[0] + 1.0, STABLE_TO_UNSTABLE, substeps)
+
+
+@dataclass(frozen=True)
+class _Substeps:
+    """m sub-steps per element pass (k = P·m), or 0 for the rule
+    m = ⌈steps_per_mode_period · T / (P · T_min)⌉, T_min the shortest kept modal period."""
+
+    plant: PeriodicPlant
+    overlap: float = 1.0
+    substeps: int = 1
+    omega_max: float = 0.0
+    steps_per_mode_period: float = 8.0
+
+    def substeps_at(self, rpm: float) -> int:
+        if self.substeps:
+            return self.substeps
+        return auto_substeps(self.omega_max, 60.0 / rpm, self.plant.positions, self.steps_per_mode_period)
+
+
+@dataclass(frozen=True)
+class SemiDiscretized(_Substeps):
+    """Ch. 2 discretization: κ in the exponent, reduced-history monodromy.
+
+    ``literal`` switches to the (2.25) reference (for tests and benchmarks).
+    """
+
+    weights: tuple[float, float] = (0.5, 0.5)
+    literal: bool = False
+
+    def rho(self, rpm: float):
+        T, m = 60.0 / rpm, self.substeps_at(rpm)
+        wa, wb = self.weights
+        mono = literal_monodromy if self.literal else reduced_monodromy
+
+        def rho(kappa):
+            return spectral_radius(mono(delay_system(self.plant, kappa, self.overlap, T, m), wa, wb))
+
+        return rho
+
+
+@dataclass(frozen=True)
+class Isolated(_Substeps):
+    """Ch. 5 discretization: κ-free lifting once per speed, κ closed in the loop of fig 5.7."""
+
+    def rho(self, rpm: float):
+        p, m = self.plant, self.substeps_at(rpm)
+        rep = lambda x: np.repeat(x, m, axis=0)  # noqa: E731
+        steps = isolated_steps(rep(p.A0), p.b_actuator, rep(p.e), rep(p.f), 60.0 / rpm)
+        return lambda kappa: spectral_radius(isolated_monodromy(steps, kappa, self.overlap))
+
+
+def boundary_at_speed(model, rpm: float, scan: KappaScan) -> Boundary:
+    """The stability boundary of ``model`` (SemiDiscretized or Isolated) at one speed."""
+    return find_boundary(model.rho(rpm), scan, model.substeps_at(rpm))
+
+
+@dataclass(frozen=True)
+class SdofExact:
+    """Closed-form (μ = 1) or Nyquist critical κ of the 1-DOF model; no scan needed."""
+
+    sdof: Sdof
+    method: str = "closed_form"
+    overlap: float = 1.0
+
+
+def sdof_boundary(model: SdofExact, rpm: float) -> Boundary:
+    T = 60.0 / rpm
+    if model.method == "closed_form":
+        kappa = closed_form_kappa(model.sdof, T)
+    else:
+        kappa = nyquist_kappa(model.sdof, T, model.overlap)
+    status = STABLE_TO_UNSTABLE if np.isfinite(kappa) else NO_CROSSING
+    return Boundary(kappa, np.array([kappa]) if np.isfinite(kappa) else np.zeros(0), 0.0, status)
