@@ -6,7 +6,8 @@ STAMP  := $(VENV)/.installed
 TW     := $(BIN)/thinwall
 OUT    := results
 
-.PHONY: venv demo test smoke figures clean fig-3.3 table-3.2 table-3.3 modes-converged
+.PHONY: venv demo test smoke figures bench clean fig-3.3 table-3.2 table-3.3 modes-converged \
+        fig-4.1 fig-4.2 fig-5.5 fig-5.6 fig-5.8 fig-5.9
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -30,9 +31,14 @@ smoke: $(STAMP)
 	for f in configs/*.yaml; do $(TW) validate $$f || exit 1; done
 	$(TW) modes configs/table_3_2.yaml --out $(OUT)/smoke --no-plots
 	$(TW) plot $(OUT)/smoke/table_3_2.h5
+	$(TW) lobes configs/smoke_lobes.yaml --out $(OUT)/smoke --jobs 2 --no-resume
 
 ## figures: every figure and table reproduced so far
-figures: fig-3.3 table-3.2 table-3.3 modes-converged
+figures: fig-3.3 table-3.2 table-3.3 modes-converged fig-4.1 fig-4.2 fig-5.6 fig-5.9
+
+## bench: our lobe search against the literal reference (prints "speedup: <ratio>" last)
+bench: $(STAMP)
+	$(BIN)/python bench/lobes.py --quick
 
 fig-3.3 table-3.3: $(STAMP)
 	$(TW) modes configs/table_3_2.yaml --out $(OUT)/table_3_2
@@ -43,6 +49,15 @@ table-3.2: $(STAMP)
 
 modes-converged: $(STAMP)
 	$(TW) modes configs/tube_converged.yaml --out $(OUT)/tube_converged
+
+JOBS ?= 2
+
+fig-4.1 fig-4.2 fig-5.9: $(STAMP)
+	$(TW) run configs/$(subst .,_,$(subst -,_,$@)).yaml --jobs $(JOBS)
+
+# figs 5.5, 5.6 and 5.8 all come from the 1-DOF case
+fig-5.5 fig-5.6 fig-5.8: $(STAMP)
+	$(TW) lobes configs/fig_5_6.yaml --jobs $(JOBS)
 
 clean:
 	rm -rf $(OUT)/*/ .pytest_cache

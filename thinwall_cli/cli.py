@@ -89,14 +89,17 @@ def validate(case):
 
     Example: thinwall validate configs/table_3_2.yaml
     """
+    from .fem.mesh import coarseness_warnings
     from .workpiece import build_mesh
 
     loaded = _case(case)
-    mesh, fixed = build_mesh(loaded.case)
-    from .fem.mesh import coarseness_warnings
-
-    _warn(coarseness_warnings(mesh))
     c = loaded.case
+    if not c.has_tube:
+        click.echo(f"{case}: valid. 1-DOF case: m = {c.sdof.mass:g} kg, k = {c.sdof.stiffness:g} N/m, "
+                   f"zeta = {c.sdof.damping_ratio:g}.")
+        return
+    mesh, fixed = build_mesh(c)
+    _warn(coarseness_warnings(mesh))
     click.echo(f"{case}: valid. Tube L = {c.tube.length:g} m, mesh {c.mesh.axial}x"
                f"{c.mesh.circumferential}x{c.mesh.radial} {c.mesh.element}, "
                f"{mesh.n_nodes} nodes ({fixed.size} clamped), "
@@ -233,8 +236,8 @@ def _lobes(loaded: LoadedCase, out, jobs, backend, scheduler, resume, quiet) -> 
     tables = run_lobes(loaded, path, jobs, backend, scheduler, resume, _Progress(quiet))
     for variant, t in tables.items():
         k = t["kappa_crit"]
-        finite = k[np.isfinite(k)]
-        low = f"min {finite.min():.4g} N/m at {t['speed_rpm'][np.argmin(np.where(np.isfinite(k), k, np.inf))]:.0f} rpm" if finite.size else "no boundary in range"
+        i = int(np.argmin(k))
+        low = f"lowest {k[i]:.4g} N/m at {t['speed_rpm'][i]:.0f} rpm" if np.isfinite(k[i]) else "no boundary in range"
         zeros = int(np.sum(t["status"] == 1))
         click.echo(f"{variant}: {len(k)} speeds, {low}" + (f", unstable at kappa = 0 at {zeros} speeds" if zeros else ""))
     return path
@@ -300,6 +303,8 @@ def run(case, out, jobs, backend, scheduler, resume, quiet):
     loaded = _case(case)
     c = loaded.case
     path = _result_path(loaded, out)
+    if not c.has_tube and c.lobes is None:
+        _fail(f"{case}: lobes: expected a lobes section for a 1-DOF case; found none")
     if c.has_tube:
         work = build_workpiece(c)
         _warn(work.warnings)

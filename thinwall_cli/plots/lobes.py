@@ -10,14 +10,15 @@ STYLE = {"no_arm": dict(color="k", ls="-", label="no arm"),
          "passive_arm_isolated": dict(color="C1", ls="--", label="passive arm, κ-isolated (ch. 5)")}
 
 
-def _curve(ax, table, **style):
+def _curve(ax, table, floor=0.0, **style):
+    """κ_crit against speed; speeds unstable at κ = 0 are marked with × at ``floor``."""
     rpm, k = table["speed_rpm"], np.array(table["kappa_crit"], dtype=float)
     done = table["status"] >= 0
     k = np.where(np.isfinite(k), k, np.nan)
     ax.plot(rpm[done], k[done], **style)
     zero = done & (table["status"] == 1)
     if zero.any():
-        ax.plot(rpm[zero], np.zeros(zero.sum()), "x", color=style.get("color"), ms=5,
+        ax.plot(rpm[zero], np.full(zero.sum(), floor), "x", color=style.get("color"), ms=6,
                 label=f"{style.get('label', '')}: unstable at κ = 0")
 
 
@@ -32,8 +33,11 @@ def plot_tube_lobes(result: dict) -> Figure:
     variants = _tube_variants(lobes)
     fig = Figure(figsize=(8, 6.5))
     ax, zoom = fig.subplots(2, 1, gridspec_kw={"height_ratios": [3, 2]})
+    positive = np.concatenate([np.asarray(lobes[v]["kappa_crit"], dtype=float) for v in variants])
+    positive = positive[np.isfinite(positive) & (positive > 0)]
+    floor = 0.7 * positive.min() if positive.size else 1.0
     for v in variants:
-        _curve(ax, lobes[v], **STYLE.get(v, {"label": v}))
+        _curve(ax, lobes[v], floor, **STYLE.get(v, {"label": v}))
     ax.set_xlabel("spindle speed (rpm)")
     ax.set_ylabel("critical cutting stiffness κ (N/m)")
     ax.set_yscale("log")

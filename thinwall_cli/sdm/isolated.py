@@ -118,9 +118,14 @@ def isolated_monodromy(steps: IsolatedSteps, kappa: float, overlap: float = 1.0)
     P, L = steps.P, steps.L
     k, n, _ = P.shape
     W = np.eye(n + k)
+    X = W[:n]
     for i in range(k):
-        X, hist = W[:n], W[n:]
+        # the y-history is a ring: row n + k−1−i holds y_{i−k}, read here and replaced by y_i;
+        # after k steps row n + s holds y_{k−1−s}, the canonical order above
+        slot = n + k - 1 - i
         y = L[i] @ X
-        lam = -kappa * (y - overlap * hist[k - 1])
-        W = np.vstack([P[i] @ X + np.outer(steps.SB2[i], lam), y, hist[:k - 1]])
+        lam = -kappa * (y - overlap * W[slot])
+        W[slot] = y
+        X = P[i] @ X + np.outer(steps.SB2[i], lam)
+    W[:n] = X
     return W

@@ -1,0 +1,124 @@
+"""The semi-discretization engine against published numbers and its own reference forms."""
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from thinwall_cli.machining import plant_variant
+from thinwall_cli.plant.arm import ArmParameters
+from thinwall_cli.plant.periodic import delay_system
+from thinwall_cli.sdm.isolated import closed_loop_map, isolated_lift, isolated_monodromy, isolated_steps
+from thinwall_cli.sdm.lifting import lifted_system
+from thinwall_cli.sdm.monodromy import literal_monodromy, literal_step_matrices, reduced_monodromy, spectral_radius
+from thinwall_cli.sdm.steps import block_exponential, step_maps
+from thinwall_cli.sdm.system import PeriodicDelaySystem
+
+MATHIEU_RHO = 0.6129923199095035  # ẍ + ẋ + (1 + 0.1 cos πt) x = 0.5 x(t − 2), Insperger & Stépán
+ARM = ArmParameters(20.0, 0.5, 3e4, 1e6, 5e6, 1.0, 89.44, 31.62, 1e-3)
+
+
+def mathieu(k):
+    T = 2.0
+    t = (np.arange(k) + 0.5) * T / k  # (2.21): matrices at the middle of each step
+    A = np.zeros((k, 2, 2))
+    A[:, 0, 1] = 1.0
+    A[:, 1, 0] = -(1 + 0.1 * np.cos(np.pi * t))
+    A[:, 1, 1] = -1.0
+    E = np.tile([[0.0], [0.5]], (k, 1, 1))
+    F = np.tile([[1.0], [0.0]], (k, 1, 1))
+    return PeriodicDelaySystem(A, E, F, np.zeros((k, 2, 0)), T)
+
+
+def test_delayed_mathieu_converges_to_published_multiplier():
+    ks = [20, 40, 80, 160]
+    err = [abs(spectral_radius(reduced_monodromy(mathieu(k))) - MATHIEU_RHO) for k in ks]
+    assert all(b < a for a, b in zip(err, err[1:]))
+    assert err[-1] < 1e-6
+    assert 3.5 < err[-2] / err[-1] < 4.5  # second order in Δt
+
+
+def test_reduced_and_literal_monodromy_agree_on_mathieu():
+    s = mathieu(30)
+    assert spectral_radius(reduced_monodromy(s)) == pytest.approx(spectral_radius(literal_monodromy(s)), abs=1e-12)
+
+
+def test_block_exponential_matches_closed_form_and_survives_singular_A():
+    rng = np.random.default_rng(1)
+    A = rng.normal(size=(4, 4))
+    G = rng.normal(size=(4, 2))
+    P, VG = block_exponential(A, G, 0.3)
+    assert np.allclose(P, expm(0.3 * A))
+    assert np.allclose(VG, (expm(0.3 * A) - np.eye(4)) @ np.linalg.solve(A, G))  # (2.26)
+    S = np.array([[0.0, 1.0], [0.0, 0.0]])  # singular: V = ∫ e^{Ss} ds = [[Δt, Δt²/2], [0, Δt]]
+    _, V = block_exponential(S, np.eye(2), 0.5)
+    assert np.allclose(V, [[0.5, 0.125], [0.0, 0.5]])
+
+
+@pytest.fixture(scope="module")
+def tube_plants(paper_work):
+    return {v: plant_variant(paper_work, v, ARM) for v in ("no_arm", "passive_arm")}
+
+
+@pytest.mark.parametrize("variant", ["no_arm", "passive_arm"])
+@pytest.mark.parametrize("kappa,rpm,substeps", [(2e4, 900, 1), (8e4, 1450, 1), (3e4, 600, 2)])
+def test_reduced_map_has_the_literal_spectral_radius_on_the_tube(tube_plants, variant, kappa, rpm, substeps):
+    s = delay_system(tube_plants[variant], kappa, 1.0, 60 / rpm, substeps)
+    red = reduced_monodromy(s)
+    assert red.shape[0] == s.n + 2 * s.steps - 1  # 53 for n = 18, k = 18
+    assert abs(spectral_radius(red) - spectral_radius(literal_monodromy(s))) < 1e-10
+
+
+def test_lifted_lti_reproduces_stepwise_simulation(tube_plants):
+    """Simulate (2.25)/(3.3) step by step from a random history with random inputs and compare
+    with the lifted LTI model over three revolutions."""
+    s = delay_system(tube_plants["passive_arm"], 3e4, 1.0, 60 / 900, 1)
+    k, n = s.steps, s.n
+    rng = np.random.default_rng(7)
+    hist = rng.normal(size=(k + 1, n)) * 1e-5  # X_0, X_{−1}, …, X_{−k}
+    u = rng.normal(size=(3, k, 3))  # F_a, F_c0, pre-load per step
+    steps = literal_step_matrices(s)
+    maps = step_maps(s)
+    Xhat = hist.ravel()
+    y_step = []
+    for rev in range(3):
+        for i in range(k):
+            Xhat = steps[i] @ Xhat
+            Xhat[:n] += maps.VB[i] @ u[rev, i]
+            y_step.append(s.F[(i + 1) % k, :, 0] @ Xhat[:n])
+    # lifted: Z_0 = Π X̂_0
+    X = hist
+    a = [s.F[-j % k, :, 0] @ X[j] for j in range(1, k + 1)]
+    b = [s.F[(-j - 1) % k, :, 0] @ X[j] for j in range(1, k)]
+    Z = np.concatenate([X[0], a, b])
+    sys = lifted_system(s)
+    assert sys.dt == pytest.approx(60 / 900) and sys.nstates == n + 2 * k - 1
+    ys = []
+    for rev in range(3):
+        Z = sys.A @ Z + sys.B @ u[rev].ravel()
+        ys.append(sys.C @ Z)
+    assert np.allclose(Z[:n], Xhat[:n], rtol=1e-10, atol=1e-12 * np.abs(Xhat[:n]).max())
+    # the lifted output is the revolution's tool displacements y_0 … y_{k−1}; the stepwise
+    # y_step[j] is y at the start of step j+1
+    stepwise = np.concatenate([[s.F[0, :, 0] @ hist[0]], y_step])[: 3 * k].reshape(3, k)
+    assert np.allclose(np.array(ys), stepwise, rtol=1e-9, atol=1e-12 * np.abs(stepwise).max())
+
+
+def test_kappa_isolated_lft_reproduces_its_stepwise_monodromy(tube_plants):
+    p = tube_plants["passive_arm"]
+    steps = isolated_steps(p.A0, p.b_actuator, p.e, p.f, 60 / 1450)
+    lift = isolated_lift(steps)
+    for kappa in (1e4, 5e4):
+        a = np.sort(np.abs(np.linalg.eigvals(closed_loop_map(lift, kappa))))
+        b = np.sort(np.abs(np.linalg.eigvals(isolated_monodromy(steps, kappa))))
+        assert np.allclose(a, b, atol=1e-10)
+    # the LFT (5.17) as a StateSpace, closed with λ = −κ z (μ = 1), gives the same map
+    G = lift.plant()
+    k = lift.C_r.shape[0]
+    kappa = 2e4
+    A, B, C, D = G.A, G.B, G.C, G.D
+    Bl, Cz, Dzl = B[:, :k], C[:k], D[:k, :k]
+    closed = A + Bl @ np.linalg.solve(np.eye(k) + kappa * Dzl, -kappa * Cz)
+    assert np.allclose(np.sort(np.abs(np.linalg.eigvals(closed))),
+                       np.sort(np.abs(np.linalg.eigvals(closed_loop_map(lift, kappa)))), atol=1e-10)
+    # with no cutting the κ-isolated map is the plain revolution map of the plant
+    assert spectral_radius(isolated_monodromy(steps, 0.0)) == pytest.approx(
+        spectral_radius(reduced_monodromy(delay_system(p, 0.0, 1.0, 60 / 1450, 1))), abs=1e-10)

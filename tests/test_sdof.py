@@ -1,0 +1,54 @@
+"""The 1-DOF reference (ch. 5.2): closed form = Nyquist; both discretizations converge to it."""
+import numpy as np
+import pytest
+
+from thinwall_cli.plant.periodic import sdof_plant
+from thinwall_cli.stability.lobes import Isolated, KappaScan, SemiDiscretized, boundary_at_speed
+from thinwall_cli.stability.sdof import Sdof, closed_form_kappa, nyquist_kappa
+
+SD = Sdof(1.0, 1e5, 0.02)
+PLANT = sdof_plant(1.0, 1e5, 0.02)
+SPEEDS = [400.0, 1000.0, 2000.0, 3000.0]
+
+
+def test_closed_form_matches_nyquist_construction():
+    for rpm in np.linspace(300, 3000, 40):
+        T = 60 / rpm
+        assert nyquist_kappa(SD, T) == pytest.approx(closed_form_kappa(SD, T), rel=1e-8)
+
+
+def test_minimum_of_the_lobes_is_2k_zeta_1_plus_zeta():
+    kappas = [closed_form_kappa(SD, 60 / rpm) for rpm in np.linspace(1600, 1950, 400)]
+    assert min(kappas) == pytest.approx(SD.minimum_kappa(), rel=1e-4)
+    assert min(kappas) >= SD.minimum_kappa() * (1 - 1e-9)
+
+
+def test_nyquist_handles_partial_overlap():
+    # μ < 1 is more stable than full overlap at every speed
+    for rpm in SPEEDS:
+        assert nyquist_kappa(SD, 60 / rpm, overlap=0.5) > nyquist_kappa(SD, 60 / rpm)
+
+
+def tight_scan(rpm):
+    exact = closed_form_kappa(SD, 60 / rpm)
+    return exact, KappaScan(2.5 * exact, 0.4 * exact, 6, 1e-7)
+
+
+@pytest.mark.parametrize("rpm", SPEEDS)
+def test_chapter2_discretization_converges_to_closed_form(rpm):
+    exact, scan = tight_scan(rpm)
+    err = [boundary_at_speed(SemiDiscretized(PLANT, 1.0, k // 2), rpm, scan).kappa_crit / exact - 1
+           for k in (36, 72, 288)]
+    assert abs(err[0]) > abs(err[1]) > abs(err[2])
+    assert abs(err[2]) < 0.005
+
+
+@pytest.mark.parametrize("rpm", SPEEDS)
+def test_kappa_isolated_discretization_converges_to_closed_form(rpm):
+    """First order in Δt (λ is held from the start of each step, (5.7)): the error halves
+    with k, and the Richardson limit 2κ(2k) − κ(k) lies within 0.5 % of the exact lobe."""
+    exact, scan = tight_scan(rpm)
+    kap = [boundary_at_speed(Isolated(PLANT, 1.0, k // 2), rpm, scan).kappa_crit for k in (144, 288, 576)]
+    err = [k / exact - 1 for k in kap]
+    assert abs(err[0]) > abs(err[1]) > abs(err[2])
+    assert abs((2 * kap[2] - kap[1]) / exact - 1) < 0.005
