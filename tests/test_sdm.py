@@ -122,3 +122,26 @@ def test_kappa_isolated_lft_reproduces_its_stepwise_monodromy(tube_plants):
     # with no cutting the κ-isolated map is the plain revolution map of the plant
     assert spectral_radius(isolated_monodromy(steps, 0.0)) == pytest.approx(
         spectral_radius(reduced_monodromy(delay_system(p, 0.0, 1.0, 60 / 1450, 1))), abs=1e-10)
+
+
+def test_pbh_lifted_tube_is_stabilizable_through_the_actuator(tube_plants):
+    """Ch. 4.1: at an unstable κ the unstable modes of the lifted passive-arm model are
+    controllable from the actuator force; a minimal realisation keeps them."""
+    import control
+
+    from thinwall_cli.stability.pbh import pbh_stabilizable
+
+    s = delay_system(tube_plants["passive_arm"], 2e5, 1.0, 60 / 900, 1)
+    G = lifted_system(s)
+    k = s.steps
+    Ba = G.B[:, 0::3]  # F_a of every step (inputs are F_a, F_c0, pre-load per step)
+    res = pbh_stabilizable(G.A, Ba)
+    assert res.unstable_eigenvalues.size > 0 and res.stabilizable
+    assert not pbh_stabilizable(G.A, np.zeros_like(Ba)).stabilizable
+    # PBH measure vanishes for a mode that B cannot reach: a decoupled unstable extra state
+    A2 = np.block([[G.A, np.zeros((G.nstates, 1))], [np.zeros((1, G.nstates)), 1.5 * np.eye(1)]])
+    assert not pbh_stabilizable(A2, np.vstack([Ba, np.zeros((1, k))])).stabilizable
+    M = control.minreal(control.ss(G.A, Ba, G.C, 0, dt=G.dt), verbose=False)
+    assert M.nstates <= G.nstates
+    big = lambda a: np.sort(np.abs(np.linalg.eigvals(a)))[::-1][: res.unstable_eigenvalues.size]  # noqa: E731
+    assert np.allclose(big(M.A), np.abs(res.unstable_eigenvalues[np.argsort(-np.abs(res.unstable_eigenvalues))]), rtol=1e-6)

@@ -202,13 +202,13 @@ def calibrate(case, out):
 
 
 class _Progress:
-    """Per-variant progress on stderr: a rewritten line on a terminal, a few lines otherwise."""
+    """Per-variant progress on stderr: a rewritten line on a terminal, only the final line
+    per variant otherwise (logs stay short)."""
 
     def __init__(self, quiet: bool):
         self.quiet = quiet
         self.tty = sys.stderr.isatty()
         self.start = {}
-        self.reported = {}
 
     def __call__(self, variant: str, done: int, total: int) -> None:
         if self.quiet:
@@ -220,11 +220,8 @@ class _Progress:
         line = f"lobes {variant}: {done}/{total} speeds, {elapsed:.1f} s"
         if self.tty:
             click.echo("\r" + line, err=True, nl=done == total)
-        else:
-            step = max(total // 10, 1)
-            if done == total or done // step > self.reported.get(variant, -1):
-                self.reported[variant] = done // step
-                click.echo(line, err=True)
+        elif done == total:
+            click.echo(line, err=True)
 
 
 def _lobes(loaded: LoadedCase, out, jobs, backend, scheduler, resume, quiet) -> Path:
@@ -254,14 +251,15 @@ RESUME = click.option("--resume/--no-resume", default=True, show_default=True,
 QUIET = click.option("--quiet", "-q", is_flag=True, help="No progress on stderr.")
 
 
+def sweep_options(fn):
+    """CASE, --out and the sweep options shared by `lobes` and `run`."""
+    for option in reversed((CASE, OUT, JOBS, BACKEND, SCHEDULER, RESUME, QUIET)):
+        fn = option(fn)
+    return fn
+
+
 @main.command()
-@CASE
-@OUT
-@JOBS
-@BACKEND
-@SCHEDULER
-@RESUME
-@QUIET
+@sweep_options
 @click.option("--plots/--no-plots", default=True, show_default=True, help="Also write the PNG figures.")
 @input_errors
 def lobes(case, out, jobs, backend, scheduler, resume, quiet, plots):
@@ -283,13 +281,7 @@ def lobes(case, out, jobs, backend, scheduler, resume, quiet, plots):
 
 
 @main.command()
-@CASE
-@OUT
-@JOBS
-@BACKEND
-@SCHEDULER
-@RESUME
-@QUIET
+@sweep_options
 @input_errors
 def run(case, out, jobs, backend, scheduler, resume, quiet):
     """Every stage the case asks for: modes (tube cases), calibration, lobes, then the figures.
