@@ -7,7 +7,9 @@ TW     := $(BIN)/thinwall
 OUT    := results
 
 .PHONY: venv demo test smoke figures bench clean fig-3.3 table-3.2 table-3.3 modes-converged \
-        fig-4.1 fig-4.2 fig-5.5 fig-5.6 fig-5.8 fig-5.9
+        fig-4.1 fig-4.2 fig-5.5 fig-5.6 fig-5.8 fig-5.9 \
+        fig-7.3 fig-7.4 fig-7.5 fig-7.6 fig-7.7 fig-7.8 \
+        fig-7.10 fig-7.11 fig-7.12 fig-7.13 fig-7.14 fig-7.15 fig-7.16 fig-7.17 fig-7.18
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -32,9 +34,10 @@ smoke: $(STAMP)
 	$(TW) modes configs/table_3_2.yaml --out $(OUT)/smoke --no-plots
 	$(TW) plot $(OUT)/smoke/table_3_2.h5
 	$(TW) lobes configs/smoke_lobes.yaml --out $(OUT)/smoke --jobs 2 --no-resume
+	$(TW) tune configs/fig_7_3.yaml --out $(OUT)/smoke --no-plots
 
 ## figures: every figure and table reproduced so far
-figures: fig-3.3 table-3.2 table-3.3 modes-converged fig-4.1 fig-4.2 fig-5.6 fig-5.9
+figures: fig-3.3 table-3.2 table-3.3 modes-converged fig-4.1 fig-4.2 fig-5.6 fig-5.9 fig-7.3 fig-7.10
 
 ## bench: our lobe search against the literal reference (prints "speedup: <ratio>" last)
 bench: $(STAMP)
@@ -61,3 +64,10 @@ fig-5.5 fig-5.6 fig-5.8: $(STAMP)
 
 clean:
 	rm -rf $(OUT)/*/ .pytest_cache
+
+# figs 7.3-7.8: the two-mass benchmark; figs 7.10-7.18: the magnetic bearing (LQR and Kalman)
+fig-7.3 fig-7.4 fig-7.5 fig-7.6 fig-7.7 fig-7.8: $(STAMP)
+	$(TW) tune configs/fig_7_3.yaml
+
+fig-7.10 fig-7.11 fig-7.12 fig-7.13 fig-7.14 fig-7.15 fig-7.16 fig-7.17 fig-7.18: $(STAMP)
+	$(TW) tune configs/fig_7_10.yaml

@@ -215,6 +215,81 @@ class SdofSection(Section):
         return v
 
 
+Matrix = Annotated[list[list[FiniteFloat]], Field(min_length=1)]
+
+
+class TuneModel(Section):
+    """A user's plant: continuous (ρ = d/dt) or discrete z-domain matrices with sampling
+    time ``dt`` (converted to the delta domain by (7.15))."""
+
+    domain: Literal["continuous", "discrete"]
+    A: Matrix
+    B: Matrix
+    C: Matrix
+    dt: PositiveFloat | None = None
+
+
+class TuneWeights(Section):
+    """Weights of (6.16): Q0 diagonal (plant states, then integrator states), R on u …
+    ρ^{p−1}u, R_v on v = ρ^p u, W on y … ρ^N y (one value per derivative order)."""
+
+    Q0: list[NonNegativeFloat]
+    R_inputs: list[PositiveFloat]
+    R_v: PositiveFloat
+    W: list[NonNegativeFloat]
+
+
+class LqrSweep(Section):
+    """One regulator sweep: ``W`` (entry ``index``, 0 = y), ``Q0_identity`` (Q0 = β I) or
+    ``Q0_output`` (Q0 = β CᵀC) on the plant states, the integrator weights kept."""
+
+    name: str
+    parameter: Literal["W", "Q0_identity", "Q0_output"]
+    index: Annotated[int, Field(ge=0)] = 0
+    values: Annotated[list[NonNegativeFloat], Field(min_length=2)]
+    observer: bool = False
+
+
+class EstimatorSection(Section):
+    """The dual Kalman design (6.4): x⁺ = A x + B1 w, y = C x + D21 w (z-domain), weights W
+    on the noise channels and optional W_derivative on their δ-derivatives; impulse tests
+    on the estimation error of state ``state`` (0-based)."""
+
+    B1: Matrix
+    D21: Matrix
+    W: list[PositiveFloat]
+    W_derivative: list[NonNegativeFloat] | None = None
+    state: Annotated[int, Field(ge=0)] = 0
+    steps: Annotated[int, Field(ge=10)] = 400
+
+
+class EstimatorSweep(Section):
+    """One estimator sweep over ``W`` or ``W_derivative`` entries ``indices`` (set together),
+    with unit noise impulses ``impulses`` = [[time (s), channel], ...]."""
+
+    name: str
+    parameter: Literal["W", "W_derivative"]
+    indices: Annotated[list[Annotated[int, Field(ge=0)]], Field(min_length=1)]
+    values: Annotated[list[NonNegativeFloat], Field(min_length=2)]
+    impulses: list[tuple[NonNegativeFloat, Annotated[int, Field(ge=0)]]]
+
+
+class Tune(Section):
+    """`thinwall tune`: output-derivative LQR (and its Kalman dual) for a user's model."""
+
+    model: TuneModel
+    integrator: bool = True
+    output_order: Annotated[int, Field(ge=0)]
+    input_order: PositiveInt = 1
+    weights: TuneWeights
+    t_final: PositiveFloat
+    samples: Annotated[int, Field(ge=10)] = 2001
+    sweeps: list[LqrSweep] = []
+    estimator: EstimatorSection | None = None
+    estimator_sweeps: list[EstimatorSweep] = []
+    observer_initial_state: list[FiniteFloat] | None = None
+
+
 class Case(Section):
     """A whole case file: the tube sections, or an ``sdof`` section for the 1-DOF model."""
 
@@ -234,16 +309,48 @@ class Case(Section):
     sdm: Sdm = Sdm()
     lobes: Lobes | None = None
     sdof: SdofSection | None = None
+    tune: Tune | None = None
 
     @property
     def has_tube(self) -> bool:
         return self.tube is not None
 
 
+def _tune_checks(t: Tune):
+    m = t.model
+    n = len(m.A)
+    shapes = {"A": (n, n), "B": (n, None), "C": (None, n)}
+    for key, (rows, cols) in shapes.items():
+        M = getattr(m, key)
+        widths = {len(r) for r in M}
+        if len(widths) != 1 or (rows and len(M) != rows) or (cols and widths != {cols}):
+            yield (("tune", "model", key), f"a {rows or 'q'} x {cols or 'm'} matrix consistent with A ({n} x {n})",
+                   f"{len(M)} rows of lengths {sorted(widths)}")
+            return
+    if m.domain == "discrete" and m.dt is None:
+        yield (("tune", "model", "dt"), "the sampling time of the discrete model", "nothing")
+    q = len(m.C)
+    nq = n + (q if t.integrator else 0)
+    w = t.weights
+    if len(w.Q0) != nq:
+        yield (("tune", "weights", "Q0"), f"{nq} diagonal entries (plant states then integrators)", f"{len(w.Q0)}")
+    if len(w.R_inputs) != t.input_order:
+        yield (("tune", "weights", "R_inputs"), f"{t.input_order} values (u ... rho^(p-1) u)", f"{len(w.R_inputs)}")
+    if len(w.W) != t.output_order + 1:
+        yield (("tune", "weights", "W"), f"{t.output_order + 1} values (y ... rho^N y)", f"{len(w.W)}")
+    for i, s in enumerate(t.sweeps):
+        if s.parameter == "W" and s.index > t.output_order:
+            yield (("tune", "sweeps", i, "index"), f"at most output_order = {t.output_order}", str(s.index))
+    if t.estimator_sweeps and t.estimator is None:
+        yield (("tune", "estimator_sweeps"), "an estimator section", "none")
+
+
 def _cross_checks(case: Case):
     """Constraints between sections: yields (key path, expected, found)."""
+    if case.tune is not None:
+        yield from _tune_checks(case.tune)
     missing = [key for key in ("tube", "material", "damping") if getattr(case, key) is None]
-    if case.sdof is None:
+    if case.sdof is None and case.tune is None:
         for key in missing:
             yield ((key,), "a value (required unless the case is a 1-DOF `sdof` case)",
                    "nothing (key missing)")
@@ -366,7 +473,7 @@ def parse_case(text: str, file: str = "<case>") -> "Case":
     problems = []
     for path, expected, found in _cross_checks(case):
         line = _line_of(root, path)
-        where = f"{file}: {'.'.join(path)}" + (f" (line {line})" if line else "")
+        where = f"{file}: {'.'.join(str(p) for p in path)}" + (f" (line {line})" if line else "")
         problems.append(f"{where}: expected {expected}; found {found}")
     if problems:
         raise CaseError("\n".join(problems))

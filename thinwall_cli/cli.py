@@ -95,8 +95,13 @@ def validate(case):
     loaded = _case(case)
     c = loaded.case
     if not c.has_tube:
-        click.echo(f"{case}: valid. 1-DOF case: m = {c.sdof.mass:g} kg, k = {c.sdof.stiffness:g} N/m, "
-                   f"zeta = {c.sdof.damping_ratio:g}.")
+        if c.sdof is not None:
+            click.echo(f"{case}: valid. 1-DOF case: m = {c.sdof.mass:g} kg, k = {c.sdof.stiffness:g} N/m, "
+                       f"zeta = {c.sdof.damping_ratio:g}.")
+        else:
+            t = c.tune
+            click.echo(f"{case}: valid. Tuning case: {t.model.domain} model with {len(t.model.A)} states, "
+                       f"{len(t.sweeps)} regulator and {len(t.estimator_sweeps)} estimator sweeps.")
         return
     mesh, fixed = build_mesh(c)
     _warn(coarseness_warnings(mesh))
@@ -295,8 +300,8 @@ def run(case, out, jobs, backend, scheduler, resume, quiet):
     loaded = _case(case)
     c = loaded.case
     path = _result_path(loaded, out)
-    if not c.has_tube and c.lobes is None:
-        _fail(f"{case}: lobes: expected a lobes section for a 1-DOF case; found none")
+    if not c.has_tube and c.lobes is None and c.tune is None:
+        _fail(f"{case}: lobes: expected a lobes or tune section; found none")
     if c.has_tube:
         work = build_workpiece(c)
         _warn(work.warnings)
@@ -308,9 +313,49 @@ def run(case, out, jobs, backend, scheduler, resume, quiet):
             click.echo(f"calibration: length {result.length:.6g} m, rms log error {result.rms_log_error:.4f}")
     if c.lobes is not None:
         _lobes(loaded, out, jobs, backend, scheduler, resume, quiet)
+    if c.tune is not None:
+        from .tuning_stage import tune_tree
+
+        write_result(path, tune_tree(c.tune), loaded.text, str(loaded.path))
+        click.echo("tune: gains, sweeps and metrics written")
     click.echo(f"wrote {path}")
     for p in _write_plots(path):
         click.echo(f"wrote {p}")
+
+
+@main.command()
+@CASE
+@OUT
+@click.option("--plots/--no-plots", default=True, show_default=True, help="Also write the PNG figures.")
+@input_errors
+def tune(case, out, plots):
+    """Output-derivative LQR and Kalman tuning (ch. 6, 7) for the model in the case's tune section.
+
+    Designs the base regulator, runs every sweep (step responses with overshoot, rise time,
+    settling time and ripple) and every estimator sweep (estimation-error impulse responses),
+    and writes /tune to the result file.
+
+    Example: thinwall tune configs/fig_7_3.yaml
+    """
+    from .store import write_result
+    from .tuning_stage import tune_tree
+
+    loaded = _case(case)
+    if loaded.case.tune is None:
+        _fail(f"{case}: tune: expected a tune section (model, weights); found none")
+    tree = tune_tree(loaded.case.tune)
+    path = write_result(_result_path(loaded, out), tree, loaded.text, str(loaded.path))
+    for key, group in tree.items():
+        if "/sweeps/" in key or "/estimator_sweeps/" in key:
+            metrics = [m for m in ("overshoot", "rise_time", "settling_time", "ripple", "peak", "max_slope") if m in group]
+            click.echo(f"{key.rsplit('/', 1)[1]} ({group['@attrs']['parameter']}):")
+            click.echo("  " + f"{'value':>10} " + " ".join(f"{m:>13}" for m in metrics))
+            for i, v in enumerate(group["values"]):
+                click.echo("  " + f"{v:10.3g} " + " ".join(f"{group[m][i]:13.4g}" for m in metrics))
+    click.echo(f"wrote {path}")
+    if plots:
+        for p in _write_plots(path):
+            click.echo(f"wrote {p}")
 
 
 @main.command()

@@ -6,6 +6,7 @@ import matplotlib
 matplotlib.use("Agg")
 
 from .lobes import plot_nyquist, plot_sdof_convergence, plot_sdof_exact, plot_tube_lobes  # noqa: E402
+from .tuning import tuning_figures  # noqa: E402
 from .modes import plot_calibration, plot_eigenvalues, plot_mode_shapes, plot_static_check  # noqa: E402
 
 
@@ -30,4 +31,6 @@ def figures_for(result: dict) -> dict:
             figs["fig_5_6_exact_lobes"] = plot_sdof_exact(result)
         if any(v.startswith(("sdof_sdm", "sdof_isolated")) for v in lobes):
             figs["fig_5_8_convergence"] = plot_sdof_convergence(result)
+    if "tune" in result:
+        figs.update(tuning_figures(result))
     return figs

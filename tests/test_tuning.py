@@ -1,0 +1,148 @@
+"""Output-derivative LQR and its Kalman dual (ch. 6, 7) against python-control and theory."""
+import control
+import numpy as np
+import pytest
+import yaml
+from scipy.linalg import expm
+
+from thinwall_cli.case import parse_case
+from thinwall_cli.design.tuning import (continuous_lqr, delta_from_z, delta_lqr, dual_estimator, extend,
+                                        output_derivative_lqr, with_integrator)
+from thinwall_cli.tuning_stage import tune_tree
+
+from .conftest import CONFIGS
+
+A2 = np.array([[0, 1, 0, 0], [-1, 0, 1, 0], [0, 0, 0, 1], [1, 0, -1, 0.0]])
+B2 = np.array([[0], [1], [0], [0.0]])
+C2 = np.array([[0, 0, 1, 0.0]])
+
+
+def test_extended_output_map_matches_repeated_differentiation():
+    """C̃X̃ + D̃v is ρ^j y of the plant driven by u, u̇ and v = ü (7.4): CB = CAB = CA²B = 0."""
+    m = extend(A2, B2, C2, output_order=6, input_order=2)
+    assert np.allclose(m.D[:6], 0) and m.D[6, 0] == pytest.approx((C2 @ np.linalg.matrix_power(A2, 3) @ B2)[0, 0])
+    with pytest.raises(ValueError, match="input_order"):
+        extend(A2, B2, C2, output_order=6, input_order=1)  # y^(6) would need u'' beyond v = u'
+
+
+def test_zero_W_is_standard_lqr_continuous():
+    Aa, Ba, Ca, _ = with_integrator(A2, B2, C2)
+    Q0 = np.diag([1, 2, 3, 4, 5.0])
+    g = output_derivative_lqr(Aa, Ba, Ca, Q0, [0.5, 0.2], 0.1, np.zeros(7), 6, 2)
+    Qt = np.diag([1, 2, 3, 4, 5, 0.5, 0.2])
+    sys = control.ss(g.model.A, g.model.B, np.eye(7), 0)
+    K, _, _ = control.lqr(sys, Qt, 0.1 * np.eye(1))
+    assert np.allclose(g.K, K, rtol=1e-8, atol=1e-10)
+
+
+def test_change_of_variables_equals_cross_term_lqr():
+    """(6.18–6.23) against the direct LQR with Q = Q̃ + C̃ᵀWC̃, R = R_p + D̃ᵀWD̃, N = C̃ᵀWD̃."""
+    Aa, Ba, Ca, _ = with_integrator(A2, B2, C2)
+    W = np.array([1.0, 0.3, 0.2, 0.1, 0.05, 0.02, 0.01])
+    g = output_derivative_lqr(Aa, Ba, Ca, np.eye(5), [0.5, 0.2], 0.1, W, 6, 2)
+    m, Wm = g.model, np.diag(W)
+    Q = np.diag([1, 1, 1, 1, 1, 0.5, 0.2]) + m.C.T @ Wm @ m.C
+    R = 0.1 + m.D.T @ Wm @ m.D
+    N = m.C.T @ Wm @ m.D
+    K, _ = continuous_lqr(m.A, m.B, Q, R, N)
+    assert np.allclose(g.K, K, rtol=1e-8, atol=1e-10)
+
+
+def delta_riccati_residual(A, B, Q, R, P, dt):
+    BtPB = R + dt * B.T @ P @ B
+    G = P @ B + dt * A.T @ P @ B
+    return Q + A.T @ P + P @ A + dt * A.T @ P @ A - G @ np.linalg.solve(BtPB, G.T)
+
+
+def test_delta_riccati_mapping_solves_the_delta_equation():
+    rng = np.random.default_rng(2)
+    A = rng.normal(size=(4, 4))
+    B = rng.normal(size=(4, 2))
+    Q, R = np.eye(4), np.eye(2)
+    for dt in (1e-1, 1e-3):
+        K, P = delta_lqr(A, B, Q, R, dt)
+        res = delta_riccati_residual(A, B, Q, R, P, dt)
+        assert np.abs(res).max() < 1e-8 * np.abs(P).max()
+        # the delta design and its z-domain equivalent have the same closed-loop poles
+        Az, Bz = np.eye(4) + dt * A, dt * B
+        Kz, _, _ = control.dlqr(Az, Bz, dt * Q, dt * R)
+        assert np.allclose(np.sort_complex(np.linalg.eigvals(np.eye(4) + dt * (A - B @ K))),
+                           np.sort_complex(np.linalg.eigvals(Az - Bz @ Kz)))
+
+
+def test_delta_design_converges_to_continuous_design():
+    """Exact ZOH discretisation of the two-mass plant, mapped to δ by (7.15), tuned with the same
+    output-derivative weights: the gain tends to the continuous one as Δ → 0."""
+    Aa, Ba, Ca, _ = with_integrator(A2, B2, C2)
+    errs = []
+    # with sampling C_δB_δ ≠ 0, so keep ỹ to ρ²y (v = ρ²u covers every term in both domains)
+    ref = output_derivative_lqr(Aa, Ba, Ca, np.eye(5), [1.0, 1.0], 1.0, [1, 0.1, 0.01], 2, 2)
+    for dt in (1e-1, 1e-2, 1e-3):
+        M = expm(np.block([[Aa, Ba], [np.zeros((1, 6))]]) * dt)
+        Ad, Bd = delta_from_z(M[:5, :5], M[:5, 5:], dt)
+        g = output_derivative_lqr(Ad, Bd, Ca, np.eye(5), [1.0, 1.0], 1.0, [1, 0.1, 0.01], 2, 2, dt)
+        errs.append(np.abs(g.K - ref.K).max() / np.abs(ref.K).max())
+    assert errs[0] > errs[1] > errs[2] and errs[2] < 1e-2
+
+
+def test_dual_estimator_equals_dlqe():
+    data = yaml.safe_load((CONFIGS / "fig_7_10.yaml").read_text())["tune"]
+    A, C = np.array(data["model"]["A"]), np.array(data["model"]["C"])
+    B1, D21 = np.array(data["estimator"]["B1"]), np.array(data["estimator"]["D21"])
+    for W in ([1.0, 1.0, 1.0], [10.0, 0.5, 2.0]):
+        e = dual_estimator(A, B1, C, D21, W)
+        L, P, _ = control.dlqe(A, B1[:, :1], C, np.diag(W[:1]), np.diag(W[1:]))
+        assert np.allclose(e.F, L, rtol=1e-8, atol=1e-12)
+        assert np.allclose(e.M, P @ C.T @ np.linalg.inv(C @ P @ C.T + np.diag(W[1:])), rtol=1e-8)
+    # the derivative-weighted estimator adds one weighting-filter state per noise channel
+    ed = dual_estimator(A, B1, C, D21, [1.0, 1.0, 1.0], [1e-5, 1e-5, 1e-5], dt=1e-3)
+    assert ed.A.shape == (9, 9) and np.all(np.abs(np.linalg.eigvals(ed.A - ed.F @ ed.C2)) < 1)
+
+
+def decreasing(x, slack=0.01):
+    """A downward trend over the sweep: lower at the end, and no step up by more than
+    ``slack`` of the metric's range (several sweeps saturate at their largest weights)."""
+    x = np.asarray(x, dtype=float)
+    return bool(x[-1] < x[0] and np.all(np.diff(x) <= slack * (x.max() - x.min())))
+
+
+def increasing(x, slack=0.01):
+    return decreasing(-np.asarray(x, dtype=float), slack)
+
+
+def test_two_mass_trends():
+    tree = tune_tree(parse_case((CONFIGS / "fig_7_3.yaml").read_text()).tune)
+    s = {k.rsplit("/", 1)[1]: v for k, v in tree.items() if "/sweeps/" in k}
+    assert decreasing(s["fig_7_3_W1"]["overshoot"])  # W1 up → overshoot down
+    assert increasing(s["fig_7_4_W2"]["rise_time"])  # W2 up → rise time up
+    assert decreasing(s["fig_7_5_W3"]["ripple"])  # W3 up → less ripple
+    assert decreasing(s["fig_7_6_W5"]["ripple"])  # W5 too, at lower values
+    w7 = s["fig_7_7_W7"]
+    assert w7["ripple"][3] < w7["ripple"][0] and increasing(w7["rise_time"])
+
+
+def magnetic_bearing(sixth_row=None, dt=None):
+    data = yaml.safe_load((CONFIGS / "fig_7_10.yaml").read_text())
+    t = data["tune"]
+    if sixth_row is not None:
+        t["model"]["B"][5] = sixth_row
+        t["estimator"]["B1"][5][0] = sixth_row[0]
+    if dt is not None:
+        t["model"]["dt"] = dt
+        t["t_final"] = max(t["t_final"], 150 * dt)
+        t["estimator"]["steps"] = int(1.3 / dt)
+    return {k.rsplit("/", 1)[1]: v for k, v in tune_tree(parse_case(yaml.safe_dump(data)).tune).items()
+            if "sweeps/" in k}
+
+
+@pytest.mark.parametrize("sixth_row,dt", [(None, None), ([0.001426, -0.00692], None), (None, 5e-4), (None, 2e-3)])
+def test_magnetic_bearing_trends_do_not_hinge_on_missing_row_or_dt(sixth_row, dt):
+    s = magnetic_bearing(sixth_row, dt)
+    assert decreasing(s["fig_7_11_W1"]["ripple"])  # W1 up → smaller undershoot (no overshoot to reduce)
+    assert decreasing(s["fig_7_12_W3"]["ripple"])  # W3 up → less ripple
+    assert decreasing(s["fig_7_15_Wp"]["settling_time"])  # W_p up → faster decay
+    wdp = s["fig_7_16_Wdp"]
+    assert increasing(wdp["duration"]) and decreasing(wdp["max_slope"])  # W_dp up → slower, smoother
+    assert decreasing(s["fig_7_17_Ws"]["peak"])  # W_s up → smaller error peak
+    wds = s["fig_7_18_Wds"]
+    assert increasing(wds["duration"]) and decreasing(wds["max_slope"])  # W_ds up → slower, smoother

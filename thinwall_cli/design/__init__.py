@@ -1,0 +1,1 @@
+"""Controller and estimator design (ch. 4–7)."""

@@ -1,0 +1,1 @@
+"""Time responses: closed-loop steps and estimation-error impulse responses (ch. 7)."""

@@ -1,0 +1,109 @@
+"""The tuning stage: case `tune` section → tuned gains, sweeps, responses and metrics (pure)."""
+from __future__ import annotations
+
+import numpy as np
+
+from .case import LqrSweep, Tune
+from .design.metrics import decay_metrics, step_metrics
+from .design.tuning import delta_from_z, dual_estimator, output_derivative_lqr, with_integrator
+from .sim.responses import estimation_error_impulse, observer_step, regulator_step
+from .store import ATTRS
+
+
+def unified_plant(tune: Tune):
+    """(A, B, C, dt) in the unified domain: continuous as given, discrete mapped by (7.15)."""
+    m = tune.model
+    A, B, C = (np.array(x, dtype=float) for x in (m.A, m.B, m.C))
+    if m.domain == "discrete":
+        A, B = delta_from_z(A, B, m.dt)
+        return A, B, C, m.dt
+    return A, B, C, None
+
+
+def design(tune: Tune, sweep: LqrSweep | None = None, value: float | None = None):
+    """The tuned gain for the base weights, or with one sweep parameter set to ``value``."""
+    A, B, C, dt = unified_plant(tune)
+    if tune.integrator:
+        A, B, C, B_ref = with_integrator(A, B, C, dt)
+    else:
+        B_ref = np.zeros((A.shape[0], C.shape[0]))
+    w = tune.weights
+    Q0 = np.diag(w.Q0)
+    W = list(w.W)
+    if sweep is not None:
+        n = len(tune.model.A)
+        if sweep.parameter == "W":
+            W[sweep.index] = value
+        elif sweep.parameter == "Q0_identity":  # Q = βI on the plant states
+            Q0[:n, :n] = value * np.eye(n)
+        else:  # Q = βCᵀC on the plant states
+            C0 = np.array(tune.model.C, dtype=float)
+            Q0[:n, :n] = value * C0.T @ C0
+    gain = output_derivative_lqr(A, B, C, Q0, list(w.R_inputs), w.R_v, W, tune.output_order,
+                                 tune.input_order, dt)
+    return gain, B_ref, dt
+
+
+def base_estimator(tune: Tune, W=None, W_derivative=None):
+    e = tune.estimator
+    A = np.array(tune.model.A, dtype=float)
+    C = np.array(tune.model.C, dtype=float)
+    Wd = W_derivative if W_derivative is not None else e.W_derivative
+    return dual_estimator(A, np.array(e.B1), C, np.array(e.D21), W if W is not None else e.W,
+                          Wd if Wd is not None and np.any(Wd) else None, tune.model.dt or 1.0)
+
+
+def _step(tune, gain, B_ref, dt, observer):
+    if not observer:
+        t, y = regulator_step(gain, B_ref, tune.t_final, tune.samples, dt)
+        return t, y[:, 0]
+    m = tune.model
+    x0 = np.array(tune.observer_initial_state if tune.observer_initial_state is not None else np.zeros(len(m.A)))
+    t, y = observer_step(gain, base_estimator(tune), m.A, m.B, m.C, m.dt, tune.t_final, x0)
+    return t, y[:, 0]
+
+
+def tune_tree(tune: Tune) -> dict:
+    """/tune: base design and every sweep with responses and metrics."""
+    gain, B_ref, dt = design(tune)
+    t, y = _step(tune, gain, B_ref, dt, False)
+    tree = {"tune/base": {"K": gain.K, "t": t, "y": y, **{k: np.array(v) for k, v in step_metrics(t, y).items()},
+                          ATTRS: {"domain": tune.model.domain, "dt": tune.model.dt or 0.0,
+                                  "output_order": tune.output_order, "input_order": tune.input_order}}}
+    for s in tune.sweeps:
+        ys, mets = [], {k: [] for k in ("overshoot", "rise_time", "settling_time", "ripple")}
+        for v in s.values:
+            g, Br, dt_ = design(tune, s, v)
+            t, y = _step(tune, g, Br, dt_, s.observer)
+            ys.append(y)
+            for k, val in step_metrics(t, y).items():
+                mets[k].append(val)
+        tree[f"tune/sweeps/{s.name}"] = {"values": np.array(s.values), "t": t, "y": np.array(ys),
+                                         **{k: np.array(v) for k, v in mets.items()},
+                                         ATTRS: {"parameter": s.parameter, "index": s.index, "observer": s.observer}}
+    if tune.estimator is not None:
+        est = base_estimator(tune)
+        tree["tune/estimator"] = {"F": est.F, "M": est.M}
+        for s in tune.estimator_sweeps:
+            errs, mets = [], {k: [] for k in ("peak", "settling_time", "ripple", "duration", "max_slope")}
+            for v in s.values:
+                W = np.array(tune.estimator.W, dtype=float)
+                Wd = np.array(tune.estimator.W_derivative or np.zeros_like(W), dtype=float)
+                target = W if s.parameter == "W" else Wd
+                target[s.indices] = v
+                e = base_estimator(tune, W, Wd)
+                dt_ = tune.model.dt or 1.0
+                impulses = [(int(round(time / dt_)), ch) for time, ch in s.impulses]
+                err = estimation_error_impulse(e, tune.estimator.B1, tune.estimator.D21, impulses,
+                                               tune.estimator.steps)
+                series = err[:, tune.estimator.state]
+                te = np.arange(len(series)) * dt_
+                start = min(i for i, _ in impulses)
+                errs.append(series)
+                for k, val in decay_metrics(te[start:], series[start:]).items():
+                    mets[k].append(val)
+            tree[f"tune/estimator_sweeps/{s.name}"] = {
+                "values": np.array(s.values), "t": te, "error": np.array(errs),
+                **{k: np.array(v) for k, v in mets.items()},
+                ATTRS: {"parameter": s.parameter, "indices": np.array(s.indices), "state": tune.estimator.state}}
+    return tree
