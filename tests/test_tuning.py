@@ -146,3 +146,27 @@ def test_magnetic_bearing_trends_do_not_hinge_on_missing_row_or_dt(sixth_row, dt
     assert decreasing(s["fig_7_17_Ws"]["peak"])  # W_s up → smaller error peak
     wds = s["fig_7_18_Wds"]
     assert increasing(wds["duration"]) and decreasing(wds["max_slope"])  # W_ds up → slower, smoother
+
+
+def test_resonator_internal_model_rejects_its_frequency():
+    """With a resonator at ω the closed loop tracks r = sin ωt with no steady-state error."""
+    from thinwall_cli.design.tuning import with_resonator
+    from thinwall_cli.sdm.steps import block_exponential
+
+    w = 0.5
+    Aa, Ba, Ca, Br = with_resonator(A2, B2, C2, w)
+    assert np.allclose(np.sort(np.abs(np.linalg.eigvals(Aa[4:, 4:]).imag)), [w, w])
+    g = output_derivative_lqr(Aa, Ba, Ca, np.diag([1, 1, 1, 1, 10, 10.0]), [1.0, 1.0], 1.0, np.zeros(7), 6, 2)
+    m = g.model
+    Acl = m.A - m.B @ g.K
+    Bcl = np.vstack([Br, np.zeros((2, 1))])
+    h = 0.01
+    x = np.zeros(Acl.shape[0])
+    err = []
+    for k in range(20000):  # 200 s, exact ZOH of r over each step
+        P, VB = block_exponential(Acl, Bcl, h)
+        r = np.sin(w * (k + 0.5) * h)
+        x = P @ x + VB[:, 0] * r
+        err.append(r - (m.C[0] @ x))
+    tail = np.abs(np.array(err[-3000:])).max()
+    assert tail < 0.02 * np.abs(np.array(err[:3000])).max()

@@ -192,6 +192,23 @@ def with_integrator(A, B, C, dt: float | None = None):
     return Aa, Ba, Ca, Br
 
 
+def with_resonator(A, B, C, omega: float):
+    """Augment a resonator internal model per output: ρz1 = z2, ρz2 = −ω² z1 − y (6.2, end).
+
+    Penalising z (through Q0) makes the regulator reject sinusoidal references or disturbances
+    of frequency ω (rad/s) on y. Returns (A_a, B_a, C_a, B_r) like `with_integrator`.
+    """
+    A, B, C = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (A, B, C))
+    n, m, q = A.shape[0], B.shape[1], C.shape[0]
+    R = np.kron(np.eye(q), np.array([[0.0, 1.0], [-omega**2, 0.0]]))
+    E = np.kron(np.eye(q), np.array([[0.0], [1.0]]))  # y enters the second resonator state
+    Aa = np.block([[A, np.zeros((n, 2 * q))], [-E @ C, R]])
+    Ba = np.vstack([B, np.zeros((2 * q, m))])
+    Ca = np.hstack([C, np.zeros((q, 2 * q))])
+    Br = np.vstack([np.zeros((n, q)), E])
+    return Aa, Ba, Ca, Br
+
+
 @dataclass(frozen=True)
 class DualEstimator:
     """Kalman predictor/filter gains of the dual design (6.53, 6.69) for the (possibly
