@@ -343,6 +343,11 @@ def _tune_checks(t: Tune):
             yield (("tune", "sweeps", i, "index"), f"at most output_order = {t.output_order}", str(s.index))
     if t.estimator_sweeps and t.estimator is None:
         yield (("tune", "estimator_sweeps"), "an estimator section", "none")
+    if t.estimator is not None and m.domain != "discrete":
+        yield (("tune", "estimator"), "a discrete model (the dual Kalman design is discrete-time, 6.4.1)",
+               f"a {m.domain} model")
+    if any(s.observer for s in t.sweeps) and t.estimator is None:
+        yield (("tune", "sweeps"), "an estimator section for observer-based sweeps", "none")
 
 
 def _cross_checks(case: Case):
