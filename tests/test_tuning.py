@@ -35,6 +35,20 @@ def test_zero_W_is_standard_lqr_continuous():
     assert np.allclose(g.K, K, rtol=1e-8, atol=1e-10)
 
 
+def test_zero_W_is_standard_lqr_delta():
+    """Delta domain, W = 0: the gain of python-control's dlqr on the z-domain equivalent."""
+    Az = np.array(yaml.safe_load((CONFIGS / "fig_7_10.yaml").read_text())["tune"]["model"]["A"])
+    Bz = np.array(yaml.safe_load((CONFIGS / "fig_7_10.yaml").read_text())["tune"]["model"]["B"])
+    Cz = np.array(yaml.safe_load((CONFIGS / "fig_7_10.yaml").read_text())["tune"]["model"]["C"])
+    dt = 1e-3
+    A, B = delta_from_z(Az, Bz, dt)
+    g = output_derivative_lqr(A, B, Cz, np.eye(6), [2.0], 0.5, np.zeros(3), 2, 1, dt)
+    m = g.model
+    Qt = np.diag([1.0] * 6 + [2.0, 2.0])
+    K, _, _ = control.dlqr(np.eye(8) + dt * m.A, dt * m.B, dt * Qt, dt * 0.5 * np.eye(2))
+    assert np.allclose(g.K, K, rtol=1e-8, atol=1e-10 * np.abs(K).max())
+
+
 def test_change_of_variables_equals_cross_term_lqr():
     """(6.18–6.23) against the direct LQR with Q = Q̃ + C̃ᵀWC̃, R = R_p + D̃ᵀWD̃, N = C̃ᵀWD̃."""
     Aa, Ba, Ca, _ = with_integrator(A2, B2, C2)

@@ -34,8 +34,13 @@ def input_errors(fn):
     return wrapper
 
 
-def _case(path) -> LoadedCase:
-    return load_case(path)
+def _tube_case(path) -> LoadedCase:
+    """Load a case that must describe a tube (modes, calibrate)."""
+    loaded = load_case(path)
+    if not loaded.case.has_tube:
+        _fail(f"{path}: tube: expected tube, material and damping sections; found a "
+              f"{'1-DOF' if loaded.case.sdof else 'tuning'} case")
+    return loaded
 
 
 def _result_path(loaded: LoadedCase, out: str | None) -> Path:
@@ -67,6 +72,7 @@ def _write_plots(result_file: Path, out_dir: Path | None = None) -> list[Path]:
 
 
 CASE = click.argument("case", type=click.Path(exists=True, dir_okay=False))
+PLOTS = click.option("--plots/--no-plots", default=True, show_default=True, help="Also write the PNG figures.")
 OUT = click.option("--out", type=click.Path(file_okay=False),
                    help="Output directory (default: results/<case name>).")
 
@@ -92,7 +98,7 @@ def validate(case):
     from .fem.mesh import coarseness_warnings
     from .workpiece import build_mesh
 
-    loaded = _case(case)
+    loaded = load_case(case)
     c = loaded.case
     if not c.has_tube:
         if c.sdof is not None:
@@ -114,7 +120,7 @@ def validate(case):
 @main.command()
 @CASE
 @OUT
-@click.option("--plots/--no-plots", default=True, show_default=True, help="Also write the PNG figures.")
+@PLOTS
 @input_errors
 def modes(case, out, plots):
     """FEM modal model of the tube: mesh, mass-normalised modes, shape functions, checks.
@@ -128,7 +134,7 @@ def modes(case, out, plots):
     from .store import write_result
     from .workpiece import build_workpiece
 
-    loaded = _case(case)
+    loaded = _tube_case(case)
     work = build_workpiece(loaded.case)
     _warn(work.warnings)
     path = write_result(_result_path(loaded, out), modes_tree(work, loaded.case),
@@ -190,7 +196,7 @@ def calibrate(case, out):
     from .store import write_result
     from .workpiece import calibrate_case
 
-    loaded = _case(case)
+    loaded = _tube_case(case)
     if loaded.case.calibration is None:
         _fail(f"{case}: calibration: expected a calibration section with target_omega2; found none")
     result = calibrate_case(loaded.case)
@@ -265,7 +271,7 @@ def sweep_options(fn):
 
 @main.command()
 @sweep_options
-@click.option("--plots/--no-plots", default=True, show_default=True, help="Also write the PNG figures.")
+@PLOTS
 @input_errors
 def lobes(case, out, jobs, backend, scheduler, resume, quiet, plots):
     """Stability lobes: critical cutting stiffness against spindle speed, per variant.
@@ -277,7 +283,7 @@ def lobes(case, out, jobs, backend, scheduler, resume, quiet, plots):
 
     Example: thinwall lobes configs/fig_4_1.yaml --jobs 2
     """
-    loaded = _case(case)
+    loaded = load_case(case)
     path = _lobes(loaded, out, jobs, backend, scheduler, resume, quiet)
     click.echo(f"wrote {path}")
     if plots:
@@ -297,7 +303,7 @@ def run(case, out, jobs, backend, scheduler, resume, quiet):
     from .store import write_result
     from .workpiece import build_workpiece, calibrate_case
 
-    loaded = _case(case)
+    loaded = load_case(case)
     c = loaded.case
     path = _result_path(loaded, out)
     if not c.has_tube and c.lobes is None and c.tune is None:
@@ -326,7 +332,7 @@ def run(case, out, jobs, backend, scheduler, resume, quiet):
 @main.command()
 @CASE
 @OUT
-@click.option("--plots/--no-plots", default=True, show_default=True, help="Also write the PNG figures.")
+@PLOTS
 @input_errors
 def tune(case, out, plots):
     """Output-derivative LQR and Kalman tuning (ch. 6, 7) for the model in the case's tune section.
@@ -340,7 +346,7 @@ def tune(case, out, plots):
     from .store import write_result
     from .tuning_stage import tune_tree
 
-    loaded = _case(case)
+    loaded = load_case(case)
     if loaded.case.tune is None:
         _fail(f"{case}: tune: expected a tune section (model, weights); found none")
     tree = tune_tree(loaded.case.tune)
