@@ -5,7 +5,9 @@ Case: the tube with the passive arm of fig 4.1 (configs/fig_4_1.yaml), k = 18.
 1. Per speed: our method (reduced-history monodromy, one block exponential per element
    pass) against the literal reference (the (k+1)n = 342-dimensional monodromy of (2.25)
    and its dense eigenvalues), driven by the same κ search to the same tolerance; the
-   boundaries must agree.
+   boundaries must agree. Both run with BLAS pinned to one thread, as in the sweep workers
+   (small matrices on a multi-threaded BLAS are dominated by thread wake-ups, and
+   timings then depend on what else the machine runs).
 2. What the boundary search saves over a dense κ grid of equal accuracy (evaluation counts;
    the dense grid's time is projected from the measured cost of one evaluation).
 3. The speed-up of 2 workers over 1 (loky) on a sweep of more speeds.
@@ -21,6 +23,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from thinwall_cli.case import load_case
 from thinwall_cli.machining import arm_of, kappa_scan, plant_variant
@@ -66,6 +69,7 @@ def main():
     print(f"{'rpm':>7} {'kappa_crit (N/m)':>17} {'evals':>6} {'ours (s)':>9} {'reference (s)':>14} {'ratio':>7}")
     t_ours = t_ref = 0.0
     evals = []
+    pin = threadpool_limits(limits=1)
     for rpm in speeds:
         c = Counting(ours)
         t0 = time.perf_counter()
@@ -79,6 +83,7 @@ def main():
         evals.append(c.count)
         print(f"{rpm:7.0f} {a.kappa_crit:17.6g} {c.count:6d} {t1 - t0:9.3f} {t2 - t1:14.3f} {(t2 - t1) / (t1 - t0):7.1f}")
 
+    pin.unregister()
     per_eval = t_ours / sum(evals)
     dense = int(np.ceil(np.log(scan.kappa_max / scan.kappa_min) / np.log1p(scan.rtol)))
     print("\n2. boundary search against a dense kappa grid of equal accuracy (rtol "

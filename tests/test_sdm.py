@@ -41,6 +41,29 @@ def test_reduced_and_literal_monodromy_agree_on_mathieu():
     assert spectral_radius(reduced_monodromy(s)) == pytest.approx(spectral_radius(literal_monodromy(s)), abs=1e-12)
 
 
+def test_batched_exponential_matches_scipy():
+    from thinwall_cli.sdm.steps import expm_batched
+
+    rng = np.random.default_rng(3)
+    stack = rng.normal(size=(6, 9, 9)) * np.array([0.01, 0.3, 1, 3, 5, 8])[:, None, None]
+    d = np.geomspace(1, 1e4, 9)  # badly scaled states (positions vs velocities of a stiff arm)
+    stack = stack * d[:, None] / d[None, :]
+    ref = np.array([expm(a) for a in stack])
+    got = expm_batched(stack)
+    # compare in the balanced coordinates, where both are well conditioned
+    err = (got - ref) / d[:, None] * d[None, :]
+    scale = np.abs(ref / d[:, None] * d[None, :]).max(axis=(1, 2))
+    assert np.all(np.abs(err).max(axis=(1, 2)) <= 1e-11 * scale)
+
+
+def test_assembled_reduced_monodromy_equals_the_product_of_its_steps(tube_plants):
+    from thinwall_cli.sdm.monodromy import reduced_monodromy_stepwise
+
+    for s in (mathieu(12), delay_system(tube_plants["passive_arm"], 4e4, 1.0, 60 / 900, 2)):
+        a, b = reduced_monodromy(s, 0.3, 0.7), reduced_monodromy_stepwise(s, 0.3, 0.7)
+        assert np.allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())
+
+
 def test_block_exponential_matches_closed_form_and_survives_singular_A():
     rng = np.random.default_rng(1)
     A = rng.normal(size=(4, 4))

@@ -126,12 +126,17 @@ def sdof_plant(mass: float, stiffness: float, damping_ratio: float) -> PeriodicP
 
 
 def delay_system(plant: PeriodicPlant, kappa: float, overlap: float, period: float,
-                 substeps: int = 1) -> PeriodicDelaySystem:
-    """The periodic DDE at cutting stiffness κ, k = P · substeps steps per revolution (ch. 2)."""
+                 substeps: int = 1, inputs: bool = True) -> PeriodicDelaySystem:
+    """The periodic DDE at cutting stiffness κ, k = P · substeps steps per revolution (ch. 2).
+
+    ``inputs=False`` leaves out B: stability needs only the homogeneous map, and the block
+    exponentials are smaller without the input columns.
+    """
     A = plant.A0 - kappa * np.einsum("pi,pj->pij", plant.e, plant.f)
     E = (kappa * overlap) * plant.e[:, :, None]
     F = plant.f[:, :, None]
-    return PeriodicDelaySystem.from_segments(A, E, F, plant.inputs(), period, substeps)
+    B = plant.inputs() if inputs else None
+    return PeriodicDelaySystem.from_segments(A, E, F, B, period, substeps)
 
 
 def auto_substeps(plant_modes: ModalModel | float, period: float, positions: int,

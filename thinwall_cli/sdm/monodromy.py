@@ -77,8 +77,44 @@ def reduced_step(system: PeriodicDelaySystem, maps: StepMaps, i: int, Z: np.ndar
 
 def reduced_monodromy(system: PeriodicDelaySystem, wa: float = 0.5, wb: float = 0.5,
                       maps: StepMaps | None = None) -> np.ndarray:
-    """Production: the reduced-history monodromy, (n + (2k−1)r)², same non-zero spectrum."""
+    """Production: the reduced-history monodromy, (n + (2k−1)r)², same non-zero spectrum.
+
+    Equal to the product of the `reduced_step` maps, assembled without forming them: since
+    the delay is one period, every delayed value read during the period is an entry of the
+    initial history Z_0 (a_{i−k} in a-slot k−1−i, b_{i−k+1} in b-slot k−2−i), except
+    b_0 = F_{k−1}ᵀX_0 read by the last step. Only the X rows are propagated,
+    X_{i+1} = P_i X_i + V_iE_i(delayed), and the history rows of the result are
+    a_j = F_jᵀX_j, b_j = F_{j−1}ᵀX_j of the stored X_j.
+    """
     maps = maps or step_maps(system)
+    n, k, r = system.n, system.steps, system.rank
+    D = n + (2 * k - 1) * r
+    a0, b0 = n, n + k * r
+    F = system.F
+    X = np.zeros((n, D))
+    X[:, :n] = np.eye(n)
+    Xs = np.empty((k + 1, n, D))
+    Xs[0] = X
+    for i in range(k):
+        X = maps.P[i] @ X
+        ca = a0 + (k - 1 - i) * r
+        X[:, ca:ca + r] += wa * maps.VE[i]
+        if i < k - 1:
+            cb = b0 + (k - 2 - i) * r
+            X[:, cb:cb + r] += wb * maps.VE[i]
+        else:
+            X += wb * maps.VE[i] @ (F[k - 1].T @ Xs[0])
+        Xs[i + 1] = X
+    j = np.arange(k - 1, -1, -1)  # a-slot s holds a_{k−1−s}
+    a_rows = np.einsum("snr,snd->srd", F[j], Xs[j]).reshape(k * r, D)
+    jb = np.arange(k - 1, 0, -1)  # b-slot s holds b_{k−1−s} = F_{k−2−s}ᵀ X_{k−1−s}
+    b_rows = np.einsum("snr,snd->srd", F[jb - 1], Xs[jb]).reshape((k - 1) * r, D)
+    return np.vstack([X, a_rows, b_rows])
+
+
+def reduced_monodromy_stepwise(system: PeriodicDelaySystem, wa: float = 0.5, wb: float = 0.5) -> np.ndarray:
+    """The same monodromy as the plain product of the `reduced_step` maps (for tests)."""
+    maps = step_maps(system)
     D = system.n + (2 * system.steps - 1) * system.rank
     Phi = np.eye(D)
     for i in range(system.steps):

@@ -15,9 +15,46 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
+from scipy.linalg import matrix_balance
 
 from .system import PeriodicDelaySystem
+
+# Higham (2005), "The scaling and squaring method for the matrix exponential revisited":
+# the [13/13] Padé coefficients and the 1-norm bound θ13 below which it needs no scaling
+_PADE13 = (64764752532480000.0, 32382376266240000.0, 7771770303897600.0, 1187353796428800.0,
+           129060195264000.0, 10559470521600.0, 670442572800.0, 33522128640.0, 1323241920.0,
+           40840800.0, 960960.0, 16380.0, 182.0, 1.0)
+_THETA13 = 5.371920351148152
+
+
+def expm_batched(A: np.ndarray) -> np.ndarray:
+    """e^A for a stack (s, n, n) at once: shared diagonal balancing, Padé [13/13], squaring.
+
+    scipy.linalg.expm treats a stack one matrix at a time; for the 18 small step matrices
+    of a revolution that overhead dominates. The stack is balanced by one diagonal
+    similarity D (from the element-wise largest entries; the plant's stiff arm rows make
+    the raw 1-norm 10³–10⁴ times the spectral radius), exponentiated with one scaling for
+    the whole stack, and scaled back: e^A = D e^{D⁻¹AD} D⁻¹. Tested against scipy.
+    """
+    A = np.asarray(A, dtype=float)
+    if A.ndim == 2:
+        return expm_batched(A[None])[0]
+    _, (d, _) = matrix_balance(np.abs(A).max(axis=0), permute=False, separate=True)
+    B = A / d[:, None] * d[None, :]
+    norm = np.abs(B).sum(axis=-2).max()
+    s = max(0, int(np.ceil(np.log2(norm / _THETA13)))) if norm > 0 else 0
+    B = B / 2.0**s
+    b = _PADE13
+    eye = np.eye(B.shape[-1])
+    B2 = B @ B
+    B4 = B2 @ B2
+    B6 = B4 @ B2
+    U = B @ (B6 @ (b[13] * B6 + b[11] * B4 + b[9] * B2) + b[7] * B6 + b[5] * B4 + b[3] * B2 + b[1] * eye)
+    V = B6 @ (b[12] * B6 + b[10] * B4 + b[8] * B2) + b[6] * B6 + b[4] * B4 + b[2] * B2 + b[0] * eye
+    R = np.linalg.solve(V - U, V + U)
+    for _ in range(s):
+        R = R @ R
+    return R * d[:, None] / d[None, :]
 
 
 @dataclass(frozen=True)
@@ -35,20 +72,16 @@ def block_exponential(A: np.ndarray, G: np.ndarray, dt: float) -> tuple[np.ndarr
     M = np.zeros(A.shape[:-2] + (n + q, n + q))
     M[..., :n, :n] = A * dt
     M[..., :n, n:] = G * dt
-    X = expm(M)
+    X = expm_batched(M)
     return X[..., :n, :n], X[..., :n, n:]
 
 
 def step_maps(system: PeriodicDelaySystem) -> StepMaps:
-    """Step maps of every step; steps with identical matrices share one exponential."""
+    """Step maps of every step; the sub-steps of one segment share one exponential."""
     A, E, B = system.A, system.E, system.B
     G = np.concatenate([E, B], axis=2)
-    # sub-steps of one segment repeat the same matrices: exponentiate each distinct step once
-    key = np.concatenate([A.reshape(len(A), -1), G.reshape(len(G), -1)], axis=1)
-    change = np.ones(len(A), dtype=bool)
-    change[1:] = np.any(key[1:] != key[:-1], axis=1)
-    first = np.flatnonzero(change)
-    owner = np.cumsum(change) - 1
+    segment = np.arange(len(A)) if system.segment is None else system.segment
+    _, first, owner = np.unique(segment, return_index=True, return_inverse=True)
     P, VG = block_exponential(A[first], G[first], system.dt)
     r = E.shape[2]
     return StepMaps(P[owner], VG[owner][:, :, :r], VG[owner][:, :, r:])

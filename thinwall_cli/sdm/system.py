@@ -26,6 +26,9 @@ class PeriodicDelaySystem:
         Inputs held constant over each step (may have p = 0).
     period : float
         T (s); the step is Δt = T / k.
+    segment : ndarray (k,) of int, optional
+        Steps with equal segment numbers have equal matrices (the sub-steps of one element
+        pass), so their step maps are computed once. Default: every step its own segment.
     """
 
     A: np.ndarray
@@ -33,6 +36,7 @@ class PeriodicDelaySystem:
     F: np.ndarray
     B: np.ndarray
     period: float
+    segment: np.ndarray | None = None
 
     def __post_init__(self):
         k, n, _ = self.A.shape
@@ -65,4 +69,5 @@ class PeriodicDelaySystem:
             B = np.zeros(A.shape[:2] + (0,))
         B = np.asarray(B, dtype=float)
         rep = lambda x: np.repeat(x, substeps, axis=0)  # noqa: E731
-        return cls(rep(A), rep(E), rep(F), rep(B), float(period))
+        segment = np.repeat(np.arange(A.shape[0]), substeps)
+        return cls(rep(A), rep(E), rep(F), rep(B), float(period), segment)

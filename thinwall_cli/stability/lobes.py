@@ -104,7 +104,8 @@ class SemiDiscretized(_Substeps):
         mono = literal_monodromy if self.literal else reduced_monodromy
 
         def rho(kappa):
-            return spectral_radius(mono(delay_system(self.plant, kappa, self.overlap, T, m), wa, wb))
+            system = delay_system(self.plant, kappa, self.overlap, T, m, inputs=False)
+            return spectral_radius(mono(system, wa, wb))
 
         return rho
 
