@@ -168,3 +168,42 @@ def test_pbh_lifted_tube_is_stabilizable_through_the_actuator(tube_plants):
     assert M.nstates <= G.nstates
     big = lambda a: np.sort(np.abs(np.linalg.eigvals(a)))[::-1][: res.unstable_eigenvalues.size]  # noqa: E731
     assert np.allclose(big(M.A), np.abs(res.unstable_eigenvalues[np.argsort(-np.abs(res.unstable_eigenvalues))]), rtol=1e-6)
+
+
+def test_arm_static_stiffness_matches_series_springs(paper_work):
+    """Steady state of (2.18) under a constant tool force F: the arm acts on the wall as the
+    springs K2, K4, K3 in series to ground; check against the modal static compliances."""
+    from thinwall_cli.plant.periodic import tube_plant
+
+    km = paper_work.kept_modes
+    i = 3
+    tool = np.array([c.tool_row() @ km.phi for c in paper_work.contacts])
+    arm = np.array([c.arm_row() @ km.phi for c in paper_work.contacts])
+    p = tube_plant(km, tool, arm, ARM)
+    x = np.linalg.solve(p.A0[i], -p.e[i] * 8.0)  # steady state: 0 = A0 X + e F
+    g = lambda a, b: np.sum(a * b / km.omega2)  # noqa: E731  modal static compliance between points
+    k_arm = 1.0 / (1 / ARM.K2 + 1 / ARM.K4 + 1 / ARM.K3)
+    # y_t = g_tt F − g_ta k y_a,  y_a = g_at F − g_aa k y_a
+    y_a = g(arm[i], tool[i]) * 8.0 / (1 + g(arm[i], arm[i]) * k_arm)
+    y_t = g(tool[i], tool[i]) * 8.0 - g(tool[i], arm[i]) * k_arm * y_a
+    m = km.n_modes
+    assert p.f[i] @ x == pytest.approx(y_t, rel=1e-10)
+    assert arm[i] @ x[:m] == pytest.approx(y_a, rel=1e-10)
+    # the arm frame x2 and actuator x3 carry the same force through K3 and K4
+    assert ARM.K3 * x[2 * m] == pytest.approx(ARM.K4 * (x[2 * m + 2] - x[2 * m]), rel=1e-10)
+
+
+def test_detached_arm_changes_nothing(paper_work):
+    """K2 = C2 = 0: the arm is decoupled, so the monodromy's spectrum is the tube's plus the
+    arm's own free decay over one revolution, ρ = max(ρ_tube, ρ(e^{A_arm T}))."""
+    from dataclasses import replace
+
+    free = replace(ARM, K2=0.0, C2=0.0)
+    T = 60 / 900
+    m = paper_work.kept_modes.n_modes
+    for kappa in (1e4, 6e4):
+        ra = spectral_radius(reduced_monodromy(delay_system(plant_variant(paper_work, "no_arm", None), kappa, 1.0, T, 1)))
+        plant = plant_variant(paper_work, "passive_arm", free)
+        rb = spectral_radius(reduced_monodromy(delay_system(plant, kappa, 1.0, T, 1)))
+        r_arm = spectral_radius(expm(plant.A0[0][2 * m:, 2 * m:] * T))
+        assert rb == pytest.approx(max(ra, r_arm), rel=1e-9)
