@@ -19,10 +19,11 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
-## demo: the default case end to end (FEM modes, checks, figures) -> results/table_3_2/
+## demo: the default case end to end: FEM modes and checks, stability lobes without and
+## with the passive arm, figures -> results/fig_4_1/
 demo: $(STAMP)
-	$(TW) validate configs/table_3_2.yaml
-	$(TW) modes configs/table_3_2.yaml --out $(OUT)/table_3_2
+	$(TW) validate configs/fig_4_1.yaml
+	$(TW) run configs/fig_4_1.yaml --jobs 2
 
 ## test: the test suite (a few minutes on 2 cores)
 test: $(STAMP)
