@@ -3,7 +3,7 @@
 Case: the tube with the passive arm of fig 4.1 (configs/fig_4_1.yaml), k = 18.
 
 1. Per speed: our method (reduced-history monodromy, one block exponential per element
-   pass) against the literal reference (the (k+1)n = 342-dimensional monodromy of (2.25)
+   pass, the κ scan evaluated as one vectorised batch) against the literal reference (the (k+1)n = 342-dimensional monodromy of (2.25)
    and its dense eigenvalues), driven by the same κ search to the same tolerance; the
    boundaries must agree. Both run with BLAS pinned to one thread, as in the sweep workers
    (small matrices on a multi-threaded BLAS are dominated by thread wake-ups, and
@@ -49,6 +49,17 @@ class Counting:
         def counted(k):
             self.count += 1
             return f(k)
+
+        return counted
+
+    def rho_many(self, rpm):
+        f = self.model.rho_many(rpm)
+        if f is None:
+            return None
+
+        def counted(ks):
+            self.count += len(ks)
+            return f(ks)
 
         return counted
 

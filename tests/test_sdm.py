@@ -207,3 +207,14 @@ def test_detached_arm_changes_nothing(paper_work):
         rb = spectral_radius(reduced_monodromy(delay_system(plant, kappa, 1.0, T, 1)))
         r_arm = spectral_radius(expm(plant.A0[0][2 * m:, 2 * m:] * T))
         assert rb == pytest.approx(max(ra, r_arm), rel=1e-9)
+
+
+@pytest.mark.parametrize("substeps", [1, 3])
+def test_vectorised_scan_equals_one_kappa_at_a_time(tube_plants, substeps):
+    from thinwall_cli.stability.lobes import SemiDiscretized
+
+    model = SemiDiscretized(tube_plants["passive_arm"], 1.0, substeps)
+    kappas = np.array([0.0, 3e3, 2e4, 7e4, 3e5])
+    one = np.array([model.rho(1200)(k) for k in kappas])
+    many = model.rho_many(1200, max_elements=3 * (18 + 2 * 18 * substeps - 1) ** 2)(kappas)  # in chunks
+    assert np.allclose(many, one, rtol=1e-12, atol=0)

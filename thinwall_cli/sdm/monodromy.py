@@ -77,39 +77,48 @@ def reduced_step(system: PeriodicDelaySystem, maps: StepMaps, i: int, Z: np.ndar
 
 def reduced_monodromy(system: PeriodicDelaySystem, wa: float = 0.5, wb: float = 0.5,
                       maps: StepMaps | None = None) -> np.ndarray:
-    """Production: the reduced-history monodromy, (n + (2k−1)r)², same non-zero spectrum.
+    """Production: the reduced-history monodromy, (n + (2k−1)r)², same non-zero spectrum."""
+    maps = maps or step_maps(system)
+    return reduced_monodromies(maps.P[None], maps.VE[None], system.F, wa, wb)[0]
+
+
+def reduced_monodromies(P: np.ndarray, VE: np.ndarray, F: np.ndarray, wa: float = 0.5,
+                        wb: float = 0.5) -> np.ndarray:
+    """Reduced-history monodromies of a batch of systems sharing F: P (K, k, n, n),
+    VE (K, k, n, r), F (k, n, r) → (K, D, D), D = n + (2k−1)r.
 
     Equal to the product of the `reduced_step` maps, assembled without forming them: since
     the delay is one period, every delayed value read during the period is an entry of the
     initial history Z_0 (a_{i−k} in a-slot k−1−i, b_{i−k+1} in b-slot k−2−i), except
     b_0 = F_{k−1}ᵀX_0 read by the last step. Only the X rows are propagated,
     X_{i+1} = P_i X_i + V_iE_i(delayed), and the history rows of the result are
-    a_j = F_jᵀX_j, b_j = F_{j−1}ᵀX_j of the stored X_j.
+    a_j = F_jᵀX_j, b_j = F_{j−1}ᵀX_j, collected as the X_j pass.
     """
-    maps = maps or step_maps(system)
-    n, k, r = system.n, system.steps, system.rank
+    K, k, n, _ = P.shape
+    r = F.shape[2]
     D = n + (2 * k - 1) * r
     a0, b0 = n, n + k * r
-    F = system.F
-    X = np.zeros((n, D))
-    X[:, :n] = np.eye(n)
-    Xs = np.empty((k + 1, n, D))
-    Xs[0] = X
+    X = np.zeros((K, n, D))
+    X[:, :, :n] = np.eye(n)
+    out = np.empty((K, D, D))
+    b_last = F[k - 1].T @ X[0]  # b_0 = F_{k−1}ᵀ X_0 (X_0 is the same for the whole batch)
     for i in range(k):
-        X = maps.P[i] @ X
+        # a_i = F_iᵀ X_i fills a-slot k−1−i of the result; b_i = F_{i−1}ᵀ X_i b-slot k−1−i
+        sa = a0 + (k - 1 - i) * r
+        out[:, sa:sa + r] = np.einsum("nr,knd->krd", F[i], X)
+        if i > 0:
+            sb = b0 + (k - 1 - i) * r
+            out[:, sb:sb + r] = np.einsum("nr,knd->krd", F[i - 1], X)
+        X = P[:, i] @ X
         ca = a0 + (k - 1 - i) * r
-        X[:, ca:ca + r] += wa * maps.VE[i]
+        X[:, :, ca:ca + r] += wa * VE[:, i]
         if i < k - 1:
             cb = b0 + (k - 2 - i) * r
-            X[:, cb:cb + r] += wb * maps.VE[i]
+            X[:, :, cb:cb + r] += wb * VE[:, i]
         else:
-            X += wb * maps.VE[i] @ (F[k - 1].T @ Xs[0])
-        Xs[i + 1] = X
-    j = np.arange(k - 1, -1, -1)  # a-slot s holds a_{k−1−s}
-    a_rows = np.einsum("snr,snd->srd", F[j], Xs[j]).reshape(k * r, D)
-    jb = np.arange(k - 1, 0, -1)  # b-slot s holds b_{k−1−s} = F_{k−2−s}ᵀ X_{k−1−s}
-    b_rows = np.einsum("snr,snd->srd", F[jb - 1], Xs[jb]).reshape((k - 1) * r, D)
-    return np.vstack([X, a_rows, b_rows])
+            X += wb * VE[:, i] @ b_last
+    out[:, :n] = X
+    return out
 
 
 def reduced_monodromy_stepwise(system: PeriodicDelaySystem, wa: float = 0.5, wb: float = 0.5) -> np.ndarray:

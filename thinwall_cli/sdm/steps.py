@@ -33,17 +33,19 @@ def expm_batched(A: np.ndarray) -> np.ndarray:
     scipy.linalg.expm treats a stack one matrix at a time; for the 18 small step matrices
     of a revolution that overhead dominates. The stack is balanced by one diagonal
     similarity D (from the element-wise largest entries; the plant's stiff arm rows make
-    the raw 1-norm 10³–10⁴ times the spectral radius), exponentiated with one scaling for
-    the whole stack, and scaled back: e^A = D e^{D⁻¹AD} D⁻¹. Tested against scipy.
+    the raw 1-norm 10³–10⁴ times the spectral radius), exponentiated with the scaling each
+    matrix needs, and scaled back: e^A = D e^{D⁻¹AD} D⁻¹. Tested against scipy.
     """
     A = np.asarray(A, dtype=float)
     if A.ndim == 2:
         return expm_batched(A[None])[0]
     _, (d, _) = matrix_balance(np.abs(A).max(axis=0), permute=False, separate=True)
     B = A / d[:, None] * d[None, :]
-    norm = np.abs(B).sum(axis=-2).max()
-    s = max(0, int(np.ceil(np.log2(norm / _THETA13)))) if norm > 0 else 0
-    B = B / 2.0**s
+    norms = np.abs(B).sum(axis=-2).max(axis=-1)
+    # one scaling per matrix: a stack mixing small and large κ would otherwise square all
+    # of them as often as the largest needs
+    s = np.where(norms > _THETA13, np.ceil(np.log2(np.maximum(norms, 1e-300) / _THETA13)), 0).astype(int)
+    B = B / (2.0 ** s)[:, None, None]
     b = _PADE13
     eye = np.eye(B.shape[-1])
     B2 = B @ B
@@ -52,8 +54,9 @@ def expm_batched(A: np.ndarray) -> np.ndarray:
     U = B @ (B6 @ (b[13] * B6 + b[11] * B4 + b[9] * B2) + b[7] * B6 + b[5] * B4 + b[3] * B2 + b[1] * eye)
     V = B6 @ (b[12] * B6 + b[10] * B4 + b[8] * B2) + b[6] * B6 + b[4] * B4 + b[2] * B2 + b[0] * eye
     R = np.linalg.solve(V - U, V + U)
-    for _ in range(s):
-        R = R @ R
+    for j in range(int(s.max()) if s.size else 0):
+        sel = s > j
+        R[sel] = R[sel] @ R[sel]
     return R * d[:, None] / d[None, :]
 
 

@@ -19,7 +19,8 @@ from scipy.optimize import brentq
 
 from ..plant.periodic import PeriodicPlant, auto_substeps, delay_system
 from ..sdm.isolated import isolated_monodromy, isolated_steps
-from ..sdm.monodromy import literal_monodromy, reduced_monodromy, spectral_radius
+from ..sdm.monodromy import literal_monodromy, reduced_monodromies, reduced_monodromy, spectral_radius
+from ..sdm.steps import block_exponential
 from .sdof import Sdof, closed_form_kappa, nyquist_kappa
 
 STABLE_TO_UNSTABLE, UNSTABLE_AT_ZERO, NO_CROSSING = 0, 1, 2
@@ -52,10 +53,13 @@ class Boundary:
     substeps: int = 1
 
 
-def find_boundary(rho, scan: KappaScan, substeps: int = 1) -> Boundary:
-    """All crossings of ρ(κ) = 1 in the scan range and the lowest stability limit."""
+def find_boundary(rho, scan: KappaScan, substeps: int = 1, rho_many=None) -> Boundary:
+    """All crossings of ρ(κ) = 1 in the scan range and the lowest stability limit.
+
+    ``rho_many`` (optional) evaluates the whole scan grid at once (vectorised over κ).
+    """
     grid = scan.grid()
-    g = np.array([rho(k) - 1.0 for k in grid])
+    g = (np.asarray(rho_many(grid)) if rho_many is not None else np.array([rho(k) for k in grid])) - 1.0
     crossings = []
     for i in np.flatnonzero(np.sign(g[:-1]) != np.sign(g[1:])):
         a, b = grid[i], grid[i + 1]
@@ -109,6 +113,35 @@ class SemiDiscretized(_Substeps):
 
         return rho
 
+    def rho_many(self, rpm: float, max_elements: float = 2e7):
+        """κ-array ↦ ρ-array: the scan's monodromies built and solved as batches (the
+        literal reference has none, it is evaluated one κ at a time)."""
+        if self.literal:
+            return None
+        p, T, m = self.plant, 60.0 / rpm, self.substeps_at(rpm)
+        wa, wb = self.weights
+        owner = np.repeat(np.arange(p.positions), m)
+        F = np.repeat(p.f[:, :, None], m, axis=0)
+        ef = np.einsum("pi,pj->pij", p.e, p.f)
+        D = p.n + (2 * len(owner) - 1)
+
+        def many(kappas):
+            kappas = np.asarray(kappas, dtype=float)
+            out = np.empty(len(kappas))
+            chunk = max(1, int(max_elements // (D * D)))
+            for s in range(0, len(kappas), chunk):
+                kk = kappas[s:s + chunk]
+                A = p.A0[None] - kk[:, None, None, None] * ef[None]
+                E = (kk * self.overlap)[:, None, None, None] * p.e[None, :, :, None]
+                Pk, VE = block_exponential(A.reshape(-1, p.n, p.n), E.reshape(-1, p.n, 1), T / len(owner))
+                Pk = Pk.reshape(len(kk), p.positions, p.n, p.n)[:, owner]
+                VE = VE.reshape(len(kk), p.positions, p.n, 1)[:, owner]
+                mono = reduced_monodromies(Pk, VE, F, wa, wb)
+                out[s:s + chunk] = np.abs(np.linalg.eigvals(mono)).max(axis=1)
+            return out
+
+        return many
+
 
 @dataclass(frozen=True)
 class Isolated(_Substeps):
@@ -123,7 +156,8 @@ class Isolated(_Substeps):
 
 def boundary_at_speed(model, rpm: float, scan: KappaScan) -> Boundary:
     """The stability boundary of ``model`` (SemiDiscretized or Isolated) at one speed."""
-    return find_boundary(model.rho(rpm), scan, model.substeps_at(rpm))
+    many = model.rho_many(rpm) if hasattr(model, "rho_many") else None
+    return find_boundary(model.rho(rpm), scan, model.substeps_at(rpm), many)
 
 
 @dataclass(frozen=True)
