@@ -105,5 +105,6 @@ def tune_tree(tune: Tune) -> dict:
             tree[f"tune/estimator_sweeps/{s.name}"] = {
                 "values": np.array(s.values), "t": te, "error": np.array(errs),
                 **{k: np.array(v) for k, v in mets.items()},
-                ATTRS: {"parameter": s.parameter, "indices": np.array(s.indices), "state": tune.estimator.state}}
+                ATTRS: {"parameter": s.parameter, "indices": np.array(s.indices), "state": tune.estimator.state,
+                        "first_impulse_time": min(time for time, _ in s.impulses)}}
     return tree

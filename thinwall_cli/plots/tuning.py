@@ -54,6 +54,11 @@ def plot_estimator_sweep(sweep: dict, title: str) -> Figure:
     for v, e in zip(vals, E):
         ax.plot(t, e, label=_label(attrs, v))
     ax.axhline(0.0, color="k", lw=0.5)
+    t0 = float(attrs.get("first_impulse_time", t[0]))
+    finite = np.asarray(sweep["settling_time"])[np.isfinite(sweep["settling_time"])]
+    if finite.size:  # show the transient, not the whole (mostly zero) record
+        span = 1.5 * finite.max()
+        ax.set_xlim(max(t[0], t0 - 0.1 * span), min(t[-1], t0 + span))
     ax.set_xlabel("time (s)")
     ax.set_ylabel(f"estimation error, state {int(attrs['state']) + 1}")
     ax.legend(fontsize=7)
