@@ -44,7 +44,7 @@ def plot_tube_lobes(result: dict) -> Figure:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     sub = lobes[variants[0]]["@attrs"]
-    ax.set_title(f"stability lobes ({sub.get('method')}, substeps: {sub.get('substeps_rule', '')})", fontsize=9)
+    ax.set_title(f"stability lobes (substeps: {sub.get('substeps_rule', '')})", fontsize=9)
     if len(variants) >= 2:
         a, b = (np.array(lobes[v]["kappa_crit"], dtype=float) for v in variants[:2])
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -57,7 +57,8 @@ def plot_tube_lobes(result: dict) -> Figure:
             t = {k: (val[lo:hi] if isinstance(val, np.ndarray) and val.ndim and len(val) == len(rpm) else val)
                  for k, val in lobes[v].items()}
             _curve(zoom, t, marker="o", ms=3, **STYLE.get(v, {"label": v}))
-        zoom.set_title("zoom: where the passive arm changes the boundary most", fontsize=9)
+        names = [STYLE.get(v, {"label": v})["label"] for v in variants[:2]]
+        zoom.set_title(f"zoom: where '{names[0]}' and '{names[1]}' differ most", fontsize=9)
     zoom.set_xlabel("spindle speed (rpm)")
     zoom.set_ylabel("κ (N/m)")
     zoom.grid(True, alpha=0.3)
