@@ -1,5 +1,4 @@
 """Lobe sweeps on the tube: boundaries, κ = 0 instability, scan density, resume, workers, dask."""
-import shutil
 
 import h5py
 import numpy as np

@@ -5,7 +5,7 @@ import pytest
 from thinwall_cli.fem.mesh import TubeGeometry, clamped_nodes, coarseness_warnings, tube_mesh
 from thinwall_cli.fem.modal import Material, natural_modes, static_full, static_modal, structural_model
 from thinwall_cli.fem.shape import rotation
-from thinwall_cli.workpiece import build_workpiece, static_check
+from thinwall_cli.workpiece import static_check
 
 MAT = Material(7800.0, 2.1e8, 0.3)
 
