@@ -218,3 +218,12 @@ def test_vectorised_scan_equals_one_kappa_at_a_time(tube_plants, substeps):
     one = np.array([model.rho(1200)(k) for k in kappas])
     many = model.rho_many(1200, max_elements=3 * (18 + 2 * 18 * substeps - 1) ** 2)(kappas)  # in chunks
     assert np.allclose(many, one, rtol=1e-12, atol=0)
+
+
+def test_vectorised_isolated_scan_equals_one_kappa_at_a_time(tube_plants):
+    from thinwall_cli.stability.lobes import Isolated
+
+    model = Isolated(tube_plants["passive_arm"], 1.0, 2)
+    kappas = np.array([0.0, 3e3, 2e4, 7e4])
+    one = np.array([model.rho(1450)(k) for k in kappas])
+    assert np.allclose(model.rho_many(1450, max_elements=2 * (18 + 36) ** 2)(kappas), one, rtol=1e-12, atol=0)

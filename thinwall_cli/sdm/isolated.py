@@ -115,17 +115,23 @@ def isolated_monodromy(steps: IsolatedSteps, kappa: float, overlap: float = 1.0)
     X_{i+1} = P_iX_i + S_iB_2,i λ_i. After k steps the y-history is ỹ in reverse order, so the
     spectrum equals that of `closed_loop_map`.
     """
+    return isolated_monodromies(steps, np.array([kappa], dtype=float), overlap)[0]
+
+
+def isolated_monodromies(steps: IsolatedSteps, kappas: np.ndarray, overlap: float = 1.0) -> np.ndarray:
+    """`isolated_monodromy` for a batch of κ at once: (K, n + k, n + k)."""
     P, L = steps.P, steps.L
     k, n, _ = P.shape
-    W = np.eye(n + k)
-    X = W[:n]
+    kappas = np.asarray(kappas, dtype=float)
+    W = np.broadcast_to(np.eye(n + k), (len(kappas), n + k, n + k)).copy()
+    X = W[:, :n]
     for i in range(k):
         # the y-history is a ring: row n + k−1−i holds y_{i−k}, read here and replaced by y_i;
         # after k steps row n + s holds y_{k−1−s}, the canonical order above
         slot = n + k - 1 - i
-        y = L[i] @ X
-        lam = -kappa * (y - overlap * W[slot])
-        W[slot] = y
-        X = P[i] @ X + np.outer(steps.SB2[i], lam)
-    W[:n] = X
+        y = np.einsum("n,knd->kd", L[i], X)
+        lam = -kappas[:, None] * (y - overlap * W[:, slot])
+        W[:, slot] = y
+        X = P[i] @ X + steps.SB2[i][None, :, None] * lam[:, None, :]
+    W[:, :n] = X
     return W

@@ -18,7 +18,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..plant.periodic import PeriodicPlant, auto_substeps, delay_system
-from ..sdm.isolated import isolated_monodromy, isolated_steps
+from ..sdm.isolated import isolated_monodromies, isolated_monodromy, isolated_steps
 from ..sdm.monodromy import literal_monodromy, reduced_monodromies, reduced_monodromy, spectral_radius
 from ..sdm.steps import block_exponential
 from .sdof import Sdof, closed_form_kappa, nyquist_kappa
@@ -152,6 +152,24 @@ class Isolated(_Substeps):
         rep = lambda x: np.repeat(x, m, axis=0)  # noqa: E731
         steps = isolated_steps(rep(p.A0), p.b_actuator, rep(p.e), rep(p.f), 60.0 / rpm)
         return lambda kappa: spectral_radius(isolated_monodromy(steps, kappa, self.overlap))
+
+    def rho_many(self, rpm: float, max_elements: float = 2e7):
+        """κ-array ↦ ρ-array, the closed loops of the scan built and solved as batches."""
+        p, m = self.plant, self.substeps_at(rpm)
+        rep = lambda x: np.repeat(x, m, axis=0)  # noqa: E731
+        steps = isolated_steps(rep(p.A0), p.b_actuator, rep(p.e), rep(p.f), 60.0 / rpm)
+        D = p.n + p.positions * m
+        chunk = max(1, int(max_elements // (D * D)))
+
+        def many(kappas):
+            kappas = np.asarray(kappas, dtype=float)
+            out = np.empty(len(kappas))
+            for s in range(0, len(kappas), chunk):
+                W = isolated_monodromies(steps, kappas[s:s + chunk], self.overlap)
+                out[s:s + chunk] = np.abs(np.linalg.eigvals(W)).max(axis=1)
+            return out
+
+        return many
 
 
 def boundary_at_speed(model, rpm: float, scan: KappaScan) -> Boundary:
