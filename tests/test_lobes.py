@@ -145,3 +145,19 @@ def test_stage_needs_its_section(tmp_path):
         run = CliRunner().invoke(main, [command, str(CONFIGS / case), "--out", str(tmp_path / command)])
         assert run.exit_code == 2 and "expected" in run.output, (command, run.output)
         assert not (tmp_path / command).exists()
+
+
+def test_run_does_every_stage_and_resumes(smoke, tmp_path):
+    case = tmp_path / "run.yaml"
+    case.write_text(smoke)
+    first = CliRunner().invoke(main, ["run", str(case), "--out", str(tmp_path), "-q", "--jobs", "2"])
+    assert first.exit_code == 0, first.output
+    with h5py.File(tmp_path / "smoke_lobes.h5") as f:
+        assert {"mesh", "modes", "contacts", "checks", "lobes"} <= set(f)
+        assert set(f["lobes"]) == {"no_arm", "passive_arm"} and f["lobes/no_arm"].attrs["complete"]
+        before = f["lobes/passive_arm/kappa_crit"][()]
+    assert (tmp_path / "smoke_lobes_lobes.png").exists()
+    again = CliRunner().invoke(main, ["lobes", str(case), "--out", str(tmp_path), "-q", "--no-plots"])
+    assert again.exit_code == 0
+    with h5py.File(tmp_path / "smoke_lobes.h5") as f:
+        assert np.array_equal(f["lobes/passive_arm/kappa_crit"][()], before)
