@@ -1,6 +1,7 @@
 """Result-file trees of each stage (the layout of docs/file-format.md).
 
-Pure conversion of stage outputs into the dict trees `store.write_result` writes.
+Stage outputs (and, for /checks, the model checks of workpiece.py) as the dict trees
+`store.write_result` writes; no I/O here.
 """
 from __future__ import annotations
 

@@ -24,7 +24,7 @@ def design(tune: Tune, sweep: LqrSweep | None = None, value: float | None = None
     """The tuned gain for the base weights, or with one sweep parameter set to ``value``."""
     A, B, C, dt = unified_plant(tune)
     if tune.integrator:
-        A, B, C, B_ref = with_integrator(A, B, C, dt)
+        A, B, C, B_ref = with_integrator(A, B, C)
     else:
         B_ref = np.zeros((A.shape[0], C.shape[0]))
     w = tune.weights
@@ -63,29 +63,32 @@ def _step(tune, gain, B_ref, dt, observer):
     return t, y[:, 0]
 
 
+def _stacked(rows: list[dict]) -> dict:
+    """A list of metric dicts → one array per metric."""
+    return {k: np.array([r[k] for r in rows]) for k in rows[0]}
+
+
 def tune_tree(tune: Tune) -> dict:
     """/tune: base design and every sweep with responses and metrics."""
     gain, B_ref, dt = design(tune)
     t, y = _step(tune, gain, B_ref, dt, False)
-    tree = {"tune/base": {"K": gain.K, "t": t, "y": y, **{k: np.array(v) for k, v in step_metrics(t, y).items()},
+    tree = {"tune/base": {"K": gain.K, "t": t, "y": y, **step_metrics(t, y),
                           ATTRS: {"domain": tune.model.domain, "dt": tune.model.dt or 0.0,
                                   "output_order": tune.output_order, "input_order": tune.input_order}}}
     for s in tune.sweeps:
-        ys, mets = [], {k: [] for k in ("overshoot", "rise_time", "settling_time", "ripple")}
+        ys, mets = [], []
         for v in s.values:
             g, Br, dt_ = design(tune, s, v)
             t, y = _step(tune, g, Br, dt_, s.observer)
             ys.append(y)
-            for k, val in step_metrics(t, y).items():
-                mets[k].append(val)
-        tree[f"tune/sweeps/{s.name}"] = {"values": np.array(s.values), "t": t, "y": np.array(ys),
-                                         **{k: np.array(v) for k, v in mets.items()},
+            mets.append(step_metrics(t, y))
+        tree[f"tune/sweeps/{s.name}"] = {"values": np.array(s.values), "t": t, "y": np.array(ys), **_stacked(mets),
                                          ATTRS: {"parameter": s.parameter, "index": s.index, "observer": s.observer}}
     if tune.estimator is not None:
         est = base_estimator(tune)
         tree["tune/estimator"] = {"F": est.F, "M": est.M}
         for s in tune.estimator_sweeps:
-            errs, mets = [], {k: [] for k in ("peak", "settling_time", "ripple", "duration", "max_slope")}
+            errs, mets = [], []
             for v in s.values:
                 W = np.array(tune.estimator.W, dtype=float)
                 Wd = np.array(tune.estimator.W_derivative or np.zeros_like(W), dtype=float)
@@ -100,11 +103,9 @@ def tune_tree(tune: Tune) -> dict:
                 te = np.arange(len(series)) * dt_
                 start = min(i for i, _ in impulses)
                 errs.append(series)
-                for k, val in decay_metrics(te[start:], series[start:]).items():
-                    mets[k].append(val)
+                mets.append(decay_metrics(te[start:], series[start:]))
             tree[f"tune/estimator_sweeps/{s.name}"] = {
-                "values": np.array(s.values), "t": te, "error": np.array(errs),
-                **{k: np.array(v) for k, v in mets.items()},
+                "values": np.array(s.values), "t": te, "error": np.array(errs), **_stacked(mets),
                 ATTRS: {"parameter": s.parameter, "indices": np.array(s.indices), "state": tune.estimator.state,
                         "first_impulse_time": min(time for time, _ in s.impulses)}}
     return tree

@@ -52,9 +52,8 @@ def delta_from_z(A_z, B_z, dt):
 
 def continuous_lqr(A, B, Q, R, N=None):
     """Continuous LQR gain K (u = −Kx) and Riccati solution P (python-control `lqr`)."""
-    sys = control.ss(A, B, np.zeros((1, A.shape[0])), np.zeros((1, B.shape[1])))
     N = np.zeros((A.shape[0], B.shape[1])) if N is None else N
-    K, P, _ = control.lqr(sys, _sym(Q), _sym(R), N)
+    K, P, _ = control.lqr(A, B, _sym(Q), _sym(R), N)  # bare matrices: the continuous ARE
     return np.asarray(K), np.asarray(P)
 
 
@@ -122,20 +121,13 @@ def extend(A, B, C, output_order: int, input_order: int, tol: float = 1e-12) -> 
 
 @dataclass(frozen=True)
 class TunedGain:
-    """v = −K X̃ on the extended state; ``K_state`` acts on X, ``K_inputs`` on u … ρ^{p−1}u."""
+    """v = −K X̃ on the extended state: K = [K_x, K_0 … K_{p−1}] (6.24), the first n columns
+    on the plant (and internal-model) states, the rest on u … ρ^{p−1}u."""
 
     K: np.ndarray
     P: np.ndarray
     model: OutputDerivativeModel
     k1: np.ndarray
-
-    @property
-    def K_state(self) -> np.ndarray:
-        return self.K[:, :self.model.n_plant]
-
-    @property
-    def K_inputs(self) -> np.ndarray:
-        return self.K[:, self.model.n_plant:]
 
 
 def output_derivative_lqr(A, B, C, Q0, R_inputs, R_v, W, output_order: int, input_order: int = 1,
@@ -177,7 +169,7 @@ def output_derivative_lqr(A, B, C, Q0, R_inputs, R_v, W, output_order: int, inpu
     return TunedGain(K_lqr + k1, P, model, k1)  # (6.23)
 
 
-def with_integrator(A, B, C, dt: float | None = None):
+def with_integrator(A, B, C):
     """Augment ρx_i = −y (continuous or delta) for integral action: returns (A_a, B_a, C_a, B_r).
 
     In the delta domain x_i(k+1) = x_i(k) − Δ y(k) (the z-domain integrator of (7.13) with gain
@@ -222,12 +214,6 @@ class DualEstimator:
     C2: np.ndarray
     D21: np.ndarray
     n_plant: int
-
-    def error_system(self) -> control.StateSpace:
-        """(6.64, 6.65): ε_x(t+1) = (A − FC2) ε_x + (FD21 − B1) w, all states out."""
-        n = self.A.shape[0]
-        return control.ss(self.A - self.F @ self.C2, self.F @ self.D21 - self.B1, np.eye(n),
-                          np.zeros((n, self.B1.shape[1])), dt=True)
 
 
 def dual_estimator(A, B1, C2, D21, W, W_derivative=None, dt: float = 1.0) -> DualEstimator:

@@ -34,7 +34,6 @@ class PeriodicPlant:
     f : (P, n)        radial displacement under the tool, y = fᵀX (L_i of (5.3))
     b_actuator : (n,) input of the actuator force F_a (B_1; zero without arm)
     b_preload : (P, n) input of the contact pre-load K2 α1 (zero without arm)
-    state_names : tuple of str
     """
 
     A0: np.ndarray
@@ -42,7 +41,6 @@ class PeriodicPlant:
     f: np.ndarray
     b_actuator: np.ndarray
     b_preload: np.ndarray
-    state_names: tuple
 
     @property
     def positions(self) -> int:
@@ -106,10 +104,7 @@ def tube_plant(modes: ModalModel, tool_rows: np.ndarray, arm_rows: np.ndarray,
     if arm:
         b_act[2 * m + 1] = -1.0 / arm.m2
         b_act[2 * m + 3] = 1.0 / arm.m3
-    names = tuple(f"q{j + 1}" for j in range(m)) + tuple(f"dq{j + 1}" for j in range(m))
-    if arm:
-        names += ("x2", "dx2", "x3", "dx3")
-    return PeriodicPlant(A0, e, f, b_act, b_pre, names)
+    return PeriodicPlant(A0, e, f, b_act, b_pre)
 
 
 def sdof_plant(mass: float, stiffness: float, damping_ratio: float) -> PeriodicPlant:
@@ -122,7 +117,7 @@ def sdof_plant(mass: float, stiffness: float, damping_ratio: float) -> PeriodicP
     e = np.array([0.0, 1.0 / mass])
     f = np.array([1.0, 0.0])
     return PeriodicPlant(np.stack([A0, A0]), np.stack([e, e]), np.stack([f, f]), np.zeros(2),
-                         np.zeros((2, 2)), ("x", "dx"))
+                         np.zeros((2, 2)))
 
 
 def delay_system(plant: PeriodicPlant, kappa: float, overlap: float, period: float,
