@@ -40,7 +40,7 @@ smoke: $(STAMP)
 ## figures: every figure and table reproduced so far
 figures: fig-3.3 table-3.2 table-3.3 modes-converged fig-4.1 fig-4.2 fig-5.6 fig-5.9 fig-7.3 fig-7.10
 
-## bench: our lobe search against the literal reference (prints "speedup: <ratio>" last)
+## bench: the exact method against SDM at equal accuracy (prints "speedup: <ratio>" last)
 bench: $(STAMP)
 	$(BIN)/python bench/lobes.py --quick
 

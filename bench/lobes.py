@@ -1,20 +1,17 @@
-"""Benchmark: the production lobe search against the literal reference, in the same run.
+"""Benchmark: the default exact method against the ch. 2 semi-discretization at equal accuracy.
 
-Case: the tube with the passive arm of fig 4.1 (configs/fig_4_1.yaml), k = 18.
+Case: the tube with the passive arm of fig 4.1 (configs/fig_4_1.yaml), its κ range.
 
-1. Per speed: our method (reduced-history monodromy, one block exponential per element
-   pass, the κ scan evaluated as one vectorised batch) against the literal reference (the (k+1)n = 342-dimensional monodromy of (2.25)
-   and its dense eigenvalues), driven by the same κ search to the same tolerance; the
-   boundaries must agree. Both run with BLAS pinned to one thread, as in the sweep workers
-   (small matrices on a multi-threaded BLAS are dominated by thread wake-ups, and
-   timings then depend on what else the machine runs).
-2. What the boundary search saves over a dense κ grid of equal accuracy (evaluation counts;
-   the dense grid's time is projected from the measured cost of one evaluation).
-3. The speed-up of 2 workers over 1 (loky) on a sweep of more speeds.
+1. Per speed: the exact Floquet method (certified search on a predictor, Newton on the exact
+   problem, exact counts) against the ch. 2 SDM at the smallest sub-step count m (doubling
+   1, 2, 4, …) whose κ_crit is within 0.1 % of the exact one, both through the same certified
+   search; warm-up excluded (one speed is run first and not timed), BLAS pinned to one thread.
+2. The old literal (2.25) reference against the reduced-history map at k = 18, same search.
+3. ``--sweep``: the wall time of the demo sweep (both variants, the case's speeds, 2 workers).
 
-The last line is ``speedup: <ratio>`` (reference time / our time, item 1).
+The last line is ``speedup: <ratio>`` (SDM time at equal accuracy / exact time, item 1).
 
-Run:  .venv/bin/python bench/lobes.py [--quick]
+Run:  .venv/bin/python bench/lobes.py [--quick] [--sweep]
 """
 from __future__ import annotations
 
@@ -23,100 +20,85 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.optimize import brentq
 from threadpoolctl import threadpool_limits
 
 from thinwall_cli.case import load_case
-from thinwall_cli.machining import arm_of, kappa_scan, plant_variant
-from thinwall_cli.stability.lobes import SemiDiscretized, boundary_at_speed
+from thinwall_cli.machining import arm_of, kappa_scan, plant_variant, speeds
+from thinwall_cli.stability.lobes import Exact, SemiDiscretized, boundary_at_speed
 from thinwall_cli.stability.sweep import sweep
 from thinwall_cli.workpiece import build_workpiece
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-class Counting:
-    """Wraps a model to count ρ(κ) evaluations."""
+def timed(model, rpm, scan):
+    t0 = time.perf_counter()
+    b = boundary_at_speed(model, rpm, scan)
+    return b, time.perf_counter() - t0
 
-    def __init__(self, model):
-        self.model, self.count = model, 0
 
-    def substeps_at(self, rpm):
-        return self.model.substeps_at(rpm)
-
-    def rho(self, rpm):
-        f = self.model.rho(rpm)
-
-        def counted(k):
-            self.count += 1
-            return f(k)
-
-        return counted
-
-    def rho_many(self, rpm):
-        f = self.model.rho_many(rpm)
-        if f is None:
-            return None
-
-        def counted(ks):
-            self.count += len(ks)
-            return f(ks)
-
-        return counted
+def sdm_kappa(plant, mu, rpm, m, guess):
+    """SDM κ_crit near ``guess`` (the branch that crosses there), by Brent on ρ − 1."""
+    speed = SemiDiscretized(plant, mu, m).at_speed(rpm)
+    g = lambda k: np.max(np.abs(speed.multipliers(np.array([k]))[0])) - 1  # noqa: E731
+    lo, hi = 0.5 * guess, 2.0 * guess
+    if g(lo) > 0 or g(hi) < 0:
+        return np.inf
+    return brentq(g, lo, hi, rtol=1e-8)
 
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--quick", action="store_true", help="few speeds (about a minute)")
+    ap.add_argument("--quick", action="store_true", help="3 speeds instead of 4 (skips the slowest)")
+    ap.add_argument("--sweep", action="store_true", help="also time the demo's whole sweep on 2 workers")
     args = ap.parse_args()
     case = load_case(ROOT / "configs" / "fig_4_1.yaml").case
     work = build_workpiece(case)
     plant = plant_variant(work, "passive_arm", arm_of(case))
     scan = kappa_scan(case)
-    ours = SemiDiscretized(plant, case.cutting.overlap, 1)
-    reference = SemiDiscretized(plant, case.cutting.overlap, 1, literal=True)
-    speeds = np.linspace(600, 2400, 4 if args.quick else 12)
-
-    print("1. boundary search per speed, ours vs literal (2.25) reference")
-    print(f"{'rpm':>7} {'kappa_crit (N/m)':>17} {'evals':>6} {'ours (s)':>9} {'reference (s)':>14} {'ratio':>7}")
-    t_ours = t_ref = 0.0
-    evals = []
+    mu = case.cutting.overlap
+    rpms = [1500, 2100, 2700] if args.quick else [1000, 1500, 2100, 2700]
+    exact = Exact(plant, mu)
     pin = threadpool_limits(limits=1)
-    for rpm in speeds:
-        c = Counting(ours)
-        t0 = time.perf_counter()
-        a = boundary_at_speed(c, rpm, scan)
-        t1 = time.perf_counter()
-        b = boundary_at_speed(reference, rpm, scan)
-        t2 = time.perf_counter()
-        assert a.kappa_crit == b.kappa_crit or abs(a.kappa_crit / b.kappa_crit - 1) < 1e-6, (rpm, a, b)
-        t_ours += t1 - t0
-        t_ref += t2 - t1
-        evals.append(c.count)
-        print(f"{rpm:7.0f} {a.kappa_crit:17.6g} {c.count:6d} {t1 - t0:9.3f} {t2 - t1:14.3f} {(t2 - t1) / (t1 - t0):7.1f}")
+    timed(exact, 1450, scan)  # warm-up
+    timed(SemiDiscretized(plant, mu, 2), 1450, scan)
 
+    print("1. exact method vs ch. 2 SDM at the sub-steps that reach 0.1 % in kappa_crit (same search)")
+    print(f"{'rpm':>6} {'exact (N/m)':>12} {'t exact':>8} {'m':>3} {'k':>4} {'SDM (N/m)':>12} {'error':>8} "
+          f"{'t SDM':>8} {'ratio':>7}")
+    t_exact = t_sdm = 0.0
+    for rpm in rpms:
+        e, te = timed(exact, rpm, scan)
+        m = 1  # the smallest m within 0.1 %, found cheaply (Brent on rho near the exact boundary)
+        while m < 64 and abs(sdm_kappa(plant, mu, rpm, m, e.kappa_crit) / e.kappa_crit - 1) > 1e-3:
+            m *= 2
+        s, ts = timed(SemiDiscretized(plant, mu, m), rpm, scan)
+        err = s.kappa_crit / e.kappa_crit - 1
+        t_exact += te
+        t_sdm += ts
+        print(f"{rpm:6.0f} {e.kappa_crit:12.6g} {te:8.2f} {m:3d} {18 * m:4d} {s.kappa_crit:12.6g} "
+              f"{100 * err:7.3f}% {ts:8.2f} {ts / te:7.1f}")
+
+    print("\n2. reduced-history map vs the literal (2.25) reference, k = 18, same search")
+    print(f"{'rpm':>6} {'kappa_crit (N/m)':>17} {'reduced (s)':>12} {'literal (s)':>12} {'ratio':>7}")
+    for rpm in rpms[:2]:
+        a, ta = timed(SemiDiscretized(plant, mu, 1), rpm, scan)
+        b, tb = timed(SemiDiscretized(plant, mu, 1, literal=True), rpm, scan)
+        assert abs(a.kappa_crit / b.kappa_crit - 1) < 1e-6, (rpm, a.kappa_crit, b.kappa_crit)
+        print(f"{rpm:6.0f} {a.kappa_crit:17.6g} {ta:12.2f} {tb:12.2f} {tb / ta:7.1f}")
     pin.unregister()
-    per_eval = t_ours / sum(evals)
-    dense = int(np.ceil(np.log(scan.kappa_max / scan.kappa_min) / np.log1p(scan.rtol)))
-    print("\n2. boundary search against a dense kappa grid of equal accuracy (rtol "
-          f"{scan.rtol:g} over [{scan.kappa_min:g}, {scan.kappa_max:g}] N/m)")
-    print(f"   boundary search: {np.mean(evals):.0f} evaluations per speed (measured)")
-    print(f"   dense grid:      {dense} evaluations per speed (geometric spacing 1 + rtol)")
-    print(f"   saving: {dense / np.mean(evals):.0f}x fewer evaluations; projected dense time "
-          f"{dense * per_eval:.1f} s per speed at the measured {per_eval * 1e3:.2f} ms per evaluation")
 
-    many = np.linspace(600, 2400, 16 if args.quick else 48)
-    todo = range(len(many))
-    list(sweep(ours, many[:2], range(2), scan, jobs=2))  # start the worker pool once
-    t0 = time.perf_counter()
-    r1 = dict(sweep(ours, many, todo, scan, jobs=1))
-    t1 = time.perf_counter()
-    r2 = dict(sweep(ours, many, todo, scan, jobs=2))
-    t2 = time.perf_counter()
-    assert all(r1[i].kappa_crit == r2[i].kappa_crit for i in todo)
-    print(f"\n3. workers: {len(many)} speeds, 1 worker {t1 - t0:.2f} s, 2 workers {t2 - t1:.2f} s, "
-          f"speed-up {(t1 - t0) / (t2 - t1):.2f}x (identical results)")
-    print(f"\ntotal over {len(speeds)} speeds: ours {t_ours:.2f} s, reference {t_ref:.2f} s")
-    print(f"speedup: {t_ref / t_ours:.1f}")
+    if args.sweep:
+        rpm_all = speeds(case)
+        t0 = time.perf_counter()
+        for variant in case.lobes.variants:
+            model = Exact(plant_variant(work, variant, arm_of(case)), mu)
+            dict(sweep(model, rpm_all, range(len(rpm_all)), scan, jobs=2))
+        print(f"\n3. demo sweep (exact, {len(case.lobes.variants)} variants x {len(rpm_all)} speeds, 2 workers): "
+              f"{time.perf_counter() - t0:.0f} s")
+    print(f"\ntotal over {len(rpms)} speeds: exact {t_exact:.2f} s, SDM at equal accuracy {t_sdm:.2f} s")
+    print(f"speedup: {t_sdm / t_exact:.1f}")
 
 
 if __name__ == "__main__":

@@ -30,10 +30,10 @@ cutting:
   overlap: 1.0           # mu = 1 (worst case, ch. 2.4)
   static_force: 49.0     # N, F_c0 of fig 4.4 (no effect on stability)
 sdm:
-  substeps: 1            # the dissertation's k = 18 steps per revolution
+  substeps: 1            # the dissertation's k = 18 steps per revolution (method sdm, "as published")
   weights: [0.5, 0.5]    # (2.22)
 lobes:
   variants: [no_arm, passive_arm]
-  methods: [sdm]
-  speed: {start: 300, stop: 3000, count: 271}   # rpm; ASSUMPTION: no range is given
-  kappa: {max: 1.0e7, min: 1.0e2, scan_points: 80, rtol: 1.0e-4}
+  methods: [exact, sdm]   # exact Floquet (the model's answer) and the ch. 2 k = 18 "as published"
+  speed: {start: 300, stop: 3000, count: 91}    # rpm, every 30 rpm; ASSUMPTION: no range is given
+  kappa: {max: 2.0e6, min: 1.0e2, scan_points: 40, rtol: 1.0e-4}   # every kappa_crit is below 3e5 N/m here; above ~5e6 the monodromy spans > 1e20 and exact counts lose precision

@@ -17,7 +17,7 @@ lobes:
     stop: 3000
     count: 136
   kappa:
-    max: 1.0e7
+    max: 2.0e6           # N/m; every 1-DOF lobe below 3000 rpm is under 1e6
     min: 1.0e2
     scan_points: 60
     rtol: 1.0e-6

@@ -1,6 +1,6 @@
 name: smoke_lobes
 description: >
-  CI smoke case: the fig 4.1 tube on a small speed grid, both variants and both methods.
+  CI smoke case: the fig 4.1 tube on a small speed grid, both variants and all three methods.
 tube:
   inner_radius: 0.12     # m; table 3.1
   thickness: 0.006       # m; table 3.1
@@ -32,6 +32,6 @@ sdm:
   weights: [0.5, 0.5]    # (2.22)
 lobes:
   variants: [no_arm, passive_arm]
-  methods: [sdm, isolated]
-  speed: {start: 800, stop: 1600, count: 5}   # rpm; ASSUMPTION: no range is given
-  kappa: {max: 1.0e7, min: 1.0e2, scan_points: 40, rtol: 1.0e-4}
+  methods: [exact, sdm, isolated]
+  speed: {start: 800, stop: 1600, count: 3}   # rpm; ASSUMPTION: no range is given
+  kappa: {max: 2.0e6, min: 1.0e2, scan_points: 40, rtol: 1.0e-4}

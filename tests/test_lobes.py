@@ -4,6 +4,7 @@ import h5py
 import numpy as np
 import pytest
 import yaml
+from scipy.optimize import brentq
 from click.testing import CliRunner
 
 from thinwall_cli.case import LoadedCase, parse_case
@@ -11,22 +12,99 @@ from thinwall_cli.cli import main
 from thinwall_cli.machining import plant_variant
 from thinwall_cli.plant.arm import ArmParameters
 from thinwall_cli.runner import run_lobes
-from thinwall_cli.stability.lobes import (NO_CROSSING, STABLE_TO_UNSTABLE, UNSTABLE_AT_ZERO, KappaScan,
-                                          SemiDiscretized, boundary_at_speed, find_boundary)
+from thinwall_cli.case import load_case
+from thinwall_cli.stability.lobes import UNSTABLE_AT_ZERO, KappaScan, SemiDiscretized, _OwnMonitor, boundary_at_speed
+from thinwall_cli.stability.search import monitor_search
 
 from .conftest import CONFIGS
 
 SET2 = ArmParameters(20.0, 0.5, 3e4, 1e6, 5e6, 1.0, 89.44, 31.62, 1e-3)
 
 
-def test_find_boundary_reports_every_crossing_and_pockets():
-    rho = lambda k: 0.5 + 0.6 * ((k > 10) & (k < 20)) + 0.6 * (k > 50) + 1e-3 * k / 100  # noqa: E731
-    b = find_boundary(rho, KappaScan(100.0, 1.0, 200, 1e-6))
-    assert b.status == STABLE_TO_UNSTABLE and b.kappa_crit == pytest.approx(10, rel=1e-3)
-    assert len(b.crossings) == 3  # unstable 10–20, stable pocket 20–50, unstable from 50
-    assert find_boundary(lambda k: 1.2, KappaScan(100.0, 1.0, 20)).status == UNSTABLE_AT_ZERO
-    none = find_boundary(lambda k: 0.9, KappaScan(100.0, 1.0, 20))
-    assert none.status == NO_CROSSING and none.kappa_crit == np.inf
+class Synthetic(_OwnMonitor):
+    """A monitor with designed multiplier moduli r_i(κ) (complex pairs at angle 1 rad)."""
+
+    def __init__(self, *moduli):
+        self.moduli = moduli
+
+    def multipliers(self, kappas):
+        out = []
+        for k in np.asarray(kappas, dtype=float):
+            r = np.array([f(k) for f in self.moduli])
+            out.append(np.concatenate([r * np.exp(1j), r * np.exp(-1j), [0.1]]))
+        return out
+
+
+def dip(centre, depth, width, floor):
+    """Smooth (analytic) distance profile: `depth` at `centre`, rising to `floor`."""
+    def f(k):
+        x2 = ((k - centre) / width) ** 2
+        return depth + (floor - depth) * x2 / (1 + x2)
+    return f
+
+
+def roots(f, lo, hi):
+    grid = np.linspace(lo, hi, 200001)
+    g = np.array([f(k) for k in grid]) - 1.0
+    return [brentq(lambda k: f(k) - 1.0, grid[i], grid[i + 1], xtol=1e-14)
+            for i in np.flatnonzero(np.sign(g[:-1]) != np.sign(g[1:]))]
+
+
+def search(model, scan):
+    brackets, near, mon = monitor_search(model, scan)
+    return model.resolve(brackets, near, mon, scan), mon
+
+
+def test_search_finds_windows_narrower_than_any_grid_spacing():
+    """Three designed multiplier paths (analytic in κ, so their speed is what the step
+    control measures): an unstable window of relative width ~3 % where the initial grid
+    step is ~25 %, a window inside [0, κ_min], and unstable at κ = 0 with a stable pocket
+    above. Every crossing is found, with its direction; the initial grid alone sees none."""
+    scan = KappaScan(100.0, 1.0, 24, 1e-9)
+    grid = scan.kappa(np.linspace(0, scan.parameter(100.0), 24))
+    window = dip(10.25, 1.005, 0.6, 0.3)
+    rising = lambda k: 0.5 + 0.006 * k  # noqa: E731  crosses at 83.3
+    res, _ = search(Synthetic(window, rising), scan)
+    edges = roots(window, 5, 15)
+    assert len(edges) == 2 and not np.any((grid > edges[0]) & (grid < edges[1]))
+    assert res.crossings == pytest.approx(edges + [250 / 3], rel=1e-7)
+    assert list(res.directions) == [1, -1, 1] and list(res.counts_after) == [2, 0, 2]
+    assert res.kappa_crit == pytest.approx(edges[0], rel=1e-7)
+
+    low = dip(0.3, 1.02, 0.05, 0.3)
+    edges = roots(low, 0.0, 1.0)
+    assert not np.any((grid > edges[0]) & (grid < edges[1]))
+    res, _ = search(Synthetic(low), scan)
+    assert res.crossings == pytest.approx(edges, rel=1e-7) and res.kappa_crit == pytest.approx(edges[0], rel=1e-7)
+
+    pocket = dip(50.0, 0.98, 3.0, 1.3)
+    res, _ = search(Synthetic(pocket), scan)
+    assert res.count_at_zero == 2 and res.kappa_crit == 0.0
+    assert res.crossings == pytest.approx(roots(pocket, 30, 70), rel=1e-7)
+    assert list(res.directions) == [-1, 1]
+
+
+def test_fig_4_1_window_below_400_rpm_is_found(fig41_passive):
+    """Set 1 passive arm, k = 18, 370 rpm: the old 80-point scan's first unstable point was
+    2.26e5 N/m, 31 % above the boundary; the certified search agrees with a 3000-point scan."""
+    model = SemiDiscretized(fig41_passive, 1.0, 1)
+    b = boundary_at_speed(model, 370, KappaScan(2e6, 1e2, 24, 1e-6))
+    dense = np.geomspace(1e5, 3e5, 3000)
+    rho = np.array([np.max(np.abs(z)) for z in model.at_speed(370).multipliers(dense)])
+    first = dense[np.argmax(rho > 1)]
+    assert first / 1.0004 <= b.kappa_crit <= first
+    old = np.concatenate([[0.0], np.geomspace(1e2, 1e7, 80)])
+    rho_old = np.array([np.max(np.abs(z)) for z in model.at_speed(370).multipliers(old)])
+    assert old[np.argmax(rho_old > 1)] > 1.25 * b.kappa_crit
+
+
+@pytest.fixture(scope="module")
+def fig41_passive():
+    case = load_case(CONFIGS / "fig_4_1.yaml").case
+    from thinwall_cli.machining import arm_of
+    from thinwall_cli.workpiece import build_workpiece
+
+    return plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
 
 
 def test_switching_contact_can_be_unstable_without_cutting(paper_work):
@@ -41,13 +119,13 @@ def test_switching_contact_can_be_unstable_without_cutting(paper_work):
 
 
 def test_refining_the_scan_does_not_change_the_boundary(paper_work):
-    """The shipped scan density (fig 4.1/4.2: 80 points) finds the same first crossing as a
-    four times denser scan, with and without the arm, at speeds including low ones."""
+    """The certified search from 24 initial points finds the same first crossing as from a
+    four times denser start, with and without the arm, at speeds including low ones."""
     for variant in ("no_arm", "passive_arm"):
         model = SemiDiscretized(plant_variant(paper_work, variant, SET2), 1.0, 1)
         for rpm in (300, 450, 900, 1450, 2100):
-            a = boundary_at_speed(model, rpm, KappaScan(1e7, 1e2, 80, 1e-6))
-            b = boundary_at_speed(model, rpm, KappaScan(1e7, 1e2, 320, 1e-6))
+            a = boundary_at_speed(model, rpm, KappaScan(2e6, 1e2, 24, 1e-6))
+            b = boundary_at_speed(model, rpm, KappaScan(2e6, 1e2, 96, 1e-6))
             assert a.kappa_crit == pytest.approx(b.kappa_crit, rel=1e-5), (variant, rpm)
 
 
@@ -94,17 +172,17 @@ def test_jobs_and_resume_give_identical_tables(smoke, tmp_path):
 
     def stop_after_three(variant, done, total):
         calls.append(done)
-        if variant == "no_arm" and done == 3:
+        if variant == "no_arm_sdm" and done == 3:
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
         run_lobes(case, part, jobs=1, progress=stop_after_three, flush_seconds=0.0)
     with h5py.File(part) as f:
-        status = f["lobes/no_arm/status"][()]
-        assert np.sum(status >= 0) == 2 and not f["lobes/no_arm"].attrs["complete"]
+        status = f["lobes/no_arm_sdm/status"][()]
+        assert np.sum(status >= 0) == 2 and not f["lobes/no_arm_sdm"].attrs["complete"]
     computed = []
     run_lobes(case, part, jobs=1, progress=lambda v, d, t: computed.append((v, d)))
-    assert ("no_arm", 2) == computed[0]  # resumed with two speeds already on disk
+    assert ("no_arm_sdm", 2) == computed[0]  # resumed with two speeds already on disk
     assert_same(tables(one), tables(part))
 
 
@@ -127,7 +205,7 @@ def test_lobes_cli_on_sdof_case(tmp_path):
     run = CliRunner().invoke(main, ["lobes", str(case), "--out", str(tmp_path), "-q"])
     assert run.exit_code == 0, run.output
     with h5py.File(tmp_path / "sdof.h5") as f:
-        assert set(f["lobes"]) == {"sdof_exact", "sdof_nyquist", "sdof_sdm_k18", "sdof_isolated_k18",
+        assert set(f["lobes"]) == {"sdof_exact", "sdof_nyquist", "sdof_floquet", "sdof_sdm_k18", "sdof_isolated_k18",
                                    "sdof_sdm_k36", "sdof_isolated_k36"}
         assert f["lobes/sdof_exact/kappa_crit"].shape == (4,)
         assert "nyquist" in f["sdof"]
@@ -154,10 +232,10 @@ def test_run_does_every_stage_and_resumes(smoke, tmp_path):
     assert first.exit_code == 0, first.output
     with h5py.File(tmp_path / "smoke_lobes.h5") as f:
         assert {"mesh", "modes", "contacts", "checks", "lobes"} <= set(f)
-        assert set(f["lobes"]) == {"no_arm", "passive_arm"} and f["lobes/no_arm"].attrs["complete"]
-        before = f["lobes/passive_arm/kappa_crit"][()]
+        assert set(f["lobes"]) == {"no_arm_sdm", "passive_arm_sdm"} and f["lobes/no_arm_sdm"].attrs["complete"]
+        before = f["lobes/passive_arm_sdm/kappa_crit"][()]
     assert (tmp_path / "smoke_lobes_lobes.png").exists()
     again = CliRunner().invoke(main, ["lobes", str(case), "--out", str(tmp_path), "-q", "--no-plots"])
     assert again.exit_code == 0
     with h5py.File(tmp_path / "smoke_lobes.h5") as f:
-        assert np.array_equal(f["lobes/passive_arm/kappa_crit"][()], before)
+        assert np.array_equal(f["lobes/passive_arm_sdm/kappa_crit"][()], before)

@@ -211,19 +211,46 @@ def test_detached_arm_changes_nothing(paper_work):
 
 @pytest.mark.parametrize("substeps", [1, 3])
 def test_vectorised_scan_equals_one_kappa_at_a_time(tube_plants, substeps):
+    """The batched, chunked monitor equals the monodromy of `delay_system` one κ at a time."""
+    from dataclasses import replace
+
     from thinwall_cli.stability.lobes import SemiDiscretized
 
-    model = SemiDiscretized(tube_plants["passive_arm"], 1.0, substeps)
+    plant = tube_plants["passive_arm"]
+    speed = SemiDiscretized(plant, 1.0, substeps).at_speed(1200)
+    speed = replace(speed, max_elements=3 * (18 + 2 * 18 * substeps - 1) ** 2)  # in chunks
     kappas = np.array([0.0, 3e3, 2e4, 7e4, 3e5])
-    one = np.array([model.rho(1200)(k) for k in kappas])
-    many = model.rho_many(1200, max_elements=3 * (18 + 2 * 18 * substeps - 1) ** 2)(kappas)  # in chunks
+    one = np.array([spectral_radius(reduced_monodromy(delay_system(plant, k, 1.0, 60 / 1200, substeps, inputs=False)))
+                    for k in kappas])
+    many = np.array([np.max(np.abs(z)) for z in speed.multipliers(kappas)])
     assert np.allclose(many, one, rtol=1e-12, atol=0)
 
 
 def test_vectorised_isolated_scan_equals_one_kappa_at_a_time(tube_plants):
+    from dataclasses import replace
+
     from thinwall_cli.stability.lobes import Isolated
 
-    model = Isolated(tube_plants["passive_arm"], 1.0, 2)
+    p = tube_plants["passive_arm"]
+    speed = replace(Isolated(p, 1.0, 2).at_speed(1450), max_elements=2 * (18 + 36) ** 2)
+    steps = isolated_steps(np.repeat(p.A0, 2, axis=0), p.b_actuator, np.repeat(p.e, 2, axis=0),
+                           np.repeat(p.f, 2, axis=0), 60 / 1450)
     kappas = np.array([0.0, 3e3, 2e4, 7e4])
-    one = np.array([model.rho(1450)(k) for k in kappas])
-    assert np.allclose(model.rho_many(1450, max_elements=2 * (18 + 36) ** 2)(kappas), one, rtol=1e-12, atol=0)
+    one = np.array([spectral_radius(isolated_monodromy(steps, k)) for k in kappas])
+    many = np.array([np.max(np.abs(z)) for z in speed.multipliers(kappas)])
+    assert np.allclose(many, one, rtol=1e-12, atol=0)
+
+
+def test_pbh_tests_the_whole_eigenspace_of_a_repeated_eigenvalue():
+    from thinwall_cli.stability.pbh import pbh_stabilizable
+
+    one_input = np.array([[1.0], [1.0]])
+    repeated = pbh_stabilizable(np.diag([1.3, 1.3]), one_input)
+    assert not repeated.stabilizable and list(repeated.dimensions) == [2]
+    assert pbh_stabilizable(np.diag([1.3, 1.3]), np.eye(2)).stabilizable
+    assert pbh_stabilizable(np.diag([1.3, 1.2]), one_input).stabilizable  # distinct: one input suffices
+    # a rotated repeated eigenvalue (not diagonal in the coordinates) is caught too
+    Q = np.linalg.qr(np.random.default_rng(0).normal(size=(3, 3)))[0]
+    A = Q @ np.diag([1.5, 1.5, 0.5]) @ Q.T
+    assert not pbh_stabilizable(A, Q[:, :1] + Q[:, 1:2]).stabilizable
+    assert pbh_stabilizable(A, Q[:, :2]).stabilizable

@@ -1,6 +1,7 @@
 """The 1-DOF reference (ch. 5.2): closed form = Nyquist; both discretizations converge to it."""
 import numpy as np
 import pytest
+from scipy.optimize import brentq
 
 from thinwall_cli.plant.periodic import sdof_plant
 from thinwall_cli.stability.lobes import Isolated, KappaScan, SemiDiscretized, boundary_at_speed
@@ -29,16 +30,18 @@ def test_nyquist_handles_partial_overlap():
         assert nyquist_kappa(SD, 60 / rpm, overlap=0.5) > nyquist_kappa(SD, 60 / rpm)
 
 
-def tight_scan(rpm):
-    exact = closed_form_kappa(SD, 60 / rpm)
-    return exact, KappaScan(2.5 * exact, 0.4 * exact, 6, 1e-7)
+def discretized_kappa(model, rpm, exact):
+    """The method's crossing of the branch that is critical in the closed form: Brent on
+    ρ − 1 around the exact value (these tests are about the discretization, not the search)."""
+    speed = model.at_speed(rpm)
+    g = lambda k: np.max(np.abs(speed.multipliers(np.array([k]))[0])) - 1  # noqa: E731
+    return brentq(g, 0.6 * exact, 1.6 * exact, rtol=1e-10)
 
 
 @pytest.mark.parametrize("rpm", SPEEDS)
 def test_chapter2_discretization_converges_to_closed_form(rpm):
-    exact, scan = tight_scan(rpm)
-    err = [boundary_at_speed(SemiDiscretized(PLANT, 1.0, k // 2), rpm, scan).kappa_crit / exact - 1
-           for k in (36, 72, 288)]
+    exact = closed_form_kappa(SD, 60 / rpm)
+    err = [discretized_kappa(SemiDiscretized(PLANT, 1.0, k // 2), rpm, exact) / exact - 1 for k in (36, 72, 288)]
     assert abs(err[0]) > abs(err[1]) > abs(err[2])
     assert abs(err[2]) < 0.005
 
@@ -47,8 +50,17 @@ def test_chapter2_discretization_converges_to_closed_form(rpm):
 def test_kappa_isolated_discretization_converges_to_closed_form(rpm):
     """First order in Δt (λ is held from the start of each step, (5.7)): the error halves
     with k, and the Richardson limit 2κ(2k) − κ(k) lies within 0.5 % of the exact lobe."""
-    exact, scan = tight_scan(rpm)
-    kap = [boundary_at_speed(Isolated(PLANT, 1.0, k // 2), rpm, scan).kappa_crit for k in (144, 288, 576)]
+    exact = closed_form_kappa(SD, 60 / rpm)
+    kap = [discretized_kappa(Isolated(PLANT, 1.0, k // 2), rpm, exact) for k in (144, 288, 576)]
     err = [k / exact - 1 for k in kap]
     assert abs(err[0]) > abs(err[1]) > abs(err[2])
     assert abs((2 * kap[2] - kap[1]) / exact - 1) < 0.005
+
+
+def test_search_at_fixed_substeps_agrees_with_brent_on_the_critical_branch():
+    """The certified search on a k = 72 SDM finds the same first crossing."""
+    rpm = 1000
+    exact = closed_form_kappa(SD, 60 / rpm)
+    model = SemiDiscretized(PLANT, 1.0, 36)
+    b = boundary_at_speed(model, rpm, KappaScan(3 * exact, 1e2, 24, 1e-8))
+    assert b.kappa_crit == pytest.approx(discretized_kappa(model, rpm, exact), rel=1e-7)

@@ -148,11 +148,14 @@ class Cutting(Section):
 
 
 class Sdm(Section):
-    """Semi-discretization: sub-steps m per element pass (k = positions · m), or "auto"
-    (enough steps per shortest kept modal period); delayed-state weights (2.22)."""
+    """Semi-discretization (methods `sdm`, `isolated`): sub-steps m per element pass
+    (k = positions · m), or "auto": Richardson on m and 2m, doubled until the estimated
+    relative error of κ_crit is below `tolerance` (at most `max_substeps`); delayed-state
+    weights (2.22)."""
 
     substeps: PositiveInt | Literal["auto"] = "auto"
-    steps_per_mode_period: PositiveFloat = 8.0
+    tolerance: Annotated[float, Field(gt=0, lt=0.5, allow_inf_nan=False)] = 1e-3
+    max_substeps: PositiveInt = 64
     weights: tuple[NonNegativeFloat, NonNegativeFloat] = (0.5, 0.5)
 
     @field_validator("weights")
@@ -178,12 +181,13 @@ class SpeedGrid(Section):
 
 
 class KappaGrid(Section):
-    """κ scan (N/m): 0 and ``scan_points`` geometric values from ``min`` to ``max``;
-    each crossing refined to relative tolerance ``rtol``."""
+    """κ range (N/m) of the certified search: ``scan_points`` initial evaluations from 0 to
+    ``max`` (linear below ``min``, geometric above), refined by eigenvalue-sensitivity step
+    control; each crossing to relative tolerance ``rtol``."""
 
     max: PositiveFloat = 1e7
     min: PositiveFloat = 1e2
-    scan_points: Annotated[int, Field(ge=2)] = 60
+    scan_points: Annotated[int, Field(ge=2)] = 40
     rtol: Annotated[float, Field(gt=0, lt=0.1)] = 1e-4
 
 
@@ -191,7 +195,7 @@ class Lobes(Section):
     """Stability-lobe sweeps of the tube (`variants` × `methods`) or of the 1-DOF model."""
 
     variants: list[Literal["no_arm", "passive_arm"]] = ["no_arm"]
-    methods: list[Literal["sdm", "isolated"]] = ["sdm"]
+    methods: list[Literal["exact", "sdm", "isolated"]] = ["exact"]
     speed: SpeedGrid
     kappa: KappaGrid = KappaGrid()
 

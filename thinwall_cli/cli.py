@@ -213,25 +213,32 @@ def calibrate(case, out):
 
 
 class _Progress:
-    """Per-variant progress on stderr: a rewritten line on a terminal, only the final line
-    per variant otherwise (logs stay short)."""
+    """Per-variant progress on stderr: a rewritten line with rate and ETA on a terminal;
+    off a terminal (make, a pipe) a line every ``every`` seconds and the final one."""
 
-    def __init__(self, quiet: bool):
+    def __init__(self, quiet: bool, every: float = 5.0):
         self.quiet = quiet
         self.tty = sys.stderr.isatty()
         self.start = {}
+        self.every = every
+        self.last = {}
 
     def __call__(self, variant: str, done: int, total: int) -> None:
         if self.quiet:
             return
         import time
 
-        t0 = self.start.setdefault(variant, time.monotonic())
-        elapsed = time.monotonic() - t0
+        now = time.monotonic()
+        t0, first = self.start.setdefault(variant, (now, done))
+        elapsed = now - t0
         line = f"lobes {variant}: {done}/{total} speeds, {elapsed:.1f} s"
+        if done > first and done < total:
+            rate = (done - first) / elapsed
+            line += f", {rate:.2f} speeds/s, ETA {(total - done) / rate:.0f} s"
         if self.tty:
-            click.echo("\r" + line, err=True, nl=done == total)
-        elif done == total:
+            click.echo("\r" + line + "   ", err=True, nl=done == total)
+        elif done == total or now - self.last.get(variant, t0) >= self.every:
+            self.last[variant] = now
             click.echo(line, err=True)
 
 
@@ -241,13 +248,17 @@ def _lobes(loaded: LoadedCase, out, jobs, backend, scheduler, resume, quiet) -> 
     if loaded.case.lobes is None:
         _fail(f"{loaded.path}: lobes: expected a lobes section (speed grid, variants); found none")
     path = _result_path(loaded, out)
-    tables = run_lobes(loaded, path, jobs, backend, scheduler, resume, _Progress(quiet))
+    tables = run_lobes(loaded, path, jobs, backend, scheduler, resume, _Progress(quiet),
+                       warn=lambda m: _warn([m]))
     for variant, t in tables.items():
         k = t["kappa_crit"]
         i = int(np.argmin(k))
         low = f"lowest {k[i]:.4g} N/m at {t['speed_rpm'][i]:.0f} rpm" if np.isfinite(k[i]) else "no boundary in range"
         zeros = int(np.sum(t["status"] == 1))
-        click.echo(f"{variant}: {len(k)} speeds, {low}" + (f", unstable at kappa = 0 at {zeros} speeds" if zeros else ""))
+        uncertified = int(np.sum(~np.asarray(t["certified"], dtype=bool)))
+        click.echo(f"{variant} ({t['@attrs']['method']}): {len(k)} speeds, {low}"
+                   + (f", unstable at kappa = 0 at {zeros} speeds" if zeros else "")
+                   + (f", NOT certified at {uncertified} speeds" if uncertified else ""))
     return path
 
 

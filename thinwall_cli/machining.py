@@ -6,7 +6,7 @@ import numpy as np
 from .case import Case
 from .plant.arm import ArmParameters
 from .plant.periodic import PeriodicPlant, sdof_plant, tube_plant
-from .stability.lobes import Isolated, KappaScan, SdofExact, SemiDiscretized
+from .stability.lobes import Converged, Exact, Fixed, Isolated, KappaScan, SdofExact, SemiDiscretized, steps_for
 from .stability.sdof import Sdof, closed_form_lobes, nyquist_curve, nyquist_kappa
 from .workpiece import Workpiece, build_workpiece
 
@@ -31,46 +31,77 @@ def kappa_scan(case: Case) -> KappaScan:
     return KappaScan(k.max, k.min, k.scan_points, k.rtol)
 
 
+
 def speeds(case: Case) -> np.ndarray:
     s = case.lobes.speed
     return np.linspace(s.start, s.stop, s.count)
 
 
-def _substeps(case: Case) -> int:
-    return 0 if case.sdm.substeps == "auto" else int(case.sdm.substeps)
+def substeps_of(case: Case) -> Fixed | Converged:
+    """``sdm.substeps``: a number is `Fixed`, "auto" is `Converged` (Richardson)."""
+    sd = case.sdm
+    if sd.substeps == "auto":
+        return Converged(sd.tolerance, sd.max_substeps)
+    return Fixed(int(sd.substeps))
+
+
+def variant_name(variant: str, method: str) -> str:
+    """`/lobes/<name>`: the exact method keeps the plain variant name."""
+    return variant if method == "exact" else f"{variant}_{method}"
 
 
 def lobe_models(case: Case, work: Workpiece | None = None) -> dict[str, object]:
     """Evaluator per result variant name (the `/lobes/<variant>` tables of the case)."""
     mu = case.cutting.overlap
     wa, wb = case.sdm.weights
+    sub = substeps_of(case)
     models = {}
     if case.sdof is not None:
         sd = case.sdof
         ref = Sdof(sd.mass, sd.stiffness, sd.damping_ratio)
+        plant = sdof_plant(sd.mass, sd.stiffness, sd.damping_ratio)
         if mu == 1.0:
             models["sdof_exact"] = SdofExact(ref, "closed_form")
         models["sdof_nyquist"] = SdofExact(ref, "nyquist", mu)
-        plant = sdof_plant(sd.mass, sd.stiffness, sd.damping_ratio)
+        models["sdof_floquet"] = Exact(plant, mu, (wa, wb))
         for k in sd.steps:
             # the 1-DOF plant has two identical segments: k steps = k/2 sub-steps each
-            models[f"sdof_sdm_k{k}"] = SemiDiscretized(plant, mu, max(k // 2, 1), weights=(wa, wb))
-            models[f"sdof_isolated_k{k}"] = Isolated(plant, mu, max(k // 2, 1))
+            models[f"sdof_sdm_k{k}"] = SemiDiscretized(plant, mu, Fixed(max(k // 2, 1)), weights=(wa, wb))
+            models[f"sdof_isolated_k{k}"] = Isolated(plant, mu, Fixed(max(k // 2, 1)))
         return models
     work = work or build_workpiece(case)
     arm = arm_of(case)
-    omega_max = float(np.max(work.kept_modes.omega))
-    m = _substeps(case)
     for variant in case.lobes.variants:
         plant = plant_variant(work, variant, arm)
         for method in case.lobes.methods:
-            if method == "sdm":
-                models[variant] = SemiDiscretized(plant, mu, m, omega_max, case.sdm.steps_per_mode_period,
-                                                  (wa, wb))
+            name = variant_name(variant, method)
+            if method == "exact":
+                models[name] = Exact(plant, mu, (wa, wb))
+            elif method == "sdm":
+                models[name] = SemiDiscretized(plant, mu, sub, weights=(wa, wb))
             else:
-                models[f"{variant}_isolated"] = Isolated(plant, mu, m, omega_max,
-                                                         case.sdm.steps_per_mode_period)
+                models[name] = Isolated(plant, mu, sub)
     return models
+
+
+def discretization_warnings(case: Case, models: dict) -> list[str]:
+    """Warn, before a run, when a fixed discretization is coarser than the plant's fastest
+    mode (fewer than 2 steps per period at the lowest speed): its lobes are then far from
+    the model's answer (k = 18 is 7x too high at 300 rpm on the paper tube)."""
+    out = []
+    if case.lobes is None:
+        return out
+    slowest = 60.0 / case.lobes.speed.start
+    for name, model in models.items():
+        sub = getattr(model, "substeps", None)
+        if isinstance(sub, Fixed):
+            need = steps_for(model.plant.fastest_rate(), slowest, model.plant.positions)
+            if sub.m < need:
+                out.append(f"lobes/{name}: {sub.m} sub-step(s) per element pass resolve the plant's fastest "
+                           f"mode ({model.plant.fastest_rate():.0f} rad/s) with fewer than 2 steps per period at "
+                           f"{case.lobes.speed.start:g} rpm (needs >= {need}); this {model.method} table is not "
+                           "converged (use the default exact method, or substeps: auto)")
+    return out
 
 
 def sdof_reference_tree(case: Case, lobes: int = 8, points: int = 400) -> dict:

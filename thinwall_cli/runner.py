@@ -14,66 +14,82 @@ from pathlib import Path
 import numpy as np
 
 from .case import LoadedCase
-from .machining import kappa_scan, lobe_models, sdof_reference_tree, speeds
-from .stability.lobes import STATUS_TEXT, Isolated, SemiDiscretized
+from .machining import discretization_warnings, kappa_scan, lobe_models, sdof_reference_tree, speeds
+from .stability.lobes import STATUS_TEXT, Converged, Fixed
 from .stability.sweep import sweep
 from .store import ATTRS, read_result, write_result
 
 PENDING = -1
 
 
-def _table(variant, model, rpm, kappa, crossings, rho0, status, substeps, scan, complete):
-    width = max([len(c) for c in crossings if c is not None] + [1])
-    cross = np.full((len(rpm), width), np.nan)
-    for i, c in enumerate(crossings):
+def _padded(rows, width, fill, dtype):
+    out = np.full((len(rows), width), fill, dtype=dtype)
+    for i, c in enumerate(rows):
         if c is not None:
-            cross[i, :len(c)] = c
-    method = ("isolated" if isinstance(model, Isolated) else
-              "sdm" if isinstance(model, SemiDiscretized) else model.method)
+            out[i, :len(c)] = c
+    return out
+
+
+def _table(variant, model, cols, scan, complete):
+    width = max([len(c) for c in cols["crossings"] if c is not None] + [1])
+    method = getattr(model, "method", "sdm")
     attrs = {"variant": variant, "method": method, "complete": bool(complete),
              "kappa_min": scan.kappa_min, "kappa_max": scan.kappa_max,
              "scan_points": scan.points, "rtol": scan.rtol,
              "status_legend": "; ".join(f"{k}: {v}" for k, v in STATUS_TEXT.items()) + "; -1: not computed",
              "overlap": getattr(model, "overlap", 1.0)}
-    if isinstance(model, (SemiDiscretized, Isolated)):
-        attrs["substeps_rule"] = ("fixed" if model.substeps else
-                                  f"auto: {model.steps_per_mode_period:g} steps per shortest kept modal period")
-    return {"speed_rpm": rpm, "kappa_crit": kappa, "crossings": cross, "rho_at_zero": rho0,
-            "status": status, "substeps": substeps, ATTRS: attrs}
+    sub = getattr(model, "substeps", None)
+    if isinstance(sub, Fixed):
+        attrs["substeps_rule"] = f"fixed: {sub.m} per element pass"
+    elif isinstance(sub, Converged):
+        attrs["substeps_rule"] = f"converged: Richardson on m, 2m to relative error {sub.tol:g}"
+    elif method == "exact":
+        attrs["substeps_rule"] = "exact Floquet (substeps: the search predictor's)"
+    return {"speed_rpm": cols["rpm"], "kappa_crit": cols["kappa"],
+            "crossings": _padded(cols["crossings"], width, np.nan, float),
+            "crossing_direction": _padded(cols["directions"], width, 0, np.int8),
+            "chatter_frequency_hz": cols["chatter"], "certified": cols["certified"],
+            "error_estimate": cols["error"], "rho_at_zero": cols["rho0"],
+            "status": cols["status"], "substeps": cols["substeps"], ATTRS: attrs}
 
 
 def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "loky",
               scheduler: str | None = None, resume: bool = True, progress=None,
-              flush_seconds: float = 2.0) -> dict[str, dict]:
+              flush_seconds: float = 2.0, warn=None) -> dict[str, dict]:
     """Compute every lobe table the case asks for; returns {variant: table}."""
     case = loaded.case
     digest = hashlib.sha256(loaded.text.encode()).hexdigest()
     rpm = speeds(case)
     scan = kappa_scan(case)
     models = lobe_models(case)
+    if warn:
+        for w in discretization_warnings(case, models):
+            warn(w)
     if case.sdof is not None:
         write_result(path, {"sdof": sdof_reference_tree(case)}, loaded.text, str(loaded.path))
     out = {}
     for variant, model in models.items():
         n = len(rpm)
-        kappa = np.full(n, np.nan)
-        rho0 = np.full(n, np.nan)
-        status = np.full(n, PENDING, dtype=np.int8)
-        substeps = np.zeros(n, dtype=np.int32)
-        crossings = [None] * n
+        cols = {"rpm": rpm, "kappa": np.full(n, np.nan), "rho0": np.full(n, np.nan),
+                "status": np.full(n, PENDING, dtype=np.int8), "substeps": np.zeros(n, dtype=np.int32),
+                "chatter": np.full(n, np.nan), "certified": np.zeros(n, dtype=bool),
+                "error": np.full(n, np.nan), "crossings": [None] * n, "directions": [None] * n}
         old = read_result(path, f"lobes/{variant}") if (resume and path.exists()) else None
         if (old is not None and old.get(ATTRS, {}).get("case_sha256") == digest
-                and np.array_equal(old["speed_rpm"], rpm)):
+                and np.array_equal(old["speed_rpm"], rpm) and "certified" in old):
             keep = old["status"] >= 0
-            kappa[keep], rho0[keep], status[keep] = old["kappa_crit"][keep], old["rho_at_zero"][keep], old["status"][keep]
-            substeps[keep] = old["substeps"][keep]
+            for key, stored in (("kappa", "kappa_crit"), ("rho0", "rho_at_zero"), ("status", "status"),
+                                ("substeps", "substeps"), ("chatter", "chatter_frequency_hz"),
+                                ("certified", "certified"), ("error", "error_estimate")):
+                cols[key][keep] = old[stored][keep]
             for i in np.flatnonzero(keep):
                 c = old["crossings"][i]
-                crossings[i] = c[~np.isnan(c)]
-        todo = np.flatnonzero(status == PENDING)
+                cols["crossings"][i] = c[~np.isnan(c)]
+                cols["directions"][i] = old["crossing_direction"][i][:len(cols["crossings"][i])]
+        todo = np.flatnonzero(cols["status"] == PENDING)
 
         def flush(complete):
-            table = _table(variant, model, rpm, kappa, crossings, rho0, status, substeps, scan, complete)
+            table = _table(variant, model, cols, scan, complete)
             write_result(path, {f"lobes/{variant}": table}, loaded.text, str(loaded.path))
             return table
 
@@ -81,10 +97,11 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
             progress(variant, n - len(todo), n)
         last = time.monotonic()
         for i, b in sweep(model, rpm, todo, scan, jobs, backend, scheduler):
-            kappa[i], rho0[i], status[i], substeps[i] = b.kappa_crit, b.rho_at_zero, b.status, b.substeps
-            crossings[i] = b.crossings
+            cols["kappa"][i], cols["rho0"][i], cols["status"][i] = b.kappa_crit, b.rho_at_zero, b.status
+            cols["substeps"][i], cols["chatter"][i], cols["certified"][i] = b.substeps, b.chatter_hz, b.certified
+            cols["error"][i], cols["crossings"][i], cols["directions"][i] = b.error_estimate, b.crossings, b.directions
             if progress:
-                progress(variant, int(np.sum(status >= 0)), n)
+                progress(variant, int(np.sum(cols["status"] >= 0)), n)
             if time.monotonic() - last > flush_seconds:
                 flush(False)
                 last = time.monotonic()

@@ -50,10 +50,34 @@ class PeriodicPlant:
     def n(self) -> int:
         return self.A0.shape[1]
 
+    def segments(self, kappa: float, overlap: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The κ-dependent segments at one κ (see `cutting_segments`)."""
+        return cutting_segments(self.A0, self.e, self.f, kappa, overlap)
+
+    def fastest_rate(self) -> float:
+        """Largest |eigenvalue| (rad/s) of the κ-free segment matrices: the structural modes
+        and, with the arm, the actuator mode √((K2+K4)/m3)."""
+        return float(np.max(np.abs(np.linalg.eigvals(self.A0))))
+
     def inputs(self) -> np.ndarray:
         """B_i columns (P, n, 3): actuator F_a, static cutting force F_c0, pre-load K2α1."""
         P = self.positions
         return np.stack([np.broadcast_to(self.b_actuator, (P, self.n)), self.e, self.b_preload], axis=2)
+
+
+def cutting_segments(A0: np.ndarray, e: np.ndarray, f: np.ndarray, kappa, overlap: float):
+    """The κ-dependent segments shared by every method (plant/cutting.py's sign):
+
+        Ẋ = A_i X + E_i F_iᵀ X(t − T),   A_i = A0_i − κ e_i f_iᵀ,  E_i = κμ e_i,  F_i = f_i
+
+    A0 (P, n, n), e, f (P, n). A scalar κ gives A (P, n, n), E, F (P, n, 1); an array of K
+    values gives A (K, P, n, n), E (K, P, n, 1) and the same F.
+    """
+    kappa = np.asarray(kappa, dtype=float)
+    ef = np.einsum("pi,pj->pij", e, f)
+    A = A0 - kappa[..., None, None, None] * ef
+    E = (kappa * overlap)[..., None, None, None] * e[:, :, None]
+    return A, E, f[:, :, None]
 
 
 def tube_plant(modes: ModalModel, tool_rows: np.ndarray, arm_rows: np.ndarray,
@@ -127,9 +151,7 @@ def delay_system(plant: PeriodicPlant, kappa: float, overlap: float, period: flo
     ``inputs=False`` leaves out B: stability needs only the homogeneous map, and the block
     exponentials are smaller without the input columns.
     """
-    A = plant.A0 - kappa * np.einsum("pi,pj->pij", plant.e, plant.f)
-    E = (kappa * overlap) * plant.e[:, :, None]
-    F = plant.f[:, :, None]
+    A, E, F = plant.segments(kappa, overlap)
     B = plant.inputs() if inputs else None
     return PeriodicDelaySystem.from_segments(A, E, F, B, period, substeps)
 

@@ -4,8 +4,10 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-STYLE = {"no_arm": dict(color="k", ls="-", label="no arm"),
-         "passive_arm": dict(color="C3", ls="--", label="passive arm"),
+STYLE = {"no_arm": dict(color="k", ls="-", label="no arm (exact)"),
+         "passive_arm": dict(color="C3", ls="-", label="passive arm (exact)"),
+         "no_arm_sdm": dict(color="0.5", ls=":", label="no arm, ch. 2 SDM"),
+         "passive_arm_sdm": dict(color="C1", ls=":", label="passive arm, ch. 2 SDM"),
          "no_arm_isolated": dict(color="C0", ls="-", label="no arm, κ-isolated (ch. 5)"),
          "passive_arm_isolated": dict(color="C1", ls="--", label="passive arm, κ-isolated (ch. 5)")}
 
@@ -43,8 +45,9 @@ def plot_tube_lobes(result: dict) -> Figure:
     ax.set_yscale("log")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    sub = lobes[variants[0]]["@attrs"]
-    ax.set_title(f"stability lobes (substeps: {sub.get('substeps_rule', '')})", fontsize=9)
+    rules = sorted({f"{lobes[v]['@attrs'].get('method', '')}: {lobes[v]['@attrs'].get('substeps_rule', '')}"
+                    for v in variants})
+    ax.set_title("stability lobes — " + "; ".join(rules), fontsize=8)
     if len(variants) >= 2:
         a, b = (np.array(lobes[v]["kappa_crit"], dtype=float) for v in variants[:2])
         with np.errstate(divide="ignore", invalid="ignore"):

@@ -28,7 +28,7 @@ _THETA13 = 5.371920351148152
 
 
 def expm_batched(A: np.ndarray) -> np.ndarray:
-    """e^A for a stack (s, n, n) at once: shared diagonal balancing, Padé [13/13], squaring.
+    """e^A for a stack (..., n, n) of real or complex matrices at once: shared diagonal balancing, Padé [13/13], squaring.
 
     scipy.linalg.expm treats a stack one matrix at a time; for the 18 small step matrices
     of a revolution that overhead dominates. The stack is balanced by one diagonal
@@ -36,16 +36,17 @@ def expm_batched(A: np.ndarray) -> np.ndarray:
     the raw 1-norm 10³–10⁴ times the spectral radius), exponentiated with the scaling each
     matrix needs, and scaled back: e^A = D e^{D⁻¹AD} D⁻¹. Tested against scipy.
     """
-    A = np.asarray(A, dtype=float)
+    A = np.asarray(A)
+    A = A.astype(complex if np.iscomplexobj(A) else float, copy=False)
     if A.ndim == 2:
         return expm_batched(A[None])[0]
-    _, (d, _) = matrix_balance(np.abs(A).max(axis=0), permute=False, separate=True)
+    _, (d, _) = matrix_balance(np.abs(A).reshape(-1, *A.shape[-2:]).max(axis=0), permute=False, separate=True)
     B = A / d[:, None] * d[None, :]
     norms = np.abs(B).sum(axis=-2).max(axis=-1)
     # one scaling per matrix: a stack mixing small and large κ would otherwise square all
     # of them as often as the largest needs
     s = np.where(norms > _THETA13, np.ceil(np.log2(np.maximum(norms, 1e-300) / _THETA13)), 0).astype(int)
-    B = B / (2.0 ** s)[:, None, None]
+    B = B / (2.0 ** s)[..., None, None]
     b = _PADE13
     eye = np.eye(B.shape[-1])
     B2 = B @ B
@@ -54,10 +55,11 @@ def expm_batched(A: np.ndarray) -> np.ndarray:
     U = B @ (B6 @ (b[13] * B6 + b[11] * B4 + b[9] * B2) + b[7] * B6 + b[5] * B4 + b[3] * B2 + b[1] * eye)
     V = B6 @ (b[12] * B6 + b[10] * B4 + b[8] * B2) + b[6] * B6 + b[4] * B4 + b[2] * B2 + b[0] * eye
     R = np.linalg.solve(V - U, V + U)
-    for j in range(int(s.max()) if s.size else 0):
-        sel = s > j
-        R[sel] = R[sel] @ R[sel]
-    return R * d[:, None] / d[None, :]
+    flat, sf = R.reshape(-1, *R.shape[-2:]), s.reshape(-1)
+    for j in range(int(sf.max()) if sf.size else 0):
+        sel = sf > j
+        flat[sel] = flat[sel] @ flat[sel]
+    return flat.reshape(R.shape) * d[:, None] / d[None, :]
 
 
 @dataclass(frozen=True)

@@ -1,26 +1,31 @@
-"""Stabilisability of the lifted model by the PBH eigenvector test (ch. 4.1).
+"""Stabilisability of the lifted model by the Popov–Belevitch–Hautus test (ch. 4.1).
 
-A discrete system (A, B) is stabilisable when every eigenvalue with |λ| ≥ 1 is controllable.
-As in the dissertation: the left eigenvector w of each unstable eigenvalue must have a
-non-zero product with B (Popov–Belevitch–Hautus). The measure reported per unstable
-eigenvalue is ‖wᴴB‖ / (‖w‖ ‖B‖), invariant to the scaling of the inputs (the actuator
-columns of B_rev are of order 1e-7 m/N against O(1) entries of A_rev, so the rank form
-σ_min[λI − A, B] would be dominated by units). For a repeated unstable eigenvalue the
-eigenvectors of its eigenspace are tested one by one, which is sufficient only when the
-eigenvalue is not defective; none of the shipped cases has one.
+A discrete system (A, B) is stabilisable when rank[λI − A, B] = n for every eigenvalue with
+|λ| ≥ 1; equivalently, for each such λ with left eigenspace W (wᴴA = λwᴴ for w ∈ W), the
+matrix WᴴB has full row rank dim W. Testing one left eigenvector at a time is not enough
+for a repeated eigenvalue: diag(1.3, 1.3) with one input has wᴴB ≠ 0 for each coordinate
+eigenvector but cannot be stabilised.
+
+Per unstable eigenvalue the eigenspace is the numerical null space of (A − λI)ᴴ: singular
+values below ``rank_tol`` · ‖A‖ (default √ε, the accuracy of a computed double eigenvalue)
+count as zero, so an exactly repeated eigenvalue perturbed by rounding is one 2-D
+eigenspace, while the tube's near-degenerate pairs (split far above √ε) are two 1-D ones.
+The measure is the dim W-th singular value of WᴴB (W orthonormal) over ‖B‖: invariant to the
+scaling of the inputs (the actuator columns of B_rev are ~1e-7 m/N against O(1) entries of
+A_rev, so σ_min[λI − A, B] would be dominated by units).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 
 
 @dataclass(frozen=True)
 class PBHResult:
-    unstable_eigenvalues: np.ndarray
-    controllability: np.ndarray  # ‖wᴴB‖ / (‖w‖ ‖B‖) per unstable eigenvalue
+    unstable_eigenvalues: np.ndarray   # one per eigenspace
+    dimensions: np.ndarray             # dim W of each
+    controllability: np.ndarray        # σ_dimW(WᴴB) / ‖B‖ per eigenspace
     tolerance: float
 
     @property
@@ -28,12 +33,26 @@ class PBHResult:
         return bool(np.all(self.controllability > self.tolerance))
 
 
-def pbh_stabilizable(A: np.ndarray, B: np.ndarray, tolerance: float = 1e-8, margin: float = 0.0) -> PBHResult:
-    """PBH test of the eigenvalues of A with |λ| ≥ 1 − margin against the input matrix B."""
-    lam, W = sla.eig(A, left=True, right=False)
-    sel = np.abs(lam) >= 1.0 - margin
+def pbh_stabilizable(A: np.ndarray, B: np.ndarray, tolerance: float = 1e-8, margin: float = 0.0,
+                     rank_tol: float = np.sqrt(np.finfo(float).eps)) -> PBHResult:
+    """PBH test of every eigenspace of A with |λ| ≥ 1 − margin against the inputs B."""
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    n = A.shape[0]
+    lam = np.linalg.eigvals(A)
+    normA = max(np.linalg.norm(A, 2), 1e-300)
     normB = np.linalg.norm(B, 2)
-    w = W[:, sel]
-    measure = (np.linalg.norm(w.conj().T @ B, axis=1) / (np.linalg.norm(w, axis=0) * normB)
-               if normB > 0 else np.zeros(int(sel.sum())))
-    return PBHResult(lam[sel], measure, tolerance)
+    seen, dims, measure = [], [], []
+    for l in lam[np.abs(lam) >= 1.0 - margin]:
+        if any(abs(l - s) <= rank_tol * normA for s in seen):
+            continue
+        _, sv, Vh = np.linalg.svd((A - l * np.eye(n)).conj().T)
+        W = Vh.conj().T[:, sv <= rank_tol * normA]  # orthonormal left eigenspace (n, d)
+        d = max(W.shape[1], 1)
+        if W.shape[1] == 0:
+            W = Vh.conj().T[:, -1:]
+        s = np.linalg.svd(W.conj().T @ B, compute_uv=False) if normB > 0 else np.zeros(0)
+        measure.append(float(s[d - 1] / normB) if s.size >= d else 0.0)
+        seen.append(l)
+        dims.append(d)
+    return PBHResult(np.array(seen), np.array(dims, dtype=int), np.array(measure), tolerance)

@@ -47,11 +47,12 @@ def _lobe_phase(sd: Sdof, omega):
     return np.pi + 2 * np.arctan2(2 * sd.damping_ratio * r, r**2 - 1)
 
 
-def closed_form_kappa(sd: Sdof, period: float, lobes: int = 200) -> float:
-    """Critical κ at spindle period T (μ = 1): the lowest lobe through this speed."""
+def closed_form_boundary(sd: Sdof, period: float, lobes: int = 200) -> tuple[float, float]:
+    """(critical κ, chatter frequency ω in rad/s) at spindle period T (μ = 1): the lowest
+    lobe through this speed."""
     wn = sd.omega_n
     j0 = int(np.floor(wn * period / (2 * np.pi)))
-    best = np.inf
+    best, best_w = np.inf, np.nan
     for j in range(j0, j0 + lobes):
         h = lambda w: w * period - 2 * np.pi * j - _lobe_phase(sd, w)  # noqa: E731
         lo = wn * (1 + 1e-12)
@@ -62,8 +63,14 @@ def closed_form_kappa(sd: Sdof, period: float, lobes: int = 200) -> float:
             hi *= 2
         w = brentq(h, lo, hi, xtol=1e-14 * wn, rtol=1e-15)
         kappa = -1.0 / (2 * np.real(sd.frf(w)))
-        best = min(best, kappa)
-    return float(best)
+        if kappa < best:
+            best, best_w = kappa, w
+    return float(best), float(best_w)
+
+
+def closed_form_kappa(sd: Sdof, period: float, lobes: int = 200) -> float:
+    """Critical κ at spindle period T (μ = 1)."""
+    return closed_form_boundary(sd, period, lobes)[0]
 
 
 def closed_form_lobes(sd: Sdof, lobe: int, omega: np.ndarray):

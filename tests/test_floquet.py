@@ -1,0 +1,90 @@
+"""Exact Floquet stability (delay = period) against published numbers, closed forms, the
+semi-discretization's converged limit and an independent time simulation."""
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from thinwall_cli.case import load_case
+from thinwall_cli.floquet import FloquetProblem, multiplier_near, smooth_psi
+from thinwall_cli.machining import arm_of, plant_variant
+from thinwall_cli.plant.periodic import sdof_plant
+from thinwall_cli.stability.lobes import Exact, KappaScan, SemiDiscretized, boundary_at_speed
+from thinwall_cli.stability.sdof import Sdof, closed_form_boundary
+from thinwall_cli.workpiece import build_workpiece
+
+from .conftest import CONFIGS
+from .test_sdm import MATHIEU_RHO
+from .test_tube_dde import simulated_growth
+
+SD = Sdof(1.0, 1e5, 0.02)
+
+
+@pytest.fixture(scope="module")
+def fig41():
+    case = load_case(CONFIGS / "fig_4_1.yaml").case
+    work = build_workpiece(case)
+    return {v: plant_variant(work, v, arm_of(case)) for v in ("no_arm", "passive_arm")}
+
+
+def test_delayed_mathieu_multiplier_to_published_digits():
+    """ẍ + ẋ + (1 + 0.1 cos πt)x = 0.5 x(t − 2): smooth A(t), Ψ(z) by DOP853, secant on z."""
+    A = lambda t: np.array([[0.0, 1.0], [-(1 + 0.1 * np.cos(np.pi * t)), -1.0]])  # noqa: E731
+    B = lambda t: np.array([[0.0, 0.0], [0.5, 0.0]])  # noqa: E731
+    z = multiplier_near(lambda z: smooth_psi(A, B, 2.0, z), 0.6)
+    assert abs(abs(z) - MATHIEU_RHO) < 1e-9
+
+
+@pytest.mark.parametrize("rpm", [400, 1000, 2200, 3000])
+def test_sdof_exact_boundary_and_chatter_frequency_equal_closed_form(rpm):
+    kappa, omega = closed_form_boundary(SD, 60 / rpm)
+    b = boundary_at_speed(Exact(sdof_plant(1.0, 1e5, 0.02)), rpm, KappaScan(3 * kappa, 1e2, 24, 1e-6))
+    assert b.certified
+    assert b.kappa_crit == pytest.approx(kappa, rel=1e-8)
+    assert b.chatter_hz == pytest.approx(omega / (2 * np.pi), rel=1e-8)
+
+
+def test_argument_principle_counts_are_the_closed_form_ones():
+    """1-DOF at 1000 rpm: no unstable multiplier at κ = 0 or just below κ_crit, a complex pair
+    just above it, and the count equals the closed-form lobes crossed (each adds a pair)."""
+    T = 60 / 1000
+    fp = FloquetProblem.from_plant(sdof_plant(1.0, 1e5, 0.02), T, 1.0)
+    kappa, _ = closed_form_boundary(SD, T)
+    assert fp.unstable_count(0.0).count == 0
+    assert fp.unstable_count(kappa * (1 - 1e-6)).count == 0
+    assert fp.unstable_count(kappa * (1 + 1e-6)).count == 2
+
+
+def test_count_equals_fine_semi_discretization_on_random_kappa(fig41):
+    rng = np.random.default_rng(3)
+    plant = fig41["passive_arm"]
+    for rpm, kappa in zip((700, 1450, 2300, 1100), 10 ** rng.uniform(3.5, 5.5, 4)):
+        fp = FloquetProblem.from_plant(plant, 60 / rpm, 1.0)
+        z = SemiDiscretized(plant, 1.0, 16).at_speed(rpm).multipliers(np.array([kappa]))[0]
+        assert np.min(np.abs(np.abs(z) - 1)) > 1e-2  # the fine SDM count is unambiguous here
+        assert fp.unstable_count(kappa).count == int(np.sum(np.abs(z) > 1)), (rpm, kappa)
+
+
+def _sdm_kappa_crit(plant, rpm, m, guess):
+    speed = SemiDiscretized(plant, 1.0, m).at_speed(rpm)
+    rho = lambda k: np.max(np.abs(speed.multipliers(np.array([k]))[0])) - 1  # noqa: E731
+    return brentq(rho, 0.97 * guess, 1.03 * guess, rtol=1e-10)
+
+
+@pytest.mark.parametrize("rpm", [1450, 2000, 2700])
+def test_exact_equals_richardson_limit_of_semi_discretization(fig41, rpm):
+    plant = fig41["no_arm"]
+    exact = boundary_at_speed(Exact(plant), rpm, KappaScan(5e5, 1e2, 24, 1e-8)).kappa_crit
+    k8, k16 = (_sdm_kappa_crit(plant, rpm, m, exact) for m in (8, 16))
+    assert abs(k16 / exact - 1) > 2e-5  # SDM at m = 16 is still visibly off ...
+    assert (k16 + (k16 - k8) / 3) / exact - 1 == pytest.approx(0, abs=1e-4)  # ... its limit is not
+
+
+@pytest.mark.parametrize("variant,rpm", [("no_arm", 600), ("passive_arm", 900), ("passive_arm", 2100)])
+def test_exact_boundary_separates_decay_from_growth_in_time_simulation(fig41, variant, rpm):
+    """Independent RK4 of the DDE (no semi-discretization) 1 % either side of κ_crit (the
+    growth rate is fitted over revolutions 80–160, after the faster-decaying modes faded)."""
+    plant = fig41[variant]
+    kc = boundary_at_speed(Exact(plant), rpm, KappaScan(5e5, 1e2, 24, 1e-6)).kappa_crit
+    below, above = (simulated_growth(plant, f * kc, 60 / rpm, per_segment=40, revolutions=160, skip=80)
+                    for f in (0.99, 1.01))
+    assert below < 1 < above, (kc, below, above)
