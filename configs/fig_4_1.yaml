@@ -36,4 +36,4 @@ lobes:
   variants: [no_arm, passive_arm]
   methods: [exact, sdm]   # exact Floquet (the model's answer) and the ch. 2 k = 18 "as published"
   speed: {start: 300, stop: 3000, count: 91}    # rpm, every 30 rpm; ASSUMPTION: no range is given
-  kappa: {max: 2.0e6, min: 1.0e2, scan_points: 40, rtol: 1.0e-4}   # every kappa_crit is below 3e5 N/m here; above ~5e6 the monodromy spans > 1e20 and exact counts lose precision
+  kappa: {max: 6.0e5, min: 1.0e2, scan_points: 40, rtol: 1.0e-4}   # ASSUMPTION: every kappa_crit (exact and k = 18) is below 4e5 N/m here; crossings are reported up to max

@@ -35,4 +35,4 @@ lobes:
   variants: [passive_arm]
   methods: [sdm, isolated]
   speed: {start: 300, stop: 3000, count: 271}   # rpm; ASSUMPTION: no range is given
-  kappa: {max: 2.0e6, min: 1.0e2, scan_points: 40, rtol: 1.0e-4}
+  kappa: {max: 6.0e5, min: 1.0e2, scan_points: 40, rtol: 1.0e-4}

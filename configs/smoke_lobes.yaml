@@ -34,4 +34,4 @@ lobes:
   variants: [no_arm, passive_arm]
   methods: [exact, sdm, isolated]
   speed: {start: 800, stop: 1600, count: 3}   # rpm; ASSUMPTION: no range is given
-  kappa: {max: 2.0e6, min: 1.0e2, scan_points: 40, rtol: 1.0e-4}
+  kappa: {max: 6.0e5, min: 1.0e2, scan_points: 40, rtol: 1.0e-4}

@@ -185,7 +185,7 @@ class KappaGrid(Section):
     ``max`` (linear below ``min``, geometric above), refined by eigenvalue-sensitivity step
     control; each crossing to relative tolerance ``rtol``."""
 
-    max: PositiveFloat = 1e7
+    max: PositiveFloat = 2e6
     min: PositiveFloat = 1e2
     scan_points: Annotated[int, Field(ge=2)] = 40
     rtol: Annotated[float, Field(gt=0, lt=0.1)] = 1e-4

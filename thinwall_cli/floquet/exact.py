@@ -172,7 +172,8 @@ class FloquetProblem:
                 return np.full(len(z), np.nan + 0j)
             lam = np.linalg.eigvals(M)
             near = lam[np.arange(len(z)), np.argmin(np.abs(lam - z[:, None]), axis=1)]
-            return np.log(near / z)
+            with np.errstate(divide="ignore", invalid="ignore"):  # a zero eigenvalue: not finite, handled
+                return np.log(near / z)
 
         for _ in range(maxiter):
             r = residuals(np.array([u, u + h, u]), np.array([th, th, th + h]))

@@ -100,7 +100,7 @@ class _OwnMonitor:
         return int(np.sum(np.abs(self.multipliers(np.array([kappa]))[0]) > 1.0))
 
     def _refine(self, lo, hi, nlo, nhi, scan, found, depth):
-        if nlo == nhi or depth > 12:
+        if nlo == nhi or depth > 10 or hi <= lo * (1 + scan.rtol):
             return
         idx = nlo if nhi > nlo else nlo - 1
 
@@ -240,12 +240,17 @@ class _ExactSpeed:
                 scan: KappaScan) -> SpeedResult:
         fp = self.problem
         found = []
+        loose = replace(scan, rtol=1e-2)  # a seed for Newton needs no more
         for b in brackets:
-            # the predictor's own crossings in the bracket (cheap), then Newton on the exact problem
-            pred = self.predictor.resolve([b], [], monitor, scan)
-            seeds = list(zip(pred.crossings, pred.thetas)) or [
-                (np.sqrt(b.kappa_lo * b.kappa_hi) if b.kappa_lo > 0 else b.kappa_hi, b.theta)]
-            for k, th in seeds:
+            # Newton on the exact problem from the bracket (at most 5 % wide); if that fails,
+            # from the predictor's own crossings in it
+            c = fp.crossing(np.sqrt(b.kappa_lo * b.kappa_hi) if b.kappa_lo > 0 else b.kappa_hi, b.theta,
+                            classify=False)
+            if c is not None and b.kappa_lo / 1.5 <= c.kappa <= 1.5 * b.kappa_hi:
+                found.append(c)
+                continue
+            pred = self.predictor.resolve([b], [], monitor, loose)
+            for k, th in zip(pred.crossings, pred.thetas):
                 c = fp.crossing(k, th, classify=False)
                 if c is not None:
                     found.append(c)

@@ -1,0 +1,40 @@
+"""Exact κ_crit against an independent RK4 simulation of the DDE at 6 points.
+
+For each (variant, speed) of configs/fig_4_1.yaml: the exact κ_crit, then the growth per
+revolution of a direct RK4 time simulation (tests/test_tube_dde.py; no semi-discretization)
+at 0.99 and 1.01 κ_crit, beside the exact spectral radius there.
+
+Run: .venv/bin/python docs/scripts/rk4_check.py
+"""
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+
+from tests.test_tube_dde import simulated_growth  # noqa: E402
+from thinwall_cli.case import load_case  # noqa: E402
+from thinwall_cli.floquet import FloquetProblem  # noqa: E402
+from thinwall_cli.machining import arm_of, kappa_scan, plant_variant  # noqa: E402
+from thinwall_cli.stability.lobes import Exact, boundary_at_speed  # noqa: E402
+from thinwall_cli.workpiece import build_workpiece  # noqa: E402
+
+case = load_case(ROOT / "configs" / "fig_4_1.yaml").case
+work = build_workpiece(case)
+scan = kappa_scan(case)
+print(f"{'variant':>12} {'rpm':>5} {'kappa_crit':>11} {'f_chatter':>9}   {'rho/RK4 at 0.99':>20}   {'rho/RK4 at 1.01':>20}")
+for variant, rpm in (("no_arm", 400), ("no_arm", 1000), ("no_arm", 2500),
+                     ("passive_arm", 600), ("passive_arm", 1450), ("passive_arm", 2100)):
+    plant = plant_variant(work, variant, arm_of(case))
+    b = boundary_at_speed(Exact(plant), rpm, scan)
+    fp = FloquetProblem.from_plant(plant, 60 / rpm, 1.0)
+    cells = []
+    for f in (0.99, 1.01):
+        k = f * b.kappa_crit
+        z0 = np.exp(1j * np.linspace(0, np.pi, 7))
+        rho = max(abs(fp.multiplier(k, z)) for z in z0)
+        sim = simulated_growth(plant, k, 60 / rpm, per_segment=40, revolutions=160, skip=80)
+        cells.append(f"{rho:.5f} / {sim:.5f}")
+    print(f"{variant:>12} {rpm:5.0f} {b.kappa_crit:11.6g} {b.chatter_hz:8.2f}Hz   {cells[0]:>20}   {cells[1]:>20}")
