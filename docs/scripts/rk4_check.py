@@ -18,7 +18,7 @@ from tests.test_tube_dde import simulated_growth  # noqa: E402
 from thinwall_cli.case import load_case  # noqa: E402
 from thinwall_cli.floquet import FloquetProblem  # noqa: E402
 from thinwall_cli.machining import arm_of, kappa_scan, plant_variant  # noqa: E402
-from thinwall_cli.stability.lobes import Exact, boundary_at_speed  # noqa: E402
+from thinwall_cli.stability.lobes import Exact, speed_result  # noqa: E402
 from thinwall_cli.workpiece import build_workpiece  # noqa: E402
 
 case = load_case(ROOT / "configs" / "fig_4_1.yaml").case
@@ -28,13 +28,13 @@ print(f"{'variant':>12} {'rpm':>5} {'kappa_crit':>11} {'f_chatter':>9}   {'rho/R
 for variant, rpm in (("no_arm", 400), ("no_arm", 1000), ("no_arm", 2500),
                      ("passive_arm", 600), ("passive_arm", 1450), ("passive_arm", 2100)):
     plant = plant_variant(work, variant, arm_of(case))
-    b = boundary_at_speed(Exact(plant), rpm, scan)
+    res = speed_result(Exact(plant), rpm, scan)
     fp = FloquetProblem.from_plant(plant, 60 / rpm, 1.0)
     cells = []
     for f in (0.99, 1.01):
-        k = f * b.kappa_crit
-        z0 = np.exp(1j * np.linspace(0, np.pi, 7))
-        rho = max(abs(fp.multiplier(k, z)) for z in z0)
+        k = f * res.kappa_crit
+        rho = abs(fp.multiplier(k, np.exp(1j * res.theta_crit)))  # the critical multiplier
         sim = simulated_growth(plant, k, 60 / rpm, per_segment=40, revolutions=160, skip=80)
         cells.append(f"{rho:.5f} / {sim:.5f}")
-    print(f"{variant:>12} {rpm:5.0f} {b.kappa_crit:11.6g} {b.chatter_hz:8.2f}Hz   {cells[0]:>20}   {cells[1]:>20}")
+    hz = fp.chatter_frequency(res.kappa_crit, res.theta_crit)
+    print(f"{variant:>12} {rpm:5.0f} {res.kappa_crit:11.6g} {hz:8.2f}Hz   {cells[0]:>20}   {cells[1]:>20}")

@@ -154,12 +154,3 @@ def delay_system(plant: PeriodicPlant, kappa: float, overlap: float, period: flo
     A, E, F = plant.segments(kappa, overlap)
     B = plant.inputs() if inputs else None
     return PeriodicDelaySystem.from_segments(A, E, F, B, period, substeps)
-
-
-def auto_substeps(plant_modes: ModalModel | float, period: float, positions: int,
-                  steps_per_period: float) -> int:
-    """Sub-steps m so that one step is at most 1/``steps_per_period`` of the shortest kept
-    modal period (k = positions · m). ``plant_modes`` may be the highest ω (rad/s) itself."""
-    w = plant_modes if isinstance(plant_modes, float) else float(np.max(plant_modes.omega))
-    shortest = 2 * np.pi / w
-    return max(1, int(np.ceil(steps_per_period * period / (positions * shortest))))
