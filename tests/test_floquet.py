@@ -88,3 +88,19 @@ def test_exact_boundary_separates_decay_from_growth_in_time_simulation(fig41, va
     below, above = (simulated_growth(plant, f * kc, 60 / rpm, per_segment=40, revolutions=160, skip=80)
                     for f in (0.99, 1.01))
     assert below < 1 < above, (kc, below, above)
+
+
+def test_exact_counts_catch_a_predictor_that_ranks_the_wrong_multiplier_first(fig41):
+    """Passive arm, 800 rpm: a k = 18 predictor (predictor_steps 0.5 → m = 1) puts its first
+    crossing at 5.3e4 N/m on a branch whose exact crossing is not the first; the exact count
+    just below it is not 0, and bisecting the exact counts finds the true boundary, the same
+    as with the default predictor."""
+    plant, scan = fig41["passive_arm"], KappaScan(3e5, 1e2, 24, 1e-6)
+    coarse = Exact(plant, predictor_steps=0.5)
+    assert coarse.substeps_at(800) == 1
+    first_predicted = boundary_at_speed(SemiDiscretized(plant, 1.0, 1), 800, scan).kappa_crit
+    good = boundary_at_speed(Exact(plant), 800, scan)
+    bad = boundary_at_speed(coarse, 800, scan)
+    assert good.certified and bad.certified
+    assert first_predicted > 1.2 * good.kappa_crit
+    assert bad.kappa_crit == pytest.approx(good.kappa_crit, rel=1e-6)

@@ -287,10 +287,12 @@ def sweep_options(fn):
 def lobes(case, out, jobs, backend, scheduler, resume, quiet, plots):
     """Stability lobes: critical cutting stiffness against spindle speed, per variant.
 
-    For a tube case: the variants (no_arm, passive_arm) x methods (sdm: ch. 2 discretization;
-    isolated: ch. 5) of the lobes section. For a 1-DOF case (sdof section): the closed-form
-    and Nyquist lobes and the semi-discretized ones for every k in sdof.steps. Finished speeds
-    are flushed to the result file as they complete; rerunning resumes.
+    For a tube case: the variants (no_arm, passive_arm) x methods (exact: Floquet, the
+    default; sdm: ch. 2 discretization; isolated: ch. 5) of the lobes section, each by the
+    certified search: every crossing up to kappa.max with its direction, the lowest as
+    kappa_crit, the chatter frequency there. For a 1-DOF case (sdof section): the closed-form,
+    Nyquist and exact lobes and the semi-discretized ones for every k in sdof.steps. Finished
+    speeds are flushed to the result file as they complete; rerunning resumes.
 
     Example: thinwall lobes configs/fig_4_1.yaml --jobs 2
     """

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.optimize import brentq
 
-from ..floquet.exact import FloquetProblem
+from ..floquet.exact import Crossing, FloquetProblem
 from ..plant.periodic import PeriodicPlant, cutting_segments
 from ..sdm.isolated import isolated_monodromies, isolated_steps
 from ..sdm.monodromy import literal_monodromy, reduced_monodromies
@@ -267,34 +267,30 @@ class _ExactSpeed:
         return self._certify(result, scan)
 
     def _certify(self, result: SpeedResult, scan: KappaScan, attempts: int = 3) -> SpeedResult:
-        """Confirm the first loss of stability with exact counts just below and above it;
-        where the count below disagrees, bisect the exact counts for the true first crossing."""
-        fp = self.problem
+        """Confirm the first loss of stability with exact counts just below (0) and above
+        (> 0) it — or, without a predicted one, that κ_max is stable; where a count
+        disagrees, bisect the exact counts for the true first crossing."""
+        count = self.problem.unstable_count
         d = 10 * scan.rtol
         for _ in range(attempts):
             kc = result.kappa_crit
-            if not (0 < kc < np.inf):
-                if kc == np.inf:  # no predicted crossing: the top of the range must be stable
-                    try:
-                        top = fp.unstable_count(scan.kappa_max).count
-                    except ArithmeticError:
-                        return replace(result, certified=False)
-                    if top == 0:
-                        return result
-                    kc = scan.kappa_max
-                else:
-                    return result
-            try:
-                below = fp.unstable_count(kc * (1 - d)).count if kc < scan.kappa_max else 1
-                above = fp.unstable_count(kc * (1 + d)).count if kc < scan.kappa_max else 1
-            except ArithmeticError:
-                return replace(result, certified=False)
-            if below == 0 and above > 0:
+            if kc == 0.0:
                 return result
-            c = self._first_by_count(kc * (1 - d), scan)
+            try:
+                if kc == np.inf:
+                    if count(scan.kappa_max).count == 0:
+                        return result
+                    upper = scan.kappa_max
+                else:
+                    if count(kc * (1 - d)).count == 0 and count(kc * (1 + d)).count > 0:
+                        return result
+                    upper = kc * (1 - d)
+                c = self._first_by_count(upper, scan)
+            except ArithmeticError:  # a count the double-precision monodromy cannot resolve
+                return replace(result, certified=False)
             if c is None:
                 return replace(result, certified=False)
-            found = _unique(list(result_crossings(result)) + [c], scan.rtol)
+            found = _unique(list(_crossings_of(result)) + [c], scan.rtol)
             result = _assemble(found, result.count_at_zero, result.evaluations)
         return replace(result, certified=False)
 
@@ -320,14 +316,10 @@ class _ExactSpeed:
         exact = fp.crossing(hi, count.closest_theta)
         if exact is not None and lo <= exact.kappa <= hi * (1 + scan.rtol):
             return exact
-        from ..floquet.exact import Crossing
-
         return Crossing(hi, count.closest_theta, 1, count.count)
 
 
-def result_crossings(result: SpeedResult):
-    from ..floquet.exact import Crossing
-
+def _crossings_of(result: SpeedResult):
     prev = result.count_at_zero
     for k, th, d, n in zip(result.crossings, result.thetas, result.directions, result.counts_after):
         yield Crossing(float(k), float(th), int(d), abs(int(n) - prev))
