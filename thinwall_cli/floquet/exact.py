@@ -119,7 +119,7 @@ class FloquetProblem:
         return multiplier_near(lambda z: self.psi(kappa, z)[0], guess, tol, maxiter)
 
     def unstable_count(self, kappa: float, initial: int = 24, max_depth: int = 40,
-                       max_samples: int = 20000) -> Count:
+                       max_samples: int = 4000) -> Count:
         """Number of multipliers with |z| > 1 by the argument principle (module docstring)."""
         if kappa == 0.0:
             lam = self.multipliers_at_zero()
@@ -152,7 +152,10 @@ class FloquetProblem:
     def _circle_eigenvalues(self, kappa: float, phi: np.ndarray) -> np.ndarray:
         """Eigenvalues μ_k of wΨ̃(w), w = e^{iφ} (i.e. of e^{iφ} Ψ(e^{−iφ}))."""
         w = np.exp(1j * phi)
-        return np.linalg.eigvals(w[:, None, None] * self.psi(kappa, 1.0 / w))
+        M = w[:, None, None] * self.psi(kappa, 1.0 / w)
+        if not np.all(np.isfinite(M)):
+            raise ArithmeticError(f"the monodromy overflows double precision at kappa = {kappa:g}")
+        return np.linalg.eigvals(M)
 
     # -- boundary ----------------------------------------------------------------------
 
