@@ -31,7 +31,6 @@ def kappa_scan(case: Case) -> KappaScan:
     return KappaScan(k.max, k.min, k.scan_points, k.rtol)
 
 
-
 def speeds(case: Case) -> np.ndarray:
     s = case.lobes.speed
     return np.linspace(s.start, s.stop, s.count)
