@@ -64,3 +64,19 @@ def test_search_at_fixed_substeps_agrees_with_brent_on_the_critical_branch():
     model = SemiDiscretized(PLANT, 1.0, 36)
     b = boundary_at_speed(model, rpm, KappaScan(3 * exact, 1e2, 24, 1e-8))
     assert b.kappa_crit == pytest.approx(discretized_kappa(model, rpm, exact), rel=1e-7)
+
+
+def test_converged_substeps_meet_their_error_estimate():
+    """`substeps: auto` = Richardson on m, 2m: the stored estimate bounds the actual error
+    against the closed form (within a factor 2); a tolerance the sub-step cap cannot reach
+    is reported as not certified, with the estimate, instead of passing silently."""
+    from thinwall_cli.stability.lobes import Converged
+
+    rpm = 1000
+    exact = closed_form_kappa(SD, 60 / rpm)
+    scan = KappaScan(3 * exact, 1e2, 24, 1e-7)
+    b = boundary_at_speed(SemiDiscretized(PLANT, 1.0, Converged(5e-3)), rpm, scan)
+    assert b.certified and b.error_estimate <= 5e-3
+    assert abs(b.kappa_crit / exact - 1) <= 2 * b.error_estimate
+    tight = boundary_at_speed(SemiDiscretized(PLANT, 1.0, Converged(1e-3, max_substeps=64)), rpm, scan)
+    assert not tight.certified and tight.error_estimate > 1e-3 and tight.substeps == 64

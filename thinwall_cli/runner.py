@@ -32,7 +32,7 @@ def _padded(rows, width, fill, dtype):
 
 def _table(variant, model, cols, scan, complete):
     width = max([len(c) for c in cols["crossings"] if c is not None] + [1])
-    method = getattr(model, "method", "sdm")
+    method = model.method
     attrs = {"variant": variant, "method": method, "complete": bool(complete),
              "kappa_min": scan.kappa_min, "kappa_max": scan.kappa_max,
              "scan_points": scan.points, "rtol": scan.rtol,

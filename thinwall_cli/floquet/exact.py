@@ -78,8 +78,7 @@ class FloquetProblem:
         """Equal segments T/P of a `PeriodicPlant` (one per contact position); the chatter
         frequency is read from its modal displacements q (the first m states)."""
         P = plant.positions
-        m = (plant.n - (4 if np.any(plant.b_actuator) else 0)) // 2
-        return cls(plant.A0, plant.e, plant.f, np.full(P, period / P), float(overlap), m)
+        return cls(plant.A0, plant.e, plant.f, np.full(P, period / P), float(overlap), plant.structural_states // 2)
 
     @property
     def period(self) -> float:

@@ -54,10 +54,17 @@ class PeriodicPlant:
         """The κ-dependent segments at one κ (see `cutting_segments`)."""
         return cutting_segments(self.A0, self.e, self.f, kappa, overlap)
 
-    def fastest_rate(self) -> float:
+    @property
+    def structural_states(self) -> int:
+        """2m: the modal coordinates q, q̇ (the arm's x2, ẋ2, x3, ẋ3 follow when attached)."""
+        return self.n - (4 if np.any(self.b_actuator) else 0)
+
+    def fastest_rate(self, structural: bool = False) -> float:
         """Largest |eigenvalue| (rad/s) of the κ-free segment matrices: the structural modes
-        and, with the arm, the actuator mode √((K2+K4)/m3)."""
-        return float(np.max(np.abs(np.linalg.eigvals(self.A0))))
+        and, with the arm, the actuator mode √((K2+K4)/m3) — or, ``structural``, of the
+        modal block alone."""
+        q = self.structural_states if structural else self.n
+        return float(np.max(np.abs(np.linalg.eigvals(self.A0[:, :q, :q]))))
 
     def inputs(self) -> np.ndarray:
         """B_i columns (P, n, 3): actuator F_a, static cutting force F_c0, pre-load K2α1."""

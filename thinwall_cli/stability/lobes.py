@@ -23,16 +23,16 @@ periodically switched stiffness and can resonate parametrically; κ_crit is 0 th
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 from scipy.optimize import brentq
 
 from ..floquet.exact import Crossing, FloquetProblem
-from ..plant.periodic import PeriodicPlant, cutting_segments
+from ..plant.periodic import PeriodicPlant, cutting_segments, delay_system
 from ..sdm.isolated import isolated_monodromies, isolated_steps
 from ..sdm.monodromy import literal_monodromy, reduced_monodromies
 from ..sdm.steps import block_exponential
-from ..sdm.system import PeriodicDelaySystem
 from .sdof import Sdof, closed_form_boundary, nyquist_kappa
 from .search import Bracket, KappaScan, Monitor, NearMiss, SpeedResult, monitor_search
 
@@ -91,7 +91,7 @@ class _OwnMonitor:
         for b in brackets:
             self._refine(b.kappa_lo, b.kappa_hi, b.count_lo, b.count_hi, scan, found, 0)
         found.sort()
-        n0 = int(np.sum(np.abs(self.multipliers(np.zeros(1))[0]) > 1.0))
+        n0 = int(monitor.counts()[0])  # the monitor starts at κ = 0
         return SpeedResult(np.array([f[0] for f in found]), np.array([f[2] for f in found], dtype=int),
                            np.array([f[3] for f in found], dtype=int), n0,
                            np.array([f[1] for f in found]), True, float("nan"), len(monitor.kappas))
@@ -140,12 +140,8 @@ class _SdmSpeed(_OwnMonitor):
         wa, wb = self.weights
         kappas = np.asarray(kappas, dtype=float)
         if self.literal:
-            out = []
-            for k in kappas:
-                A, E, F = p.segments(k, self.overlap)
-                s = PeriodicDelaySystem.from_segments(A, E, F, None, self.period, m)
-                out.append(np.linalg.eigvals(literal_monodromy(s, wa, wb)))
-            return out
+            return [np.linalg.eigvals(literal_monodromy(delay_system(p, k, self.overlap, self.period, m, inputs=False),
+                                                        wa, wb)) for k in kappas]
         owner = np.repeat(np.arange(p.positions), m)
         F = np.repeat(p.f[:, :, None], m, axis=0)
         D = p.n + 2 * len(owner) - 1
@@ -169,10 +165,15 @@ class _IsolatedSpeed(_OwnMonitor):
     m: int
     max_elements: float = 2e7
 
-    def multipliers(self, kappas: np.ndarray) -> list[np.ndarray]:
+    @cached_property
+    def steps(self):
+        """The κ-free step maps, once per speed."""
         p, m = self.plant, self.m
         rep = lambda x: np.repeat(x, m, axis=0)  # noqa: E731
-        steps = isolated_steps(rep(p.A0), p.b_actuator, rep(p.e), rep(p.f), self.period)
+        return isolated_steps(rep(p.A0), p.b_actuator, rep(p.e), rep(p.f), self.period)
+
+    def multipliers(self, kappas: np.ndarray) -> list[np.ndarray]:
+        p, m, steps = self.plant, self.m, self.steps
         D = p.n + p.positions * m
         chunk = max(1, int(self.max_elements // (D * D)))
         kappas = np.asarray(kappas, dtype=float)
@@ -361,9 +362,8 @@ class Exact:
     def substeps_at(self, rpm: float) -> int:
         """Sub-steps of the predictor (the structural modes, not the actuator: the predictor
         only has to place the crossings; the exact correction sees every mode)."""
-        q = self.plant.n if not np.any(self.plant.b_actuator) else self.plant.n - 4
-        rate = float(np.max(np.abs(np.linalg.eigvals(self.plant.A0[:, :q, :q]))))
-        return steps_for(rate, 60.0 / rpm, self.plant.positions, self.predictor_steps)
+        return steps_for(self.plant.fastest_rate(structural=True), 60.0 / rpm, self.plant.positions,
+                         self.predictor_steps)
 
     def at_speed(self, rpm: float) -> _ExactSpeed:
         T = 60.0 / rpm
@@ -392,11 +392,10 @@ def boundary_at_speed(model, rpm: float, scan: KappaScan) -> Boundary:
     T = 60.0 / rpm
     fp = FloquetProblem.from_plant(model.plant, T, model.overlap)
     rho0 = float(np.max(np.abs(fp.multipliers_at_zero())))
-    if isinstance(model, Exact) or isinstance(model.substeps, Fixed):
-        m = model.substeps_at(rpm)
+    m = model.substeps_at(rpm)
+    if not isinstance(getattr(model, "substeps", None), Converged):  # exact, or fixed sub-steps
         res = speed_result(model, rpm, scan)
     else:
-        m = model.substeps_at(rpm)
         prev = speed_result(model, rpm, scan, m)
         while True:
             res = speed_result(model, rpm, scan, 2 * m)

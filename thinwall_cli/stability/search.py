@@ -155,7 +155,7 @@ def monitor_search(model: SpeedModel, scan: KappaScan, max_rounds: int = 60,
             mon.z.append(z[keep])
             mon.speed.append(_matched_speed(z[keep], zp, dt[i]))
 
-    evaluate(np.linspace(0.0, t_max, max(scan.points, 2)))
+    evaluate(np.linspace(0.0, t_max, max(scan.points, 2)))  # starts at κ = 0 (resolvers read counts()[0])
     for _ in range(max_rounds):
         order = np.argsort(mon.kappas)
         ts = np.array(mon.kappas)[order]
