@@ -8,7 +8,7 @@ from thinwall_cli.case import load_case
 from thinwall_cli.floquet import FloquetProblem, multiplier_near, smooth_psi
 from thinwall_cli.machining import arm_of, plant_variant
 from thinwall_cli.plant.periodic import sdof_plant
-from thinwall_cli.stability.lobes import Exact, KappaScan, SemiDiscretized, boundary_at_speed
+from thinwall_cli.stability.lobes import Exact, KappaScan, SemiDiscretized, boundary_at_speed, speed_result
 from thinwall_cli.stability.sdof import Sdof, closed_form_boundary
 from thinwall_cli.workpiece import build_workpiece
 
@@ -104,3 +104,42 @@ def test_exact_counts_catch_a_predictor_that_ranks_the_wrong_multiplier_first(fi
     assert good.certified and bad.certified
     assert first_predicted > 1.2 * good.kappa_crit
     assert bad.kappa_crit == pytest.approx(good.kappa_crit, rel=1e-6)
+
+
+def test_taylor_series_of_psi_on_the_circle_equals_the_direct_product(fig41):
+    """The count's samples come from Ψ̃'s Taylor coefficients; at random angles they equal
+    the product of matrix exponentials to 1e-12 of its size, at low and high κ."""
+    fp = FloquetProblem.from_plant(fig41["passive_arm"], 60 / 1000, 1.0)
+    w = np.exp(1j * np.random.default_rng(3).uniform(0, 2 * np.pi, 6))
+    for kappa in (2e4, 6e5):
+        D = fp.circle_series(kappa)
+        direct = fp.psi(kappa, 1 / w)
+        series = np.array([sum(d * x ** k for k, d in enumerate(D)) for x in w])
+        assert np.abs(series - direct).max() < 1e-12 * np.abs(direct).max(), kappa
+
+
+def test_every_crossing_to_kappa_max_agrees_with_a_dense_exact_count(fig41):
+    """Passive arm, 1500 rpm, κ to 6e5: the k = 18-like predictor puts the tube's
+    near-degenerate crossing pairs into single brackets, 7–20 % high, and Newton from them
+    alone misses half of the crossings (an earlier version reported 2 of 7 and two above
+    κ_max). At 40 κ spread over the range, the exact count equals the count at κ = 0 plus
+    the stored crossings below it, each with its direction and multiplicity."""
+    r = speed_result(Exact(fig41["passive_arm"]), 1500, KappaScan(6e5, 1e2, 40, 1e-4))
+    assert r.certified and r.checked_to == 6e5 and len(r.crossings) >= 7 and r.count_at_zero == 0
+    fp = FloquetProblem.from_plant(fig41["passive_arm"], 60 / 1500, 1.0)
+    for kappa in np.geomspace(1e4, 6e5, 40):
+        below = np.flatnonzero(r.crossings < kappa)
+        expected = int(r.counts_after[below[-1]]) if below.size else 0
+        assert fp.unstable_count(kappa).count == expected, kappa
+
+
+def test_crossings_are_checked_as_high_as_double_precision_resolves_the_count(fig41):
+    """No arm, 300 rpm: at κ = 6e5 the revolution is long enough that the multipliers span
+    more than double precision and the count is unresolvable; the crossings are checked to
+    3e5 (stored as checked_to), κ_crit far below that stays certified."""
+    fp = FloquetProblem.from_plant(fig41["no_arm"], 60 / 300, 1.0)
+    with pytest.raises(ArithmeticError):
+        fp.unstable_count(6e5)
+    r = speed_result(Exact(fig41["no_arm"]), 300, KappaScan(6e5, 1e2, 40, 1e-4))
+    assert r.checked_to == 3e5 and r.certified and r.kappa_crit < 3e4
+    assert fp.unstable_count(r.kappa_crit * 0.999).count == 0 < fp.unstable_count(r.kappa_crit * 1.001).count

@@ -21,6 +21,12 @@ from .store import ATTRS, read_result, write_result
 
 PENDING = -1
 
+# per-speed columns of a lobe table: (column, `Boundary` attribute, fill before computed)
+COLUMNS = (("kappa_crit", "kappa_crit", np.nan), ("rho_at_zero", "rho_at_zero", np.nan),
+           ("status", "status", np.int8(PENDING)), ("substeps", "substeps", np.int32(0)),
+           ("chatter_frequency_hz", "chatter_hz", np.nan), ("certified", "certified", False),
+           ("error_estimate", "error_estimate", np.nan), ("crossings_checked_to", "checked_to", np.nan))
+
 
 def _padded(rows, width, fill, dtype):
     out = np.full((len(rows), width), fill, dtype=dtype)
@@ -45,12 +51,9 @@ def _table(variant, model, cols, scan, complete):
         attrs["substeps_rule"] = f"converged: Richardson on m, 2m to relative error {sub.tol:g}"
     elif method == "exact":
         attrs["substeps_rule"] = "exact Floquet (substeps: the search predictor's)"
-    return {"speed_rpm": cols["rpm"], "kappa_crit": cols["kappa"],
+    return {"speed_rpm": cols["speed_rpm"], **{name: cols[name] for name, _, _ in COLUMNS},
             "crossings": _padded(cols["crossings"], width, np.nan, float),
-            "crossing_direction": _padded(cols["directions"], width, 0, np.int8),
-            "chatter_frequency_hz": cols["chatter"], "certified": cols["certified"],
-            "error_estimate": cols["error"], "rho_at_zero": cols["rho0"],
-            "status": cols["status"], "substeps": cols["substeps"], ATTRS: attrs}
+            "crossing_direction": _padded(cols["directions"], width, 0, np.int8), ATTRS: attrs}
 
 
 def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "loky",
@@ -70,18 +73,14 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
     out = {}
     for variant, model in models.items():
         n = len(rpm)
-        cols = {"rpm": rpm, "kappa": np.full(n, np.nan), "rho0": np.full(n, np.nan),
-                "status": np.full(n, PENDING, dtype=np.int8), "substeps": np.zeros(n, dtype=np.int32),
-                "chatter": np.full(n, np.nan), "certified": np.zeros(n, dtype=bool),
-                "error": np.full(n, np.nan), "crossings": [None] * n, "directions": [None] * n}
+        cols = {"speed_rpm": rpm, "crossings": [None] * n, "directions": [None] * n,
+                **{name: np.full(n, fill) for name, _, fill in COLUMNS}}
         old = read_result(path, f"lobes/{variant}") if (resume and path.exists()) else None
         if (old is not None and old.get(ATTRS, {}).get("case_sha256") == digest
-                and np.array_equal(old["speed_rpm"], rpm) and "certified" in old):
+                and np.array_equal(old["speed_rpm"], rpm) and all(name in old for name, _, _ in COLUMNS)):
             keep = old["status"] >= 0
-            for key, stored in (("kappa", "kappa_crit"), ("rho0", "rho_at_zero"), ("status", "status"),
-                                ("substeps", "substeps"), ("chatter", "chatter_frequency_hz"),
-                                ("certified", "certified"), ("error", "error_estimate")):
-                cols[key][keep] = old[stored][keep]
+            for name, _, _ in COLUMNS:
+                cols[name][keep] = old[name][keep]
             for i in np.flatnonzero(keep):
                 c = old["crossings"][i]
                 cols["crossings"][i] = c[~np.isnan(c)]
@@ -97,9 +96,9 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
             progress(variant, n - len(todo), n)
         last = time.monotonic()
         for i, b in sweep(model, rpm, todo, scan, jobs, backend, scheduler):
-            cols["kappa"][i], cols["rho0"][i], cols["status"][i] = b.kappa_crit, b.rho_at_zero, b.status
-            cols["substeps"][i], cols["chatter"][i], cols["certified"][i] = b.substeps, b.chatter_hz, b.certified
-            cols["error"][i], cols["crossings"][i], cols["directions"][i] = b.error_estimate, b.crossings, b.directions
+            for name, attr, _ in COLUMNS:
+                cols[name][i] = getattr(b, attr)
+            cols["crossings"][i], cols["directions"][i] = b.crossings, b.directions
             if progress:
                 progress(variant, int(np.sum(cols["status"] >= 0)), n)
             if time.monotonic() - last > flush_seconds:

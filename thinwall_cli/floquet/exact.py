@@ -17,7 +17,10 @@ of h in |w| < 1, the winding number of h on |w| = 1. Real coefficients give
 h(w̄) = conj h(w), so it is Δarg h over φ ∈ [0, π] (w = e^{iφ}) divided by π. h is sampled
 adaptively: an interval is halved while its phase step exceeds π/4 or while an eigenvalue
 μ_k of wΨ̃(w) at its ends lies closer to 1 than twice the eigenvalues' motion across it
-(two eigenvalues passing near 1 would otherwise cancel modulo 2π).
+(two eigenvalues passing near 1 would otherwise cancel modulo 2π). The samples come from
+the Taylor coefficients of Ψ̃ (`taylor`: FFT of its values at roots of unity, to 1e-14 of
+the largest coefficient), so an extra sample costs one polynomial evaluation, not a
+product of matrix exponentials.
 """
 from __future__ import annotations
 
@@ -32,12 +35,15 @@ from ..sdm.steps import expm_batched
 @dataclass(frozen=True)
 class Count:
     """Unstable multipliers at one κ: ``count`` (|z| > 1), ``samples`` of the circle used,
-    ``closest`` = min |1 − μ_k| over the samples (0 would be a multiplier on the circle)."""
+    ``closest`` = min |1 − μ_k| over the samples (0 would be a multiplier on the circle),
+    ``near`` the angles of the (at most 3) deepest local minima of min_k |1 − μ_k| below 0.5,
+    where multipliers pass near the circle: seeds for `FloquetProblem.crossing`."""
 
     count: int
     samples: int
     closest: float
     closest_theta: float = float("nan")
+    near: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -123,8 +129,9 @@ class FloquetProblem:
         if kappa == 0.0:
             lam = self.multipliers_at_zero()
             return Count(int(np.sum(np.abs(lam) > 1.0)), 1, float(np.min(np.abs(1 - np.abs(lam)))))
+        series = self.circle_series(kappa)
         phi = np.linspace(0.0, np.pi, initial + 1)
-        mu = self._circle_eigenvalues(kappa, phi)
+        mu = _circle_eigenvalues(series, phi)
         for _ in range(max_depth):
             a, b = mu[:-1], mu[1:]
             step = np.angle(np.prod((1 - b) / (1 - a), axis=1))
@@ -140,31 +147,53 @@ class FloquetProblem:
             mid = 0.5 * (phi[:-1] + phi[1:])[split]
             order = np.argsort(np.concatenate([phi, mid]), kind="stable")
             phi = np.concatenate([phi, mid])[order]
-            mu = np.concatenate([mu, self._circle_eigenvalues(kappa, mid)])[order]
+            mu = np.concatenate([mu, _circle_eigenvalues(series, mid)])[order]
         if split.any():
             raise ArithmeticError(f"argument principle did not resolve at kappa = {kappa:g} "
                                   "(a multiplier on the unit circle?)")
         total = float(np.sum(np.angle(np.prod((1 - mu[1:]) / (1 - mu[:-1]), axis=1))))
         dist = np.abs(1 - mu).min(axis=1)
-        return Count(int(round(total / np.pi)), len(phi), float(dist.min()), float(phi[np.argmin(dist)]))
+        pad = np.concatenate([[np.inf], dist, [np.inf]])
+        minima = np.flatnonzero((dist <= pad[:-2]) & (dist <= pad[2:]) & (dist < 0.5))
+        near = tuple(float(phi[i]) for i in minima[np.argsort(dist[minima])][:3])
+        return Count(int(round(total / np.pi)), len(phi), float(dist.min()), float(phi[np.argmin(dist)]), near)
 
-    def _circle_eigenvalues(self, kappa: float, phi: np.ndarray) -> np.ndarray:
-        """Eigenvalues μ_k of wΨ̃(w), w = e^{iφ} (i.e. of e^{iφ} Ψ(e^{−iφ}))."""
-        w = np.exp(1j * phi)
-        M = w[:, None, None] * self.psi(kappa, 1.0 / w)
-        if not np.all(np.isfinite(M)):
-            raise ArithmeticError(f"the monodromy overflows double precision at kappa = {kappa:g}")
-        return np.linalg.eigvals(M)
+    def circle_series(self, kappa: float, tol: float = 1e-14) -> np.ndarray:
+        """Taylor coefficients D_k of the entire Ψ̃(w) = Ψ(1/w) = Σ_k D_k w^k (`taylor`).
+
+        Ψ̃ is a product of segment exponentials e^{(A_j + wE_jF_jᵀ)T_j}, each of which
+        needs far fewer terms than the product: their coefficients are found first (from
+        a few matrix exponentials per segment), and the product is evaluated from them."""
+        def segments(w):
+            E = expm_batched(self.exponents(np.full(len(w), kappa), w))
+            if not np.all(np.isfinite(E)):
+                raise ArithmeticError(f"the monodromy overflows double precision at kappa = {kappa:g}")
+            return E
+
+        C = taylor(segments, tol, 8)  # (K, P, n, n)
+
+        def product(w):
+            E = _polyval(C, w)
+            out = E[:, 0]
+            for j in range(1, E.shape[1]):
+                out = E[:, j] @ out
+            if not np.all(np.isfinite(out)):
+                raise ArithmeticError(f"the monodromy overflows double precision at kappa = {kappa:g}")
+            return out
+
+        return taylor(product, tol, 32)
 
     # -- boundary ----------------------------------------------------------------------
 
     def crossing(self, kappa: float, theta: float, tol: float = 1e-11, maxiter: int = 15,
-                 classify: bool = True) -> Crossing | None:
+                 classify: bool = True, within: tuple[float, float] | None = None) -> Crossing | None:
         """Newton on (log κ, θ) for e^{iθ} ∈ spec Ψ_κ(e^{iθ}), from a guess; None if it
-        does not converge. The residual is log(λ e^{−iθ}), λ the eigenvalue of Ψ nearest
-        e^{iθ}; the Jacobian by forward differences, evaluated in the same batch.
-        ``classify=False`` skips the direction (`classify` adds it later)."""
+        does not converge (or leaves ``within`` = (κ_lo, κ_hi) by more than a factor 2).
+        The residual is log(λ e^{−iθ}), λ the eigenvalue of Ψ nearest e^{iθ}; the Jacobian
+        by forward differences, evaluated in the same batch. ``classify=False`` skips the
+        direction (`classify` adds it later)."""
         u, th = np.log(kappa), float(theta)
+        u_lo, u_hi = (-np.inf, 60.0) if within is None else (np.log(max(within[0], 1e-300) / 2), np.log(2 * within[1]))
         h = 1e-6
 
         def residuals(us, ths):
@@ -192,7 +221,7 @@ class FloquetProblem:
                 return None
             scale = max(1.0, abs(du) / 0.5, abs(dth) / 0.3)
             u, th = u + du / scale, th + dth / scale
-            if not np.isfinite(u) or u > 60:
+            if not np.isfinite(u) or not u_lo < u < u_hi:
                 return None
         return None
 
@@ -238,6 +267,44 @@ class FloquetProblem:
         power = np.sum(np.abs(c) ** 2, axis=1)
         l = np.fft.fftfreq(len(c), 1.0 / len(c))[np.argmax(power)]
         return float(abs(theta + 2 * np.pi * l) / (2 * np.pi * T))
+
+
+def taylor(f, tol: float = 1e-14, start: int = 32, max_terms: int = 4096) -> np.ndarray:
+    """Taylor coefficients c_k (k < N/2) of an entire function w ↦ f(w) with real
+    coefficients (arrays, leading axis over w) from its values at the N-th roots of unity
+    (FFT; f(w̄) = conj f(w), so only the upper half is evaluated), N doubled from ``start``
+    (reusing the values) until every coefficient of the upper half is below ``tol`` times
+    the largest, per block of the first trailing axis (so the aliasing error on |w| = 1 is
+    below that too). Raises ArithmeticError beyond ``max_terms``."""
+    N, S = start, None
+    while N <= max_terms:
+        k = np.arange(N // 2 + 1) if S is None else np.arange(1, N // 2 + 1, 2)
+        new = f(np.exp(2j * np.pi * k / N))
+        upper = np.empty((N // 2 + 1,) + new.shape[1:], dtype=complex)
+        if S is None:
+            upper[:] = new
+        else:  # the previous level's points are the even ones
+            upper[0::2], upper[1::2] = S[:N // 4 + 1], new
+        S = upper
+        full = np.concatenate([S, np.conj(S[1:N // 2][::-1])])
+        c = np.fft.fft(full, axis=0) / N
+        size = np.abs(c).reshape(N, c.shape[1] if c.ndim > 3 else 1, -1).max(axis=2)
+        if np.all(size[N // 2:].max(axis=0) <= tol * size.max(axis=0)):
+            return c[:N // 2].real
+        N *= 2
+    raise ArithmeticError(f"more than {max_terms} Taylor terms needed")
+
+
+def _circle_eigenvalues(series: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """Eigenvalues μ_k of wΨ̃(w), w = e^{iφ}, from the Taylor coefficients of Ψ̃."""
+    w = np.exp(1j * phi)
+    return np.linalg.eigvals(w[:, None, None] * _polyval(series, w))
+
+
+def _polyval(c: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Σ_k c_k w^k for each w (one matrix product: Vandermonde × coefficients)."""
+    V = w[:, None] ** np.arange(len(c))
+    return (V @ c.reshape(len(c), -1)).reshape(len(w), *c.shape[1:])
 
 
 def multiplier_near(psi, guess: complex, tol: float = 1e-13, maxiter: int = 60) -> complex:

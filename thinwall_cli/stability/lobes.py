@@ -4,11 +4,13 @@ Three methods, one interface (`search.StabilityModel`):
 
 * `Exact` (default): the Floquet multipliers of the delay = period DDE (floquet/exact.py),
   no discretization error. The certified search of search.py runs on a semi-discretized
-  predictor; every predicted crossing and every near miss is corrected by Newton on the
-  exact problem, and the first loss of stability is confirmed by the exact count of
-  unstable multipliers (argument principle) just below and above it. If the exact count
-  disagrees (the predictor ranked multipliers wrongly), the exact counts themselves are
-  bisected.
+  predictor; every predicted crossing and every near miss seeds Newton on the exact
+  problem, and the crossings are checked and completed by exact counts of unstable
+  multipliers (argument principle; `_CountRefiner`): the first loss of stability by the
+  counts just below and above it, the rest by the count at κ_max (or the highest κ whose
+  count double precision resolves, stored as ``checked_to``), and where the counts are not
+  explained — the predictor missed a crossing, typically one of the tube's near-degenerate
+  mode pairs — by counts between the crossings, bisected where needed.
 * `SemiDiscretized` (ch. 2, "as published" with ``Fixed(1)``): the reduced-history
   monodromy; its own multipliers are the monitor, so its search is exact for the method.
 * `Isolated` (ch. 5): the κ-isolated lifted closed loop, likewise.
@@ -74,6 +76,7 @@ class Boundary:
     chatter_hz: float = float("nan")
     certified: bool = True
     error_estimate: float = float("nan")
+    checked_to: float = float("nan")
 
 
 def steps_for(rate: float, period: float, positions: int, per_period: float = 2.0) -> int:
@@ -94,7 +97,8 @@ class _OwnMonitor:
         n0 = int(monitor.counts()[0])  # the monitor starts at κ = 0
         return SpeedResult(np.array([f[0] for f in found]), np.array([f[2] for f in found], dtype=int),
                            np.array([f[3] for f in found], dtype=int), n0,
-                           np.array([f[1] for f in found]), True, float("nan"), len(monitor.kappas))
+                           np.array([f[1] for f in found]), True, float("nan"), len(monitor.kappas),
+                           scan.kappa_max)
 
     def _count(self, kappa):
         return int(np.sum(np.abs(self.multipliers(np.array([kappa]))[0]) > 1.0))
@@ -239,99 +243,134 @@ class _ExactSpeed:
 
     def resolve(self, brackets: list[Bracket], near_misses: list[NearMiss], monitor: Monitor,
                 scan: KappaScan) -> SpeedResult:
+        """Newton on the exact problem from every bracket (at most 5 % wide) and from either
+        side of every near miss, checked and completed by exact counts (`_CountRefiner`)."""
         fp = self.problem
-        found = []
-        loose = replace(scan, rtol=1e-2)  # a seed for Newton needs no more
-        for b in brackets:
-            # Newton on the exact problem from the bracket (at most 5 % wide); if that fails,
-            # from the predictor's own crossings in it
-            c = fp.crossing(np.sqrt(b.kappa_lo * b.kappa_hi) if b.kappa_lo > 0 else b.kappa_hi, b.theta,
-                            classify=False)
-            if c is not None and b.kappa_lo / 1.5 <= c.kappa <= 1.5 * b.kappa_hi:
-                found.append(c)
-                continue
-            pred = self.predictor.resolve([b], [], monitor, loose)
-            for k, th in zip(pred.crossings, pred.thetas):
-                c = fp.crossing(k, th, classify=False)
-                if c is not None:
-                    found.append(c)
-        for nm in near_misses:
-            z = fp.multiplier(nm.kappa, nm.multiplier)
-            if abs(z) >= 1.0:
-                for f in (0.97, 1.03):
-                    c = fp.crossing(nm.kappa * f, abs(np.angle(z)), classify=False)
-                    if c is not None:
-                        found.append(c)
-        found = [fp.classify(c) for c in _unique(found, scan.rtol)]
+        seeds = [Crossing(np.sqrt(b.kappa_lo * b.kappa_hi) if b.kappa_lo > 0 else b.kappa_hi, b.theta, 0, 0)
+                 for b in brackets]
+        seeds += [Crossing(nm.kappa * f, abs(np.angle(nm.multiplier)), 0, 0) for nm in near_misses for f in (0.97, 1.03)]
         n0 = int(np.sum(np.abs(fp.multipliers_at_zero()) > 1.0))
-        result = _assemble(found, n0, len(monitor.kappas))
-        return self._certify(result, scan)
+        refiner, out = _CountRefiner(fp, scan), []
+        top, n_top = refiner.highest_count(scan.kappa_max)
+        try:
+            if top > 0:
+                refiner.refine(0.0, top, n0, n_top, seeds, out)
+        except ArithmeticError:  # a count the double-precision monodromy cannot resolve
+            out, top = [], 0.0
+        if top < scan.kappa_max:  # above it: Newton's crossings, not checked by counts
+            out += refiner.newton(seeds, top, scan.kappa_max)
+        res = _assemble(_unique(out, scan.rtol), n0, len(monitor.kappas))
+        kc = res.kappa_crit
+        certified = kc <= top if kc < np.inf else top == scan.kappa_max
+        return replace(res, certified=bool(certified), checked_to=top)
 
-    def _certify(self, result: SpeedResult, scan: KappaScan, attempts: int = 3) -> SpeedResult:
-        """Confirm the first loss of stability with exact counts just below (0) and above
-        (> 0) it — or, without a predicted one, that κ_max is stable; where a count
-        disagrees, bisect the exact counts for the true first crossing."""
-        count = self.problem.unstable_count
-        d = 10 * scan.rtol
-        for _ in range(attempts):
-            kc = result.kappa_crit
-            if kc == 0.0:
-                return result
+@dataclass
+class _CountRefiner:
+    """The crossings of the exact problem in (lo, hi], consistent with its exact counts.
+
+    Newton (`FloquetProblem.crossing`) runs from the seeds inside the interval, or else from
+    the angles where multipliers pass near the circle in the counts at its ends; each
+    crossing it reaches is classified locally (`FloquetProblem.classify`). Then:
+
+    * the interval starts stable at κ = 0 (it holds the first loss of stability), or holds
+      one crossing c that does not explain its count change: the counts at c(1 ± 10 rtol)
+      give c's direction and multiplicity, and both sides are refined alike;
+    * the crossings explain the interval's count change (count at its lower end plus their
+      directions times multiplicities): accepted;
+    * several that do not: the counts at the geometric midpoints between them split the
+      interval into one per crossing, each refined alike (accepted where explained);
+    * no crossing: the counts are bisected; a change narrower than ``rtol`` is reported as a
+      crossing at its upper end.
+
+    Accepted crossings can still hide a window of equal counts at both ends between them:
+    excluding those is the predictor's job (its step-controlled monitor)."""
+
+    problem: FloquetProblem
+    scan: KappaScan
+    cache: dict = field(default_factory=dict)
+
+    def count(self, kappa: float):
+        if kappa not in self.cache:
+            self.cache[kappa] = self.problem.unstable_count(kappa)
+        return self.cache[kappa]
+
+    def highest_count(self, kappa: float) -> tuple[float, int]:
+        """The count at κ, or at the highest κ/2^j the double-precision monodromy resolves
+        (low speeds: long revolutions, multipliers spanning > 1e20 at high κ); (0, 0) if none
+        above κ_min."""
+        while kappa >= self.scan.kappa_min:
             try:
-                if kc == np.inf:
-                    if count(scan.kappa_max).count == 0:
-                        return result
-                    upper = scan.kappa_max
-                else:
-                    if count(kc * (1 - d)).count == 0 and count(kc * (1 + d)).count > 0:
-                        return result
-                    upper = kc * (1 - d)
-                c = self._first_by_count(upper, scan)
-            except ArithmeticError:  # a count the double-precision monodromy cannot resolve
-                return replace(result, certified=False)
-            if c is None:
-                return replace(result, certified=False)
-            found = _unique(list(_crossings_of(result)) + [c], scan.rtol)
-            result = _assemble(found, result.count_at_zero, result.evaluations)
-        return replace(result, certified=False)
+                return kappa, self.count(kappa).count
+            except ArithmeticError:
+                kappa /= 2
+        return 0.0, 0
 
-    def _first_by_count(self, upper: float, scan: KappaScan):
-        fp = self.problem
-        grid = np.geomspace(scan.kappa_min, upper, 16)
-        lo, count = 0.0, None
-        for k in grid:
-            c = fp.unstable_count(k)
-            if c.count > 0:
-                hi, count = k, c
-                break
-            lo = k
-        if count is None:
-            return None
-        while hi - lo > scan.rtol * hi:
+    def newton(self, seeds: list[Crossing], lo, hi, first: bool = False) -> list[Crossing]:
+        """The distinct crossings in (lo, hi] from the seeds (classified ones are taken as
+        they are; ``first``: stop at the first found), classified, ascending."""
+        found = []
+        for s in seeds:
+            c = s if s.direction else self.problem.crossing(s.kappa, s.theta, classify=False, within=(lo, hi))
+            if c is not None and lo < c.kappa <= hi and not any(_same(c, o, self.scan.rtol) for o in found):
+                found.append(c)
+                if first:
+                    break
+        return sorted((c if c.direction else self.problem.classify(c) for c in found), key=lambda c: c.kappa)
+
+    def near_circle(self, lo, hi) -> list[Crossing]:
+        """A crossing in (lo, hi] by Newton from the angles where the counts at its ends saw
+        a multiplier pass near the circle."""
+        ends = [Crossing(hi, phi, 0, 0) for phi in self.count(hi).near]
+        ends += [Crossing(lo, phi, 0, 0) for phi in self.count(lo).near] if lo > 0 else []
+        return self.newton(ends, lo, hi, first=True)
+
+    def refine(self, lo, hi, nlo, nhi, seeds, out, depth=0):
+        inside = [s for s in seeds if lo < s.kappa <= hi]
+        if nlo == nhi and not inside:
+            return
+        if depth > 60:
+            raise ArithmeticError("exact counts did not resolve the crossings")
+        cands = self.newton(inside, lo, hi)
+        if not cands and nlo != nhi:
+            cands = self.near_circle(lo, hi)
+        explained = cands and nlo + sum(c.direction * c.multiplicity for c in cands) == nhi
+        if cands and (lo == 0.0 and nlo == 0 or len(cands) == 1 and not explained):
+            c, d = cands[0], 10 * self.scan.rtol
+            a, b = max(lo, c.kappa * (1 - d)), min(hi, c.kappa * (1 + d))
+            below = nlo if a == lo else self.count(a).count
+            above = nhi if b == hi else self.count(b).count
+            if below != above:
+                out.append(replace(c, direction=int(np.sign(above - below)), multiplicity=abs(above - below)))
+            self.refine(lo, a, nlo, below, [], out, depth + 1)
+            self.refine(b, hi, above, nhi, cands[1:], out, depth + 1)
+        elif explained:
+            out.extend(cands)
+        elif cands:
+            ks = [c.kappa for c in cands]
+            points = [lo] + [np.sqrt(x * y) for x, y in zip(ks[:-1], ks[1:])] + [hi]
+            counts = [nlo] + [self.count(p).count for p in points[1:-1]] + [nhi]
+            for c, a, b, na, nb in zip(cands, points[:-1], points[1:], counts[:-1], counts[1:]):
+                self.refine(a, b, na, nb, [c], out, depth + 1)
+        elif nlo == nhi:
+            return
+        elif hi - lo <= self.scan.rtol * hi:
+            out.append(Crossing(hi, self.count(hi).closest_theta, int(np.sign(nhi - nlo)), abs(nhi - nlo)))
+        else:
             mid = np.sqrt(lo * hi) if lo > 0 else 0.5 * hi
-            c = fp.unstable_count(mid)
-            if c.count > 0:
-                hi, count = mid, c
-            else:
-                lo = mid
-        exact = fp.crossing(hi, count.closest_theta)
-        if exact is not None and lo <= exact.kappa <= hi * (1 + scan.rtol):
-            return exact
-        return Crossing(hi, count.closest_theta, 1, count.count)
+            nm = self.count(mid).count
+            self.refine(lo, mid, nlo, nm, [], out, depth + 1)
+            self.refine(mid, hi, nm, nhi, [], out, depth + 1)
 
 
-def _crossings_of(result: SpeedResult):
-    prev = result.count_at_zero
-    for k, th, d, n in zip(result.crossings, result.thetas, result.directions, result.counts_after):
-        yield Crossing(float(k), float(th), int(d), abs(int(n) - prev))
-        prev = int(n)
+def _same(a: Crossing, b: Crossing, rtol: float) -> bool:
+    return abs(a.kappa / b.kappa - 1) < 10 * rtol and abs(a.theta - b.theta) < 1e-3
 
 
 def _unique(found, rtol):
     found = sorted(found, key=lambda c: c.kappa)
     out = []
     for c in found:
-        if out and abs(c.kappa / out[-1].kappa - 1) < 10 * rtol and abs(c.theta - out[-1].theta) < 1e-3:
+        if out and _same(c, out[-1], rtol):
             continue
         out.append(c)
     return out
@@ -375,7 +414,8 @@ def _boundary(result: SpeedResult, substeps: int, rho0: float, chatter: float = 
     kc = result.kappa_crit
     status = UNSTABLE_AT_ZERO if result.count_at_zero > 0 else (NO_CROSSING if kc == np.inf else STABLE_TO_UNSTABLE)
     return Boundary(kc, np.asarray(result.crossings, dtype=float), rho0, status, substeps,
-                    np.asarray(result.directions, dtype=int), chatter, result.certified, result.error_estimate)
+                    np.asarray(result.directions, dtype=int), chatter, result.certified, result.error_estimate,
+                    result.checked_to)
 
 
 def speed_result(model, rpm: float, scan: KappaScan, m: int | None = None) -> SpeedResult:

@@ -115,6 +115,7 @@ class SpeedResult:
     certified: bool = True
     error_estimate: float = float("nan")
     evaluations: int = 0
+    checked_to: float = float("nan")  # κ up to which the crossings are complete by exact counts
 
     @property
     def kappa_crit(self) -> float:
