@@ -122,7 +122,7 @@ class Calibration(Section):
     @classmethod
     def _ordered(cls, v):
         if not v[0] < v[1]:
-            raise ValueError("length_bounds must be [low, high] with low < high")
+            raise ValueError(f"length_bounds [low, high] with low < high (found {v[0]:g}, {v[1]:g})")
         return v
 
 
@@ -141,10 +141,24 @@ class Arm(Section):
 
 
 class Cutting(Section):
-    """Cutting law (2.15): overlap μ ∈ [0, 1] and static force F_c0 (N)."""
+    """Cutting law (2.15): overlap μ ∈ [0, 1] and static force F_c0 (N). ``static_force``
+    enters the cut-surface simulation of the control stage (ch. 4.3); the lobes do not
+    depend on it. ``specific_force``: K_c (N/m²) or a material name of
+    `plant.cutting.SPECIFIC_FORCE`; with it the lobes are also given as the limiting width
+    of cut b_lim = κ_crit / K_c (mm)."""
 
     overlap: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = 1.0
     static_force: FiniteFloat = 0.0
+    specific_force: PositiveFloat | str | None = None
+
+    @field_validator("specific_force", mode="before")
+    @classmethod
+    def _known_material(cls, v):
+        from .plant.cutting import SPECIFIC_FORCE
+
+        if isinstance(v, str) and v not in SPECIFIC_FORCE:
+            raise ValueError(f"a K_c in N/m² or one of {', '.join(SPECIFIC_FORCE)}")
+        return v
 
 
 class Sdm(Section):
@@ -175,8 +189,10 @@ class SpeedGrid(Section):
 
     @model_validator(mode="after")
     def _ordered(self):
-        if self.stop < self.start:
-            raise ValueError("stop must not be below start")
+        if self.count > 1 and not self.stop > self.start:
+            raise ValueError(f"stop > start when count > 1 (found start {self.start:g}, stop {self.stop:g})")
+        if self.count == 1 and self.stop != self.start:
+            raise ValueError(f"stop = start when count = 1 (found start {self.start:g}, stop {self.stop:g})")
         return self
 
 
@@ -189,6 +205,12 @@ class KappaGrid(Section):
     min: PositiveFloat = 1e2
     scan_points: Annotated[int, Field(ge=2)] = 40
     rtol: Annotated[float, Field(gt=0, lt=0.1)] = 1e-4
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if not self.min < self.max:
+            raise ValueError(f"min < max (found min {self.min:g}, max {self.max:g})")
+        return self
 
 
 class Lobes(Section):

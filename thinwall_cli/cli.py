@@ -4,14 +4,20 @@ Exit codes: 0 success, 2 bad usage or bad input (nothing written), 1 unexpected 
 """
 from __future__ import annotations
 
+import contextlib
 import functools
+import os
 import sys
+import tempfile
+from dataclasses import dataclass
+from typing import Callable
 from pathlib import Path
 
 import click
 import numpy as np
 
 from .case import CaseError, LoadedCase, load_case
+
 
 INPUT_ERROR = 2
 
@@ -46,6 +52,30 @@ def _tube_case(path) -> LoadedCase:
 def _result_path(loaded: LoadedCase, out: str | None) -> Path:
     out_dir = Path(out) if out else Path("results") / loaded.name
     return out_dir / f"{loaded.name}.h5"
+
+
+@contextlib.contextmanager
+def _writing(loaded: LoadedCase, out: str | None):
+    """The result path, checked before any computation (its directory can be created and
+    written, the result is not a directory) and locked against a second writer."""
+    from .store import ResultLocked, result_lock
+
+    path = _result_path(loaded, out)
+    where = f"--out {out}" if out else f"output directory {path.parent}"
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".write-test.", dir=path.parent)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        _fail(f"{where}: expected a directory that can be created and written; found {exc.strerror or exc}")
+    if path.exists() and not path.is_file():
+        _fail(f"{path}: expected a result file; found a directory")
+    try:
+        with result_lock(path):
+            yield path
+    except ResultLocked as exc:
+        _fail(str(exc))
 
 
 def _warn(messages) -> None:
@@ -95,7 +125,7 @@ def validate(case):
 
     Example: thinwall validate configs/table_3_2.yaml
     """
-    from .fem.mesh import coarseness_warnings
+    from .fem.mesh import coarseness_warnings, size_warnings
     from .workpiece import build_mesh
 
     loaded = load_case(case)
@@ -110,46 +140,37 @@ def validate(case):
                        f"{len(t.sweeps)} regulator and {len(t.estimator_sweeps)} estimator sweeps.")
         return
     mesh, fixed = build_mesh(c)
-    _warn(coarseness_warnings(mesh))
+    _warn(size_warnings(mesh) + coarseness_warnings(mesh))
     click.echo(f"{case}: valid. Tube L = {c.tube.length:g} m, mesh {c.mesh.axial}x"
                f"{c.mesh.circumferential}x{c.mesh.radial} {c.mesh.element}, "
                f"{mesh.n_nodes} nodes ({fixed.size} clamped), "
                f"{3 * (mesh.n_nodes - fixed.size)} DOF.")
 
 
-@main.command()
-@CASE
-@OUT
-@PLOTS
-@input_errors
-def modes(case, out, plots):
-    """FEM modal model of the tube: mesh, mass-normalised modes, shape functions, checks.
+# --- stages: each computes, writes its groups and prints a summary from what it computed ---
 
-    Writes /mesh, /modes, /contacts and /checks to results/<name>/<name>.h5 and the figures
-    fig 3.3 (mode shapes), table 3.2 (eigenvalues) and table 3.3 (static check).
+@dataclass(frozen=True)
+class Stage:
+    """One stage of a case: ``applies`` to the case, ``run(loaded, path, options)``."""
 
-    Example: thinwall modes configs/table_3_2.yaml --out results/table_3_2
-    """
+    name: str
+    applies: Callable
+    run: Callable
+
+
+def _stage_modes(loaded: LoadedCase, path: Path, options: dict) -> None:
     from .records import modes_tree
     from .store import write_result
     from .workpiece import build_workpiece
 
-    loaded = _tube_case(case)
-    work = build_workpiece(loaded.case)
+    work = build_workpiece(loaded.case, warn=lambda m: _warn([m]))
     _warn(work.warnings)
-    path = write_result(_result_path(loaded, out), modes_tree(work, loaded.case),
-                        loaded.text, str(loaded.path))
-    _print_modes_summary(path)
-    click.echo(f"wrote {path}")
-    if plots:
-        for p in _write_plots(path):
-            click.echo(f"wrote {p}")
+    tree = modes_tree(work, loaded.case)
+    write_result(path, tree, loaded.text, str(loaded.path))
+    _print_modes_summary(tree)
 
 
-def _print_modes_summary(path: Path) -> None:
-    from .store import read_result
-
-    res = read_result(path)
+def _print_modes_summary(res: dict) -> None:
     modes_, checks = res["modes"], res["checks"]
     ev = checks.get("eigenvalues")
     click.echo(f"{'mode':>4} {'omega^2':>12} {'f (Hz)':>9}" + (f" {'target':>12} {'error':>8}" if ev else ""))
@@ -180,25 +201,11 @@ def _print_modes_summary(path: Path) -> None:
             click.echo(line)
 
 
-@main.command()
-@CASE
-@OUT
-@input_errors
-def calibrate(case, out):
-    """Fit the tube length (and optionally E) to the case's target eigenvalues.
-
-    Uses calibration.target_omega2 and calibration.fit; writes /calibration to the case's
-    result file and prints the residual per mode.
-
-    Example: thinwall calibrate configs/table_3_2.yaml
-    """
+def _stage_calibration(loaded: LoadedCase, path: Path, options: dict) -> None:
     from .records import calibration_tree
     from .store import write_result
     from .workpiece import calibrate_case
 
-    loaded = _tube_case(case)
-    if loaded.case.calibration is None:
-        _fail(f"{case}: calibration: expected a calibration section with target_omega2; found none")
     result = calibrate_case(loaded.case)
     E = result.modulus_scale * loaded.case.material.youngs_modulus
     click.echo(f"fitted length = {result.length:.6g} m"
@@ -207,14 +214,13 @@ def calibrate(case, out):
     for i, (t, w) in enumerate(zip(result.target_omega2, result.omega2)):
         click.echo(f"{i + 1:>4} {t:12.6g} {w:12.6g} {100 * (w / t - 1):7.2f}%")
     click.echo(f"rms log error = {result.rms_log_error:.4f}")
-    path = write_result(_result_path(loaded, out), calibration_tree(result, loaded.case),
-                        loaded.text, str(loaded.path))
-    click.echo(f"wrote {path}")
+    write_result(path, calibration_tree(result, loaded.case), loaded.text, str(loaded.path))
 
 
 class _Progress:
-    """Per-variant progress on stderr: a rewritten line with rate and ETA on a terminal;
-    off a terminal (make, a pipe) a line every ``every`` seconds and the final one."""
+    """Progress on stderr: a rewritten line with rate and ETA on a terminal; off a terminal
+    (make, a pipe) a line every ``every`` seconds and the final one. ``note`` prints a
+    one-off message (resume, work estimate) the same way."""
 
     def __init__(self, quiet: bool, every: float = 5.0):
         self.quiet = quiet
@@ -222,6 +228,10 @@ class _Progress:
         self.start = {}
         self.every = every
         self.last = {}
+
+    def note(self, message: str) -> None:
+        if not self.quiet:
+            click.echo(message, err=True)
 
     def __call__(self, variant: str, done: int, total: int) -> None:
         if self.quiet:
@@ -242,24 +252,128 @@ class _Progress:
             click.echo(line, err=True)
 
 
-def _lobes(loaded: LoadedCase, out, jobs, backend, scheduler, resume, quiet) -> Path:
+def _stage_lobes(loaded: LoadedCase, path: Path, options: dict) -> None:
     from .runner import run_lobes
 
-    if loaded.case.lobes is None:
-        _fail(f"{loaded.path}: lobes: expected a lobes section (speed grid, variants); found none")
-    path = _result_path(loaded, out)
-    tables = run_lobes(loaded, path, jobs, backend, scheduler, resume, _Progress(quiet),
-                       warn=lambda m: _warn([m]))
+    progress = _Progress(options["quiet"])
+    tables = run_lobes(loaded, path, options["jobs"], options["backend"], options["scheduler"],
+                       options["resume"], progress, warn=lambda m: _warn([m]), note=progress.note)
+    kappa_max = loaded.case.lobes.kappa.max
     for variant, t in tables.items():
-        k = t["kappa_crit"]
-        i = int(np.argmin(k))
-        low = f"lowest {k[i]:.4g} N/m at {t['speed_rpm'][i]:.0f} rpm" if np.isfinite(k[i]) else "no boundary in range"
-        zeros = int(np.sum(t["status"] == 1))
-        uncertified = int(np.sum(~np.asarray(t["certified"], dtype=bool)))
-        click.echo(f"{variant} ({t['@attrs']['method']}): {len(k)} speeds, {low}"
-                   + (f", unstable at kappa = 0 at {zeros} speeds" if zeros else "")
-                   + (f", NOT certified at {uncertified} speeds" if uncertified else ""))
-    return path
+        for line in lobe_summary(variant, t, kappa_max):
+            click.echo(line)
+
+
+def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list[str]:
+    """What a user reads off a lobe table: the absolute limit (lowest κ_crit, with b_lim and
+    the chatter frequency there), the best speeds (the highest lobe peaks), the counts of
+    speeds unstable at κ = 0 or not certified, and a hint when nothing was found."""
+    k, rpm = np.asarray(t["kappa_crit"], dtype=float), t["speed_rpm"]
+    has_b = "b_lim_mm" in t
+    zeros = int(np.sum(t["status"] == 1))
+    uncertified = int(np.sum(~np.asarray(t["certified"], dtype=bool)))
+    flags = ((f", unstable at kappa = 0 at {zeros} speeds" if zeros else "")
+             + (f", NOT certified at {uncertified} speeds" if uncertified else ""))
+    head = f"{variant} ({t['@attrs']['method']}): {len(k)} speeds"
+    finite = np.isfinite(k)
+    if not finite.any():
+        return [f"{head}: stable up to kappa.max = {kappa_max:g} N/m at every speed{flags}; "
+                "raise lobes.kappa.max to find the boundary"]
+    i = int(np.nanargmin(np.where(finite, k, np.nan)))
+
+    def value(j):
+        text = f"{k[j]:.4g} N/m"
+        if has_b:
+            text += f" (b_lim {t['b_lim_mm'][j]:.3g} mm)"
+        f = t["chatter_frequency_hz"][j]
+        return text + (f", chatter {f:.1f} Hz" if np.isfinite(f) else "")
+
+    lines = [f"{head}, absolute limit {value(i)} at {rpm[i]:.0f} rpm{flags}"]
+    kk = np.where(finite, k, np.inf)
+    peaks = [j for j in range(len(k)) if finite[j] and kk[j] >= kk[max(j - 1, 0)] and kk[j] >= kk[min(j + 1, len(k) - 1)]]
+    peaks = sorted(peaks, key=lambda j: -k[j])[:best]
+    if peaks:
+        lines.append(f"  best speeds (highest lobe peaks): "
+                     + "; ".join(f"{rpm[j]:.0f} rpm: {k[j]:.4g} N/m" + (f" = {t['b_lim_mm'][j]:.3g} mm" if has_b else "")
+                                 for j in peaks))
+    if (~finite).any():
+        lines.append(f"  stable to kappa.max = {kappa_max:g} N/m at {int(np.sum(~finite & (t['status'] >= 0)))} speeds")
+    return lines
+
+
+def _stage_tune(loaded: LoadedCase, path: Path, options: dict) -> None:
+    from .store import write_result
+    from .tuning_stage import tune_tree
+
+    tree = tune_tree(loaded.case.tune)
+    write_result(path, tree, loaded.text, str(loaded.path))
+    for key, group in tree.items():
+        if "/sweeps/" in key or "/estimator_sweeps/" in key:
+            metrics = [m for m in ("overshoot", "rise_time", "settling_time", "ripple", "peak", "max_slope") if m in group]
+            click.echo(f"{key.rsplit('/', 1)[1]} ({group['@attrs']['parameter']}):")
+            click.echo("  " + f"{'value':>10} " + " ".join(f"{m:>13}" for m in metrics))
+            for i, v in enumerate(group["values"]):
+                click.echo("  " + f"{v:10.3g} " + " ".join(f"{group[m][i]:13.4g}" for m in metrics))
+
+
+STAGES = (
+    Stage("modes", lambda c: c.has_tube, _stage_modes),
+    Stage("calibration", lambda c: c.has_tube and c.calibration is not None, _stage_calibration),
+    Stage("lobes", lambda c: c.lobes is not None, _stage_lobes),
+    Stage("tune", lambda c: c.tune is not None, _stage_tune),
+)
+_MISSING = {"modes": "tube, material and damping sections", "calibration": "a calibration section with target_omega2",
+            "lobes": "a lobes section (speed grid, variants)", "tune": "a tune section (model, weights)"}
+
+
+def _run_stages(loaded: LoadedCase, names, out, plots: bool, **options) -> None:
+    """The named stages (those that apply to the case) into one locked result file, then
+    the figures; a named stage that does not apply is an input error."""
+    chosen = [s for s in STAGES if s.name in names]
+    if len(names) == 1 and not chosen[0].applies(loaded.case):
+        _fail(f"{loaded.path}: {names[0]}: expected {_MISSING[names[0]]}; found none")
+    chosen = [s for s in chosen if s.applies(loaded.case)]
+    if not chosen:
+        _fail(f"{loaded.path}: lobes: expected a lobes or tune section; found none")
+    with _writing(loaded, out) as path:
+        for stage in chosen:
+            stage.run(loaded, path, options)
+        click.echo(f"wrote {path}")
+        if plots:
+            for p in _write_plots(path):
+                click.echo(f"wrote {p}")
+
+
+@main.command()
+@CASE
+@OUT
+@PLOTS
+@input_errors
+def modes(case, out, plots):
+    """FEM modal model of the tube: mesh, mass-normalised modes, shape functions, checks.
+
+    Writes /mesh, /modes, /contacts and /checks to results/<name>/<name>.h5 and the figures
+    fig 3.3 (mode shapes), table 3.2 (eigenvalues) and table 3.3 (static check).
+
+    Example: thinwall modes configs/table_3_2.yaml --out results/table_3_2
+    """
+    _run_stages(_tube_case(case), ["modes"], out, plots)
+
+
+@main.command()
+@CASE
+@OUT
+@input_errors
+def calibrate(case, out):
+    """Fit the tube length (and optionally E) to the case's target eigenvalues.
+
+    Uses calibration.target_omega2 and calibration.fit; writes /calibration to the case's
+    result file and prints the residual per mode.
+
+    Example: thinwall calibrate configs/table_3_2.yaml
+    """
+    loaded = _tube_case(case)
+    _run_stages(loaded, ["calibration"], out, False)
 
 
 JOBS = click.option("--jobs", "-j", type=click.IntRange(min=1), default=1, show_default=True,
@@ -269,22 +383,21 @@ BACKEND = click.option("--backend", type=click.Choice(["loky", "dask"]), default
 SCHEDULER = click.option("--scheduler", default=None, metavar="ADDR",
                          help="dask scheduler address (tcp://host:8786); default: a LocalCluster of --jobs workers.")
 RESUME = click.option("--resume/--no-resume", default=True, show_default=True,
-                      help="Reuse speeds already in the result file (same case text and speed grid).")
+                      help="Reuse speeds already computed from the same inputs (comments and descriptions do not count).")
 QUIET = click.option("--quiet", "-q", is_flag=True, help="No progress on stderr.")
 
 
 def sweep_options(fn):
-    """CASE, --out and the sweep options shared by `lobes` and `run`."""
-    for option in reversed((CASE, OUT, JOBS, BACKEND, SCHEDULER, RESUME, QUIET)):
+    """CASE, --out, --plots and the sweep options shared by `lobes` and `run`."""
+    for option in reversed((CASE, OUT, PLOTS, JOBS, BACKEND, SCHEDULER, RESUME, QUIET)):
         fn = option(fn)
     return fn
 
 
 @main.command()
 @sweep_options
-@PLOTS
 @input_errors
-def lobes(case, out, jobs, backend, scheduler, resume, quiet, plots):
+def lobes(case, out, plots, **options):
     """Stability lobes: critical cutting stiffness against spindle speed, per variant.
 
     For a tube case: the variants (no_arm, passive_arm) x methods (exact: Floquet, the
@@ -292,54 +405,23 @@ def lobes(case, out, jobs, backend, scheduler, resume, quiet, plots):
     certified search: every crossing up to kappa.max with its direction, the lowest as
     kappa_crit, the chatter frequency there. For a 1-DOF case (sdof section): the closed-form,
     Nyquist and exact lobes and the semi-discretized ones for every k in sdof.steps. Finished
-    speeds are flushed to the result file as they complete; rerunning resumes.
+    speeds are flushed to the result file as they complete; rerunning resumes. Prints the
+    absolute limit and the best speeds per variant.
 
     Example: thinwall lobes configs/fig_4_1.yaml --jobs 2
     """
-    loaded = load_case(case)
-    path = _lobes(loaded, out, jobs, backend, scheduler, resume, quiet)
-    click.echo(f"wrote {path}")
-    if plots:
-        for p in _write_plots(path):
-            click.echo(f"wrote {p}")
+    _run_stages(load_case(case), ["lobes"], out, plots, **options)
 
 
 @main.command()
 @sweep_options
 @input_errors
-def run(case, out, jobs, backend, scheduler, resume, quiet):
-    """Every stage the case asks for: modes (tube cases), calibration, lobes, then the figures.
+def run(case, out, plots, **options):
+    """Every stage the case asks for: modes (tube cases), calibration, lobes, tuning, then the figures.
 
-    Example: thinwall run configs/fig_5_6.yaml
+    Example: thinwall run configs/fig_5_6.yaml --no-plots
     """
-    from .records import calibration_tree, modes_tree
-    from .store import write_result
-    from .workpiece import build_workpiece, calibrate_case
-
-    loaded = load_case(case)
-    c = loaded.case
-    path = _result_path(loaded, out)
-    if not c.has_tube and c.lobes is None and c.tune is None:
-        _fail(f"{case}: lobes: expected a lobes or tune section; found none")
-    if c.has_tube:
-        work = build_workpiece(c)
-        _warn(work.warnings)
-        write_result(path, modes_tree(work, c), loaded.text, str(loaded.path))
-        click.echo(f"modes: {work.modes.n_modes} computed, {work.keep} kept")
-        if c.calibration is not None:
-            result = calibrate_case(c)
-            write_result(path, calibration_tree(result, c), loaded.text, str(loaded.path))
-            click.echo(f"calibration: length {result.length:.6g} m, rms log error {result.rms_log_error:.4f}")
-    if c.lobes is not None:
-        _lobes(loaded, out, jobs, backend, scheduler, resume, quiet)
-    if c.tune is not None:
-        from .tuning_stage import tune_tree
-
-        write_result(path, tune_tree(c.tune), loaded.text, str(loaded.path))
-        click.echo("tune: gains, sweeps and metrics written")
-    click.echo(f"wrote {path}")
-    for p in _write_plots(path):
-        click.echo(f"wrote {p}")
+    _run_stages(load_case(case), [s.name for s in STAGES], out, plots, **options)
 
 
 @main.command()
@@ -356,25 +438,7 @@ def tune(case, out, plots):
 
     Example: thinwall tune configs/fig_7_3.yaml
     """
-    from .store import write_result
-    from .tuning_stage import tune_tree
-
-    loaded = load_case(case)
-    if loaded.case.tune is None:
-        _fail(f"{case}: tune: expected a tune section (model, weights); found none")
-    tree = tune_tree(loaded.case.tune)
-    path = write_result(_result_path(loaded, out), tree, loaded.text, str(loaded.path))
-    for key, group in tree.items():
-        if "/sweeps/" in key or "/estimator_sweeps/" in key:
-            metrics = [m for m in ("overshoot", "rise_time", "settling_time", "ripple", "peak", "max_slope") if m in group]
-            click.echo(f"{key.rsplit('/', 1)[1]} ({group['@attrs']['parameter']}):")
-            click.echo("  " + f"{'value':>10} " + " ".join(f"{m:>13}" for m in metrics))
-            for i, v in enumerate(group["values"]):
-                click.echo("  " + f"{v:10.3g} " + " ".join(f"{group[m][i]:13.4g}" for m in metrics))
-    click.echo(f"wrote {path}")
-    if plots:
-        for p in _write_plots(path):
-            click.echo(f"wrote {p}")
+    _run_stages(load_case(case), ["tune"], out, plots)
 
 
 @main.command()

@@ -31,6 +31,14 @@ def kappa_scan(case: Case) -> KappaScan:
     return KappaScan(k.max, k.min, k.scan_points, k.rtol)
 
 
+def specific_force_of(case: Case) -> float | None:
+    """K_c (N/m²) of ``cutting.specific_force`` (a number or a material name), or None."""
+    from .plant.cutting import SPECIFIC_FORCE
+
+    kc = case.cutting.specific_force
+    return SPECIFIC_FORCE[kc] if isinstance(kc, str) else kc
+
+
 def speeds(case: Case) -> np.ndarray:
     s = case.lobes.speed
     return np.linspace(s.start, s.stop, s.count)

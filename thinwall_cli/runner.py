@@ -1,20 +1,25 @@
 """Resumable lobe sweeps: compute the missing speeds, flush finished ones to the result file.
 
 The table of a variant is rewritten (atomically) at most every ``flush_seconds`` and at the
-end, so a stopped run loses at most that much work. On a rerun, a stored table computed from
-the same case text (same SHA-256) and the same speed grid is reused: only speeds whose
-``status`` is still −1 are computed.
+end, so a stopped run loses at most that much work. On a rerun, a stored table is reused
+when it was computed from the same *inputs* — the canonical parsed content of every section
+the lobes depend on (`lobe_inputs`: tube, material, mesh, clamp, contact, modes, damping,
+arm, the cutting overlap, sdm, the κ grid, sdof), not the case text, so comments, the
+description or a tuning section do not void it — and the same speed grid: only speeds whose
+``status`` is still −1 are computed. b_lim is derived when the table is written, so a new
+``specific_force`` reuses everything.
 """
 from __future__ import annotations
 
 import hashlib
+import json
 import time
 from pathlib import Path
 
 import numpy as np
 
 from .case import LoadedCase
-from .machining import discretization_warnings, kappa_scan, lobe_models, sdof_reference_tree, speeds
+from .machining import discretization_warnings, kappa_scan, lobe_models, sdof_reference_tree, specific_force_of, speeds
 from .stability.lobes import STATUS_TEXT, Converged, Fixed
 from .stability.sweep import sweep
 from .store import ATTRS, read_result, write_result
@@ -36,7 +41,28 @@ def _padded(rows, width, fill, dtype):
     return out
 
 
-def _table(variant, model, cols, scan, complete):
+def lobe_inputs(case) -> dict:
+    """The parsed case content the lobe tables depend on, section by section (JSON-able)."""
+    sections = ("tube", "material", "mesh", "clamp", "contact", "modes", "damping", "arm", "sdm", "sdof")
+    out = case.model_dump(mode="json", include=set(sections))
+    out["cutting"] = {"overlap": case.cutting.overlap}
+    out["kappa"] = case.lobes.kappa.model_dump(mode="json")
+    return out
+
+
+def _digest(inputs: dict) -> str:
+    return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
+
+
+def _changed(old_json: str, inputs: dict) -> list[str]:
+    try:
+        old = json.loads(old_json)
+    except (TypeError, ValueError):
+        return ["(no stored inputs)"]
+    return sorted(k for k in set(old) | set(inputs) if old.get(k) != inputs.get(k))
+
+
+def _table(variant, model, cols, scan, complete, inputs=None, specific_force=None):
     width = max([len(c) for c in cols["crossings"] if c is not None] + [1])
     method = model.method
     attrs = {"variant": variant, "method": method, "complete": bool(complete),
@@ -51,17 +77,28 @@ def _table(variant, model, cols, scan, complete):
         attrs["substeps_rule"] = f"converged: Richardson on m, 2m to relative error {sub.tol:g}"
     elif method == "exact":
         attrs["substeps_rule"] = "exact Floquet (substeps: the search predictor's)"
-    return {"speed_rpm": cols["speed_rpm"], **{name: cols[name] for name, _, _ in COLUMNS},
-            "crossings": _padded(cols["crossings"], width, np.nan, float),
-            "crossing_direction": _padded(cols["directions"], width, 0, np.int8), ATTRS: attrs}
+    if inputs is not None:
+        attrs["inputs_sha256"], attrs["inputs"] = _digest(inputs), json.dumps(inputs, sort_keys=True)
+    table = {"speed_rpm": cols["speed_rpm"], **{name: cols[name] for name, _, _ in COLUMNS},
+             "crossings": _padded(cols["crossings"], width, np.nan, float),
+             "crossing_direction": _padded(cols["directions"], width, 0, np.int8), ATTRS: attrs}
+    if specific_force:
+        table["b_lim_mm"] = 1e3 * np.asarray(cols["kappa_crit"], dtype=float) / specific_force
+        attrs["specific_force"] = specific_force
+    return table
 
 
 def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "loky",
               scheduler: str | None = None, resume: bool = True, progress=None,
-              flush_seconds: float = 2.0, warn=None) -> dict[str, dict]:
-    """Compute every lobe table the case asks for; returns {variant: table}."""
+              flush_seconds: float = 2.0, warn=None, note=None) -> dict[str, dict]:
+    """Compute every lobe table the case asks for; returns {variant: table}. ``progress``
+    gets (variant, done, total) as speeds finish; ``note`` one-off messages: what is resumed
+    or why nothing can be, and the work estimate after the first speed."""
     case = loaded.case
-    digest = hashlib.sha256(loaded.text.encode()).hexdigest()
+    note = note or (lambda message: None)
+    inputs = lobe_inputs(case)
+    digest = _digest(inputs)
+    kc = specific_force_of(case)
     rpm = speeds(case)
     scan = kappa_scan(case)
     models = lobe_models(case)
@@ -70,15 +107,27 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
             warn(w)
     if case.sdof is not None:
         write_result(path, {"sdof": sdof_reference_tree(case)}, loaded.text, str(loaded.path))
+    note(f"lobes: {len(models)} tables ({', '.join(models)}) x {len(rpm)} speeds")
     out = {}
     for variant, model in models.items():
         n = len(rpm)
         cols = {"speed_rpm": rpm, "crossings": [None] * n, "directions": [None] * n,
                 **{name: np.full(n, fill) for name, _, fill in COLUMNS}}
         old = read_result(path, f"lobes/{variant}") if (resume and path.exists()) else None
-        if (old is not None and old.get(ATTRS, {}).get("case_sha256") == digest
-                and np.array_equal(old["speed_rpm"], rpm) and all(name in old for name, _, _ in COLUMNS)):
+        stored = (old or {}).get(ATTRS, {})
+        if old is None:
+            pass
+        elif stored.get("inputs_sha256") != digest:
+            note(f"lobes {variant}: inputs changed since the stored table "
+                 f"({', '.join(_changed(stored.get('inputs'), inputs))}); computing all {n} speeds")
+        elif not np.array_equal(old["speed_rpm"], rpm):
+            note(f"lobes {variant}: speed grid changed; computing all {n} speeds")
+        elif not all(name in old for name, _, _ in COLUMNS):
+            note(f"lobes {variant}: stored table from an older thinwall; computing all {n} speeds")
+        else:
             keep = old["status"] >= 0
+            if keep.any():
+                note(f"resuming lobes {variant}: {int(keep.sum())} of {n} speeds done")
             for name, _, _ in COLUMNS:
                 cols[name][keep] = old[name][keep]
             for i in np.flatnonzero(keep):
@@ -88,14 +137,18 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
         todo = np.flatnonzero(cols["status"] == PENDING)
 
         def flush(complete):
-            table = _table(variant, model, cols, scan, complete)
+            table = _table(variant, model, cols, scan, complete, inputs, kc)
             write_result(path, {f"lobes/{variant}": table}, loaded.text, str(loaded.path))
             return table
 
         if progress:
             progress(variant, n - len(todo), n)
-        last = time.monotonic()
-        for i, b in sweep(model, rpm, todo, scan, jobs, backend, scheduler):
+        last = start = time.monotonic()
+        for count, (i, b) in enumerate(sweep(model, rpm, todo, scan, jobs, backend, scheduler)):
+            first = time.monotonic() - start
+            if count == 0 and first * len(todo) / jobs >= 10:  # a long run: say how long
+                note(f"lobes {variant} ({model.method}): first speed in {first:.1f} s; "
+                     f"{len(todo)} speeds on {jobs} worker(s): about {first * len(todo) / jobs:.0f} s")
             for name, attr, _ in COLUMNS:
                 cols[name][i] = getattr(b, attr)
             cols["crossings"][i], cols["directions"][i] = b.crossings, b.directions

@@ -10,6 +10,7 @@ left from an earlier version of the case is recognisable.
 """
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import hashlib
 import os
@@ -61,6 +62,7 @@ def write_result(path, tree: dict, case_text: str, case_file: str) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
+    os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; a result file is an ordinary file
     try:
         if path.exists():
             shutil.copy2(path, tmp)
@@ -87,6 +89,56 @@ def write_result(path, tree: dict, case_text: str, case_file: str) -> Path:
             os.unlink(tmp)
         raise
     return path
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+class ResultLocked(Exception):
+    """Another live process holds the lock of a result file."""
+
+
+@contextlib.contextmanager
+def result_lock(path):
+    """Hold ``<result>.lock`` (O_EXCL, with our pid) while a command writes ``path``: a
+    second writer is refused with `ResultLocked` instead of racing. A lock left by a process
+    that no longer runs is taken over."""
+    lock = Path(path).with_name(Path(path).name + ".lock")
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    for _ in range(2):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            break
+        except FileExistsError:
+            try:
+                pid = int(lock.read_text().strip() or 0)
+            except (OSError, ValueError):
+                pid = 0
+            if pid and _alive(pid):
+                raise ResultLocked(f"{path}: expected no other writer; found process {pid} writing it "
+                                   f"(lock {lock}; remove it if that process is gone)") from None
+            lock.unlink(missing_ok=True)
+    else:
+        raise ResultLocked(f"{path}: could not take the lock {lock}")
+    try:
+        os.write(fd, str(os.getpid()).encode())
+        os.close(fd)
+        yield
+    finally:
+        lock.unlink(missing_ok=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def _read(obj):

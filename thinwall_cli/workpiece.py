@@ -11,7 +11,7 @@ import scipy.sparse as sp
 
 from .case import Case
 from .fem.calibrate import CalibrationResult, calibrate_length
-from .fem.mesh import TubeGeometry, TubeMesh, clamped_nodes, coarseness_warnings, tube_mesh
+from .fem.mesh import TubeGeometry, TubeMesh, clamped_nodes, coarseness_warnings, size_warnings, tube_mesh
 from .fem.modal import (
     Material,
     ModalModel,
@@ -68,9 +68,13 @@ def build_mesh(case: Case, geometry: TubeGeometry | None = None) -> tuple[TubeMe
     return mesh, fixed
 
 
-def build_workpiece(case: Case) -> Workpiece:
-    """Mesh, assemble, solve the modes and place the contact positions."""
+def build_workpiece(case: Case, warn=None) -> Workpiece:
+    """Mesh, assemble, solve the modes and place the contact positions; ``warn`` receives
+    the size warning before assembly (it is also in ``Workpiece.warnings``)."""
     mesh, fixed = build_mesh(case)
+    early = size_warnings(mesh)
+    for w in early if warn else ():
+        warn(w)
     material = material_of(case)
     structure = structural_model(mesh.skfem_mesh, mesh.element, material, fixed)
     modes = modal_model(structure, case.modes.compute, case.damping.ratio)
@@ -80,7 +84,7 @@ def build_workpiece(case: Case) -> Workpiece:
     )
     return Workpiece(
         mesh, material, fixed, structure, modes, case.modes.keep, tuple(contacts),
-        tuple(coarseness_warnings(mesh)),
+        tuple(coarseness_warnings(mesh)) + (() if warn else tuple(early)),
     )
 
 

@@ -231,3 +231,18 @@ def coarseness_warnings(mesh: TubeMesh, max_aspect: float = 3.0) -> list[str]:
         "bending and overestimate stiffness. Use mesh.element: hex27 or refine the mesh "
         "to see the converged answer."
     ]
+
+
+def size_warnings(mesh: TubeMesh, max_dof: int = 60_000) -> list[str]:
+    """A warning, before assembly, when the mesh has more than ``max_dof`` degrees of
+    freedom, with the estimated memory: the sparse K and M (nonzeros ≈ DOF × 3 × nodes
+    coupled per node: 27 for hex8, 125 for hex27) and the shift-invert factorisation of the
+    eigen-solve, taken as 20 times that (a typical fill-in for 3-D meshes)."""
+    dof = 3 * mesh.n_nodes
+    if dof <= max_dof:
+        return []
+    coupled = 27 if mesh.element == "hex8" else 125
+    matrices = 2 * dof * 3 * coupled * 12  # CSR: 8-byte value + 4-byte index
+    return [f"mesh has {dof} DOF (more than {max_dof}): assembly needs about {matrices / 1e9:.1f} GB for K "
+            f"and M and the eigen-solve about {20 * matrices / 1e9:.0f} GB more, minutes to hours; "
+            "the tube's lobes need only the first few modes, a coarser mesh may do"]
