@@ -27,6 +27,7 @@ arm:                     # ASSUMPTION: parameter set 1 (not given); chosen so th
 cutting:
   overlap: 1.0           # mu = 1 (worst case, ch. 2.4)
   static_force: 49.0     # N, F_c0 of fig 4.4 (no effect on stability)
+  specific_force: steel_1045  # K_c = 2000 N/mm^2; ASSUMPTION: not in the dissertation (density 7800: a steel); lobes also as b_lim = kappa_crit / K_c
 sdm:
   substeps: 1            # the dissertation's k = 18 steps per revolution
   weights: [0.5, 0.5]    # (2.22)

@@ -461,3 +461,30 @@ def plot(result, out):
         click.echo(f"{result}: nothing to plot", err=True)
     for p in paths:
         click.echo(f"wrote {p}")
+
+
+@main.command()
+@click.argument("result", type=click.Path(exists=True, dir_okay=False))
+@click.option("--csv", "csv_dir", type=click.Path(file_okay=False),
+              help="Directory for the CSV files (default: <result dir>/csv).")
+def export(result, csv_dir):
+    """Every lobe table (one row per speed) and tuning sweep (one row per value) as CSV,
+    units in the header, for a spreadsheet.
+
+    Example: thinwall export results/fig_4_1/fig_4_1.h5 --csv results/fig_4_1/csv
+    """
+    import h5py
+
+    from .export import export_csv
+
+    if not h5py.is_hdf5(result):
+        _fail(f"{result}: expected a thinwall HDF5 result file; found something else")
+    target = Path(csv_dir) if csv_dir else Path(result).parent / "csv"
+    try:
+        paths = export_csv(result, target)
+    except OSError as exc:
+        _fail(f"--csv {target}: expected a directory that can be created and written; found {exc.strerror or exc}")
+    if not paths:
+        click.echo(f"{result}: no lobe tables or tuning sweeps to export", err=True)
+    for p in paths:
+        click.echo(f"wrote {p}")

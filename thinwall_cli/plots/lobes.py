@@ -29,39 +29,74 @@ def _tube_variants(lobes):
 
 
 def plot_tube_lobes(result: dict) -> Figure:
-    """Figs 4.1/4.2/5.9: critical κ against speed per variant, with a zoom on the speed where
-    the variants differ most (the inset of fig 4.1)."""
+    """Figs 4.1/4.2/5.9: critical κ against speed per variant — the stable region (below the
+    first variant's curve) shaded, the absolute limit (its minimum over speed) marked, b_lim
+    (mm) on a second axis when the case gave a specific cutting force — the chatter
+    frequency at κ_crit, and a zoom on the speed where the first two variants differ most
+    (the inset of fig 4.1)."""
     lobes = result["lobes"]
     variants = _tube_variants(lobes)
-    fig = Figure(figsize=(8, 6.5))
-    ax, zoom = fig.subplots(2, 1, gridspec_kw={"height_ratios": [3, 2]})
+    fig = Figure(figsize=(8, 9))
+    ax, freq, zoom = fig.subplots(3, 1, gridspec_kw={"height_ratios": [3, 1.5, 2]})
     positive = np.concatenate([np.asarray(lobes[v]["kappa_crit"], dtype=float) for v in variants])
     positive = positive[np.isfinite(positive) & (positive > 0)]
-    floor = 0.7 * positive.min() if positive.size else 1.0
+    kappa_max = max(float(lobes[v]["@attrs"].get("kappa_max", 1.0)) for v in variants)
+    floor = 0.7 * positive.min() if positive.size else 0.1 * kappa_max
     for v in variants:
         _curve(ax, lobes[v], floor, **STYLE.get(v, {"label": v}))
+        t = lobes[v]
+        ok = np.isfinite(t["chatter_frequency_hz"])
+        style = STYLE.get(v, {"label": v})
+        freq.plot(t["speed_rpm"][ok], t["chatter_frequency_hz"][ok], ".", ms=3, color=style.get("color"))
+    first = lobes[variants[0]]
+    rpm = first["speed_rpm"]
+    k = np.where(np.isfinite(first["kappa_crit"]), first["kappa_crit"], kappa_max)
+    ax.fill_between(rpm, floor, k, color="C2", alpha=0.08, lw=0)
+    finite = np.isfinite(first["kappa_crit"]) & (first["status"] >= 0)
+    if finite.any():
+        i = int(np.nanargmin(np.where(finite, first["kappa_crit"], np.nan)))
+        kmin = float(first["kappa_crit"][i])
+        ax.axhline(kmin, color="C2", lw=0.8, ls="--")
+        ax.annotate(f"absolute limit {kmin:.3g} N/m at {rpm[i]:.0f} rpm", (rpm[0], kmin), xytext=(2, 3),
+                    textcoords="offset points", fontsize=7, color="C2")
+        ax.text(0.99, 0.02, f"stable below the curve ({STYLE.get(variants[0], {}).get('label', variants[0])})",
+                transform=ax.transAxes, ha="right", va="bottom", fontsize=7, color="C2")
+    else:
+        ax.text(0.5, 0.5, f"no boundary up to κ_max = {kappa_max:.3g} N/m at any speed:\n"
+                "stable in the whole range (raise lobes.kappa.max)", transform=ax.transAxes,
+                ha="center", va="center", fontsize=10)
+        ax.set_ylim(floor, 2 * kappa_max)
     ax.set_xlabel("spindle speed (rpm)")
     ax.set_ylabel("critical cutting stiffness κ (N/m)")
     ax.set_yscale("log")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left")
+    kc = first["@attrs"].get("specific_force")
+    if kc:
+        b = ax.secondary_yaxis("right", functions=(lambda x: 1e3 * x / kc, lambda y: 1e-3 * y * kc))
+        b.set_ylabel(f"limiting width of cut b_lim (mm), K_c = {kc / 1e6:.0f} N/mm²")
     rules = sorted({f"{lobes[v]['@attrs'].get('method', '')}: {lobes[v]['@attrs'].get('substeps_rule', '')}"
                     for v in variants})
     ax.set_title("stability lobes — " + "; ".join(rules), fontsize=8)
+    freq.set_ylabel("chatter (Hz)")
+    freq.set_xlabel("spindle speed (rpm)")
+    freq.grid(True, alpha=0.3)
+    freq.set_xlim(ax.get_xlim())
     if len(variants) >= 2:
-        a, b = (np.array(lobes[v]["kappa_crit"], dtype=float) for v in variants[:2])
+        a, bb = (np.array(lobes[v]["kappa_crit"], dtype=float) for v in variants[:2])
         with np.errstate(divide="ignore", invalid="ignore"):
-            rel = np.abs(np.log(b / a))
+            rel = np.abs(np.log(bb / a))
         rel[~np.isfinite(rel)] = -1
         i = int(np.argmax(rel))
-        rpm = lobes[variants[0]]["speed_rpm"]
         lo, hi = max(0, i - len(rpm) // 12), min(len(rpm), i + len(rpm) // 12 + 1)
         for v in variants[:2]:
-            t = {k: (val[lo:hi] if isinstance(val, np.ndarray) and val.ndim and len(val) == len(rpm) else val)
-                 for k, val in lobes[v].items()}
+            t = {key: (val[lo:hi] if isinstance(val, np.ndarray) and val.ndim and len(val) == len(rpm) else val)
+                 for key, val in lobes[v].items()}
             _curve(zoom, t, marker="o", ms=3, **STYLE.get(v, {"label": v}))
         names = [STYLE.get(v, {"label": v})["label"] for v in variants[:2]]
         zoom.set_title(f"zoom: where '{names[0]}' and '{names[1]}' differ most", fontsize=9)
+    else:
+        zoom.set_visible(False)
     zoom.set_xlabel("spindle speed (rpm)")
     zoom.set_ylabel("κ (N/m)")
     zoom.grid(True, alpha=0.3)

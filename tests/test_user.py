@@ -1,0 +1,151 @@
+"""What a machining engineer meets at the command line: clean failures, locks, resume keyed
+on meaning, progress off a terminal, CSV export, b_lim and the lobe summary."""
+import csv
+import os
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+from click.testing import CliRunner
+
+from thinwall_cli.cli import lobe_summary, main
+from thinwall_cli.export import export_csv
+from thinwall_cli.runner import run_lobes
+from thinwall_cli.store import read_result, result_lock
+
+from .conftest import CONFIGS
+from .test_lobes import loaded
+
+
+@pytest.fixture(scope="module")
+def small():
+    """The smoke case, k = 18 SDM only, 3 speeds: a few seconds."""
+    data = yaml.safe_load((CONFIGS / "smoke_lobes.yaml").read_text())
+    data["lobes"]["methods"] = ["sdm"]
+    data["lobes"]["variants"] = ["no_arm"]
+    return yaml.safe_dump(data)
+
+
+def invoke(*args):
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def test_out_below_a_file_fails_before_computing(small, tmp_path):
+    case = tmp_path / "c.yaml"
+    case.write_text(small)
+    (tmp_path / "blocker").write_text("a file")
+    run = invoke("lobes", case, "--out", tmp_path / "blocker" / "sub", "-q")
+    assert run.exit_code == 2
+    assert run.output.count("error:") == 1 and "--out" in run.output and "expected a directory" in run.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["blocker", "c.yaml"]
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes anywhere")
+def test_out_without_permission_fails_before_computing(small, tmp_path):
+    case = tmp_path / "c.yaml"
+    case.write_text(small)
+    locked = tmp_path / "ro"
+    locked.mkdir(mode=0o500)
+    run = invoke("lobes", case, "--out", locked, "-q")
+    assert run.exit_code == 2 and "expected a directory" in run.output
+    assert list(locked.iterdir()) == []
+
+
+@pytest.mark.parametrize("edit, path", [
+    ({"kappa": {"max": 50.0, "min": 100.0}}, "lobes.kappa"),
+    ({"speed": {"start": 1600, "stop": 800, "count": 3}}, "lobes.speed"),
+    ({"speed": {"start": 800, "stop": 1600, "count": 0}}, "lobes.speed.count"),
+])
+def test_ranges_are_checked_with_the_usual_message(small, tmp_path, edit, path):
+    data = yaml.safe_load(small)
+    data["lobes"].update(edit)
+    case = tmp_path / "c.yaml"
+    case.write_text(yaml.safe_dump(data))
+    run = invoke("lobes", case, "--out", tmp_path / "o", "-q")
+    assert run.exit_code == 2 and f"{case}: {path}" in run.output and "expected" in run.output
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_second_writer_is_refused(small, tmp_path):
+    case = tmp_path / "c.yaml"
+    case.write_text(small)
+    out = tmp_path / "o"
+    with result_lock(out / "smoke_lobes.h5"):  # this (live) process holds the lock
+        run = invoke("lobes", case, "--out", out, "-q")
+    assert run.exit_code == 2 and f"process {os.getpid()}" in run.output
+    assert not (out / "smoke_lobes.h5").exists()
+    (out / "smoke_lobes.h5.lock").write_text("999999999")  # left by a process that is gone
+    assert invoke("lobes", case, "--out", out, "-q", "--no-plots").exit_code == 0
+    assert not (out / "smoke_lobes.h5.lock").exists()
+
+
+def test_run_no_plots_and_normal_permissions(small, tmp_path):
+    case = tmp_path / "c.yaml"
+    case.write_text(small)
+    old = os.umask(0o022)
+    try:
+        run = invoke("run", case, "--out", tmp_path / "o", "-q", "--no-plots")
+    finally:
+        os.umask(old)
+    assert run.exit_code == 0, run.output
+    assert not list((tmp_path / "o").glob("*.png"))
+    assert (tmp_path / "o" / "smoke_lobes.h5").stat().st_mode & 0o777 == 0o644
+
+
+def test_resume_survives_a_comment_and_is_refused_after_a_damping_change(small, tmp_path):
+    path = tmp_path / "r.h5"
+    run_lobes(loaded(small, tmp_path), path)
+    notes, computed = [], []
+
+    def again(text):
+        notes.clear(), computed.clear()
+        run_lobes(loaded(text, tmp_path), path, progress=lambda v, d, t: computed.append(d), note=notes.append)
+
+    data = yaml.safe_load(small)
+    data["description"] = "edited"
+    again("# a comment\n" + yaml.safe_dump(data))
+    assert computed == [3] and "resuming lobes no_arm_sdm: 3 of 3 speeds done" in notes
+    data["damping"]["ratio"] = 0.03
+    again(yaml.safe_dump(data))
+    assert computed[0] == 0 and len(computed) == 4
+    assert any("inputs changed" in n and "damping" in n for n in notes)
+
+
+def test_progress_lines_on_a_pipe(small, tmp_path):
+    case = tmp_path / "c.yaml"
+    case.write_text(small)
+    run = invoke("lobes", case, "--out", tmp_path / "o", "--no-plots")
+    assert run.exit_code == 0
+    assert "lobes: 1 tables (no_arm_sdm) x 3 speeds" in run.stderr
+    assert "lobes no_arm_sdm: 3/3 speeds" in run.stderr
+
+
+def test_csv_round_trip_equals_the_hdf5_table_and_b_lim_is_kappa_over_kc(small, tmp_path):
+    path = tmp_path / "r.h5"
+    run_lobes(loaded(small, tmp_path), path)
+    (csv_file,) = export_csv(path, tmp_path / "csv")
+    table = read_result(path, "lobes/no_arm_sdm")
+    with open(csv_file, newline="") as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], rows[1:]
+    assert header[:3] == ["speed_rpm [rpm]", "kappa_crit [N/m]", "b_lim_mm [mm]"]
+    column = {h.split(" [")[0]: [r[i] for r in body] for i, h in enumerate(header)}
+    for key in ("speed_rpm", "kappa_crit", "b_lim_mm", "chatter_frequency_hz", "rho_at_zero"):
+        assert np.array_equal(np.array(column[key], dtype=float), table[key]), key
+    assert np.array_equal(np.array(column["certified"], dtype=int), table["certified"].astype(int))
+    width = table["crossings"].shape[1]
+    got = np.array([[float(r[header.index(f"crossing_{j + 1} [N/m]")] or "nan") for j in range(width)] for r in body])
+    assert np.array_equal(got, table["crossings"], equal_nan=True)
+    assert np.allclose(table["b_lim_mm"], 1e3 * table["kappa_crit"] / 2.0e9, rtol=1e-15)
+
+
+def test_summary_names_the_limit_the_best_speeds_and_a_hint_when_empty():
+    t = {"speed_rpm": np.array([100.0, 200, 300, 400, 500]), "kappa_crit": np.array([5.0, 9, 4, 7, 6]),
+         "b_lim_mm": np.array([5.0, 9, 4, 7, 6]) / 2, "chatter_frequency_hz": np.full(5, 40.0),
+         "status": np.zeros(5, dtype=int), "certified": np.ones(5, dtype=bool), "@attrs": {"method": "exact"}}
+    lines = lobe_summary("v", t, 10.0)
+    assert "absolute limit 4 N/m (b_lim 2 mm), chatter 40.0 Hz at 300 rpm" in lines[0]
+    assert lines[1].endswith("200 rpm: 9 N/m = 4.5 mm; 400 rpm: 7 N/m = 3.5 mm")  # peaks, highest first
+    empty = dict(t, kappa_crit=np.full(5, np.inf), status=np.full(5, 2))
+    assert "raise lobes.kappa.max" in lobe_summary("v", empty, 10.0)[0]

@@ -1,0 +1,85 @@
+"""CSV export of a result file's tables (`thinwall export`), for spreadsheets.
+
+One CSV per lobe table (`lobes_<variant>.csv`: one row per speed, the per-speed columns of
+docs/file-format.md with the crossings spread over numbered columns) and per tuning sweep
+(`tune_<sweeps|estimator_sweeps>_<name>.csv`: one row per swept value with its metrics).
+The header names each column with its unit in brackets; files are written atomically.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .store import read_result
+
+UNITS = {"speed_rpm": "rpm", "kappa_crit": "N/m", "b_lim_mm": "mm", "chatter_frequency_hz": "Hz",
+         "certified": "bool", "error_estimate": "relative", "crossings_checked_to": "N/m",
+         "rho_at_zero": "-", "status": "code", "substeps": "-", "crossing": "N/m", "direction": "+1 loss/-1 gain",
+         "values": "weight", "overshoot": "fraction", "undershoot": "fraction", "rise_time": "s",
+         "settling_time": "s", "ripple": "fraction", "peak": "state units", "duration": "s", "max_slope": "1/s"}
+LOBE_COLUMNS = ("speed_rpm", "kappa_crit", "b_lim_mm", "chatter_frequency_hz", "certified", "error_estimate",
+                "crossings_checked_to", "rho_at_zero", "status", "substeps")
+METRICS = ("overshoot", "undershoot", "rise_time", "settling_time", "ripple", "peak", "duration", "max_slope")
+
+
+def _header(name: str) -> str:
+    base = name.rsplit("_", 1)[0] if name.startswith(("crossing_", "direction_")) else name
+    return f"{name} [{UNITS.get(base, '-')}]"
+
+
+def lobe_rows(table: dict) -> tuple[list[str], list[list]]:
+    cols = [c for c in LOBE_COLUMNS if c in table]
+    width = table["crossings"].shape[1]
+    names = cols + [f"crossing_{j + 1}" for j in range(width)] + [f"direction_{j + 1}" for j in range(width)]
+    rows = []
+    for i in range(len(table["speed_rpm"])):
+        row = [table[c][i] for c in cols]
+        c, d = table["crossings"][i], table["crossing_direction"][i]
+        row += [x if np.isfinite(x) else "" for x in c] + [int(x) if x else "" for x in d]
+        rows.append(row)
+    return names, rows
+
+
+def sweep_rows(group: dict) -> tuple[list[str], list[list]]:
+    cols = ["values"] + [m for m in METRICS if m in group]
+    return cols, [[group[c][i] for c in cols] for i in range(len(group["values"]))]
+
+
+def _write(path: Path, names, rows) -> Path:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow([_header(n) for n in names])
+    for row in rows:
+        w.writerow([_cell(x) for x in row])
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(buf.getvalue(), encoding="utf-8")
+    os.replace(tmp, path)
+    return path
+
+
+def _cell(x):
+    if isinstance(x, (bool, np.bool_)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        return repr(float(x)) if np.isfinite(x) else ("inf" if x > 0 else "-inf" if x < 0 else "nan")
+    return x
+
+
+def export_csv(result_file, out_dir) -> list[Path]:
+    """Every lobe table and tuning sweep of ``result_file`` as CSV in ``out_dir``."""
+    res = read_result(result_file)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for variant, table in sorted(res.get("lobes", {}).items()):
+        if isinstance(table, dict) and "kappa_crit" in table and "crossings" in table:
+            written.append(_write(out_dir / f"lobes_{variant}.csv", *lobe_rows(table)))
+    for kind in ("sweeps", "estimator_sweeps"):
+        for name, group in sorted(res.get("tune", {}).get(kind, {}).items()):
+            if isinstance(group, dict) and "values" in group:
+                written.append(_write(out_dir / f"tune_{kind}_{name}.csv", *sweep_rows(group)))
+    return written
