@@ -29,4 +29,9 @@ tune:
     - {name: fig_7_5_W3, parameter: W, index: 2, values: [0, 0.01, 0.1, 1]}
     - {name: fig_7_6_W5, parameter: W, index: 4, values: [0, 0.001, 0.01, 0.1]}
     - {name: fig_7_7_W7, parameter: W, index: 6, values: [0, 0.001, 0.01, 0.1, 1]}
-    - {name: fig_7_8_beta_CtC, parameter: Q0_output, values: [0.01, 1, 100]}
+    # fig 7.8, the dissertation's comparison on one base Q0 = beta C'C (beta = 0.01, oscillatory):
+    # raising beta (the conventional fix) against adding derivative weights on the same base
+    - {name: fig_7_8_beta_CtC, parameter: Q0_output, values: [0.01, 1, 100], figure: fig_7_8,
+       title: "fig 7.8: Q = beta C'C, beta raised"}
+    - {name: fig_7_8_derivative_weights, parameter: W, index: 2, values: [0.1, 1], base_Q0_output: 0.01,
+       figure: fig_7_8, title: "fig 7.8: Q = 0.01 C'C plus W3 (same base)"}

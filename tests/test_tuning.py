@@ -133,6 +133,12 @@ def test_two_mass_trends():
     assert decreasing(s["fig_7_6_W5"]["ripple"])  # W5 too, at lower values
     w7 = s["fig_7_7_W7"]
     assert w7["ripple"][3] < w7["ripple"][0] and increasing(w7["rise_time"])
+    # fig 7.8 on one base (Q = 0.01 CᵀC): W3 = 1 smooths more than raising β to 1, nearly as
+    # fast, and far faster than β = 100
+    beta, w3 = s["fig_7_8_beta_CtC"], s["fig_7_8_derivative_weights"]
+    assert w3["ripple"][-1] < beta["ripple"][1] and w3["rise_time"][-1] < 1.1 * beta["rise_time"][1]
+    assert beta["rise_time"][2] > 5 * w3["rise_time"][-1]
+    assert w3["K"].shape == (2, 1, 7)  # each sweep value's gain is stored
 
 
 def magnetic_bearing(sixth_row=None, dt=None):
@@ -152,8 +158,13 @@ def magnetic_bearing(sixth_row=None, dt=None):
 @pytest.mark.parametrize("sixth_row,dt", [(None, None), ([0.001426, -0.00692], None), (None, 5e-4), (None, 2e-3)])
 def test_magnetic_bearing_trends_do_not_hinge_on_missing_row_or_dt(sixth_row, dt):
     s = magnetic_bearing(sixth_row, dt)
-    assert decreasing(s["fig_7_11_W1"]["ripple"])  # W1 up → smaller undershoot (no overshoot to reduce)
-    assert decreasing(s["fig_7_12_W3"]["ripple"])  # W3 up → less ripple
+    # one reference stepped at a time: with our sixth row of B_d no undershoot at all (the "dip"
+    # came from stepping both references); with the alternative row a 24 % dip remains
+    if sixth_row is None and dt is None:
+        assert all(np.all(s[k]["undershoot"] == 0) for k in ("fig_7_10_beta", "fig_7_11_W1", "fig_7_12_W3"))
+    w1 = s["fig_7_11_W1"]
+    assert np.all(np.diff(w1["undershoot"]) <= 1e-12) and increasing(w1["rise_time"])  # W1: less dip, slower
+    assert increasing(s["fig_7_12_W3"]["overshoot"])  # W3 up → more overshoot: the claimed smoothing fails here
     assert decreasing(s["fig_7_15_Wp"]["settling_time"])  # W_p up → faster decay
     wdp = s["fig_7_16_Wdp"]
     assert increasing(wdp["duration"]) and decreasing(wdp["max_slope"])  # W_dp up → slower, smoother
@@ -184,3 +195,21 @@ def test_resonator_internal_model_rejects_its_frequency():
         err.append(r - (m.C[0] @ x))
     tail = np.abs(np.array(err[-3000:])).max()
     assert tail < 0.02 * np.abs(np.array(err[:3000])).max()
+
+
+def test_step_metrics_on_hand_made_responses():
+    from thinwall_cli.design.metrics import step_metrics
+
+    t = np.linspace(0, 10, 1001)
+    ramp = np.clip(t / 2, 0, 1)  # 10 % at 0.2 s, 90 % at 1.8 s, then exactly 1
+    m = step_metrics(t, ramp)
+    assert m["rise_time"] == pytest.approx(1.6, abs=1e-12) and m["overshoot"] == m["undershoot"] == m["ripple"] == 0
+    assert m["settling_time"] == pytest.approx(1.96, abs=1e-12)  # 98 % of the ramp, interpolated
+    # a dip to −0.3, a peak at 1.25, down to 0.9, then settled: each measured on its own
+    y = np.interp(t, [0, 1, 3, 5, 7, 10], [0, -0.3, 1.25, 0.9, 1.0, 1.0])
+    m = step_metrics(t, y)
+    assert m["undershoot"] == pytest.approx(0.3) and m["overshoot"] == pytest.approx(0.25)
+    assert m["ripple"] == pytest.approx(0.35 + 0.1)  # total variation after the first peak (t = 3 s)
+    assert m["settling_time"] == pytest.approx(5 + 2 * (0.1 - 0.02) / 0.1)  # |y − 1| = 2 % at 6.6 s
+    # the first peak is the first fall, even with the dip: the dip is undershoot, not ripple
+    assert step_metrics(t, np.interp(t, [0, 1, 3, 10], [0, -0.3, 1.0, 1.0]))["ripple"] == 0

@@ -267,13 +267,19 @@ class TuneWeights(Section):
 
 class LqrSweep(Section):
     """One regulator sweep: ``W`` (entry ``index``, 0 = y), ``Q0_identity`` (Q0 = β I) or
-    ``Q0_output`` (Q0 = β CᵀC) on the plant states, the integrator weights kept."""
+    ``Q0_output`` (Q0 = β CᵀC) on the plant states, the integrator weights kept.
+    ``base_Q0_output``: this sweep's base has Q0 = β CᵀC on the plant states instead of the
+    case's Q0 (fig 7.8: the derivative weights on the conventional base). ``figure``: sweeps
+    with the same figure name are drawn in one figure (default: the sweep's name)."""
 
     name: str
     parameter: Literal["W", "Q0_identity", "Q0_output"]
     index: Annotated[int, Field(ge=0)] = 0
-    values: Annotated[list[NonNegativeFloat], Field(min_length=2)]
+    values: Annotated[list[NonNegativeFloat], Field(min_length=1)]
     observer: bool = False
+    base_Q0_output: NonNegativeFloat | None = None
+    figure: str | None = None
+    title: str | None = None
 
 
 class EstimatorSection(Section):
@@ -314,6 +320,7 @@ class Tune(Section):
     estimator: EstimatorSection | None = None
     estimator_sweeps: list[EstimatorSweep] = []
     observer_initial_state: list[FiniteFloat] | None = None
+    step_reference: Annotated[int, Field(ge=0)] = 0  # the reference stepped (others 0) and the output measured
 
 
 class Case(Section):
@@ -372,6 +379,8 @@ def _tune_checks(t: Tune):
     if t.estimator is not None and m.domain != "discrete":
         yield (("tune", "estimator"), "a discrete model (the dual Kalman design is discrete-time, 6.4.1)",
                f"a {m.domain} model")
+    if t.step_reference >= q:
+        yield (("tune", "step_reference"), f"a reference index below the {q} outputs", str(t.step_reference))
     if any(s.observer for s in t.sweeps) and t.estimator is None:
         yield (("tune", "sweeps"), "an estimator section for observer-based sweeps", "none")
 

@@ -32,12 +32,14 @@ def design(tune: Tune, sweep: LqrSweep | None = None, value: float | None = None
     W = list(w.W)
     if sweep is not None:
         n = len(tune.model.A)
+        C0 = np.array(tune.model.C, dtype=float)
+        if sweep.base_Q0_output is not None:
+            Q0[:n, :n] = sweep.base_Q0_output * C0.T @ C0
         if sweep.parameter == "W":
             W[sweep.index] = value
         elif sweep.parameter == "Q0_identity":  # Q = βI on the plant states
             Q0[:n, :n] = value * np.eye(n)
         else:  # Q = βCᵀC on the plant states
-            C0 = np.array(tune.model.C, dtype=float)
             Q0[:n, :n] = value * C0.T @ C0
     gain = output_derivative_lqr(A, B, C, Q0, list(w.R_inputs), w.R_v, W, tune.output_order,
                                  tune.input_order, dt)
@@ -54,13 +56,23 @@ def base_estimator(tune: Tune, W=None, W_derivative=None):
 
 
 def _step(tune, gain, B_ref, dt, observer):
+    """The step of reference ``tune.step_reference`` alone and the same output."""
+    j = tune.step_reference
     if not observer:
-        t, y = regulator_step(gain, B_ref, tune.t_final, tune.samples, dt)
-        return t, y[:, 0]
+        t, y = regulator_step(gain, B_ref, tune.t_final, tune.samples, dt, j)
+        return t, y[:, j]
     m = tune.model
     x0 = np.array(tune.observer_initial_state if tune.observer_initial_state is not None else np.zeros(len(m.A)))
-    t, y = observer_step(gain, base_estimator(tune), m.A, m.B, m.C, m.dt, tune.t_final, x0)
-    return t, y[:, 0]
+    t, y = observer_step(gain, base_estimator(tune), m.A, m.B, m.C, m.dt, tune.t_final, x0, j)
+    return t, y[:, j]
+
+
+def sweep_title(name: str) -> str:
+    """fig_7_15_Wp → "fig 7.15: Wp sweep" (a name not of that form is kept, spaced)."""
+    parts = name.split("_")
+    if len(parts) >= 4 and parts[0] == "fig" and parts[1].isdigit() and parts[2].isdigit():
+        return f"fig {parts[1]}.{parts[2]}: {' '.join(parts[3:])} sweep"
+    return name.replace("_", " ")
 
 
 def _stacked(rows: list[dict]) -> dict:
@@ -74,16 +86,23 @@ def tune_tree(tune: Tune) -> dict:
     t, y = _step(tune, gain, B_ref, dt, False)
     tree = {"tune/base": {"K": gain.K, "t": t, "y": y, **step_metrics(t, y),
                           ATTRS: {"domain": tune.model.domain, "dt": tune.model.dt or 0.0,
-                                  "output_order": tune.output_order, "input_order": tune.input_order}}}
+                                  "output_order": tune.output_order, "input_order": tune.input_order,
+                                  "step_reference": tune.step_reference}}}
     for s in tune.sweeps:
-        ys, mets = [], []
+        ys, mets, gains = [], [], []
         for v in s.values:
             g, Br, dt_ = design(tune, s, v)
             t, y = _step(tune, g, Br, dt_, s.observer)
             ys.append(y)
+            gains.append(g.K)
             mets.append(step_metrics(t, y))
-        tree[f"tune/sweeps/{s.name}"] = {"values": np.array(s.values), "t": t, "y": np.array(ys), **_stacked(mets),
-                                         ATTRS: {"parameter": s.parameter, "index": s.index, "observer": s.observer}}
+        attrs = {"parameter": s.parameter, "index": s.index, "observer": s.observer,
+                 "figure": s.figure or s.name, "title": s.title or sweep_title(s.name),
+                 "step_reference": tune.step_reference}
+        if s.base_Q0_output is not None:
+            attrs["base_Q0_output"] = s.base_Q0_output
+        tree[f"tune/sweeps/{s.name}"] = {"values": np.array(s.values), "t": t, "y": np.array(ys), "K": np.array(gains),
+                                         **_stacked(mets), ATTRS: attrs}
     if tune.estimator is not None:
         est = base_estimator(tune)
         tree["tune/estimator"] = {"F": est.F, "M": est.M}

@@ -8,8 +8,9 @@ from ..sdm.steps import block_exponential
 
 
 def regulator_step(gain: TunedGain, B_ref: np.ndarray, t_final: float, samples: int = 2001,
-                   dt: float | None = None):
-    """Unit reference step on the integrator input of a tuned regulator, state feedback.
+                   dt: float | None = None, reference: int = 0):
+    """Unit step of reference ``reference`` (the others stay 0, as in the dissertation's
+    figures) on the integrator input of a tuned regulator, state feedback.
 
     Continuous (``dt`` None): ρX̃ = (Ã − B̃K̃)X̃ + B_r r, sampled exactly on ``samples`` points.
     Delta: X̃(k+1) = X̃(k) + Δ((Ã − B̃K̃)X̃(k) + B_r r), t = kΔ up to ``t_final``.
@@ -18,8 +19,8 @@ def regulator_step(gain: TunedGain, B_ref: np.ndarray, t_final: float, samples: 
     m = gain.model
     Acl = m.A - m.B @ gain.K
     Br = np.vstack([B_ref, np.zeros((m.A.shape[0] - B_ref.shape[0], B_ref.shape[1]))])
-    r = np.ones(B_ref.shape[1])
     q = B_ref.shape[1]
+    r = np.eye(q)[reference]
     Cy = m.C[:q]
     if dt is None:
         t = np.linspace(0.0, t_final, samples)
@@ -38,8 +39,9 @@ def regulator_step(gain: TunedGain, B_ref: np.ndarray, t_final: float, samples: 
 
 
 def observer_step(gain: TunedGain, estimator: DualEstimator, A_z, B_z, C, dt: float, t_final: float,
-                  x0: np.ndarray):
-    """Step response with the regulator acting on Kalman-filter estimates (figs 7.13, 7.14).
+                  x0: np.ndarray, reference: int = 0):
+    """Step of reference ``reference`` with the regulator acting on Kalman-filter estimates
+    (figs 7.13, 7.14).
 
     The plant (A_z, B_z, C) starts from ``x0``, unknown to the filter (which starts at 0);
     the integrator x_i(k+1) = x_i − Δ(y − r) and the held input u(k+1) = u + Δv are the
@@ -53,7 +55,7 @@ def observer_step(gain: TunedGain, estimator: DualEstimator, A_z, B_z, C, dt: fl
     xe = np.zeros(estimator.A.shape[0])  # x̂(k|k−1), possibly with weighting-filter states
     xi = np.zeros(q)
     u = np.zeros(m)
-    r = np.ones(q)
+    r = np.eye(q)[reference]
     ne = estimator.n_plant
     y_out = np.empty((len(t), q))
     for k in range(len(t)):
