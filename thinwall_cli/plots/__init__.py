@@ -1,13 +1,17 @@
-"""Figures: pure functions ``plot_xxx(result) -> Figure`` over a result tree (never recompute)."""
+"""Figures: pure functions ``plot_xxx(result) -> Figure`` over a result tree (never recompute).
+
+They build `matplotlib.figure.Figure` objects directly (no pyplot), which render with the
+Agg canvas on `savefig` whatever backend a user's session has selected, so importing this
+package does not change the backend.
+"""
 from __future__ import annotations
 
-import matplotlib
+from .lobes import plot_nyquist, plot_sdof_convergence, plot_sdof_exact, plot_tube_lobes
+from .modes import plot_calibration, plot_eigenvalues, plot_mode_shapes, plot_static_check
+from .tuning import tuning_figures
 
-matplotlib.use("Agg")
-
-from .lobes import plot_nyquist, plot_sdof_convergence, plot_sdof_exact, plot_tube_lobes  # noqa: E402
-from .tuning import tuning_figures  # noqa: E402
-from .modes import plot_calibration, plot_eigenvalues, plot_mode_shapes, plot_static_check  # noqa: E402
+__all__ = ["figures_for", "plot_tube_lobes", "plot_nyquist", "plot_sdof_exact", "plot_sdof_convergence",
+           "plot_mode_shapes", "plot_eigenvalues", "plot_static_check", "plot_calibration", "tuning_figures"]
 
 
 def figures_for(result: dict) -> dict:
