@@ -36,6 +36,7 @@ smoke: $(STAMP)
 	$(TW) plot $(OUT)/smoke/table_3_2.h5
 	$(TW) lobes configs/smoke_lobes.yaml --out $(OUT)/smoke --jobs 2 --no-resume
 	$(TW) tune configs/fig_7_3.yaml --out $(OUT)/smoke --no-plots
+	$(TW) export $(OUT)/smoke/smoke_lobes.h5 --csv $(OUT)/smoke/csv
 
 ## figures: every figure and table reproduced so far
 figures: fig-3.3 table-3.2 table-3.3 modes-converged fig-4.1 fig-4.2 fig-5.6 fig-5.9 fig-7.3 fig-7.10

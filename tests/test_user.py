@@ -3,7 +3,6 @@ on meaning, progress off a terminal, CSV export, b_lim and the lobe summary."""
 import csv
 import os
 
-import h5py
 import numpy as np
 import pytest
 import yaml

@@ -290,12 +290,15 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
 
     lines = [f"{head}, absolute limit {value(i)} at {rpm[i]:.0f} rpm{flags}"]
     kk = np.where(finite, k, np.inf)
-    peaks = [j for j in range(len(k)) if finite[j] and kk[j] >= kk[max(j - 1, 0)] and kk[j] >= kk[min(j + 1, len(k) - 1)]]
+    last = len(k) - 1
+    peaks = [j for j in range(len(k)) if finite[j] and kk[j] >= kk[max(j - 1, 0)] and kk[j] >= kk[min(j + 1, last)]]
     peaks = sorted(peaks, key=lambda j: -k[j])[:best]
+
+    def peak(j):
+        return f"{rpm[j]:.0f} rpm: {k[j]:.4g} N/m" + (f" = {t['b_lim_mm'][j]:.3g} mm" if has_b else "")
+
     if peaks:
-        lines.append(f"  best speeds (highest lobe peaks): "
-                     + "; ".join(f"{rpm[j]:.0f} rpm: {k[j]:.4g} N/m" + (f" = {t['b_lim_mm'][j]:.3g} mm" if has_b else "")
-                                 for j in peaks))
+        lines.append("  best speeds (highest lobe peaks): " + "; ".join(peak(j) for j in peaks))
     if (~finite).any():
         lines.append(f"  stable to kappa.max = {kappa_max:g} N/m at {int(np.sum(~finite & (t['status'] >= 0)))} speeds")
     return lines

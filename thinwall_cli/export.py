@@ -70,7 +70,20 @@ def _cell(x):
 
 
 def export_csv(result_file, out_dir) -> list[Path]:
-    """Every lobe table and tuning sweep of ``result_file`` as CSV in ``out_dir``."""
+    """Every lobe table and tuning sweep of a result file as CSV.
+
+    Parameters
+    ----------
+    result_file : path
+        A thinwall HDF5 result.
+    out_dir : path
+        Created if missing; files ``lobes_<variant>.csv``, ``tune_<kind>_<name>.csv``.
+
+    Returns
+    -------
+    list of Path
+        The files written (each atomically), header ``name [unit]`` per column.
+    """
     res = read_result(result_file)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -12,14 +12,27 @@ from .workpiece import Workpiece, build_workpiece
 
 
 def arm_of(case: Case) -> ArmParameters | None:
-    a = case.arm
-    if a is None:
-        return None
-    return ArmParameters(a.m2, a.m3, a.K2, a.K3, a.K4, a.C2, a.C3, a.C4, a.precompression)
+    return None if case.arm is None else ArmParameters(**case.arm.model_dump())
 
 
 def plant_variant(work: Workpiece, variant: str, arm: ArmParameters | None) -> PeriodicPlant:
-    """``no_arm`` or ``passive_arm`` (arm attached, F_a = 0) from the kept modes."""
+    """The periodic plant (2.18) of one lobe variant.
+
+    Parameters
+    ----------
+    work : Workpiece
+        From `build_workpiece`.
+    variant : {"no_arm", "passive_arm"}
+        Without the robot arm, or with it attached and the actuator force F_a = 0.
+    arm : ArmParameters or None
+        Masses (kg), stiffnesses (N/m), dampings (N s/m); needed by ``passive_arm``.
+
+    Returns
+    -------
+    PeriodicPlant
+        Per contact position: A0 (κ-free state matrix, SI), the cutting-force input e and
+        the tool displacement row f (m per state unit).
+    """
     km = work.kept_modes
     tool = np.array([c.tool_row() @ km.phi for c in work.contacts])
     arm_rows = np.array([c.arm_row() @ km.phi for c in work.contacts])

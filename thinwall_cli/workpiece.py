@@ -44,13 +44,11 @@ class Workpiece:
 
 
 def geometry_of(case: Case) -> TubeGeometry:
-    t = case.tube
-    return TubeGeometry(t.inner_radius, t.thickness, t.length)
+    return TubeGeometry(**case.tube.model_dump())
 
 
 def material_of(case: Case) -> Material:
-    m = case.material
-    return Material(m.density, m.youngs_modulus, m.poisson_ratio)
+    return Material(**case.material.model_dump())
 
 
 def build_mesh(case: Case, geometry: TubeGeometry | None = None) -> tuple[TubeMesh, np.ndarray]:
@@ -69,8 +67,22 @@ def build_mesh(case: Case, geometry: TubeGeometry | None = None) -> tuple[TubeMe
 
 
 def build_workpiece(case: Case, warn=None) -> Workpiece:
-    """Mesh, assemble, solve the modes and place the contact positions; ``warn`` receives
-    the size warning before assembly (it is also in ``Workpiece.warnings``)."""
+    """Mesh, assemble, solve the modes and place the contact positions.
+
+    Parameters
+    ----------
+    case : Case
+        A validated tube case (SI units: m, kg/m³, Pa).
+    warn : callable, optional
+        Receives the mesh-size warning before assembly; without it the warning is kept in
+        ``Workpiece.warnings`` with the coarseness warnings.
+
+    Returns
+    -------
+    Workpiece
+        Mesh, material, clamped nodes, K and M, mass-normalised modes (ω² in rad²/s²), the
+        number kept, and the contact positions with their shape functions.
+    """
     mesh, fixed = build_mesh(case)
     early = size_warnings(mesh)
     for w in early if warn else ():

@@ -217,10 +217,24 @@ class DualEstimator:
 
 
 def dual_estimator(A, B1, C2, D21, W, W_derivative=None, dt: float = 1.0) -> DualEstimator:
-    """Discrete Kalman filter by the dual output-weighted LQR (6.44–6.77), z-domain (A, B1, C2, D21).
+    """Discrete Kalman filter by the dual output-weighted LQR (6.44–6.77).
 
-    W weights g (one entry per noise channel); ``W_derivative`` weights δg and adds the
-    weighting-filter states α (6.78–6.82), making the estimator n + (noise channels) states.
+    Parameters
+    ----------
+    A, B1, C2, D21 : array_like
+        z-domain model x⁺ = A x + B1 w, y = C2 x + D21 w (n states, nw noise channels).
+    W : array_like
+        Weights on the noise channels g (nw,).
+    W_derivative : array_like, optional
+        Weights on their δ-derivatives δg; adds one weighting-filter state per channel
+        (6.78–6.82), making the estimator n + nw states.
+    dt : float
+        Sampling time (s) of the δ-derivative.
+
+    Returns
+    -------
+    DualEstimator
+        Predictor gain F (6.53), filter gain M (6.69) and the estimator's own matrices.
     """
     A, B1, C2, D21 = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (A, B1, C2, D21))
     n, nw = B1.shape

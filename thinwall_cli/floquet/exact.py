@@ -125,7 +125,27 @@ class FloquetProblem:
 
     def unstable_count(self, kappa: float, initial: int = 24, max_depth: int = 40,
                        max_samples: int = 4000) -> Count:
-        """Number of multipliers with |z| > 1 by the argument principle (module docstring)."""
+        """Number of multipliers with |z| > 1 by the argument principle (module docstring).
+
+        Parameters
+        ----------
+        kappa : float
+            Cutting stiffness (N/m).
+        initial, max_depth, max_samples : int
+            Initial samples of φ ∈ [0, π], halvings, and the sample budget.
+
+        Returns
+        -------
+        Count
+            ``count``, the samples used, the closest approach of an eigenvalue of wΨ̃(w) to 1
+            and its angle (rad), and the angles where multipliers pass near the circle.
+
+        Raises
+        ------
+        ArithmeticError
+            When double precision cannot resolve the count (Ψ overflows, or the sampling
+            does not converge: a multiplier on the circle, or a monodromy spanning > 1e20).
+        """
         if kappa == 0.0:
             lam = self.multipliers_at_zero()
             return Count(int(np.sum(np.abs(lam) > 1.0)), 1, float(np.min(np.abs(1 - np.abs(lam)))))
@@ -238,7 +258,8 @@ class FloquetProblem:
         return Crossing(kappa, abs(theta), 1 if up > down else -1, 1 if real else 2)
 
     def chatter_frequency(self, kappa: float, theta: float) -> float:
-        """Chatter frequency (Hz) of the Floquet solution with multiplier e^{iθ} at κ.
+        """Chatter frequency (Hz) of the Floquet solution with multiplier e^{iθ} at κ (N/m),
+        θ in rad.
 
         θ fixes the frequency only up to multiples of the spindle frequency. The Floquet
         solution X(t) = p(t) e^{iθt/T} (p T-periodic) is sampled over the revolution; the

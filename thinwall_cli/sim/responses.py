@@ -10,7 +10,8 @@ from ..sdm.steps import block_exponential
 def regulator_step(gain: TunedGain, B_ref: np.ndarray, t_final: float, samples: int = 2001,
                    dt: float | None = None, reference: int = 0):
     """Unit step of reference ``reference`` (the others stay 0, as in the dissertation's
-    figures) on the integrator input of a tuned regulator, state feedback.
+    figures) on the integrator input of a tuned regulator, state feedback; ``t_final`` and
+    ``dt`` in s.
 
     Continuous (``dt`` None): ρX̃ = (Ã − B̃K̃)X̃ + B_r r, sampled exactly on ``samples`` points.
     Delta: X̃(k+1) = X̃(k) + Δ((Ã − B̃K̃)X̃(k) + B_r r), t = kΔ up to ``t_final``.

@@ -419,7 +419,25 @@ def _boundary(result: SpeedResult, substeps: int, rho0: float, chatter: float = 
 
 
 def speed_result(model, rpm: float, scan: KappaScan, m: int | None = None) -> SpeedResult:
-    """The certified search of ``model`` at one speed (``m`` overrides the sub-steps)."""
+    """The certified search of ``model`` at one speed.
+
+    Parameters
+    ----------
+    model : StabilityModel
+        `Exact`, `SemiDiscretized` or `Isolated`.
+    rpm : float
+        Spindle speed (rev/min); the delay is one revolution, 60/rpm s.
+    scan : KappaScan
+        κ range (N/m) and search settings.
+    m : int, optional
+        Sub-steps per element pass, overriding the model's.
+
+    Returns
+    -------
+    SpeedResult
+        Every crossing in [0, κ_max] (N/m, ascending) with its direction, the count of
+        unstable multipliers after it, its angle θ (rad), ``certified`` and ``checked_to``.
+    """
     speed = model.at_speed(rpm) if m is None else model.at_speed(rpm, m)
     brackets, near, mon = monitor_search(speed, scan)
     res = speed.resolve(brackets, near, mon, scan)
@@ -427,8 +445,26 @@ def speed_result(model, rpm: float, scan: KappaScan, m: int | None = None) -> Sp
 
 
 def boundary_at_speed(model, rpm: float, scan: KappaScan) -> Boundary:
-    """The stability boundary of a `StabilityModel` at one speed: every crossing up to
-    κ_max with its direction, the lowest loss of stability, the chatter frequency there."""
+    """The stability boundary of a `StabilityModel` at one speed.
+
+    Parameters
+    ----------
+    model : StabilityModel
+        `Exact` (default method), `SemiDiscretized` or `Isolated`; a `Converged` sub-step
+        rule runs the Richardson loop.
+    rpm : float
+        Spindle speed (rev/min).
+    scan : KappaScan
+        κ range (N/m) and search settings.
+
+    Returns
+    -------
+    Boundary
+        ``kappa_crit`` (N/m; 0 if unstable without cutting, inf if stable to κ_max), every
+        crossing (N/m) with its direction, ``rho_at_zero``, ``status``, ``substeps``,
+        ``chatter_hz`` (Hz), ``certified``, ``error_estimate`` (relative) and
+        ``checked_to`` (N/m).
+    """
     T = 60.0 / rpm
     fp = FloquetProblem.from_plant(model.plant, T, model.overlap)
     rho0 = float(np.max(np.abs(fp.multipliers_at_zero())))

@@ -35,7 +35,26 @@ class PBHResult:
 
 def pbh_stabilizable(A: np.ndarray, B: np.ndarray, tolerance: float = 1e-8, margin: float = 0.0,
                      rank_tol: float = np.sqrt(np.finfo(float).eps)) -> PBHResult:
-    """PBH test of every eigenspace of A with |λ| ≥ 1 − margin against the inputs B."""
+    """PBH test of every eigenspace of a discrete-time A with |λ| ≥ 1 − margin against B.
+
+    Parameters
+    ----------
+    A : (n, n) array
+        State matrix (discrete time: unstable means |λ| ≥ 1).
+    B : (n, m) array
+        Inputs.
+    tolerance : float
+        Relative σ_min(WᴴB)/‖B‖ below which an eigenspace counts as not reachable.
+    margin : float
+        Also test eigenvalues with 1 − margin ≤ |λ| < 1.
+    rank_tol : float
+        Relative tolerance (to ‖A‖) of the null space of (A − λI)ᴴ that spans W.
+
+    Returns
+    -------
+    PBHResult
+        Per tested eigenvalue: the eigenspace dimension and the reachability measure.
+    """
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float)
     n = A.shape[0]

@@ -1,24 +1,39 @@
-"""Case files: YAML → validated `Case` (pydantic v2).
-
-Every section is a strict model: unknown keys, wrong types and out-of-range values are
-errors. `load_case` raises `CaseError`, whose message names the file, the key path (and the
-line, where the YAML parser knows it), what was expected and what was found. Later stages
-add their own optional sections here; see README "Case-file reference".
-"""
+"""The case-file schema: one strict pydantic v2 model per section (unknown keys, wrong types
+and out-of-range values are errors). Later stages add their optional sections here; the
+README's "Case-file reference" documents every key."""
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Annotated, Literal
 
-import yaml
-from pydantic import (
-    BaseModel,
-    ConfigDict,
-    Field,
-    ValidationError,
-    field_validator,
-    model_validator,
-)
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+__all__ = [
+    "Section",
+    "Tube",
+    "MaterialSection",
+    "MeshSection",
+    "Clamp",
+    "Contact",
+    "Modes",
+    "Damping",
+    "StaticCheck",
+    "Checks",
+    "Calibration",
+    "Arm",
+    "Cutting",
+    "Sdm",
+    "SpeedGrid",
+    "KappaGrid",
+    "Lobes",
+    "SdofSection",
+    "TuneModel",
+    "TuneWeights",
+    "LqrSweep",
+    "EstimatorSection",
+    "EstimatorSweep",
+    "Tune",
+    "Case",
+]
 
 PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 NonNegativeFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
@@ -154,7 +169,7 @@ class Cutting(Section):
     @field_validator("specific_force", mode="before")
     @classmethod
     def _known_material(cls, v):
-        from .plant.cutting import SPECIFIC_FORCE
+        from ..plant.cutting import SPECIFIC_FORCE
 
         if isinstance(v, str) and v not in SPECIFIC_FORCE:
             raise ValueError(f"a K_c in N/m² or one of {', '.join(SPECIFIC_FORCE)}")
@@ -347,198 +362,3 @@ class Case(Section):
     @property
     def has_tube(self) -> bool:
         return self.tube is not None
-
-
-def _tune_checks(t: Tune):
-    m = t.model
-    n = len(m.A)
-    shapes = {"A": (n, n), "B": (n, None), "C": (None, n)}
-    for key, (rows, cols) in shapes.items():
-        M = getattr(m, key)
-        widths = {len(r) for r in M}
-        if len(widths) != 1 or (rows and len(M) != rows) or (cols and widths != {cols}):
-            yield (("tune", "model", key), f"a {rows or 'q'} x {cols or 'm'} matrix consistent with A ({n} x {n})",
-                   f"{len(M)} rows of lengths {sorted(widths)}")
-            return
-    if m.domain == "discrete" and m.dt is None:
-        yield (("tune", "model", "dt"), "the sampling time of the discrete model", "nothing")
-    q = len(m.C)
-    nq = n + (q if t.integrator else 0)
-    w = t.weights
-    if len(w.Q0) != nq:
-        yield (("tune", "weights", "Q0"), f"{nq} diagonal entries (plant states then integrators)", f"{len(w.Q0)}")
-    if len(w.R_inputs) != t.input_order:
-        yield (("tune", "weights", "R_inputs"), f"{t.input_order} values (u ... rho^(p-1) u)", f"{len(w.R_inputs)}")
-    if len(w.W) != t.output_order + 1:
-        yield (("tune", "weights", "W"), f"{t.output_order + 1} values (y ... rho^N y)", f"{len(w.W)}")
-    for i, s in enumerate(t.sweeps):
-        if s.parameter == "W" and s.index > t.output_order:
-            yield (("tune", "sweeps", i, "index"), f"at most output_order = {t.output_order}", str(s.index))
-    if t.estimator_sweeps and t.estimator is None:
-        yield (("tune", "estimator_sweeps"), "an estimator section", "none")
-    if t.estimator is not None and m.domain != "discrete":
-        yield (("tune", "estimator"), "a discrete model (the dual Kalman design is discrete-time, 6.4.1)",
-               f"a {m.domain} model")
-    if t.step_reference >= q:
-        yield (("tune", "step_reference"), f"a reference index below the {q} outputs", str(t.step_reference))
-    if any(s.observer for s in t.sweeps) and t.estimator is None:
-        yield (("tune", "sweeps"), "an estimator section for observer-based sweeps", "none")
-
-
-def _cross_checks(case: Case):
-    """Constraints between sections: yields (key path, expected, found)."""
-    if case.tune is not None:
-        yield from _tune_checks(case.tune)
-    missing = [key for key in ("tube", "material", "damping") if getattr(case, key) is None]
-    if case.sdof is None and case.tune is None:
-        for key in missing:
-            yield ((key,), "a value (required unless the case is a 1-DOF `sdof` case)",
-                   "nothing (key missing)")
-    if missing:
-        return
-    if case.lobes is not None and "passive_arm" in case.lobes.variants and case.arm is None:
-        yield (("lobes", "variants"), "an `arm` section for the passive_arm variant", "no arm section")
-    if case.modes.keep > case.modes.compute:
-        yield (("modes", "keep"), f"at most modes.compute = {case.modes.compute}", str(case.modes.keep))
-    r = case.damping.ratio
-    if isinstance(r, list) and len(r) != case.modes.compute:
-        yield (("damping", "ratio"), f"one value per computed mode ({case.modes.compute})",
-               f"{len(r)} values")
-    sc = case.checks.static
-    n = case.contact.positions
-    if sc is not None:
-        if sc.position > n:
-            yield (("checks", "static", "position"),
-                   f"a contact position between 1 and contact.positions = {n}", str(sc.position))
-        for key in ("reference_fem_y", "reference_modal_y"):
-            ref = getattr(sc, key)
-            if ref is not None and len(ref) != n:
-                yield (("checks", "static", key), f"one value per contact position ({n})",
-                       f"{len(ref)} values")
-
-
-class CaseError(Exception):
-    """A case file that cannot be used; ``str()`` is the message for the user."""
-
-
-def _line_of(root, path) -> int | None:
-    """1-based line of the YAML node at key path ``path`` (None when unknown)."""
-    node = root
-    line = None
-    for key in path:
-        if isinstance(node, yaml.MappingNode):
-            for k, v in node.value:
-                if k.value == str(key):
-                    line = k.start_mark.line + 1
-                    node = v
-                    break
-            else:
-                return line
-        elif isinstance(node, yaml.SequenceNode) and isinstance(key, int) and key < len(node.value):
-            node = node.value[key]
-            line = node.start_mark.line + 1
-        else:
-            return line
-    return line
-
-
-def _describe(value) -> str:
-    if isinstance(value, dict):
-        return "a mapping" if value else "an empty mapping"
-    if value is None:
-        return "nothing (null)"
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
-_TYPE_TAGS = {"float", "int", "str", "bool", "list", "tuple", "dict"}
-
-
-def _key_path(err: dict) -> tuple:
-    """The user's key path: pydantic's location without union-member and validator tags."""
-    return tuple(p for p in err["loc"] if isinstance(p, int)
-                 or not ("-" in p or "[" in p or p in _TYPE_TAGS))
-
-
-def _expected(msg: str) -> str:
-    msg = msg.removeprefix("Value error, ").split(", unable to parse")[0]
-    rest = msg.removeprefix("Input should be ")
-    if rest != msg and rest.startswith(("greater", "less")):
-        return "a value " + rest
-    return rest[0].lower() + rest[1:] if rest else rest
-
-
-def _relevant(errors: list[dict]) -> list[dict]:
-    """One error per key path; for a union (number or list) keep the most specific member."""
-    paths = [_key_path(e) for e in errors]
-    keep, seen = [], set()
-    for e, p in zip(errors, paths):
-        deeper = any(len(q) > len(p) and q[: len(p)] == p for q in paths)
-        if p not in seen and not deeper:
-            keep.append(e)
-            seen.add(p)
-    return keep
-
-
-def _format_error(file: str, root, err: dict) -> str:
-    loc = _key_path(err)
-    path = ".".join(str(p) for p in loc) or "(top level)"
-    line = _line_of(root, loc) if root is not None else None
-    where = f"{file}: {path}" + (f" (line {line})" if line else "")
-    kind = err["type"]
-    if kind == "missing":
-        return f"{where}: expected a value, found nothing (key missing)"
-    if kind == "extra_forbidden":
-        return f"{where}: expected no such key (unknown key), found {_describe(err['input'])}"
-    return f"{where}: expected {_expected(err['msg'])}; found {_describe(err['input'])}"
-
-
-def parse_case(text: str, file: str = "<case>") -> "Case":
-    """Validate case text; raise `CaseError` with every problem found."""
-    try:
-        data = yaml.safe_load(text)
-        root = yaml.compose(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise CaseError(f"{file}{where}: expected valid YAML; found a syntax error: {problem}") from None
-    if not isinstance(data, dict):
-        raise CaseError(f"{file}: (top level): expected a mapping of sections; found {_describe(data)}")
-    try:
-        case = Case.model_validate(data)
-    except ValidationError as exc:
-        lines = [_format_error(file, root, e) for e in _relevant(exc.errors())]
-        raise CaseError("\n".join(lines)) from None
-    problems = []
-    for path, expected, found in _cross_checks(case):
-        line = _line_of(root, path)
-        where = f"{file}: {'.'.join(str(p) for p in path)}" + (f" (line {line})" if line else "")
-        problems.append(f"{where}: expected {expected}; found {found}")
-    if problems:
-        raise CaseError("\n".join(problems))
-    return case
-
-
-class LoadedCase:
-    """A validated case with its source: ``case``, ``path``, ``text`` and ``name``."""
-
-    def __init__(self, case: Case, path: Path, text: str):
-        self.case = case
-        self.path = path
-        self.text = text
-
-    @property
-    def name(self) -> str:
-        return self.case.name or self.path.stem
-
-
-def load_case(path) -> LoadedCase:
-    """Read and validate a case file."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise CaseError(f"{path}: expected a readable case file; found {exc.strerror}") from None
-    return LoadedCase(parse_case(text, str(path)), path, text)
-

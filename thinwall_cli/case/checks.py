@@ -1,0 +1,72 @@
+"""Constraints between sections of a validated case: each yields (key path, expected, found)."""
+from __future__ import annotations
+
+from .schema import Case, Tune
+
+
+def _tune_checks(t: Tune):
+    m = t.model
+    n = len(m.A)
+    shapes = {"A": (n, n), "B": (n, None), "C": (None, n)}
+    for key, (rows, cols) in shapes.items():
+        M = getattr(m, key)
+        widths = {len(r) for r in M}
+        if len(widths) != 1 or (rows and len(M) != rows) or (cols and widths != {cols}):
+            yield (("tune", "model", key), f"a {rows or 'q'} x {cols or 'm'} matrix consistent with A ({n} x {n})",
+                   f"{len(M)} rows of lengths {sorted(widths)}")
+            return
+    if m.domain == "discrete" and m.dt is None:
+        yield (("tune", "model", "dt"), "the sampling time of the discrete model", "nothing")
+    q = len(m.C)
+    nq = n + (q if t.integrator else 0)
+    w = t.weights
+    if len(w.Q0) != nq:
+        yield (("tune", "weights", "Q0"), f"{nq} diagonal entries (plant states then integrators)", f"{len(w.Q0)}")
+    if len(w.R_inputs) != t.input_order:
+        yield (("tune", "weights", "R_inputs"), f"{t.input_order} values (u ... rho^(p-1) u)", f"{len(w.R_inputs)}")
+    if len(w.W) != t.output_order + 1:
+        yield (("tune", "weights", "W"), f"{t.output_order + 1} values (y ... rho^N y)", f"{len(w.W)}")
+    for i, s in enumerate(t.sweeps):
+        if s.parameter == "W" and s.index > t.output_order:
+            yield (("tune", "sweeps", i, "index"), f"at most output_order = {t.output_order}", str(s.index))
+    if t.estimator_sweeps and t.estimator is None:
+        yield (("tune", "estimator_sweeps"), "an estimator section", "none")
+    if t.estimator is not None and m.domain != "discrete":
+        yield (("tune", "estimator"), "a discrete model (the dual Kalman design is discrete-time, 6.4.1)",
+               f"a {m.domain} model")
+    if t.step_reference >= q:
+        yield (("tune", "step_reference"), f"a reference index below the {q} outputs", str(t.step_reference))
+    if any(s.observer for s in t.sweeps) and t.estimator is None:
+        yield (("tune", "sweeps"), "an estimator section for observer-based sweeps", "none")
+
+
+def _cross_checks(case: Case):
+    """Constraints between sections: yields (key path, expected, found)."""
+    if case.tune is not None:
+        yield from _tune_checks(case.tune)
+    missing = [key for key in ("tube", "material", "damping") if getattr(case, key) is None]
+    if case.sdof is None and case.tune is None:
+        for key in missing:
+            yield ((key,), "a value (required unless the case is a 1-DOF `sdof` case)",
+                   "nothing (key missing)")
+    if missing:
+        return
+    if case.lobes is not None and "passive_arm" in case.lobes.variants and case.arm is None:
+        yield (("lobes", "variants"), "an `arm` section for the passive_arm variant", "no arm section")
+    if case.modes.keep > case.modes.compute:
+        yield (("modes", "keep"), f"at most modes.compute = {case.modes.compute}", str(case.modes.keep))
+    r = case.damping.ratio
+    if isinstance(r, list) and len(r) != case.modes.compute:
+        yield (("damping", "ratio"), f"one value per computed mode ({case.modes.compute})",
+               f"{len(r)} values")
+    sc = case.checks.static
+    n = case.contact.positions
+    if sc is not None:
+        if sc.position > n:
+            yield (("checks", "static", "position"),
+                   f"a contact position between 1 and contact.positions = {n}", str(sc.position))
+        for key in ("reference_fem_y", "reference_modal_y"):
+            ref = getattr(sc, key)
+            if ref is not None and len(ref) != n:
+                yield (("checks", "static", key), f"one value per contact position ({n})",
+                       f"{len(ref)} values")

@@ -1,0 +1,81 @@
+"""Error messages for a case file: the file, the key path (and the YAML line where the
+parser knows it), what was expected and what was found."""
+from __future__ import annotations
+
+import yaml
+
+
+class CaseError(Exception):
+    """A case file that cannot be used; ``str()`` is the message for the user."""
+
+
+def _line_of(root, path) -> int | None:
+    """1-based line of the YAML node at key path ``path`` (None when unknown)."""
+    node = root
+    line = None
+    for key in path:
+        if isinstance(node, yaml.MappingNode):
+            for k, v in node.value:
+                if k.value == str(key):
+                    line = k.start_mark.line + 1
+                    node = v
+                    break
+            else:
+                return line
+        elif isinstance(node, yaml.SequenceNode) and isinstance(key, int) and key < len(node.value):
+            node = node.value[key]
+            line = node.start_mark.line + 1
+        else:
+            return line
+    return line
+
+
+def _describe(value) -> str:
+    if isinstance(value, dict):
+        return "a mapping" if value else "an empty mapping"
+    if value is None:
+        return "nothing (null)"
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+_TYPE_TAGS = {"float", "int", "str", "bool", "list", "tuple", "dict"}
+
+
+def _key_path(err: dict) -> tuple:
+    """The user's key path: pydantic's location without union-member and validator tags."""
+    return tuple(p for p in err["loc"] if isinstance(p, int)
+                 or not ("-" in p or "[" in p or p in _TYPE_TAGS))
+
+
+def _expected(msg: str) -> str:
+    msg = msg.removeprefix("Value error, ").split(", unable to parse")[0]
+    rest = msg.removeprefix("Input should be ")
+    if rest != msg and rest.startswith(("greater", "less")):
+        return "a value " + rest
+    return rest[0].lower() + rest[1:] if rest else rest
+
+
+def _relevant(errors: list[dict]) -> list[dict]:
+    """One error per key path; for a union (number or list) keep the most specific member."""
+    paths = [_key_path(e) for e in errors]
+    keep, seen = [], set()
+    for e, p in zip(errors, paths):
+        deeper = any(len(q) > len(p) and q[: len(p)] == p for q in paths)
+        if p not in seen and not deeper:
+            keep.append(e)
+            seen.add(p)
+    return keep
+
+
+def _format_error(file: str, root, err: dict) -> str:
+    loc = _key_path(err)
+    path = ".".join(str(p) for p in loc) or "(top level)"
+    line = _line_of(root, loc) if root is not None else None
+    where = f"{file}: {path}" + (f" (line {line})" if line else "")
+    kind = err["type"]
+    if kind == "missing":
+        return f"{where}: expected a value, found nothing (key missing)"
+    if kind == "extra_forbidden":
+        return f"{where}: expected no such key (unknown key), found {_describe(err['input'])}"
+    return f"{where}: expected {_expected(err['msg'])}; found {_describe(err['input'])}"
