@@ -148,3 +148,18 @@ def test_summary_names_the_limit_the_best_speeds_and_a_hint_when_empty():
     assert lines[1].endswith("200 rpm: 9 N/m = 4.5 mm; 400 rpm: 7 N/m = 3.5 mm")  # peaks, highest first
     empty = dict(t, kappa_crit=np.full(5, np.inf), status=np.full(5, 2))
     assert "raise lobes.kappa.max" in lobe_summary("v", empty, 10.0)[0]
+
+
+def test_a_mesh_beyond_the_dof_budget_warns_with_its_memory_before_assembly(tmp_path):
+    from thinwall_cli.fem.mesh import TubeGeometry, size_warnings, tube_mesh
+
+    g = TubeGeometry(0.12, 0.006, 0.3)
+    assert size_warnings(tube_mesh(g, 4, 18, 1, "hex8")) == []
+    (w,) = size_warnings(tube_mesh(g, 40, 180, 4, "hex8"))  # 41 × 180 × 5 = 36 900 nodes, 110 700 DOF
+    assert "110700 DOF" in w and "GB" in w
+    data = yaml.safe_load((CONFIGS / "table_3_2.yaml").read_text())
+    data["mesh"].update(axial=40, circumferential=180, radial=4)
+    case = tmp_path / "big.yaml"
+    case.write_text(yaml.safe_dump(data))
+    run = invoke("validate", case)
+    assert run.exit_code == 0 and "110700 DOF" in run.output

@@ -152,7 +152,21 @@ def _read(obj):
 
 
 def read_result(path, group: str | None = None) -> dict | None:
-    """The whole result file (or one group of it, None if absent) as a tree of dicts and arrays."""
+    """Read a result file.
+
+    Parameters
+    ----------
+    path : path
+        A thinwall HDF5 result (docs/file-format.md).
+    group : str, optional
+        One group path (``"lobes/no_arm"``); None reads the whole file.
+
+    Returns
+    -------
+    dict or None
+        Groups as dicts, datasets as arrays or scalars, attributes under ``"@attrs"``;
+        None when ``group`` is absent.
+    """
     with h5py.File(path, "r") as f:
         if group is None:
             return _read(f)

@@ -62,7 +62,24 @@ class LoadedCase:
 
 
 def load_case(path) -> LoadedCase:
-    """Read and validate a case file."""
+    """Read and validate a case file.
+
+    Parameters
+    ----------
+    path : path
+        A YAML case file (README "Case-file reference"; SI units).
+
+    Returns
+    -------
+    LoadedCase
+        The validated `Case`, its path, text and name (``name`` key or the file stem).
+
+    Raises
+    ------
+    CaseError
+        Unreadable file, invalid YAML or any schema or cross-section violation; the
+        message names the file, key path, line, what was expected and what was found.
+    """
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")

@@ -142,7 +142,9 @@ class Calibration(Section):
 
 
 class Arm(Section):
-    """Two-mass robot arm with piezo actuator (fig 2.4a, (2.13), (2.14)); SI units."""
+    """Two-mass robot arm with piezo actuator (fig 2.4a, (2.13), (2.14)); SI units.
+    ``precompression`` (α1, m) enters the cut-surface simulation of the control stage
+    (ch. 4.3); the lobes do not depend on it."""
 
     m2: PositiveFloat
     m3: PositiveFloat

@@ -120,7 +120,8 @@ class FloquetProblem:
         return np.linalg.eigvals(self.psi(0.0, 1.0)[0])
 
     def multiplier(self, kappa: float, guess: complex, tol: float = 1e-13, maxiter: int = 60) -> complex:
-        """The multiplier nearest ``guess`` (secant on g(z) = λ(Ψ(z)) − z)."""
+        """The Floquet multiplier nearest ``guess`` at cutting stiffness ``kappa`` (N/m),
+        by secant on g(z) = λ(Ψ(z)) − z to |g| ≤ ``tol``·max(1, |z|); NaN if it diverges."""
         return multiplier_near(lambda z: self.psi(kappa, z)[0], guess, tol, maxiter)
 
     def unstable_count(self, kappa: float, initial: int = 24, max_depth: int = 40,

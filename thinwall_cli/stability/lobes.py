@@ -388,9 +388,21 @@ def _assemble(found, n0, evaluations) -> SpeedResult:
 
 @dataclass(frozen=True)
 class Exact:
-    """Exact Floquet stability (delay = period, piecewise-constant coefficients).
+    """Exact Floquet stability (delay = period, piecewise-constant coefficients): the
+    default lobe method.
 
-    ``predictor_steps`` is the predictor's steps per period of the fastest structural mode."""
+    Parameters
+    ----------
+    plant : PeriodicPlant
+        The tube (or 1-DOF) plant of one variant, SI units.
+    overlap : float
+        μ ∈ [0, 1] of the cutting law.
+    weights : (float, float)
+        Delayed-state weights of the SDM predictor (2.22).
+    predictor_steps : float
+        The predictor's steps per period of the fastest structural mode (it only places
+        crossings; exact Newton and exact counts decide).
+    """
 
     plant: PeriodicPlant
     overlap: float = 1.0

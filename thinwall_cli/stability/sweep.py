@@ -29,11 +29,30 @@ def _indexed(model, index, rpm, scan):
 
 def sweep(model, speeds, indices: Iterable[int], scan: KappaScan, jobs: int = 1,
           backend: str = "loky", scheduler: str | None = None) -> Iterator[tuple[int, Boundary]]:
-    """Yield (index, Boundary) for ``speeds[index]``, ``index`` in ``indices``, as completed.
+    """The boundaries at ``speeds[index]`` for ``index`` in ``indices``, as they complete.
 
-    ``backend="dask"`` runs on the dask.distributed scheduler at ``scheduler`` (an address
-    such as ``tcp://host:8786``), or on a LocalCluster of ``jobs`` single-threaded worker
-    processes when no address is given.
+    Parameters
+    ----------
+    model : StabilityModel or SdofExact
+        Picklable; evaluated per speed with BLAS pinned to one thread.
+    speeds : array_like
+        Spindle speeds (rev/min).
+    indices : iterable of int
+        Which speeds to compute (a resumed sweep passes the missing ones).
+    scan : KappaScan
+        κ range (N/m) and search settings.
+    jobs : int
+        Worker processes (loky) or LocalCluster workers (dask).
+    backend : {"loky", "dask"}
+        ``dask`` runs on the dask.distributed scheduler at ``scheduler`` (an address such as
+        ``tcp://host:8786``), or on a LocalCluster of ``jobs`` single-threaded worker
+        processes when no address is given.
+
+    Yields
+    ------
+    (int, Boundary)
+        The index and its boundary, in completion order; bit-identical for any ``jobs`` and
+        backend.
     """
     indices = list(indices)
     if backend not in BACKENDS:
