@@ -37,3 +37,7 @@ lobes:
   methods: [exact, sdm]   # exact Floquet (the model's answer) and the ch. 2 k = 18 "as published"
   speed: {start: 300, stop: 3000, count: 91}    # rpm, every 30 rpm; ASSUMPTION: no range is given
   kappa: {max: 6.0e5, min: 1.0e2, scan_points: 40, rtol: 1.0e-4}   # ASSUMPTION: every kappa_crit (exact and k = 18) is below 4e5 N/m here; crossings are reported up to max
+pbh:                       # ch. 4.1: stabilisability of the lifted model through the actuator (thinwall pbh)
+  speed: {start: 300, stop: 3000, count: 28}     # rpm, every 100 rpm; ASSUMPTION: the dissertation gives no grid
+  kappa: {start: 1.0e4, stop: 6.0e5, count: 25}  # N/m, geometric; covers both design targets (7e4, 2e5)
+  substeps: 1              # sensor read once per element pass (k = 18), as the dissertation's controller

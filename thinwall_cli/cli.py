@@ -222,8 +222,9 @@ class _Progress:
     (make, a pipe) a line every ``every`` seconds and the final one. ``note`` prints a
     one-off message (resume, work estimate) the same way."""
 
-    def __init__(self, quiet: bool, every: float = 5.0):
+    def __init__(self, quiet: bool, every: float = 5.0, stage: str = "lobes"):
         self.quiet = quiet
+        self.stage = stage
         self.tty = sys.stderr.isatty()
         self.start = {}
         self.every = every
@@ -241,7 +242,7 @@ class _Progress:
         now = time.monotonic()
         t0, first = self.start.setdefault(variant, (now, done))
         elapsed = now - t0
-        line = f"lobes {variant}: {done}/{total} speeds, {elapsed:.1f} s"
+        line = f"{self.stage} {variant}: {done}/{total} speeds, {elapsed:.1f} s"
         if done > first and done < total:
             rate = (done - first) / elapsed
             line += f", {rate:.2f} speeds/s, ETA {(total - done) / rate:.0f} s"
@@ -304,6 +305,24 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
     return lines
 
 
+def _stage_pbh(loaded: LoadedCase, path: Path, options: dict) -> None:
+    from .machining import pbh_tree
+    from .store import write_result
+
+    tree = pbh_tree(loaded.case, progress=_Progress(options.get("quiet", False), stage="pbh"))
+    write_result(path, tree, loaded.text, str(loaded.path))
+    t = tree["pbh/passive_arm"]
+    st, a = t["status"], t["@attrs"]
+    finite = t["margin"][np.isfinite(t["margin"])]
+    click.echo(f"pbh passive_arm: {st.shape[0]} speeds x {st.shape[1]} kappa, k = {a['k']}: {int(np.sum(st == 0))} stable, "
+               f"{int(np.sum(st == 1))} stabilisable, {int(np.sum(st == 2))} NOT stabilisable"
+               + (f"; smallest PBH measure {finite.min():.2e} (tolerance {a['tolerance']:g})" if finite.size else ""))
+    click.echo(f"  lifted model: {a['literal_states']} states literal (3.5), {a['reduced_states']} reduced, "
+               f"{int(t['minimal_states'].min())}-{int(t['minimal_states'].max())} minimal "
+               f"(frequency response within {t['response_error'].max():.1e}); inputs in {a['force_scale_N']:g} N, "
+               f"outputs in {a['output_scale_m']:.3g} m")
+
+
 def _stage_tune(loaded: LoadedCase, path: Path, options: dict) -> None:
     from .store import write_result
     from .tuning_stage import tune_tree
@@ -323,10 +342,12 @@ STAGES = (
     Stage("modes", lambda c: c.has_tube, _stage_modes),
     Stage("calibration", lambda c: c.has_tube and c.calibration is not None, _stage_calibration),
     Stage("lobes", lambda c: c.lobes is not None, _stage_lobes),
+    Stage("pbh", lambda c: c.pbh is not None, _stage_pbh),
     Stage("tune", lambda c: c.tune is not None, _stage_tune),
 )
 _MISSING = {"modes": "tube, material and damping sections", "calibration": "a calibration section with target_omega2",
-            "lobes": "a lobes section (speed grid, variants)", "tune": "a tune section (model, weights)"}
+            "lobes": "a lobes section (speed grid, variants)", "tune": "a tune section (model, weights)",
+            "pbh": "a pbh section (speed and kappa grids)"}
 
 
 def _run_stages(loaded: LoadedCase, names, out, plots: bool, **options) -> None:
@@ -425,6 +446,22 @@ def run(case, out, plots, **options):
     Example: thinwall run configs/fig_5_6.yaml --no-plots
     """
     _run_stages(load_case(case), [s.name for s in STAGES], out, plots, **options)
+
+
+@main.command()
+@CASE
+@OUT
+@PLOTS
+@QUIET
+@input_errors
+def pbh(case, out, plots, quiet):
+    """Stabilisability (PBH, ch. 4.1) of the lifted passive-arm model through the actuator
+    over the speed x kappa grid of the case's pbh section: stable / stabilisable / not,
+    the PBH measure, and the lifted model's realisation sizes; writes /pbh and a PNG map.
+
+    Example: thinwall pbh configs/fig_4_2.yaml
+    """
+    _run_stages(load_case(case), ["pbh"], out, plots, quiet=quiet)
 
 
 @main.command()

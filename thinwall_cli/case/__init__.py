@@ -12,11 +12,11 @@ from pydantic import ValidationError
 from .checks import _cross_checks
 from .errors import CaseError, _describe, _format_error, _line_of, _relevant
 from .schema import (Arm, Calibration, Case, Checks, Clamp, Contact, Cutting, Damping, EstimatorSection,
-                     EstimatorSweep, KappaGrid, Lobes, LqrSweep, MaterialSection, MeshSection, Modes, Sdm,
+                     EstimatorSweep, KappaGrid, KappaValues, Lobes, LqrSweep, MaterialSection, MeshSection, Modes, PbhSection, Sdm,
                      SdofSection, Section, SpeedGrid, StaticCheck, Tube, Tune, TuneModel, TuneWeights)
 
 __all__ = ["Case", "CaseError", "LoadedCase", "load_case", "parse_case", "Arm", "Calibration", "Checks", "Clamp",
-           "Contact", "Cutting", "Damping", "EstimatorSection", "EstimatorSweep", "KappaGrid", "Lobes", "LqrSweep",
+           "Contact", "Cutting", "Damping", "EstimatorSection", "EstimatorSweep", "KappaGrid", "KappaValues", "PbhSection", "Lobes", "LqrSweep",
            "MaterialSection", "MeshSection", "Modes", "Sdm", "SdofSection", "Section", "SpeedGrid", "StaticCheck",
            "Tube", "Tune", "TuneModel", "TuneWeights"]
 

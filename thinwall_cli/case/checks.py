@@ -51,6 +51,8 @@ def _cross_checks(case: Case):
                    "nothing (key missing)")
     if missing:
         return
+    if case.pbh is not None and case.arm is None:
+        yield (("pbh",), "an `arm` section (the actuator is the robot arm's)", "no arm section")
     if case.lobes is not None and "passive_arm" in case.lobes.variants and case.arm is None:
         yield (("lobes", "variants"), "an `arm` section for the passive_arm variant", "no arm section")
     if case.modes.keep > case.modes.compute:

@@ -25,6 +25,8 @@ __all__ = [
     "SpeedGrid",
     "KappaGrid",
     "Lobes",
+    "KappaValues",
+    "PbhSection",
     "SdofSection",
     "TuneModel",
     "TuneWeights",
@@ -239,6 +241,31 @@ class Lobes(Section):
     kappa: KappaGrid = KappaGrid()
 
 
+class KappaValues(Section):
+    """``count`` κ values (N/m) from ``start`` to ``stop``, geometric (``log``) or linear."""
+
+    start: PositiveFloat
+    stop: PositiveFloat
+    count: PositiveInt
+    spacing: Literal["log", "linear"] = "log"
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if self.count > 1 and not self.stop > self.start:
+            raise ValueError(f"stop > start when count > 1 (found start {self.start:g}, stop {self.stop:g})")
+        return self
+
+
+class PbhSection(Section):
+    """`thinwall pbh`: stabilisability of the lifted passive-arm model through the actuator
+    (ch. 4.1) over a grid of speeds (rpm) and κ (N/m), sampled ``substeps`` times per element
+    pass (1: the dissertation's sensor reading once per pass, k = 18)."""
+
+    speed: SpeedGrid
+    kappa: KappaValues
+    substeps: PositiveInt = 1
+
+
 class SdofSection(Section):
     """The 1-DOF reference of ch. 5.2 (5.19): mass (kg), stiffness (N/m), damping ratio;
     ``steps`` are the k of the semi-discretized lobes of fig 5.8; ``nyquist_rpm`` the speed
@@ -358,6 +385,7 @@ class Case(Section):
     cutting: Cutting = Cutting()
     sdm: Sdm = Sdm()
     lobes: Lobes | None = None
+    pbh: PbhSection | None = None
     sdof: SdofSection | None = None
     tune: Tune | None = None
 

@@ -6,7 +6,9 @@ from __future__ import annotations
 from .tuning import (delta_from_z, continuous_lqr, delta_lqr, OutputDerivativeModel, extend, TunedGain,
                      output_derivative_lqr, with_integrator, with_resonator, DualEstimator, dual_estimator)
 from .metrics import step_metrics, decay_metrics
+from .lifted import ControlModel, control_model, lifted_control_model, minimal_realisation, pbh_map
 
 __all__ = ["delta_from_z", "continuous_lqr", "delta_lqr", "OutputDerivativeModel", "extend", "TunedGain",
            "output_derivative_lqr", "with_integrator", "with_resonator", "DualEstimator", "dual_estimator",
-           "step_metrics", "decay_metrics"]
+           "step_metrics", "decay_metrics", "ControlModel",
+           "control_model", "lifted_control_model", "minimal_realisation", "pbh_map"]

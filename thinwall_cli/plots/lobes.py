@@ -167,3 +167,31 @@ def plot_sdof_convergence(result: dict) -> Figure:
     axes[0].set_ylim(0, 1.3 * top)
     fig.tight_layout()
     return fig
+
+
+def plot_pbh(result: dict) -> Figure:
+    """Ch. 4.1: where the lifted passive-arm model is stable, stabilisable through the
+    actuator, or not, over speed × κ; the PBH measure of the least reachable unstable
+    eigenspace as contours."""
+    from matplotlib.colors import ListedColormap
+
+    t = result["pbh"]["passive_arm"]
+    rpm, kappa, st = t["speed_rpm"], t["kappa"], np.asarray(t["status"], dtype=float)
+    fig = Figure(figsize=(7.5, 4.8))
+    ax = fig.subplots()
+    cmap = ListedColormap(["#d9f0d3", "#fee08b", "#d73027"])
+    ax.pcolormesh(rpm, kappa, st.T, cmap=cmap, vmin=-0.5, vmax=2.5, shading="nearest")
+    margin = np.where(np.isfinite(t["margin"]), t["margin"], np.nan)
+    if np.isfinite(margin).sum() > 3 and len(rpm) > 1 and len(kappa) > 1:
+        cs = ax.contour(rpm, kappa, np.log10(margin).T, colors="k", linewidths=0.5)
+        ax.clabel(cs, fontsize=6, fmt=lambda v: f"1e{v:.0f}")
+    ax.set_yscale("log")
+    ax.set_xlabel("spindle speed (rpm)")
+    ax.set_ylabel("cutting stiffness κ (N/m)")
+    a = t["@attrs"]
+    counts = [int(np.sum(st == s)) for s in (0, 1, 2)]
+    ax.set_title(f"PBH stabilisability through the actuator (k = {a['k']}): green stable ({counts[0]}), "
+                 f"yellow stabilisable ({counts[1]}), red not ({counts[2]});\ncontours: log10 of the PBH measure "
+                 f"σ_min(WᴴB)/‖B‖ (tolerance {a['tolerance']:g})", fontsize=8)
+    fig.tight_layout()
+    return fig

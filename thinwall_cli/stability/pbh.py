@@ -53,7 +53,8 @@ def pbh_stabilizable(A: np.ndarray, B: np.ndarray, tolerance: float = 1e-8, marg
     Returns
     -------
     PBHResult
-        Per tested eigenvalue: the eigenspace dimension and the reachability measure.
+        Per tested eigenvalue (one per eigenspace): its dimension and the reachability
+        measure σ_dimW(WᴴB)/‖B‖.
     """
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float)
