@@ -7,7 +7,7 @@ TW     := $(BIN)/thinwall
 OUT    := results
 
 .PHONY: venv demo test smoke figures bench pbh clean fig-3.3 table-3.2 table-3.3 modes-converged \
-        fig-4.1 fig-4.2 fig-5.5 fig-5.6 fig-5.8 fig-5.9 \
+        fig-4.1 fig-4.2 fig-4.3 fig-5.5 fig-5.6 fig-5.8 fig-5.9 \
         fig-7.3 fig-7.4 fig-7.5 fig-7.6 fig-7.7 fig-7.8 \
         fig-7.10 fig-7.11 fig-7.12 fig-7.13 fig-7.14 fig-7.15 fig-7.16 fig-7.17 fig-7.18
 
@@ -39,7 +39,7 @@ smoke: $(STAMP)
 	$(TW) export $(OUT)/smoke/smoke_lobes.h5 --csv $(OUT)/smoke/csv
 
 ## figures: every figure and table reproduced so far
-figures: fig-3.3 table-3.2 table-3.3 modes-converged fig-4.1 fig-4.2 fig-5.6 fig-5.9 fig-7.3 fig-7.10
+figures: fig-3.3 table-3.2 table-3.3 modes-converged fig-4.1 fig-4.2 fig-4.3 fig-5.6 fig-5.9 fig-7.3 fig-7.10
 
 ## pbh: stabilisability map of the lifted passive-arm model (ch. 4.1; also part of fig-4.2)
 pbh: $(STAMP)
@@ -61,7 +61,7 @@ modes-converged: $(STAMP)
 
 JOBS ?= 2
 
-fig-4.1 fig-4.2 fig-5.9: $(STAMP)
+fig-4.1 fig-4.2 fig-4.3 fig-5.9: $(STAMP)
 	$(TW) run configs/$(subst .,_,$(subst -,_,$@)).yaml --jobs $(JOBS)
 
 # figs 5.5, 5.6 and 5.8 all come from the 1-DOF case

@@ -41,3 +41,10 @@ pbh:                       # ch. 4.1: stabilisability of the lifted model throug
   speed: {start: 300, stop: 3000, count: 28}     # rpm, every 100 rpm; ASSUMPTION: the dissertation gives no grid
   kappa: {start: 1.0e4, stop: 6.0e5, count: 25}  # N/m, geometric; covers both design targets (7e4, 2e5)
   substeps: 1              # sensor read once per element pass (k = 18), as the dissertation's controller
+design:                   # ch. 4: LQG per design speed (thinwall design)
+  target_kappa: 2.0e5      # N/m, the dissertation's target for set 2
+  speeds: [300, 600, 900, 1200, 1500, 1800, 2100, 2400, 2700, 3000]   # rpm; ASSUMPTION: not listed in the dissertation
+  weights: {q_y: 1.0, q_x: 1.0e-6, r: 1.0e-2, w: 1.0, v: 1.0e-2}     # ASSUMPTION: the dissertation gives no stability-design weights
+  kappa: {max: 2.0e6, min: 1.0e2, scan_points: 40, rtol: 1.0e-3}
+  check_modes: 10
+  check_substeps: 4

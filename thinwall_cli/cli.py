@@ -323,6 +323,31 @@ def _stage_pbh(loaded: LoadedCase, path: Path, options: dict) -> None:
                f"outputs in {a['output_scale_m']:.3g} m")
 
 
+def _stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
+    from .machining import design_tree
+    from .store import write_result
+
+    d = loaded.case.design
+
+    def report(rpm, done, total, ranges, seconds):
+        def show(r):
+            if np.isnan(r.low):
+                return "stable nowhere below the target"
+            text = f"[{r.low:.4g}, {r.high:.4g}]"
+            return text if r.stable_at_target else text + " (NOT stable at the target)"
+        click.echo(f"design {rpm:g} rpm ({done}/{total}, designed in {seconds:.2f} s): kappa range "
+                   f"design model {show(ranges['design'])}, {d.check_modes or loaded.case.modes.compute}-mode plant "
+                   f"{show(ranges['modes'])}, converged plant (m = {d.check_substeps}) {show(ranges['converged'])} N/m")
+
+    click.echo(f"design: LQG for kappa = {d.target_kappa:g} N/m at {len(d.speeds)} speeds")
+    tree = design_tree(loaded.case, progress=report)
+    write_result(path, tree, loaded.text, str(loaded.path))
+    a = tree[f"design/{d.speeds[0]:g}"]["@attrs"]
+    click.echo(f"  lifted model {a['literal_states']} states literal (3.5), {a['reduced_states']} reduced, "
+               f"{a['minimal_states']} minimal; controller {a['controller_states']} states, inputs in "
+               f"{a['force_scale_N']:g} N, outputs in {a['output_scale_m']:.3g} m")
+
+
 def _stage_tune(loaded: LoadedCase, path: Path, options: dict) -> None:
     from .store import write_result
     from .tuning_stage import tune_tree
@@ -343,11 +368,13 @@ STAGES = (
     Stage("calibration", lambda c: c.has_tube and c.calibration is not None, _stage_calibration),
     Stage("lobes", lambda c: c.lobes is not None, _stage_lobes),
     Stage("pbh", lambda c: c.pbh is not None, _stage_pbh),
+    Stage("design", lambda c: c.design is not None, _stage_design),
     Stage("tune", lambda c: c.tune is not None, _stage_tune),
 )
 _MISSING = {"modes": "tube, material and damping sections", "calibration": "a calibration section with target_omega2",
             "lobes": "a lobes section (speed grid, variants)", "tune": "a tune section (model, weights)",
-            "pbh": "a pbh section (speed and kappa grids)"}
+            "pbh": "a pbh section (speed and kappa grids)",
+            "design": "a design section (target_kappa, speeds)"}
 
 
 def _run_stages(loaded: LoadedCase, names, out, plots: bool, **options) -> None:
@@ -462,6 +489,23 @@ def pbh(case, out, plots, quiet):
     Example: thinwall pbh configs/fig_4_2.yaml
     """
     _run_stages(load_case(case), ["pbh"], out, plots, quiet=quiet)
+
+
+@main.command()
+@CASE
+@OUT
+@PLOTS
+@input_errors
+def design(case, out, plots):
+    """LQG controllers (ch. 4) for the case's design section: per design speed an LQR on a
+    Kalman predictor for the target kappa on the lifted passive-arm model, and the kappa
+    range each keeps stable on the design model, on a plant with more modes and on the
+    converged plant (the same 18 samples per revolution); writes /design/<rpm> and
+    /lobes/controlled, and the lobe figure gains the controlled ranges.
+
+    Example: thinwall design configs/fig_4_3.yaml
+    """
+    _run_stages(load_case(case), ["design"], out, plots)
 
 
 @main.command()

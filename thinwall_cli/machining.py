@@ -170,3 +170,57 @@ def pbh_tree(case: Case, work: Workpiece | None = None, progress=None) -> dict:
                    "force_scale_N": cm[0].force_scale, "output_scale_m": cm[0].output_scale,
                    "status_legend": "0: stable; 1: every unstable eigenspace reachable from the actuator; "
                                     "2: not stabilisable"}}}
+
+
+def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dict:
+    """/design/<rpm>: the LQG controller of each design speed and its κ ranges (design/lqg.py),
+    and /lobes/controlled: the ranges per speed, for the lobe figure."""
+    import dataclasses
+    import time
+
+    from .design.lqg import Weights, design_lqg, kappa_range
+
+    d = case.design
+    work = work or build_workpiece(case)
+    arm, mu = arm_of(case), case.cutting.overlap
+    plant = plant_variant(work, "passive_arm", arm)
+    check = plant_variant(dataclasses.replace(work, keep=d.check_modes or case.modes.compute), "passive_arm", arm)
+    scan = KappaScan(d.kappa.max, d.kappa.min, d.kappa.scan_points, d.kappa.rtol)
+    tree, rows = {}, []
+    for i, rpm in enumerate(d.speeds):
+        t0 = time.perf_counter()
+        ctrl = design_lqg(plant, d.target_kappa, mu, rpm, Weights(**d.weights.model_dump()))
+        design_time = time.perf_counter() - t0
+        ranges = {"design": kappa_range(plant, ctrl, d.target_kappa, mu, rpm, scan),
+                  "modes": kappa_range(check, ctrl, d.target_kappa, mu, rpm, scan),
+                  "half": kappa_range(plant, ctrl, d.target_kappa, mu, rpm, scan, d.check_substeps // 2),
+                  "converged": kappa_range(plant, ctrl, d.target_kappa, mu, rpm, scan, d.check_substeps)}
+        err = abs(ranges["converged"].high - ranges["half"].high) / 3 / ranges["converged"].high \
+            if np.isfinite(ranges["converged"].high) and np.isfinite(ranges["half"].high) else np.nan
+        cm = ctrl.model
+        group = {"A": ctrl.A, "B": ctrl.B, "C": ctrl.C, "K": ctrl.K, "L": ctrl.L,
+                 "@attrs": {"dt": ctrl.dt, "target_kappa": d.target_kappa, "design_rho": ctrl.design_rho,
+                            "riccati_residual": ctrl.riccati_residual, "design_time_s": design_time,
+                            "force_scale_N": cm.force_scale, "output_scale_m": cm.output_scale,
+                            "literal_states": cm.literal_states, "reduced_states": cm.reduced_states,
+                            "minimal_states": cm.minimal_states, "minimal_response_error": cm.response_error,
+                            "controller_states": ctrl.states, "converged_error_estimate": err,
+                            "check_modes": d.check_modes or case.modes.compute, "check_substeps": d.check_substeps}}
+        for name, r in ranges.items():
+            group[f"range_{name}"] = {"low": r.low, "high": r.high, "crossings": r.crossings,
+                                      "directions": r.directions,
+                                      "@attrs": {"stable_at_target": r.stable_at_target, "certified": r.certified}}
+        tree[f"design/{rpm:g}"] = group
+        rows.append((rpm, ranges, design_time, err))
+        if progress:
+            progress(rpm, i + 1, len(d.speeds), ranges, design_time)
+    col = lambda name, attr: np.array([getattr(r[1][name], attr) for r in rows])  # noqa: E731
+    tree["lobes/controlled"] = {
+        "speed_rpm": np.array([r[0] for r in rows]),
+        **{f"kappa_{side}_{name}": col(name, side) for name in ("design", "modes", "converged") for side in ("low", "high")},
+        **{f"stable_at_target_{name}": col(name, "stable_at_target") for name in ("design", "modes", "converged")},
+        "converged_error_estimate": np.array([r[3] for r in rows]),
+        "design_time_s": np.array([r[2] for r in rows]),
+        "@attrs": {"target_kappa": d.target_kappa, "check_modes": d.check_modes or case.modes.compute,
+                   "check_substeps": d.check_substeps}}
+    return tree

@@ -11,12 +11,12 @@ from pydantic import ValidationError
 
 from .checks import _cross_checks
 from .errors import CaseError, _describe, _format_error, _line_of, _relevant
-from .schema import (Arm, Calibration, Case, Checks, Clamp, Contact, Cutting, Damping, EstimatorSection,
-                     EstimatorSweep, KappaGrid, KappaValues, Lobes, LqrSweep, MaterialSection, MeshSection, Modes, PbhSection, Sdm,
+from .schema import (Arm, Calibration, Case, Checks, Clamp, Contact, Cutting, Damping, DesignSection, EstimatorSection,
+                     EstimatorSweep, KappaGrid, KappaValues, Lobes, LqgWeights, LqrSweep, MaterialSection, MeshSection, Modes, PbhSection, Sdm,
                      SdofSection, Section, SpeedGrid, StaticCheck, Tube, Tune, TuneModel, TuneWeights)
 
 __all__ = ["Case", "CaseError", "LoadedCase", "load_case", "parse_case", "Arm", "Calibration", "Checks", "Clamp",
-           "Contact", "Cutting", "Damping", "EstimatorSection", "EstimatorSweep", "KappaGrid", "KappaValues", "PbhSection", "Lobes", "LqrSweep",
+           "Contact", "Cutting", "Damping", "DesignSection", "LqgWeights", "EstimatorSection", "EstimatorSweep", "KappaGrid", "KappaValues", "PbhSection", "Lobes", "LqrSweep",
            "MaterialSection", "MeshSection", "Modes", "Sdm", "SdofSection", "Section", "SpeedGrid", "StaticCheck",
            "Tube", "Tune", "TuneModel", "TuneWeights"]
 

@@ -51,6 +51,10 @@ def _cross_checks(case: Case):
                    "nothing (key missing)")
     if missing:
         return
+    if case.design is not None and case.arm is None:
+        yield (("design",), "an `arm` section (the actuator is the robot arm's)", "no arm section")
+    if case.design is not None and case.design.check_modes is not None and case.design.check_modes > case.modes.compute:
+        yield (("design", "check_modes"), f"at most modes.compute = {case.modes.compute}", str(case.design.check_modes))
     if case.pbh is not None and case.arm is None:
         yield (("pbh",), "an `arm` section (the actuator is the robot arm's)", "no arm section")
     if case.lobes is not None and "passive_arm" in case.lobes.variants and case.arm is None:

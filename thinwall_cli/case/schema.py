@@ -27,6 +27,8 @@ __all__ = [
     "Lobes",
     "KappaValues",
     "PbhSection",
+    "LqgWeights",
+    "DesignSection",
     "SdofSection",
     "TuneModel",
     "TuneWeights",
@@ -266,6 +268,32 @@ class PbhSection(Section):
     substeps: PositiveInt = 1
 
 
+class LqgWeights(Section):
+    """LQR: Q = q_y CᵀC + q_x I, R = r I; Kalman: input noise w I, sensor noise v I, all on
+    the scaled lifted model (design/lqg.py)."""
+
+    q_y: NonNegativeFloat = 1.0
+    q_x: PositiveFloat = 1e-6
+    r: PositiveFloat = 1e-2
+    w: PositiveFloat = 1.0
+    v: PositiveFloat = 1e-2
+
+
+class DesignSection(Section):
+    """`thinwall design`: an LQG controller per design speed (rpm) for ``target_kappa``
+    (N/m) on the lifted passive-arm model (7 kept modes, one sample per element pass), and
+    the κ range each keeps stable on the design model, on the plant with ``check_modes``
+    modes (spillover) and on the plant semi-discretized ``check_substeps`` times finer with
+    the same samples (the converged plant; its error estimated from half the sub-steps)."""
+
+    target_kappa: PositiveFloat
+    speeds: Annotated[list[PositiveFloat], Field(min_length=1)]
+    weights: LqgWeights = LqgWeights()
+    kappa: KappaGrid = KappaGrid(max=2e6, rtol=1e-3)
+    check_modes: PositiveInt | None = None
+    check_substeps: Annotated[int, Field(ge=2)] = 4
+
+
 class SdofSection(Section):
     """The 1-DOF reference of ch. 5.2 (5.19): mass (kg), stiffness (N/m), damping ratio;
     ``steps`` are the k of the semi-discretized lobes of fig 5.8; ``nyquist_rpm`` the speed
@@ -386,6 +414,7 @@ class Case(Section):
     sdm: Sdm = Sdm()
     lobes: Lobes | None = None
     pbh: PbhSection | None = None
+    design: DesignSection | None = None
     sdof: SdofSection | None = None
     tune: Tune | None = None
 

@@ -69,15 +69,31 @@ def output_scale(plant: PeriodicPlant, force_scale: float = 1.0) -> float:
 
 
 def lifted_control_model(plant: PeriodicPlant, kappa: float, overlap: float, rpm: float,
-                         substeps: int = 1, force_scale: float = 1.0) -> control.StateSpace:
-    """The scaled lift from the k actuator forces to the k tool-sensor readings at κ (N/m)."""
+                         substeps: int = 1, force_scale: float = 1.0, y_scale: float | None = None,
+                         disturbance: bool = False) -> control.StateSpace:
+    """The scaled lift from the actuator forces to the tool-sensor readings at κ (N/m), one
+    of each per element pass: with ``substeps`` m > 1 the plant is semi-discretized m times
+    finer, the force is held over the m sub-steps of a pass and the sensor read at the start
+    of each pass (the same sampled-data controller on a better-resolved plant).
+    ``y_scale`` (m) overrides the output scale (a controller designed on another plant's
+    scaling); ``disturbance`` appends the static cutting force F_c0 of each pass as k more
+    inputs, in N / force_scale (the cut-surface simulation)."""
     if not np.any(plant.b_actuator):
         raise ValueError("the control model needs the robot arm's actuator (variant passive_arm)")
     s = delay_system(plant, kappa, overlap, 60.0 / rpm, substeps)
     A, B, C = lifted_matrices(s)
-    Ba = B[:, 0::s.B.shape[2]]  # F_a of every step (inputs per step: F_a, F_c0, pre-load)
-    ys = output_scale(plant, force_scale)
-    return control.ss(A, Ba * force_scale, C / ys, np.zeros((C.shape[0], Ba.shape[1])), dt=60.0 / rpm)
+    p = s.B.shape[2]  # inputs per step: F_a, F_c0, pre-load
+
+    def per_pass(column):
+        steps = B[:, column::p]
+        return steps.reshape(A.shape[0], -1, substeps).sum(axis=2)
+
+    Bu = per_pass(0)
+    if disturbance:
+        Bu = np.hstack([Bu, per_pass(1)])
+    ys = output_scale(plant, force_scale) if y_scale is None else y_scale
+    Cy = C[0::substeps]
+    return control.ss(A, Bu * force_scale, Cy / ys, np.zeros((Cy.shape[0], Bu.shape[1])), dt=60.0 / rpm)
 
 
 def control_model(plant: PeriodicPlant, kappa: float, overlap: float, rpm: float, substeps: int = 1,

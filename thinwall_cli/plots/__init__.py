@@ -27,7 +27,7 @@ def figures_for(result: dict) -> dict:
     if "calibration" in result:
         figs["calibration"] = plot_calibration(result)
     lobes = result.get("lobes", {})
-    if any(not v.startswith("sdof") for v in lobes):
+    if any(not v.startswith("sdof") and v != "controlled" for v in lobes):
         figs["lobes"] = plot_tube_lobes(result)
     if "sdof" in result:
         figs["fig_5_5_nyquist"] = plot_nyquist(result)

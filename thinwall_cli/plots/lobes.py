@@ -25,7 +25,25 @@ def _curve(ax, table, floor=0.0, **style):
 
 
 def _tube_variants(lobes):
-    return [v for v in lobes if not v.startswith("sdof")]
+    return [v for v in lobes if not v.startswith("sdof") and v != "controlled"]
+
+
+def _controlled_markers(ax, ctl):
+    """Figs 4.2, 4.3: per design speed the κ range of the LQG controller — × highest κ on
+    the design model, ○ on the plant with more modes, ■ on the converged plant, ▲ lowest κ
+    (design model) — and the target as a dash-dot line."""
+    rpm = ctl["speed_rpm"]
+    ax.axhline(ctl["@attrs"]["target_kappa"], color="C4", ls="-.", lw=0.8, label="design target κ")
+    for key, marker, color, label in (("design", "x", "k", "controlled, design model (7 modes, k = 18): highest κ"),
+                                      ("modes", "o", "C0", f"controlled, {ctl['@attrs']['check_modes']}-mode plant"),
+                                      ("converged", "s", "C3",
+                                       f"controlled, converged plant (m = {ctl['@attrs']['check_substeps']})")):
+        high = np.where(np.isfinite(ctl[f"kappa_high_{key}"]), ctl[f"kappa_high_{key}"], np.nan)
+        ax.plot(rpm, high, marker, color=color, ms=6, mfc="none" if marker != "x" else None, label=label)
+    low = np.asarray(ctl["kappa_low_design"], dtype=float)
+    show = np.isfinite(low) & (low > 0)
+    if show.any():
+        ax.plot(rpm[show], low[show], "^", color="m", ms=5, label="controlled, design model: lowest κ")
 
 
 def plot_tube_lobes(result: dict) -> Figure:
@@ -66,11 +84,13 @@ def plot_tube_lobes(result: dict) -> Figure:
                 "stable in the whole range (raise lobes.kappa.max)", transform=ax.transAxes,
                 ha="center", va="center", fontsize=10)
         ax.set_ylim(floor, 2 * kappa_max)
+    if "controlled" in lobes:
+        _controlled_markers(ax, lobes["controlled"])
     ax.set_xlabel("spindle speed (rpm)")
     ax.set_ylabel("critical cutting stiffness κ (N/m)")
     ax.set_yscale("log")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left")
+    ax.legend(fontsize=7, loc="upper left")
     kc = first["@attrs"].get("specific_force")
     if kc:
         b = ax.secondary_yaxis("right", functions=(lambda x: 1e3 * x / kc, lambda y: 1e-3 * y * kc))

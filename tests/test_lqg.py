@@ -1,0 +1,84 @@
+"""LQG in the lifted domain (ch. 4): gains against python-control, the closed loop at the
+design κ, the κ range by the certified search, and a controller the design model flatters."""
+import control
+import numpy as np
+import pytest
+import yaml
+from click.testing import CliRunner
+
+from thinwall_cli.cli import main
+from thinwall_cli.design.lifted import lifted_control_model
+from thinwall_cli.design.lqg import Weights, closed_loop, design_lqg, kappa_range
+from thinwall_cli.stability.search import KappaScan
+
+from .conftest import CONFIGS
+
+SCAN = KappaScan(6e5, 1e2, 40, 1e-3)
+
+
+@pytest.fixture(scope="module")
+def set1():
+    from thinwall_cli.case import load_case
+    from thinwall_cli.machining import arm_of, plant_variant
+    from thinwall_cli.workpiece import build_workpiece
+
+    case = load_case(CONFIGS / "fig_4_1.yaml").case
+    return plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
+
+
+@pytest.fixture(scope="module")
+def ctrl(set1):
+    return design_lqg(set1, 7e4, 1.0, 1450)
+
+
+def test_gains_equal_python_control_and_the_loop_is_stable_at_the_design_kappa(ctrl):
+    w = Weights()
+    M = ctrl.model.minimal
+    A, B, C = (np.asarray(x) for x in (M.A, M.B, M.C))
+    n = A.shape[0]
+    K, _, _ = control.dlqr(A, B, w.q_y * C.T @ C + w.q_x * np.eye(n), w.r * np.eye(B.shape[1]))
+    assert np.allclose(ctrl.K, K, rtol=1e-7, atol=1e-9 * np.abs(K).max())
+    G = np.hstack([B, np.eye(n)])  # process noise: w on the inputs, q_x on every state
+    QN = np.diag(np.r_[np.full(B.shape[1], w.w), np.full(n, w.q_x)])
+    L, _, _ = control.dlqe(A, G, C, QN, w.v * np.eye(C.shape[0]))
+    assert np.allclose(ctrl.L, L, rtol=1e-7, atol=1e-9 * np.abs(L).max())
+    assert np.abs(np.linalg.eigvals(A)).max() > 1 > ctrl.design_rho  # unstable plant, stable loop
+
+
+def test_kappa_range_edges_are_where_the_closed_loop_multipliers_cross(set1, ctrl):
+    r = kappa_range(set1, ctrl, 7e4, 1.0, 1450, SCAN)
+    assert r.stable_at_target and r.low == 0.0 and 7e4 < r.high < 6e5
+
+    def rho(kappa):
+        G = lifted_control_model(set1, kappa, 1.0, 1450, y_scale=ctrl.model.output_scale)
+        return np.abs(np.linalg.eigvals(closed_loop(G, ctrl))).max()
+
+    assert rho(r.high * 0.995) < 1 < rho(r.high * 1.005)
+    assert all(rho(k) < 1 for k in np.linspace(0, r.high * 0.99, 12))
+
+
+def test_a_controller_the_k18_model_flatters_is_reported_on_the_converged_plant(set1, ctrl):
+    """1450 rpm, arm set 1: designed on the k = 18 model for 7e4 N/m, stable there; on the
+    plant semi-discretized twice as finely (same 18 samples per revolution) it loses
+    stability below the target — reported, with the range where it does work."""
+    fine = kappa_range(set1, ctrl, 7e4, 1.0, 1450, SCAN, substeps=2)
+    assert not fine.stable_at_target and fine.low == 0.0 and 4e4 < fine.high < 7e4
+
+
+def test_design_cli_writes_controllers_and_controlled_ranges(tmp_path):
+    data = yaml.safe_load((CONFIGS / "fig_4_1.yaml").read_text())
+    data.pop("lobes")
+    data["design"] = {"target_kappa": 7e4, "speeds": [2000], "check_modes": 10, "check_substeps": 2,
+                      "kappa": {"max": 3e5, "rtol": 1e-3}}
+    case = tmp_path / "d.yaml"
+    case.write_text(yaml.safe_dump(data))
+    run = CliRunner().invoke(main, ["design", str(case), "--out", str(tmp_path / "o"), "--no-plots"])
+    assert run.exit_code == 0, run.output
+    assert "design 2000 rpm" in run.output and "52 minimal" in run.output
+    import h5py
+
+    with h5py.File(tmp_path / "o" / "fig_4_1.h5") as f:
+        g = f["design/2000"]
+        assert g["A"].shape[0] == g["B"].shape[0] == g.attrs["controller_states"] and g.attrs["dt"] == pytest.approx(0.03)
+        assert f["lobes/controlled/kappa_high_design"].shape == (1,)
+        assert f["lobes/controlled/kappa_high_design"][0] > 7e4

@@ -1,0 +1,156 @@
+"""LQG control of the lifted tube (ch. 4): LQR state feedback (4.4, 4.5) on a steady-state
+Kalman predictor (4.1–4.3), designed on the scaled, minimally realised lifted model at one
+speed and a target κ, and the κ range over which the fixed controller keeps the closed loop
+stable — on the design model, on a plant with more modes (spillover, 4.2) and on finer
+semi-discretizations of the plant with the same 18 samples per revolution.
+
+The controller is an input–output object (discrete, dt = one revolution): it reads the 18
+scaled tool-sensor readings of the revolution just completed and returns the 18 scaled
+actuator forces of the next one,
+
+    x̂⁺ = (A − BK − LC) x̂ + L y,   u = −K x̂,
+
+so it can be closed around any realisation of any plant with the same signals and scaling.
+Riccati solutions are checked: the closed-loop spectral radius of the design and the DARE
+residual, since python-control's dare/dlqr can return without error on a pair that is not
+stabilisable.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+import scipy.linalg as sla
+
+from ..plant.periodic import PeriodicPlant
+from ..stability.lobes import _OwnMonitor
+from ..stability.search import KappaScan, monitor_search
+from .lifted import ControlModel, control_model, lifted_control_model
+
+
+@dataclass(frozen=True)
+class Weights:
+    """LQR: Q = q_y CᵀC + q_x I on the model state, R = r I on the scaled forces. Kalman:
+    process noise on the inputs (G = B) with covariance w I, sensor noise v I."""
+
+    q_y: float = 1.0
+    q_x: float = 1e-6
+    r: float = 1e-2
+    w: float = 1.0
+    v: float = 1e-2
+
+
+@dataclass(frozen=True)
+class Controller:
+    """The LQG controller (scaled signals) and its design data."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    dt: float
+    K: np.ndarray
+    L: np.ndarray
+    design_rho: float          # closed-loop spectral radius on the design model
+    riccati_residual: float    # max relative DARE residual of the two solves
+    model: ControlModel
+
+    @property
+    def states(self) -> int:
+        return self.A.shape[0]
+
+    def system(self) -> control.StateSpace:
+        return control.ss(self.A, self.B, self.C, np.zeros((self.C.shape[0], self.B.shape[1])), dt=self.dt)
+
+
+def _dare(A, B, Q, R):
+    """Stabilising DARE solution and its gain, with the relative residual."""
+    Q, R = 0.5 * (Q + Q.T), 0.5 * (R + R.T)  # exactly symmetric
+    P = sla.solve_discrete_are(A, B, Q, R)
+    K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    res = A.T @ P @ A - P - A.T @ P @ B @ K + Q
+    return P, K, float(np.abs(res).max() / max(np.abs(P).max(), 1e-300))
+
+
+def design_lqg(plant: PeriodicPlant, kappa: float, overlap: float, rpm: float,
+               weights: Weights = Weights(), substeps: int = 1) -> Controller:
+    """LQR + steady-state Kalman predictor for the lifted model at the target κ (N/m).
+
+    Raises
+    ------
+    ArithmeticError
+        If the designed closed loop is not stable (ρ ≥ 1) or a Riccati residual is large.
+    """
+    cm = control_model(plant, kappa, overlap, rpm, substeps)
+    M = cm.minimal
+    A, B, C = np.asarray(M.A), np.asarray(M.B), np.asarray(M.C)
+    n = A.shape[0]
+    _, K, r1 = _dare(A, B, weights.q_y * C.T @ C + weights.q_x * np.eye(n), weights.r * np.eye(B.shape[1]))
+    _, Lt, r2 = _dare(A.T, C.T, weights.w * B @ B.T + weights.q_x * np.eye(n), weights.v * np.eye(C.shape[0]))
+    L = Lt.T  # the dual gain transposed: the predictor gain A P Cᵀ (C P Cᵀ + V)⁻¹
+    Ac = A - B @ K - L @ C
+    closed = np.block([[A, -B @ K], [L @ C, Ac]])
+    rho = float(np.abs(np.linalg.eigvals(closed)).max())
+    if rho >= 1.0 or max(r1, r2) > 1e-6:
+        raise ArithmeticError(f"LQG design at {rpm:g} rpm, kappa = {kappa:g}: closed-loop rho = {rho:.6f}, "
+                              f"Riccati residuals {r1:.1e}, {r2:.1e}")
+    return Controller(Ac, L, -K, M.dt, K, L, rho, max(r1, r2), cm)
+
+
+def closed_loop(plant_lift: control.StateSpace, ctrl: Controller) -> np.ndarray:
+    """The closed-loop state matrix of a lifted plant (scaled signals) and the controller."""
+    A, B, C = (np.asarray(x) for x in (plant_lift.A, plant_lift.B, plant_lift.C))
+    B = B[:, :ctrl.C.shape[0]]  # the actuator inputs (a disturbance block, if any, is open)
+    return np.block([[A, B @ ctrl.C], [ctrl.B @ C, ctrl.A]])
+
+
+@dataclass(frozen=True)
+class _ClosedLoopSpeed(_OwnMonitor):
+    """The closed loop at one speed as a `search.SpeedModel`: its own monodromy (the
+    closed-loop map over a revolution) is the monitor, refined like the SDM's."""
+
+    plant: PeriodicPlant
+    ctrl: Controller
+    overlap: float
+    rpm: float
+    substeps: int
+
+    def multipliers(self, kappas):
+        ys = self.ctrl.model.output_scale
+        return [np.linalg.eigvals(closed_loop(lifted_control_model(self.plant, k, self.overlap, self.rpm,
+                                                                   self.substeps, y_scale=ys), self.ctrl))
+                for k in np.asarray(kappas, dtype=float)]
+
+
+@dataclass(frozen=True)
+class KappaRange:
+    """The κ interval (N/m) over which the closed loop is stable: the one that contains the
+    target (``stable_at_target``), or else the highest stable one below it (a controller that
+    does not stabilise this plant at the target: the user still learns where it works).
+    ``low`` is 0 when stable down to κ = 0, ``high`` inf when stable to κ_max, both NaN when
+    the closed loop is stable nowhere below the target; ``certified`` as the search's."""
+
+    low: float
+    high: float
+    stable_at_target: bool
+    crossings: np.ndarray
+    directions: np.ndarray
+    certified: bool = True
+
+
+def kappa_range(plant: PeriodicPlant, ctrl: Controller, target: float, overlap: float, rpm: float,
+                scan: KappaScan, substeps: int = 1) -> KappaRange:
+    """The stable κ interval of the fixed controller on ``plant`` around ``target``, by the
+    certified search (search.py) on the closed loop's multipliers over [0, κ_max]."""
+    speed = _ClosedLoopSpeed(plant, ctrl, overlap, rpm, substeps)
+    brackets, near, mon = monitor_search(speed, scan)
+    res = speed.resolve(brackets, near, mon, scan)
+    ks, counts = np.asarray(res.crossings, dtype=float), np.asarray(res.counts_after, dtype=int)
+    edges = np.concatenate([[0.0], ks, [np.inf]])
+    level = np.concatenate([[res.count_at_zero], counts])  # count on (edges[i], edges[i + 1])
+    stable = [(edges[i], edges[i + 1]) for i in range(len(level)) if level[i] == 0]
+    hit = [iv for iv in stable if iv[0] <= target < iv[1]]
+    below = [iv for iv in stable if iv[1] <= target]
+    low, high = hit[0] if hit else (below[-1] if below else (np.nan, np.nan))
+    return KappaRange(float(low), float(min(high, np.inf)), bool(hit), ks, np.asarray(res.directions, dtype=int),
+                      bool(mon.resolved))
