@@ -40,8 +40,8 @@ def test_gains_equal_python_control_and_the_loop_is_stable_at_the_design_kappa(c
     assert np.allclose(ctrl.K, K, rtol=1e-7, atol=1e-9 * np.abs(K).max())
     G = np.hstack([B, np.eye(n)])  # process noise: w on the inputs, q_x on every state
     QN = np.diag(np.r_[np.full(B.shape[1], w.w), np.full(n, w.q_x)])
-    L, _, _ = control.dlqe(A, G, C, QN, w.v * np.eye(C.shape[0]))
-    assert np.allclose(ctrl.L, L, rtol=1e-7, atol=1e-9 * np.abs(L).max())
+    L, _, _ = control.dlqe(A, G, C, QN, w.v * np.eye(C.shape[0]))  # the predictor gain A M
+    assert np.allclose(A @ ctrl.M, L, rtol=1e-7, atol=1e-9 * np.abs(L).max())
     assert np.abs(np.linalg.eigvals(A)).max() > 1 > ctrl.design_rho  # unstable plant, stable loop
 
 

@@ -198,7 +198,7 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
         err = abs(ranges["converged"].high - ranges["half"].high) / 3 / ranges["converged"].high \
             if np.isfinite(ranges["converged"].high) and np.isfinite(ranges["half"].high) else np.nan
         cm = ctrl.model
-        group = {"A": ctrl.A, "B": ctrl.B, "C": ctrl.C, "K": ctrl.K, "L": ctrl.L,
+        group = {"A": ctrl.A, "B": ctrl.B, "C": ctrl.C, "D": ctrl.D, "K": ctrl.K, "M": ctrl.M,
                  "@attrs": {"dt": ctrl.dt, "target_kappa": d.target_kappa, "design_rho": ctrl.design_rho,
                             "riccati_residual": ctrl.riccati_residual, "design_time_s": design_time,
                             "force_scale_N": cm.force_scale, "output_scale_m": cm.output_scale,

@@ -4,20 +4,25 @@ speed and a target κ, and the κ range over which the fixed controller keeps th
 stable — on the design model, on a plant with more modes (spillover, 4.2) and on finer
 semi-discretizations of the plant with the same 18 samples per revolution.
 
-The controller is an input–output object (discrete, dt = one revolution): it reads the 18
-scaled tool-sensor readings of the revolution just completed and returns the 18 scaled
-actuator forces of the next one,
+The controller is an input–output object (discrete, dt = one revolution): at the start of a
+revolution it reads the 18 scaled tool-sensor readings of the revolution just completed and
+returns the 18 scaled actuator forces of this one (ch. 4: "after each revolution … the
+sensor readings are fed back to the controller who generates the control outputs for the
+next revolution"). So it uses the filtered estimate x̂(i|i) = x̂(i|i−1) + M(y − C x̂(i|i−1)),
+M = P Cᵀ (C P Cᵀ + V)⁻¹, not the one-step predictor (which would add a revolution of delay):
 
-    x̂⁺ = (A − BK − LC) x̂ + L y,   u = −K x̂,
+    u = −K x̂(i|i),   x̂(i+1|i) = A x̂(i|i) + B u,
 
-so it can be closed around any realisation of any plant with the same signals and scaling.
+i.e. state ξ = x̂(i|i−1), A_c = (A − BK)(I − MC), B_c = (A − BK)M, C_c = −K(I − MC),
+D_c = −KM. It can be closed around any realisation of any plant with the same signals and
+scaling.
 Riccati solutions are checked: the closed-loop spectral radius of the design and the DARE
 residual, since python-control's dare/dlqr can return without error on a pair that is not
 stabilisable.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import control
 import numpy as np
@@ -48,9 +53,10 @@ class Controller:
     A: np.ndarray
     B: np.ndarray
     C: np.ndarray
+    D: np.ndarray
     dt: float
     K: np.ndarray
-    L: np.ndarray
+    M: np.ndarray              # Kalman filter gain (the predictor gain is A M)
     design_rho: float          # closed-loop spectral radius on the design model
     riccati_residual: float    # max relative DARE residual of the two solves
     model: ControlModel
@@ -60,7 +66,7 @@ class Controller:
         return self.A.shape[0]
 
     def system(self) -> control.StateSpace:
-        return control.ss(self.A, self.B, self.C, np.zeros((self.C.shape[0], self.B.shape[1])), dt=self.dt)
+        return control.ss(self.A, self.B, self.C, self.D, dt=self.dt)
 
 
 def _dare(A, B, Q, R):
@@ -86,22 +92,24 @@ def design_lqg(plant: PeriodicPlant, kappa: float, overlap: float, rpm: float,
     A, B, C = np.asarray(M.A), np.asarray(M.B), np.asarray(M.C)
     n = A.shape[0]
     _, K, r1 = _dare(A, B, weights.q_y * C.T @ C + weights.q_x * np.eye(n), weights.r * np.eye(B.shape[1]))
-    _, Lt, r2 = _dare(A.T, C.T, weights.w * B @ B.T + weights.q_x * np.eye(n), weights.v * np.eye(C.shape[0]))
-    L = Lt.T  # the dual gain transposed: the predictor gain A P Cᵀ (C P Cᵀ + V)⁻¹
-    Ac = A - B @ K - L @ C
-    closed = np.block([[A, -B @ K], [L @ C, Ac]])
-    rho = float(np.abs(np.linalg.eigvals(closed)).max())
+    V = weights.v * np.eye(C.shape[0])
+    P, _, r2 = _dare(A.T, C.T, weights.w * B @ B.T + weights.q_x * np.eye(n), V)  # a priori covariance
+    Mk = np.linalg.solve(C @ P @ C.T + V, C @ P).T  # P Cᵀ (C P Cᵀ + V)⁻¹
+    ABK, IMC = A - B @ K, np.eye(n) - Mk @ C
+    ctrl = Controller(ABK @ IMC, ABK @ Mk, -K @ IMC, -K @ Mk, M.dt, K, Mk, np.nan, max(r1, r2), cm)
+    rho = float(np.abs(np.linalg.eigvals(closed_loop(M, ctrl))).max())
     if rho >= 1.0 or max(r1, r2) > 1e-6:
         raise ArithmeticError(f"LQG design at {rpm:g} rpm, kappa = {kappa:g}: closed-loop rho = {rho:.6f}, "
                               f"Riccati residuals {r1:.1e}, {r2:.1e}")
-    return Controller(Ac, L, -K, M.dt, K, L, rho, max(r1, r2), cm)
+    return replace(ctrl, design_rho=rho)
 
 
 def closed_loop(plant_lift: control.StateSpace, ctrl: Controller) -> np.ndarray:
-    """The closed-loop state matrix of a lifted plant (scaled signals) and the controller."""
+    """The closed-loop state matrix of a lifted plant (scaled signals) and the controller:
+    u = C_c ξ + D_c y, y = C x."""
     A, B, C = (np.asarray(x) for x in (plant_lift.A, plant_lift.B, plant_lift.C))
     B = B[:, :ctrl.C.shape[0]]  # the actuator inputs (a disturbance block, if any, is open)
-    return np.block([[A, B @ ctrl.C], [ctrl.B @ C, ctrl.A]])
+    return np.block([[A + B @ ctrl.D @ C, B @ ctrl.C], [ctrl.B @ C, ctrl.A]])
 
 
 @dataclass(frozen=True)
