@@ -82,3 +82,53 @@ def test_design_cli_writes_controllers_and_controlled_ranges(tmp_path):
         assert g["A"].shape[0] == g["B"].shape[0] == g.attrs["controller_states"] and g.attrs["dt"] == pytest.approx(0.03)
         assert f["lobes/controlled/kappa_high_design"].shape == (1,)
         assert f["lobes/controlled/kappa_high_design"][0] > 7e4
+
+
+def simulated_closed_loop_growth(plant, ctrl, kappa, rpm, per_segment=40, revolutions=120, skip=60):
+    """Growth per revolution of the tube + LQG loop by RK4 of the DDE (no semi-discretization,
+    as tests/test_tube_dde.py), the controller in the loop as a sampled-data system: the tool
+    displacement read at the start of every element pass, at the end of a revolution the 18
+    readings go to the controller, whose 18 forces are held over the passes of the next."""
+    P, T = plant.positions, 60.0 / rpm
+    h, N = T / (P * per_segment), P * per_segment
+    ef = np.einsum("pi,pj->pij", plant.e, plant.f)
+    A, Q = plant.A0 - kappa * ef, kappa * ef  # μ = 1
+    b = plant.b_actuator
+    ys, fs = ctrl.model.output_scale, ctrl.model.force_scale
+    rng = np.random.default_rng(1)
+    buf = list(1e-6 * rng.normal(size=(N + 1, plant.n)))
+    x, xi, u = buf[-1].copy(), np.zeros(ctrl.states), np.zeros(P)
+    norms = []
+    for _ in range(revolutions):
+        y = np.empty(P)
+        for j in range(N):
+            p = j // per_segment
+            if j % per_segment == 0:
+                y[p] = plant.f[p] @ x / ys
+            Ai, Qi, force = A[p], Q[p], b * (fs * u[p])
+            d0, d1 = buf[-1 - N], buf[-N]
+            dm = 0.5 * (d0 + d1)
+            k1 = Ai @ x + Qi @ d0 + force
+            k2 = Ai @ (x + 0.5 * h * k1) + Qi @ dm + force
+            k3 = Ai @ (x + 0.5 * h * k2) + Qi @ dm + force
+            k4 = Ai @ (x + h * k3) + Qi @ d1 + force
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            buf.append(x)
+        buf = buf[-(N + 1):]
+        u = ctrl.C @ xi + ctrl.D @ y  # the forces of the next revolution
+        xi = ctrl.A @ xi + ctrl.B @ y
+        norms.append(np.sqrt(sum(float(v @ v) for v in buf) / ys ** 2 + float(xi @ xi)))
+    return float(np.exp(np.polyfit(np.arange(skip, revolutions), np.log(norms[skip:]), 1)[0]))
+
+
+def test_rk4_closed_loop_confirms_the_converged_range_not_the_design_models(set1):
+    """1500 rpm, arm set 1, designed for 7e4 N/m: on the k = 18 design model the loop is
+    stable to 8.1e4, on the converged plant (m = 4) to 7.2e4. The RK4 simulation of the DDE
+    with the sampled controller decays 3 % inside the converged edge and grows 3 % outside
+    it — so it grows well inside the design model's range."""
+    ctrl = design_lqg(set1, 7e4, 1.0, 1500)
+    edge = kappa_range(set1, ctrl, 7e4, 1.0, 1500, SCAN, substeps=4).high
+    design_edge = kappa_range(set1, ctrl, 7e4, 1.0, 1500, SCAN).high
+    assert edge < 0.95 * design_edge
+    inside, outside = (simulated_closed_loop_growth(set1, ctrl, f * edge, 1500) for f in (0.97, 1.03))
+    assert inside < 1 < outside, (edge, inside, outside)

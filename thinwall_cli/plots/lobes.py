@@ -75,7 +75,7 @@ def plot_tube_lobes(result: dict) -> Figure:
         i = int(np.nanargmin(np.where(finite, first["kappa_crit"], np.nan)))
         kmin = float(first["kappa_crit"][i])
         ax.axhline(kmin, color="C2", lw=0.8, ls="--")
-        ax.annotate(f"absolute limit {kmin:.3g} N/m at {rpm[i]:.0f} rpm", (rpm[0], kmin), xytext=(2, 3),
+        ax.annotate(f"absolute limit {kmin:.3g} N/m at {rpm[i]:.0f} rpm", (rpm[0], kmin), xytext=(2, -9),
                     textcoords="offset points", fontsize=7, color="C2")
         ax.text(0.99, 0.02, f"stable below the curve ({STYLE.get(variants[0], {}).get('label', variants[0])})",
                 transform=ax.transAxes, ha="right", va="bottom", fontsize=7, color="C2")
