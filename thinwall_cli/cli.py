@@ -498,7 +498,7 @@ def pbh(case, out, plots, quiet):
 @input_errors
 def design(case, out, plots):
     """LQG controllers (ch. 4) for the case's design section: per design speed an LQR on a
-    Kalman predictor for the target kappa on the lifted passive-arm model, and the kappa
+    Kalman filter for the target kappa on the lifted passive-arm model, and the kappa
     range each keeps stable on the design model, on a plant with more modes and on the
     converged plant (the same 18 samples per revolution); writes /design/<rpm> and
     /lobes/controlled, and the lobe figure gains the controlled ranges.

@@ -1,5 +1,5 @@
 """LQG control of the lifted tube (ch. 4): LQR state feedback (4.4, 4.5) on a steady-state
-Kalman predictor (4.1–4.3), designed on the scaled, minimally realised lifted model at one
+Kalman filter (4.1–4.3), designed on the scaled, minimally realised lifted model at one
 speed and a target κ, and the κ range over which the fixed controller keeps the closed loop
 stable — on the design model, on a plant with more modes (spillover, 4.2) and on finer
 semi-discretizations of the plant with the same 18 samples per revolution.
@@ -15,8 +15,7 @@ M = P Cᵀ (C P Cᵀ + V)⁻¹, not the one-step predictor (which would add a re
 
 i.e. state ξ = x̂(i|i−1), A_c = (A − BK)(I − MC), B_c = (A − BK)M, C_c = −K(I − MC),
 D_c = −KM. It can be closed around any realisation of any plant with the same signals and
-scaling.
-Riccati solutions are checked: the closed-loop spectral radius of the design and the DARE
+scaling. Riccati solutions are checked: the closed-loop spectral radius of the design and the DARE
 residual, since python-control's dare/dlqr can return without error on a pair that is not
 stabilisable.
 """
@@ -80,7 +79,8 @@ def _dare(A, B, Q, R):
 
 def design_lqg(plant: PeriodicPlant, kappa: float, overlap: float, rpm: float,
                weights: Weights = Weights(), substeps: int = 1) -> Controller:
-    """LQR + steady-state Kalman predictor for the lifted model at the target κ (N/m).
+    """LQR on a steady-state Kalman filter for the lifted model at the target κ (N/m) and
+    ``rpm``, with the LQG weights of `Weights` (scaled model).
 
     Raises
     ------
@@ -160,5 +160,5 @@ def kappa_range(plant: PeriodicPlant, ctrl: Controller, target: float, overlap: 
     hit = [iv for iv in stable if iv[0] <= target < iv[1]]
     below = [iv for iv in stable if iv[1] <= target]
     low, high = hit[0] if hit else (below[-1] if below else (np.nan, np.nan))
-    return KappaRange(float(low), float(min(high, np.inf)), bool(hit), ks, np.asarray(res.directions, dtype=int),
+    return KappaRange(float(low), float(high), bool(hit), ks, np.asarray(res.directions, dtype=int),
                       bool(mon.resolved))
