@@ -8,7 +8,7 @@ from click.testing import CliRunner
 
 from thinwall_cli.cli import main
 from thinwall_cli.design.lifted import lifted_control_model
-from thinwall_cli.design.lqg import Weights, closed_loop, design_lqg, kappa_range
+from thinwall_cli.design.lqg import Weights, closed_loop, cut_surface, design_lqg, kappa_range
 from thinwall_cli.stability.search import KappaScan
 
 from .conftest import CONFIGS
@@ -85,10 +85,16 @@ def test_design_cli_writes_controllers_and_controlled_ranges(tmp_path):
 
 
 def simulated_closed_loop_growth(plant, ctrl, kappa, rpm, per_segment=40, revolutions=120, skip=60):
-    """Growth per revolution of the tube + LQG loop by RK4 of the DDE (no semi-discretization,
-    as tests/test_tube_dde.py), the controller in the loop as a sampled-data system: the tool
-    displacement read at the start of every element pass, at the end of a revolution the 18
-    readings go to the controller, whose 18 forces are held over the passes of the next."""
+    return simulated_closed_loop(plant, ctrl, kappa, rpm, 0.0, per_segment, revolutions, skip)[0]
+
+
+def simulated_closed_loop(plant, ctrl, kappa, rpm, static_force=0.0, per_segment=40, revolutions=120, skip=60):
+    """RK4 of the DDE of tube + LQG loop (no semi-discretization, as tests/test_tube_dde.py),
+    the controller in the loop as a sampled-data system: the tool displacement read at the
+    start of every element pass, at the end of a revolution the 18 readings go to the
+    controller, whose 18 forces are held over the passes of the next. With ``static_force``
+    F_c0 (N) on the workpiece through the cutting input. Returns the growth per revolution
+    (fit over revolutions ``skip`` … end) and the last revolution's readings (m)."""
     P, T = plant.positions, 60.0 / rpm
     h, N = T / (P * per_segment), P * per_segment
     ef = np.einsum("pi,pj->pij", plant.e, plant.f)
@@ -96,7 +102,7 @@ def simulated_closed_loop_growth(plant, ctrl, kappa, rpm, per_segment=40, revolu
     b = plant.b_actuator
     ys, fs = ctrl.model.output_scale, ctrl.model.force_scale
     rng = np.random.default_rng(1)
-    buf = list(1e-6 * rng.normal(size=(N + 1, plant.n)))
+    buf = list((0.0 if static_force else 1e-6) * rng.normal(size=(N + 1, plant.n)))
     x, xi, u = buf[-1].copy(), np.zeros(ctrl.states), np.zeros(P)
     norms = []
     for _ in range(revolutions):
@@ -105,7 +111,7 @@ def simulated_closed_loop_growth(plant, ctrl, kappa, rpm, per_segment=40, revolu
             p = j // per_segment
             if j % per_segment == 0:
                 y[p] = plant.f[p] @ x / ys
-            Ai, Qi, force = A[p], Q[p], b * (fs * u[p])
+            Ai, Qi, force = A[p], Q[p], b * (fs * u[p]) + plant.e[p] * static_force
             d0, d1 = buf[-1 - N], buf[-N]
             dm = 0.5 * (d0 + d1)
             k1 = Ai @ x + Qi @ d0 + force
@@ -118,7 +124,7 @@ def simulated_closed_loop_growth(plant, ctrl, kappa, rpm, per_segment=40, revolu
         u = ctrl.C @ xi + ctrl.D @ y  # the forces of the next revolution
         xi = ctrl.A @ xi + ctrl.B @ y
         norms.append(np.sqrt(sum(float(v @ v) for v in buf) / ys ** 2 + float(xi @ xi)))
-    return float(np.exp(np.polyfit(np.arange(skip, revolutions), np.log(norms[skip:]), 1)[0]))
+    return float(np.exp(np.polyfit(np.arange(skip, revolutions), np.log(norms[skip:]), 1)[0])), y * ys
 
 
 def test_rk4_closed_loop_confirms_the_converged_range_not_the_design_models(set1):
@@ -132,3 +138,23 @@ def test_rk4_closed_loop_confirms_the_converged_range_not_the_design_models(set1
     assert edge < 0.95 * design_edge
     inside, outside = (simulated_closed_loop_growth(set1, ctrl, f * edge, 1500) for f in (0.97, 1.03))
     assert inside < 1 < outside, (edge, inside, outside)
+
+
+def test_integral_action_removes_the_steady_cut_surface_offset_and_rk4_agrees(set1):
+    """Fig 4.4 at 900 rpm, the controller designed for 7e4 N/m, F_c0 = 49 N.
+    - Without integral action, the wall stays pushed away from the tool by a non-uniform
+      0.3–0.5 mm (three-fold, like the clamp).
+    - With integral action in the lifted domain, the offset is zero.
+    - The fig's own κ = 7e4 is outside the converged plant's range at 900 rpm, so there is no
+      steady cut there. At 4e4 the RK4 simulation with the sampled controller settles to
+      the offsets of the finely resolved lift (m = 8) within 2e-3, those of k = 18 within 5 %."""
+    plain = design_lqg(set1, 7e4, 1.0, 900)
+    integ = design_lqg(set1, 7e4, 1.0, 900, integral=True)
+    s0, s1 = (cut_surface(set1, c, 7e4, 1.0, 900, 49.0) for c in (plain, integ))
+    assert 1e-4 < s0.min() and s0.max() > 1.2 * s0.min()
+    assert np.abs(s1).max() < 1e-9 * s0.max()
+    with pytest.raises(ArithmeticError, match="no steady cut"):
+        cut_surface(set1, plain, 7e4, 1.0, 900, 49.0, substeps=4)
+    _, readings = simulated_closed_loop(set1, plain, 4e4, 900, static_force=49.0, revolutions=100)
+    assert np.allclose(readings, cut_surface(set1, plain, 4e4, 1.0, 900, 49.0, substeps=8), rtol=2e-3)
+    assert np.allclose(readings, cut_surface(set1, plain, 4e4, 1.0, 900, 49.0), rtol=5e-2)

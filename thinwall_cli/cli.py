@@ -329,7 +329,7 @@ def _stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
 
     d = loaded.case.design
 
-    def report(rpm, done, total, ranges, seconds):
+    def report(rpm, done, total, ranges, seconds, surface):
         def show(r):
             if np.isnan(r.low):
                 return "stable nowhere below the target"
@@ -338,6 +338,14 @@ def _stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
         click.echo(f"design {rpm:g} rpm ({done}/{total}, designed in {seconds:.2f} s): kappa range "
                    f"design model {show(ranges['design'])}, {d.check_modes or loaded.case.modes.compute}-mode plant "
                    f"{show(ranges['modes'])}, converged plant (m = {d.check_substeps}) {show(ranges['converged'])} N/m")
+
+        def offset(key):
+            s = surface[key]
+            return "no steady cut (unstable)" if np.isnan(s).any() else f"{1e3 * s.min():.3g} to {1e3 * s.max():.3g} mm"
+        click.echo(f"  cut surface at the target, F_c0 = {loaded.case.cutting.static_force:g} N: design model "
+                   f"{offset('surface_offset_m')}, with integral action {offset('surface_offset_integral_m')}; "
+                   f"converged plant {offset('surface_offset_converged_m')}, with integral action "
+                   f"{offset('surface_offset_integral_converged_m')}")
 
     click.echo(f"design: LQG for kappa = {d.target_kappa:g} N/m at {len(d.speeds)} speeds")
     tree = design_tree(loaded.case, progress=report)

@@ -178,7 +178,7 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
     import dataclasses
     import time
 
-    from .design.lqg import Weights, design_lqg, kappa_range
+    from .design.lqg import Weights, cut_surface, design_lqg, kappa_range
 
     d = case.design
     work = work or build_workpiece(case)
@@ -189,8 +189,18 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
     tree, rows = {}, []
     for i, rpm in enumerate(d.speeds):
         t0 = time.perf_counter()
-        ctrl = design_lqg(plant, d.target_kappa, mu, rpm, Weights(**d.weights.model_dump()))
+        weights = Weights(**d.weights.model_dump())
+        ctrl = design_lqg(plant, d.target_kappa, mu, rpm, weights)
         design_time = time.perf_counter() - t0
+        integ = design_lqg(plant, d.target_kappa, mu, rpm, weights, integral=True)
+        surface = {}
+        for name, c in (("", ctrl), ("_integral", integ)):
+            for plant_name, m in (("", 1), ("_converged", d.check_substeps)):
+                try:
+                    s = cut_surface(plant, c, d.target_kappa, mu, rpm, case.cutting.static_force, m)
+                except ArithmeticError:  # unstable there: no steady cut
+                    s = np.full(plant.positions, np.nan)
+                surface[f"surface_offset{name}{plant_name}_m"] = s
         ranges = {"design": kappa_range(plant, ctrl, d.target_kappa, mu, rpm, scan),
                   "modes": kappa_range(check, ctrl, d.target_kappa, mu, rpm, scan),
                   "half": kappa_range(plant, ctrl, d.target_kappa, mu, rpm, scan, d.check_substeps // 2),
@@ -198,14 +208,15 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
         err = abs(ranges["converged"].high - ranges["half"].high) / 3 / ranges["converged"].high \
             if np.isfinite(ranges["converged"].high) and np.isfinite(ranges["half"].high) else np.nan
         cm = ctrl.model
-        group = {"A": ctrl.A, "B": ctrl.B, "C": ctrl.C, "D": ctrl.D, "K": ctrl.K, "M": ctrl.M,
+        group = {"A": ctrl.A, "B": ctrl.B, "C": ctrl.C, "D": ctrl.D, "K": ctrl.K, "M": ctrl.M, **surface,
                  "@attrs": {"dt": ctrl.dt, "target_kappa": d.target_kappa, "design_rho": ctrl.design_rho,
                             "riccati_residual": ctrl.riccati_residual, "design_time_s": design_time,
                             "force_scale_N": cm.force_scale, "output_scale_m": cm.output_scale,
                             "literal_states": cm.literal_states, "reduced_states": cm.reduced_states,
                             "minimal_states": cm.minimal_states, "minimal_response_error": cm.response_error,
                             "controller_states": ctrl.states, "converged_error_estimate": err,
-                            "check_modes": d.check_modes or case.modes.compute, "check_substeps": d.check_substeps}}
+                            "check_modes": d.check_modes or case.modes.compute, "check_substeps": d.check_substeps,
+                            "static_force_N": case.cutting.static_force}}
         for name, r in ranges.items():
             group[f"range_{name}"] = {"low": r.low, "high": r.high, "crossings": r.crossings,
                                       "directions": r.directions,
@@ -213,7 +224,7 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
         tree[f"design/{rpm:g}"] = group
         rows.append((rpm, ranges, design_time, err))
         if progress:
-            progress(rpm, i + 1, len(d.speeds), ranges, design_time)
+            progress(rpm, i + 1, len(d.speeds), ranges, design_time, surface)
     col = lambda name, attr: np.array([getattr(r[1][name], attr) for r in rows])  # noqa: E731
     tree["lobes/controlled"] = {
         "speed_rpm": np.array([r[0] for r in rows]),

@@ -277,6 +277,7 @@ class LqgWeights(Section):
     r: PositiveFloat = 1e-2
     w: PositiveFloat = 1.0
     v: PositiveFloat = 1e-2
+    q_i: PositiveFloat = 1.0  # on the integrator states of the integral-action controller
 
 
 class DesignSection(Section):
@@ -284,7 +285,9 @@ class DesignSection(Section):
     (N/m) on the lifted passive-arm model (7 kept modes, one sample per element pass), and
     the κ range each keeps stable on the design model, on the plant with ``check_modes``
     modes (spillover) and on the plant semi-discretized ``check_substeps`` times finer with
-    the same samples (the converged plant; its error estimated from half the sub-steps)."""
+    the same samples (the converged plant; its error estimated from half the sub-steps).
+    Also the steady cut-surface offset at the target under ``cutting.static_force``, without
+    and with integral action in the lifted domain (fig 4.4)."""
 
     target_kappa: PositiveFloat
     speeds: Annotated[list[PositiveFloat], Field(min_length=1)]

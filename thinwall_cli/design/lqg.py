@@ -43,6 +43,7 @@ class Weights:
     r: float = 1e-2
     w: float = 1.0
     v: float = 1e-2
+    q_i: float = 1.0  # on the integrator states (integral action only)
 
 
 @dataclass(frozen=True)
@@ -78,9 +79,14 @@ def _dare(A, B, Q, R):
 
 
 def design_lqg(plant: PeriodicPlant, kappa: float, overlap: float, rpm: float,
-               weights: Weights = Weights(), substeps: int = 1) -> Controller:
+               weights: Weights = Weights(), substeps: int = 1, integral: bool = False) -> Controller:
     """LQR on a steady-state Kalman filter for the lifted model at the target κ (N/m) and
     ``rpm``, with the LQG weights of `Weights` (scaled model).
+
+    ``integral``: integral action in the lifted domain (ch. 4.3): one integrator per reading,
+    x_i⁺ = x_i + y, held by the controller (so not estimated); the LQR runs on the model
+    augmented with them, Q += q_i I on x_i, giving u = −K_x x̂(i|i) − K_i x_i. In steady state
+    the integrators force every reading, i.e. the cut surface, to zero offset.
 
     Raises
     ------
@@ -90,13 +96,25 @@ def design_lqg(plant: PeriodicPlant, kappa: float, overlap: float, rpm: float,
     cm = control_model(plant, kappa, overlap, rpm, substeps)
     M = cm.minimal
     A, B, C = np.asarray(M.A), np.asarray(M.B), np.asarray(M.C)
-    n = A.shape[0]
-    _, K, r1 = _dare(A, B, weights.q_y * C.T @ C + weights.q_x * np.eye(n), weights.r * np.eye(B.shape[1]))
-    V = weights.v * np.eye(C.shape[0])
+    n, q = A.shape[0], C.shape[0]
+    Q = weights.q_y * C.T @ C + weights.q_x * np.eye(n)
+    if integral:
+        Aa = np.block([[A, np.zeros((n, q))], [C, np.eye(q)]])
+        Ba = np.vstack([B, np.zeros((q, B.shape[1]))])
+        _, Ka, r1 = _dare(Aa, Ba, sla.block_diag(Q, weights.q_i * np.eye(q)), weights.r * np.eye(B.shape[1]))
+        K, Ki = Ka[:, :n], Ka[:, n:]
+    else:
+        _, K, r1 = _dare(A, B, Q, weights.r * np.eye(B.shape[1]))
+    V = weights.v * np.eye(q)
     P, _, r2 = _dare(A.T, C.T, weights.w * B @ B.T + weights.q_x * np.eye(n), V)  # a priori covariance
     Mk = np.linalg.solve(C @ P @ C.T + V, C @ P).T  # P Cᵀ (C P Cᵀ + V)⁻¹
     ABK, IMC = A - B @ K, np.eye(n) - Mk @ C
-    ctrl = Controller(ABK @ IMC, ABK @ Mk, -K @ IMC, -K @ Mk, M.dt, K, Mk, np.nan, max(r1, r2), cm)
+    if integral:  # controller state [ξ; x_i]
+        Ac = np.block([[ABK @ IMC, -B @ Ki], [np.zeros((q, n)), np.eye(q)]])
+        ctrl = Controller(Ac, np.vstack([ABK @ Mk, np.eye(q)]), np.hstack([-K @ IMC, -Ki]), -K @ Mk, M.dt,
+                          np.hstack([K, Ki]), Mk, np.nan, max(r1, r2), cm)
+    else:
+        ctrl = Controller(ABK @ IMC, ABK @ Mk, -K @ IMC, -K @ Mk, M.dt, K, Mk, np.nan, max(r1, r2), cm)
     rho = float(np.abs(np.linalg.eigvals(closed_loop(M, ctrl))).max())
     if rho >= 1.0 or max(r1, r2) > 1e-6:
         raise ArithmeticError(f"LQG design at {rpm:g} rpm, kappa = {kappa:g}: closed-loop rho = {rho:.6f}, "
@@ -162,3 +180,21 @@ def kappa_range(plant: PeriodicPlant, ctrl: Controller, target: float, overlap: 
     low, high = hit[0] if hit else (below[-1] if below else (np.nan, np.nan))
     return KappaRange(float(low), float(high), bool(hit), ks, np.asarray(res.directions, dtype=int),
                       bool(mon.resolved))
+
+
+def cut_surface(plant: PeriodicPlant, ctrl: Controller, kappa: float, overlap: float, rpm: float,
+                static_force: float, substeps: int = 1) -> np.ndarray:
+    """Steady offset (m) of the cut surface at the k element positions (fig 4.4): the wall's
+    displacement under the tool as it cuts each element, once the closed loop has settled
+    under the constant cutting force F_c0 = ``static_force`` (N) on every pass, at κ (N/m).
+    Positive: the wall pushed away from the tool (material left)."""
+    G = lifted_control_model(plant, kappa, overlap, rpm, substeps, y_scale=ctrl.model.output_scale,
+                             disturbance=True)
+    k = ctrl.C.shape[0]
+    A = closed_loop(G, ctrl)
+    rho = np.abs(np.linalg.eigvals(A)).max()
+    if rho >= 1:
+        raise ArithmeticError(f"the closed loop is unstable at kappa = {kappa:g} (rho = {rho:.4f}): no steady cut")
+    Bd = np.vstack([np.asarray(G.B)[:, k:], np.zeros((ctrl.states, k))])
+    z = np.linalg.solve(np.eye(A.shape[0]) - A, Bd @ np.full(k, static_force / ctrl.model.force_scale))
+    return np.asarray(G.C) @ z[:G.nstates] * ctrl.model.output_scale

@@ -215,3 +215,30 @@ def plot_pbh(result: dict) -> Figure:
                  f"σ_min(WᴴB)/‖B‖ (tolerance {a['tolerance']:g})", fontsize=8)
     fig.tight_layout()
     return fig
+
+
+def plot_cut_surface(result: dict) -> Figure:
+    """Fig 4.4: the steady offset of the cut surface at the element positions around the
+    tube, per design speed, without (○, solid) and with integral action (★, dashed), on the
+    design model; design speeds where the converged plant has no steady cut are named."""
+    design = result["design"]
+    fig = Figure(figsize=(7.5, 4.5))
+    ax = fig.subplots()
+    unsteady = []
+    for j, (rpm, g) in enumerate(sorted(design.items(), key=lambda kv: float(kv[0]))):
+        s0, s1 = 1e3 * np.asarray(g["surface_offset_m"]), 1e3 * np.asarray(g["surface_offset_integral_m"])
+        pos = np.arange(1, len(s0) + 1)
+        ax.plot(pos, s0, "o-", color=f"C{j % 10}", ms=4, lw=0.8, label=f"{float(rpm):g} rpm")
+        ax.plot(pos, s1, "*--", color=f"C{j % 10}", ms=6, lw=0.8)
+        if np.isnan(g["surface_offset_converged_m"]).any():
+            unsteady.append(f"{float(rpm):g}")
+    ax.axhline(0, color="k", lw=0.5)
+    a = next(iter(design.values()))["@attrs"]
+    ax.set_xlabel("element position around the tube")
+    ax.set_ylabel("steady cut-surface offset (mm)")
+    note = f"; no steady cut on the converged plant at {', '.join(unsteady)} rpm" if unsteady else ""
+    ax.set_title(f"cut surface at κ = {a['target_kappa']:.3g} N/m, F_c0 = {a['static_force_N']:g} N (design model): "
+                 f"○ LQG, ★ with integral action{note}", fontsize=8)
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    return fig
