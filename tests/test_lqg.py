@@ -12,6 +12,7 @@ from thinwall_cli.design.lqg import Weights, closed_loop, cut_surface, design_lq
 from thinwall_cli.stability.search import KappaScan
 
 from .conftest import CONFIGS
+from .test_tube_dde import growth, rk4_revolutions
 
 SCAN = KappaScan(6e5, 1e2, 40, 1e-3)
 
@@ -89,42 +90,27 @@ def simulated_closed_loop_growth(plant, ctrl, kappa, rpm, per_segment=40, revolu
 
 
 def simulated_closed_loop(plant, ctrl, kappa, rpm, static_force=0.0, per_segment=40, revolutions=120, skip=60):
-    """RK4 of the DDE of tube + LQG loop (no semi-discretization, as tests/test_tube_dde.py),
-    the controller in the loop as a sampled-data system: the tool displacement read at the
-    start of every element pass, at the end of a revolution the 18 readings go to the
-    controller, whose 18 forces are held over the passes of the next. With ``static_force``
-    F_c0 (N) on the workpiece through the cutting input. Returns the growth per revolution
-    (fit over revolutions ``skip`` … end) and the last revolution's readings (m)."""
-    P, T = plant.positions, 60.0 / rpm
-    h, N = T / (P * per_segment), P * per_segment
-    ef = np.einsum("pi,pj->pij", plant.e, plant.f)
-    A, Q = plant.A0 - kappa * ef, kappa * ef  # μ = 1
-    b = plant.b_actuator
+    """RK4 of the DDE of tube + LQG loop (no semi-discretization, `rk4_revolutions` of
+    tests/test_tube_dde.py), the controller in the loop as a sampled-data system: the tool
+    displacement read at the start of every element pass, at the end of a revolution the 18
+    readings go to the controller, whose 18 forces are held over the passes of the next. With
+    ``static_force`` F_c0 (N) on the workpiece through the cutting input. Returns the growth
+    per revolution (fit over revolutions ``skip`` … end) and the last revolution's readings (m)."""
+    P, N = plant.positions, plant.positions * per_segment
     ys, fs = ctrl.model.output_scale, ctrl.model.force_scale
-    rng = np.random.default_rng(1)
-    buf = list((0.0 if static_force else 1e-6) * rng.normal(size=(N + 1, plant.n)))
-    x, xi, u = buf[-1].copy(), np.zeros(ctrl.states), np.zeros(P)
+    history = (0.0 if static_force else 1e-6) * np.random.default_rng(1).normal(size=(N + 1, plant.n))
+    xi, u = np.zeros(ctrl.states), np.zeros(P)
+    held = plant.e * static_force
+    sim = rk4_revolutions(plant, kappa, 60.0 / rpm, history, per_segment, held)
     norms = []
     for _ in range(revolutions):
-        y = np.empty(P)
-        for j in range(N):
-            p = j // per_segment
-            if j % per_segment == 0:
-                y[p] = plant.f[p] @ x / ys
-            Ai, Qi, force = A[p], Q[p], b * (fs * u[p]) + plant.e[p] * static_force
-            d0, d1 = buf[-1 - N], buf[-N]
-            dm = 0.5 * (d0 + d1)
-            k1 = Ai @ x + Qi @ d0 + force
-            k2 = Ai @ (x + 0.5 * h * k1) + Qi @ dm + force
-            k3 = Ai @ (x + 0.5 * h * k2) + Qi @ dm + force
-            k4 = Ai @ (x + h * k3) + Qi @ d1 + force
-            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            buf.append(x)
-        buf = buf[-(N + 1):]
+        buf, readings = next(sim)
+        y = readings / ys
         u = ctrl.C @ xi + ctrl.D @ y  # the forces of the next revolution
         xi = ctrl.A @ xi + ctrl.B @ y
+        held[:] = plant.e * static_force + np.outer(fs * u, plant.b_actuator)
         norms.append(np.sqrt(sum(float(v @ v) for v in buf) / ys ** 2 + float(xi @ xi)))
-    return float(np.exp(np.polyfit(np.arange(skip, revolutions), np.log(norms[skip:]), 1)[0])), y * ys
+    return growth(norms, skip), y * ys
 
 
 def test_rk4_closed_loop_confirms_the_converged_range_not_the_design_models(set1):

@@ -13,34 +13,51 @@ from thinwall_cli.sdm.monodromy import reduced_monodromy, spectral_radius
 from .conftest import CONFIGS
 
 
-def simulated_growth(plant, kappa, period, per_segment=100, revolutions=80, skip=30):
-    """Growth per revolution of the DDE state (the last period of X) from RK4: the slope of
-    log‖state‖ over revolutions ``skip`` … end (the dominant multipliers come in pairs of
-    nearly equal magnitude, so single-revolution ratios beat; the fit averages that out)."""
+def rk4_revolutions(plant, kappa, period, history, per_segment, held):
+    """RK4 of Ẋ = A_p(κ)X + Q_p X(t − T) + held[p] on the fine grid (method of steps, μ = 1),
+    ``history`` the N + 1 grid values of the first period; yields after every revolution the
+    last period's states and the readings f_pᵀX at the start of each pass p. The caller may
+    change ``held`` (P, n), the input held over each pass, between revolutions."""
     P = plant.positions
     h = period / (P * per_segment)
     N = P * per_segment
     ef = np.einsum("pi,pj->pij", plant.e, plant.f)
     A, Q = plant.A0 - kappa * ef, kappa * ef  # F = F_c0 − κ(y − y(t−T)), μ = 1
-    rng = np.random.default_rng(0)
-    buf = list(rng.normal(size=(N + 1, plant.n)))
+    buf = list(history)
     x = buf[-1].copy()
-    norms = []
-    for _ in range(revolutions):
+    while True:
+        readings = np.empty(P)
         for j in range(N):
-            Ai, Qi = A[j // per_segment], Q[j // per_segment]
+            p = j // per_segment
+            if j % per_segment == 0:
+                readings[p] = plant.f[p] @ x
+            Ai, Qi, u = A[p], Q[p], held[p]
             d0, d1 = buf[-1 - N], buf[-N]  # X(t − T), X(t + h − T): on the grid
             dm = 0.5 * (d0 + d1)
-            k1 = Ai @ x + Qi @ d0
-            k2 = Ai @ (x + 0.5 * h * k1) + Qi @ dm
-            k3 = Ai @ (x + 0.5 * h * k2) + Qi @ dm
-            k4 = Ai @ (x + h * k3) + Qi @ d1
+            k1 = Ai @ x + Qi @ d0 + u
+            k2 = Ai @ (x + 0.5 * h * k1) + Qi @ dm + u
+            k3 = Ai @ (x + 0.5 * h * k2) + Qi @ dm + u
+            k4 = Ai @ (x + h * k3) + Qi @ d1 + u
             x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
             buf.append(x)
         buf = buf[-(N + 1):]
-        norms.append(np.sqrt(sum(float(v @ v) for v in buf)))
-    slope = np.polyfit(np.arange(skip, revolutions), np.log(norms[skip:]), 1)[0]
-    return float(np.exp(slope))
+        yield buf, readings
+
+
+def growth(norms, skip):
+    """Growth per revolution: exp of the slope of log‖·‖ over revolutions ``skip`` … end."""
+    return float(np.exp(np.polyfit(np.arange(skip, len(norms)), np.log(norms[skip:]), 1)[0]))
+
+
+def simulated_growth(plant, kappa, period, per_segment=100, revolutions=80, skip=30):
+    """Growth per revolution of the DDE state (the last period of X) from RK4: the slope of
+    log‖state‖ over revolutions ``skip`` … end (the dominant multipliers come in pairs of
+    nearly equal magnitude, so single-revolution ratios beat; the fit averages that out)."""
+    N = plant.positions * per_segment
+    history = np.random.default_rng(0).normal(size=(N + 1, plant.n))
+    sim = rk4_revolutions(plant, kappa, period, history, per_segment, np.zeros((plant.positions, plant.n)))
+    norms = [np.sqrt(sum(float(v @ v) for v in next(sim)[0])) for _ in range(revolutions)]
+    return growth(norms, skip)
 
 
 @pytest.fixture(scope="module")

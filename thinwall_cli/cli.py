@@ -269,6 +269,8 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
     """What a user reads off a lobe table: the absolute limit (lowest κ_crit, with b_lim and
     the chatter frequency there), the best speeds (the highest lobe peaks), the counts of
     speeds unstable at κ = 0 or not certified, and a hint when nothing was found."""
+    from .runner import lobe_highlights
+
     k, rpm = np.asarray(t["kappa_crit"], dtype=float), t["speed_rpm"]
     has_b = "b_lim_mm" in t
     zeros = int(np.sum(t["status"] == 1))
@@ -280,7 +282,7 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
     if not finite.any():
         return [f"{head}: stable up to kappa.max = {kappa_max:g} N/m at every speed{flags}; "
                 "raise lobes.kappa.max to find the boundary"]
-    i = int(np.nanargmin(np.where(finite, k, np.nan)))
+    i, peaks = lobe_highlights(k, best)
 
     def value(j):
         text = f"{k[j]:.4g} N/m"
@@ -290,10 +292,6 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
         return text + (f", chatter {f:.1f} Hz" if np.isfinite(f) else "")
 
     lines = [f"{head}, absolute limit {value(i)} at {rpm[i]:.0f} rpm{flags}"]
-    kk = np.where(finite, k, np.inf)
-    last = len(k) - 1
-    peaks = [j for j in range(len(k)) if finite[j] and kk[j] >= kk[max(j - 1, 0)] and kk[j] >= kk[min(j + 1, last)]]
-    peaks = sorted(peaks, key=lambda j: -k[j])[:best]
 
     def peak(j):
         return f"{rpm[j]:.0f} rpm: {k[j]:.4g} N/m" + (f" = {t['b_lim_mm'][j]:.3g} mm" if has_b else "")

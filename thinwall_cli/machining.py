@@ -203,8 +203,9 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
                 surface[f"surface_offset{name}{plant_name}_m"] = s
         ranges = {"design": kappa_range(plant, ctrl, d.target_kappa, mu, rpm, scan),
                   "modes": kappa_range(check, ctrl, d.target_kappa, mu, rpm, scan),
-                  "half": kappa_range(plant, ctrl, d.target_kappa, mu, rpm, scan, d.check_substeps // 2),
                   "converged": kappa_range(plant, ctrl, d.target_kappa, mu, rpm, scan, d.check_substeps)}
+        half = d.check_substeps // 2  # the design model itself when check_substeps is 2 or 3
+        ranges["half"] = ranges["design"] if half == 1 else kappa_range(plant, ctrl, d.target_kappa, mu, rpm, scan, half)
         err = abs(ranges["converged"].high - ranges["half"].high) / 3 / ranges["converged"].high \
             if np.isfinite(ranges["converged"].high) and np.isfinite(ranges["half"].high) else np.nan
         cm = ctrl.model

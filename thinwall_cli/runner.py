@@ -41,6 +41,17 @@ def _padded(rows, width, fill, dtype):
     return out
 
 
+def lobe_highlights(kappa_crit, best: int = 5) -> tuple[int, list[int]]:
+    """Index of the absolute limit (the lowest finite κ_crit) and of the ``best`` highest
+    lobe peaks (local maxima of the finite κ_crit over the speed grid), highest first."""
+    k = np.asarray(kappa_crit, dtype=float)
+    finite = np.isfinite(k)
+    kk = np.where(finite, k, np.inf)
+    last = len(k) - 1
+    peaks = [j for j in range(len(k)) if finite[j] and kk[j] >= kk[max(j - 1, 0)] and kk[j] >= kk[min(j + 1, last)]]
+    return int(np.argmin(np.where(finite, k, np.inf))), sorted(peaks, key=lambda j: -k[j])[:best]
+
+
 def lobe_inputs(case) -> dict:
     """The parsed case content the lobe tables depend on, section by section (JSON-able)."""
     sections = ("tube", "material", "mesh", "clamp", "contact", "modes", "damping", "arm", "sdm", "sdof")

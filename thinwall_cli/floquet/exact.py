@@ -107,11 +107,7 @@ class FloquetProblem:
         kappa, z = np.broadcast_arrays(np.atleast_1d(np.asarray(kappa, dtype=float)),
                                        np.atleast_1d(np.asarray(z, dtype=complex)))
         with np.errstate(over="ignore", invalid="ignore"):  # callers test for non-finite Ψ
-            E = expm_batched(self.exponents(kappa, 1.0 / z))
-            out = E[:, 0]
-            for j in range(1, E.shape[1]):
-                out = E[:, j] @ out
-        return out
+            return _revolution(expm_batched(self.exponents(kappa, 1.0 / z)))
 
     # -- multipliers -------------------------------------------------------------------
 
@@ -194,10 +190,7 @@ class FloquetProblem:
         C = taylor(segments, tol, 8)  # (K, P, n, n)
 
         def product(w):
-            E = _polyval(C, w)
-            out = E[:, 0]
-            for j in range(1, E.shape[1]):
-                out = E[:, j] @ out
+            out = _revolution(_polyval(C, w))
             if not np.all(np.isfinite(out)):
                 raise ArithmeticError(f"the monodromy overflows double precision at kappa = {kappa:g}")
             return out
@@ -321,6 +314,14 @@ def _circle_eigenvalues(series: np.ndarray, phi: np.ndarray) -> np.ndarray:
     """Eigenvalues μ_k of wΨ̃(w), w = e^{iφ}, from the Taylor coefficients of Ψ̃."""
     w = np.exp(1j * phi)
     return np.linalg.eigvals(w[:, None, None] * _polyval(series, w))
+
+
+def _revolution(E: np.ndarray) -> np.ndarray:
+    """The product over a revolution of the segment maps E (K, P, n, n), later segments left."""
+    out = E[:, 0]
+    for j in range(1, E.shape[1]):
+        out = E[:, j] @ out
+    return out
 
 
 def _polyval(c: np.ndarray, w: np.ndarray) -> np.ndarray:
