@@ -7,7 +7,7 @@ TW     := $(BIN)/thinwall
 OUT    := results
 
 .PHONY: venv demo test smoke figures bench pbh clean fig-3.3 table-3.2 table-3.3 modes-converged \
-        fig-4.1 fig-4.2 fig-4.3 fig-4.4 fig-5.5 fig-5.6 fig-5.8 fig-5.9 \
+        fig-4.1 fig-4.2 fig-4.3 fig-4.4 fig-4.5 fig-5.5 fig-5.6 fig-5.8 fig-5.9 \
         fig-7.3 fig-7.4 fig-7.5 fig-7.6 fig-7.7 fig-7.8 \
         fig-7.10 fig-7.11 fig-7.12 fig-7.13 fig-7.14 fig-7.15 fig-7.16 fig-7.17 fig-7.18
 
@@ -39,7 +39,7 @@ smoke: $(STAMP)
 	$(TW) export $(OUT)/smoke/smoke_lobes.h5 --csv $(OUT)/smoke/csv
 
 ## figures: every figure and table reproduced so far
-figures: fig-3.3 table-3.2 table-3.3 modes-converged fig-4.1 fig-4.2 fig-4.3 fig-5.6 fig-5.9 fig-7.3 fig-7.10
+figures: fig-3.3 table-3.2 table-3.3 modes-converged fig-4.1 fig-4.2 fig-4.3 fig-4.5 fig-5.6 fig-5.9 fig-7.3 fig-7.10
 
 ## fig-4.4: the steady cut surface without and with integral action (the fig-4.3 run)
 fig-4.4: fig-4.3
@@ -64,7 +64,7 @@ modes-converged: $(STAMP)
 
 JOBS ?= 2
 
-fig-4.1 fig-4.2 fig-4.3 fig-5.9: $(STAMP)
+fig-4.1 fig-4.2 fig-4.3 fig-4.5 fig-5.9: $(STAMP)
 	$(TW) run configs/$(subst .,_,$(subst -,_,$@)).yaml --jobs $(JOBS)
 
 # figs 5.5, 5.6 and 5.8 all come from the 1-DOF case

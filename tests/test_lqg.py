@@ -144,3 +144,93 @@ def test_integral_action_removes_the_steady_cut_surface_offset_and_rk4_agrees(se
     _, readings = simulated_closed_loop(set1, plain, 4e4, 900, static_force=49.0, revolutions=100)
     assert np.allclose(readings, cut_surface(set1, plain, 4e4, 1.0, 900, 49.0, substeps=8), rtol=2e-3)
     assert np.allclose(readings, cut_surface(set1, plain, 4e4, 1.0, 900, 49.0), rtol=5e-2)
+
+
+@pytest.fixture(scope="module")
+def settling(set1):
+    from thinwall_cli.design.lqg import design_settling
+    return design_settling(set1, 7e4, 1.0, 900)
+
+
+def _extended_closed_loop(ctrl):
+    """I + Δ(Ã − B̃K̃) of the state-feedback design: state [x; x_i; u]."""
+    model = ctrl.model.minimal
+    A, B, C, dt = np.asarray(model.A), np.asarray(model.B), np.asarray(model.C), model.dt
+    n, m, q = A.shape[0], B.shape[1], C.shape[0]
+    Az = np.block([[A, np.zeros((n, q)), B], [-dt * C, np.eye(q), np.zeros((q, m))],
+                   [np.zeros((m, n + q)), np.eye(m)]])
+    Bz = np.vstack([np.zeros((n + q, m)), dt * np.eye(m)])
+    return Az, Bz
+
+
+def test_settling_gain_equals_a_direct_dare_with_the_cost_4_6_written_out(settling):
+    """Cost (4.6) per revolution, written out on z = [x; x_i; u] and v = (u⁺ − u)/Δ with
+    the delta-domain derivatives ρy = C(A_δx + B_δu), ρ²y = C A_δ(A_δx + B_δu) + C B_δ v,
+    solved by scipy's DARE with a cross term: the same gain as the change of variables of
+    tuning.output_derivative_lqr (6.18–6.23)."""
+    import scipy.linalg as sla
+
+    from thinwall_cli.design.lqg import SettlingWeights
+
+    w, cm = SettlingWeights(), settling.model
+    M = cm.minimal
+    A, B, C, dt = np.asarray(M.A), np.asarray(M.B), np.asarray(M.C), M.dt
+    n, m, q = A.shape[0], B.shape[1], C.shape[0]
+    sy, su = cm.output_scale, cm.force_scale
+    Ad, Bd = (A - np.eye(n)) / dt, B / dt
+    zero = np.zeros((q, q))
+    y = np.hstack([C, zero, np.zeros((q, m))])                       # (rows on z), no v
+    dy = np.hstack([C @ Ad, zero, C @ Bd])
+    d2y = np.hstack([C @ Ad @ Ad, zero, C @ Ad @ Bd]), C @ Bd       # z part, v part
+    u = np.hstack([np.zeros((m, n + q)), np.eye(m)])
+    xi = np.hstack([np.zeros((q, n)), np.eye(q), np.zeros((q, m))])
+    W1, W2, W3 = (x * sy**2 for x in (w.W1, w.W2, w.W3))
+    Q = W1 * y.T @ y + W2 * dy.T @ dy + W3 * d2y[0].T @ d2y[0] + w.R * su**2 * u.T @ u + w.q_i * sy**2 * xi.T @ xi
+    N = W3 * d2y[0].T @ d2y[1]
+    R = w.R_d * su**2 * np.eye(m) + W3 * d2y[1].T @ d2y[1]
+    Az, Bz = _extended_closed_loop(settling)
+    P = sla.solve_discrete_are(Az, Bz, dt * Q, dt * R, s=dt * N)
+    K = np.linalg.solve(dt * R + Bz.T @ P @ Bz, Bz.T @ P @ Az + dt * N.T)
+    assert np.allclose(settling.K, K, rtol=1e-6, atol=1e-8 * np.abs(K).max())
+
+
+def test_settling_controller_realises_feedback_and_filter_and_its_weights_are_for_physical_signals(set1, settling):
+    """The closed loop of the realised controller on the design model has the eigenvalues of
+    the state feedback and of the Kalman filter (separation), and the same design with the
+    forces in units of 10 N has the same state-feedback eigenvalues (the table 4.1 weights
+    are mapped to the scaled model exactly)."""
+    from thinwall_cli.design.lqg import design_settling
+
+    M = settling.model.minimal
+    A, C = np.asarray(M.A), np.asarray(M.C)
+    Az, Bz = _extended_closed_loop(settling)
+    feedback = np.linalg.eigvals(Az - Bz @ settling.K)
+    expected = np.concatenate([feedback, np.linalg.eigvals(A - A @ settling.M @ C)])
+    got = np.linalg.eigvals(closed_loop(M, settling))
+    # near-degenerate pairs (the tube's repeated modes) are known to about √ε
+    assert max(np.min(np.abs(got - z)) for z in expected) < 1e-6
+    assert max(np.min(np.abs(expected - z)) for z in got) < 1e-6
+    assert settling.design_rho < 1 and settling.D.any() == False  # noqa: E712 (u is a state of (4.6))
+    scaled = design_settling(set1, 7e4, 1.0, 900, force_scale=10.0)
+    Az10, Bz10 = _extended_closed_loop(scaled)
+    other = np.sort_complex(np.linalg.eigvals(Az10 - Bz10 @ scaled.K))
+    assert np.allclose(np.sort(np.abs(other)), np.sort(np.abs(feedback)), atol=1e-9)
+
+
+def test_settling_response_ends_at_the_steady_state_and_integral_action_zeroes_it(set1, settling):
+    """The simulated response from rest (`response`) converges to the lifted steady state
+    (`cut_surface`): for the LQG without integral action the non-zero offsets, for the
+    settling controller zero; `settling_time` reads a decaying record."""
+    from thinwall_cli.design.lqg import response, settling_time
+
+    lqg = design_lqg(set1, 7e4, 1.0, 900)
+    y, u = response(set1, lqg, 7e4, 1.0, 900, 49.0, 400)
+    assert y.shape == (401, 18) and u.shape == (400, 18) and not y[0].any()
+    steady = cut_surface(set1, lqg, 7e4, 1.0, 900, 49.0)
+    assert np.allclose(y[-1], steady, rtol=1e-6) and steady.min() > 3e-4
+    ys, _ = response(set1, settling, 7e4, 1.0, 900, 49.0, 4000)
+    assert np.abs(cut_surface(set1, settling, 7e4, 1.0, 900, 49.0)).max() < 1e-12
+    assert np.abs(ys[-1]).max() < 0.02 * np.abs(ys).max()
+    t = np.arange(4001) * 60 / 900
+    ts = settling_time(t, ys)
+    assert 0 < ts < t[-1] and settling_time(t[:600], ys[:600]) == np.inf

@@ -352,6 +352,21 @@ def _stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
     click.echo(f"  lifted model {a['literal_states']} states literal (3.5), {a['reduced_states']} reduced, "
                f"{a['minimal_states']} minimal; controller {a['controller_states']} states, inputs in "
                f"{a['force_scale_N']:g} N, outputs in {a['output_scale_m']:.3g} m")
+    for key in (k for k in tree if k.startswith("settling/")):
+        g = tree[key]
+        s = g["@attrs"]
+
+        def settle(name):
+            v = s[f"settling_time{name}_s"]
+            return f"{v:.3g} s" if np.isfinite(v) else f"not within {g['time_s'][-1]:.3g} s"
+        click.echo(f"settling (ch. 4.3, cost (4.6)) at {s['speed_rpm']:g} rpm, kappa = {s['kappa']:g} N/m: "
+                   f"designed in {s['design_time_s']:.2f} s, slowest closed-loop time constant "
+                   f"{s['slowest_time_constant_s']:.3g} s; settles (within {100 * s['band']:g} % of the peak) in "
+                   f"{settle('')} on the design model, {settle('_converged')} on the converged plant "
+                   f"(m = {s['check_substeps']}); the integral-action LQG: {settle('_lqg_integral')} and "
+                   f"{settle('_lqg_integral_converged')}; kappa range design model "
+                   f"[{g['range_design']['low']:.4g}, {g['range_design']['high']:.4g}], converged plant "
+                   f"[{g['range_converged']['low']:.4g}, {g['range_converged']['high']:.4g}] N/m")
 
 
 def _stage_tune(loaded: LoadedCase, path: Path, options: dict) -> None:

@@ -235,4 +235,46 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
         "design_time_s": np.array([r[2] for r in rows]),
         "@attrs": {"target_kappa": d.target_kappa, "check_modes": d.check_modes or case.modes.compute,
                    "check_substeps": d.check_substeps}}
+    if d.settling is not None:
+        tree.update(settling_tree(case, plant, scan))
     return tree
+
+
+def settling_tree(case: Case, plant, scan: KappaScan) -> dict:
+    """/settling/<rpm>: the fast-settling controller of ch. 4.3 (design/lqg.design_settling),
+    its response from rest to F_c0 on the design model and the converged plant, beside the
+    integral-action LQG of the design section, and its κ ranges (fig 4.5)."""
+    import time
+
+    from .design.lqg import SettlingWeights, Weights, design_lqg, design_settling, kappa_range, response, settling_time
+
+    d, st, mu = case.design, case.design.settling, case.cutting.overlap
+    rpm, kappa = st.speed, st.kappa or case.design.target_kappa
+    T = 60.0 / rpm
+    revs = int(np.ceil(st.duration / T))
+    weights = Weights(**d.weights.model_dump())
+    t0 = time.perf_counter()
+    ctrl = design_settling(plant, kappa, mu, rpm,
+                           SettlingWeights(st.W1, st.W2, st.W3, st.R, st.R_d, st.q_i), weights)
+    design_time = time.perf_counter() - t0
+    lqg = design_lqg(plant, kappa, mu, rpm, weights, integral=True)
+    time_s = np.arange(revs + 1) * T
+    group = {"time_s": time_s, "A": ctrl.A, "B": ctrl.B, "C": ctrl.C, "D": ctrl.D, "K": ctrl.K, "M": ctrl.M}
+    attrs = {"speed_rpm": rpm, "kappa": kappa, "dt": ctrl.dt, "static_force_N": case.cutting.static_force,
+             "band": st.band, "design_time_s": design_time, "design_rho": ctrl.design_rho,
+             "slowest_time_constant_s": -T / np.log(ctrl.design_rho), "lqg_integral_design_rho": lqg.design_rho,
+             "riccati_residual": ctrl.riccati_residual, "controller_states": ctrl.states,
+             "check_substeps": d.check_substeps,
+             **{f"weight_{k}": getattr(st, k) for k in ("W1", "W2", "W3", "R", "R_d", "q_i")}}
+    for name, c in (("", ctrl), ("_lqg_integral", lqg)):
+        for plant_name, m in (("", 1), ("_converged", d.check_substeps)):
+            y, u = response(plant, c, kappa, mu, rpm, case.cutting.static_force, revs, m)
+            group[f"sensor{name}{plant_name}_m"] = y
+            group[f"force{name}{plant_name}_N"] = u
+            attrs[f"settling_time{name}{plant_name}_s"] = settling_time(time_s, y, st.band)
+    for name, m in (("design", 1), ("converged", d.check_substeps)):
+        r = kappa_range(plant, ctrl, kappa, mu, rpm, scan, m)
+        group[f"range_{name}"] = {"low": r.low, "high": r.high, "crossings": r.crossings, "directions": r.directions,
+                                  "@attrs": {"stable_at_target": r.stable_at_target, "certified": r.certified}}
+    group["@attrs"] = attrs
+    return {f"settling/{rpm:g}": group}

@@ -280,6 +280,25 @@ class LqgWeights(Section):
     q_i: PositiveFloat = 1.0  # on the integrator states of the integral-action controller
 
 
+class SettlingSection(Section):
+    """The fast-settling design of ch. 4.3 (fig 4.5) at one ``speed`` (rpm) and ``kappa``
+    (N/m; default the design target): the output-derivative LQR of ch. 6 with integral
+    action, cost (4.6), weights for the unscaled signals (y in m, u in N; table 4.1 by
+    default), the closed loop's response from rest to F_c0 over ``duration`` s, settled
+    when every reading stays within ``band`` × its peak."""
+
+    speed: PositiveFloat
+    kappa: PositiveFloat | None = None
+    W1: NonNegativeFloat = 6e5
+    W2: NonNegativeFloat = 2e-2
+    W3: NonNegativeFloat = 2e-3
+    R: PositiveFloat = 1e-4
+    R_d: PositiveFloat = 1e-4
+    q_i: PositiveFloat = 2.1e9
+    duration: PositiveFloat = 40.0
+    band: Annotated[float, Field(gt=0, lt=1)] = 0.02
+
+
 class DesignSection(Section):
     """`thinwall design`: an LQG controller per design speed (rpm) for ``target_kappa``
     (N/m) on the lifted passive-arm model (7 kept modes, one sample per element pass), and
@@ -295,6 +314,7 @@ class DesignSection(Section):
     kappa: KappaGrid = KappaGrid(max=2e6, rtol=1e-3)
     check_modes: PositiveInt | None = None
     check_substeps: Annotated[int, Field(ge=2)] = 4
+    settling: SettlingSection | None = None
 
 
 class SdofSection(Section):

@@ -105,9 +105,7 @@ def design_lqg(plant: PeriodicPlant, kappa: float, overlap: float, rpm: float,
         K, Ki = Ka[:, :n], Ka[:, n:]
     else:
         _, K, r1 = _dare(A, B, Q, weights.r * np.eye(B.shape[1]))
-    V = weights.v * np.eye(q)
-    P, _, r2 = _dare(A.T, C.T, weights.w * B @ B.T + weights.q_x * np.eye(n), V)  # a priori covariance
-    Mk = np.linalg.solve(C @ P @ C.T + V, C @ P).T  # P Cᵀ (C P Cᵀ + V)⁻¹
+    Mk, r2 = _kalman(A, B, C, weights)
     ABK, IMC = A - B @ K, np.eye(n) - Mk @ C
     if integral:  # controller state [ξ; x_i]
         Ac = np.block([[ABK @ IMC, -B @ Ki], [np.zeros((q, n)), np.eye(q)]])
@@ -115,11 +113,76 @@ def design_lqg(plant: PeriodicPlant, kappa: float, overlap: float, rpm: float,
                           np.hstack([K, Ki]), Mk, np.nan, max(r1, r2), cm)
     else:
         ctrl = Controller(ABK @ IMC, ABK @ Mk, -K @ IMC, -K @ Mk, M.dt, K, Mk, np.nan, max(r1, r2), cm)
-    rho = float(np.abs(np.linalg.eigvals(closed_loop(M, ctrl))).max())
+    return _checked(ctrl, "LQG", rpm, kappa, r1, r2)
+
+
+def _kalman(A, B, C, weights: Weights):
+    """Steady-state Kalman filter gain M = P Cᵀ (C P Cᵀ + V)⁻¹ (input noise w B Bᵀ + q_x I,
+    sensor noise v I) and the DARE residual."""
+    n, q = A.shape[0], C.shape[0]
+    V = weights.v * np.eye(q)
+    P, _, res = _dare(A.T, C.T, weights.w * B @ B.T + weights.q_x * np.eye(n), V)  # a priori covariance
+    return np.linalg.solve(C @ P @ C.T + V, C @ P).T, res
+
+
+def _checked(ctrl: Controller, what: str, rpm: float, kappa: float, r1: float, r2: float) -> Controller:
+    rho = float(np.abs(np.linalg.eigvals(closed_loop(ctrl.model.minimal, ctrl))).max())
     if rho >= 1.0 or max(r1, r2) > 1e-6:
-        raise ArithmeticError(f"LQG design at {rpm:g} rpm, kappa = {kappa:g}: closed-loop rho = {rho:.6f}, "
+        raise ArithmeticError(f"{what} design at {rpm:g} rpm, kappa = {kappa:g}: closed-loop rho = {rho:.6f}, "
                               f"Riccati residuals {r1:.1e}, {r2:.1e}")
-    return replace(ctrl, design_rho=rho)
+    return replace(ctrl, design_rho=rho, riccati_residual=max(r1, r2))
+
+
+@dataclass(frozen=True)
+class SettlingWeights:
+    """The output-derivative weights of (4.6) / table 4.1, for the unscaled signals (y in m,
+    u in N, the integrator state in m·s): W1 on y, W2 on dy/dt, W3 on d²y/dt², R on u, R_d on
+    du/dt, q_i on the integrator of y; derivatives in the delta domain of the lift (Δ = one
+    revolution)."""
+
+    W1: float = 6e5
+    W2: float = 2e-2
+    W3: float = 2e-3
+    R: float = 1e-4
+    R_d: float = 1e-4
+    q_i: float = 2.1e9
+
+
+def design_settling(plant: PeriodicPlant, kappa: float, overlap: float, rpm: float,
+                    tuning: SettlingWeights = SettlingWeights(), weights: Weights = Weights(),
+                    substeps: int = 1, force_scale: float = 1.0) -> Controller:
+    """The fast-settling controller of ch. 4.3 (fig 4.5): the output-derivative LQR of ch. 6
+    (`tuning.output_derivative_lqr`, delta domain, Δ = one revolution) on the lifted model
+    with an integrator on the readings (ρx_i = −y) and the force as a state (v = ρu the new
+    input), cost (4.6); the state from the Kalman filter of `design_lqg` (``weights``).
+
+    The weights are for unscaled signals and are mapped to the scaled model exactly
+    (W_j s_y², R s_u², q_i s_y²). The law is v = −K̃ [x̂(i|i); x_i; u], u⁺ = u + Δv: the force
+    of a revolution is fixed one revolution ahead (u is a state of (4.6)), so the controller
+    has D = 0 and state [ξ = x̂(i|i−1); x_i; u]."""
+    from .tuning import delta_from_z, output_derivative_lqr, with_integrator
+
+    cm = control_model(plant, kappa, overlap, rpm, substeps, force_scale)
+    G = cm.minimal
+    A, B, C, dt = np.asarray(G.A), np.asarray(G.B), np.asarray(G.C), float(G.dt)
+    n, m, q = A.shape[0], B.shape[1], C.shape[0]
+    sy, su = cm.output_scale, cm.force_scale
+    Ad, Bd = delta_from_z(A, B, dt)
+    Aa, Ba, Ca, _ = with_integrator(Ad, Bd, C)
+    Q0 = sla.block_diag(np.zeros((n, n)), tuning.q_i * sy**2 * np.eye(q))
+    gain = output_derivative_lqr(Aa, Ba, Ca, Q0, [tuning.R * su**2], tuning.R_d * su**2,
+                                 np.array([tuning.W1, tuning.W2, tuning.W3]) * sy**2, output_order=2,
+                                 input_order=1, dt=dt)
+    Kx, Ki, Ku = gain.K[:, :n], gain.K[:, n:n + q], gain.K[:, n + q:]
+    Mk, r2 = _kalman(A, B, C, weights)
+    IMC = np.eye(n) - Mk @ C
+    Ac = np.block([[A @ IMC, np.zeros((n, q)), B],
+                   [np.zeros((q, n)), np.eye(q), np.zeros((q, m))],
+                   [-dt * Kx @ IMC, -dt * Ki, np.eye(m) - dt * Ku]])
+    Bc = np.vstack([A @ Mk, -dt * np.eye(q), -dt * Kx @ Mk])
+    Cc = np.hstack([np.zeros((m, n + q)), np.eye(m)])
+    ctrl = Controller(Ac, Bc, Cc, np.zeros((m, q)), dt, gain.K, Mk, np.nan, np.nan, cm)
+    return _checked(ctrl, "settling", rpm, kappa, gain.residual, r2)
 
 
 def closed_loop(plant_lift: control.StateSpace, ctrl: Controller) -> np.ndarray:
@@ -182,19 +245,55 @@ def kappa_range(plant: PeriodicPlant, ctrl: Controller, target: float, overlap: 
                       bool(mon.resolved))
 
 
+def _forced_loop(plant, ctrl, kappa, overlap, rpm, static_force, substeps):
+    """The closed loop x⁺ = A x + b under F_c0 on every pass, and the lift G it closes."""
+    G = lifted_control_model(plant, kappa, overlap, rpm, substeps, y_scale=ctrl.model.output_scale,
+                             disturbance=True)
+    k = ctrl.C.shape[0]
+    Bd = np.vstack([np.asarray(G.B)[:, k:], np.zeros((ctrl.states, k))])
+    return G, closed_loop(G, ctrl), Bd @ np.full(k, static_force / ctrl.model.force_scale)
+
+
 def cut_surface(plant: PeriodicPlant, ctrl: Controller, kappa: float, overlap: float, rpm: float,
                 static_force: float, substeps: int = 1) -> np.ndarray:
     """Steady offset (m) of the cut surface at the k element positions (fig 4.4): the wall's
     displacement under the tool as it cuts each element, once the closed loop has settled
     under the constant cutting force F_c0 = ``static_force`` (N) on every pass, at κ (N/m).
     Positive: the wall pushed away from the tool (material left)."""
-    G = lifted_control_model(plant, kappa, overlap, rpm, substeps, y_scale=ctrl.model.output_scale,
-                             disturbance=True)
-    k = ctrl.C.shape[0]
-    A = closed_loop(G, ctrl)
+    G, A, b = _forced_loop(plant, ctrl, kappa, overlap, rpm, static_force, substeps)
     rho = np.abs(np.linalg.eigvals(A)).max()
     if rho >= 1:
         raise ArithmeticError(f"the closed loop is unstable at kappa = {kappa:g} (rho = {rho:.4f}): no steady cut")
-    Bd = np.vstack([np.asarray(G.B)[:, k:], np.zeros((ctrl.states, k))])
-    z = np.linalg.solve(np.eye(A.shape[0]) - A, Bd @ np.full(k, static_force / ctrl.model.force_scale))
+    z = np.linalg.solve(np.eye(A.shape[0]) - A, b)
     return np.asarray(G.C) @ z[:G.nstates] * ctrl.model.output_scale
+
+
+def response(plant: PeriodicPlant, ctrl: Controller, kappa: float, overlap: float, rpm: float,
+             static_force: float, revolutions: int, substeps: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """The closed loop from rest after F_c0 = ``static_force`` (N) is applied on every pass
+    from revolution 0 (fig 4.5): the tool-sensor readings y (m), shape (revolutions + 1, k),
+    row i read during revolution i − 1 (row 0: at rest), and the actuator forces (N),
+    shape (revolutions, k)."""
+    G, A, b = _forced_loop(plant, ctrl, kappa, overlap, rpm, static_force, substeps)
+    n, C = G.nstates, np.asarray(G.C)
+    z = np.zeros(A.shape[0])
+    ys, us = [C @ z[:n]], []
+    for _ in range(revolutions):
+        us.append(ctrl.C @ z[n:] + ctrl.D @ ys[-1])
+        z = A @ z + b
+        ys.append(C @ z[:n])
+    return np.array(ys) * ctrl.model.output_scale, np.array(us) * ctrl.model.force_scale
+
+
+def settling_time(t: np.ndarray, y: np.ndarray, band: float = 0.02) -> float:
+    """The last time (interpolated) any of the signals y (len(t), …) is farther from zero
+    than ``band`` × its largest value over the record; inf if the record ends outside."""
+    dev = np.abs(np.asarray(y, dtype=float)).reshape(len(t), -1).max(axis=1)
+    limit = band * dev.max()
+    out = np.flatnonzero(dev > limit)
+    if out.size == 0:
+        return float(t[0])
+    i = out[-1]
+    if i + 1 == len(t):
+        return float("inf")
+    return float(t[i] + (dev[i] - limit) / (dev[i] - dev[i + 1]) * (t[i + 1] - t[i]))

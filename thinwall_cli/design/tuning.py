@@ -128,6 +128,7 @@ class TunedGain:
     P: np.ndarray
     model: OutputDerivativeModel
     k1: np.ndarray
+    residual: float = float("nan")  # relative residual of the Riccati equation solved
 
 
 def output_derivative_lqr(A, B, C, Q0, R_inputs, R_v, W, output_order: int, input_order: int = 1,
@@ -162,11 +163,15 @@ def output_derivative_lqr(A, B, C, Q0, R_inputs, R_v, W, output_order: int, inpu
     k1 = np.linalg.solve(Rm, Dt.T @ Wm @ Ct)  # (6.19)
     Qm = Qt + k1.T @ Rp @ k1 + (Ct - Dt @ k1).T @ Wm @ (Ct - Dt @ k1)
     Am = model.A - model.B @ k1
+    Bt = model.B
     if dt is None:
-        K_lqr, P = continuous_lqr(Am, model.B, Qm, Rm)
+        K_lqr, P = continuous_lqr(Am, Bt, Qm, Rm)
+        res = Am.T @ P + P @ Am - P @ Bt @ K_lqr + Qm
     else:
-        K_lqr, P = delta_lqr(Am, model.B, Qm, Rm, dt)
-    return TunedGain(K_lqr + k1, P, model, k1)  # (6.23)
+        K_lqr, P = delta_lqr(Am, Bt, Qm, Rm, dt)
+        Az, Bz = np.eye(Am.shape[0]) + dt * Am, dt * Bt
+        res = Az.T @ P @ Az - P - Az.T @ P @ Bz @ K_lqr + dt * Qm
+    return TunedGain(K_lqr + k1, P, model, k1, float(np.abs(res).max() / max(np.abs(P).max(), 1e-300)))  # (6.23)
 
 
 def with_integrator(A, B, C):

@@ -6,11 +6,11 @@ package does not change the backend.
 """
 from __future__ import annotations
 
-from .lobes import plot_cut_surface, plot_nyquist, plot_pbh, plot_sdof_convergence, plot_sdof_exact, plot_tube_lobes
+from .lobes import plot_cut_surface, plot_nyquist, plot_pbh, plot_settling, plot_sdof_convergence, plot_sdof_exact, plot_tube_lobes
 from .modes import plot_calibration, plot_eigenvalues, plot_mode_shapes, plot_static_check
 from .tuning import tuning_figures
 
-__all__ = ["figures_for", "plot_tube_lobes", "plot_nyquist", "plot_sdof_exact", "plot_sdof_convergence", "plot_pbh", "plot_cut_surface",
+__all__ = ["figures_for", "plot_tube_lobes", "plot_nyquist", "plot_sdof_exact", "plot_sdof_convergence", "plot_pbh", "plot_cut_surface", "plot_settling",
            "plot_mode_shapes", "plot_eigenvalues", "plot_static_check", "plot_calibration", "tuning_figures"]
 
 
@@ -37,6 +37,8 @@ def figures_for(result: dict) -> dict:
             figs["fig_5_8_convergence"] = plot_sdof_convergence(result)
     if "design" in result:
         figs["fig_4_4_surface"] = plot_cut_surface(result)
+    for key in result.get("settling", {}):
+        figs[f"fig_4_5_settling_{key}rpm"] = plot_settling(result, key)
     if "pbh" in result:
         figs["fig_4_pbh"] = plot_pbh(result)
     if "tune" in result:

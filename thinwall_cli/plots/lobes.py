@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+from matplotlib import colormaps
 from matplotlib.figure import Figure
 
 STYLE = {"no_arm": dict(color="k", ls="-", label="no arm (exact)"),
@@ -240,5 +241,46 @@ def plot_cut_surface(result: dict) -> Figure:
     ax.set_title(f"cut surface at κ = {a['target_kappa']:.3g} N/m, F_c0 = {a['static_force_N']:g} N (design model): "
                  f"○ LQG, ★ with integral action{note}", fontsize=8)
     ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    return fig
+
+
+def plot_settling(result: dict, key: str) -> Figure:
+    """Fig 4.5: the closed loop of the output-derivative-tuned controller from rest to F_c0
+    on the design model. Top: each element's reading (one colour per element, once per
+    revolution); bottom: the tool sensor as it passes the elements, 18 readings per
+    revolution, beside the integral-action LQG (grey)."""
+    g = result["settling"][key]
+    a = g["@attrs"]
+    t = np.asarray(g["time_s"])
+    y = 1e3 * np.asarray(g["sensor_m"])
+    k = y.shape[1]
+    fig = Figure(figsize=(7.5, 6.0))
+    top, bottom = fig.subplots(2, 1, sharex=True)
+    hsv = colormaps["hsv"]
+    for j in range(k):
+        top.plot(t, y[:, j], lw=0.8, color=hsv(j / k))
+    top.set_ylabel("element reading (mm)")
+
+    def trace(rows):  # row i holds the readings of revolution i − 1
+        tt = (t[1:, None] - t[1] + (t[1] - t[0]) * np.arange(k)[None, :] / k).ravel()
+        return tt, 1e3 * np.asarray(rows)[1:].ravel()
+
+    bottom.plot(*trace(g["sensor_lqg_integral_m"]), color="0.6", lw=0.7, label="LQG with integral action")
+    bottom.plot(*trace(g["sensor_m"]), color="C0", lw=0.7, label="output-derivative tuning (4.6)")
+    bottom.set_xlabel("time after F_c0 is applied (s)")
+    bottom.set_ylabel("tool sensor (mm)")
+    bottom.legend(fontsize=7)
+    for ax in (top, bottom):
+        ax.axhline(0, color="k", lw=0.5)
+
+    def settle(name):
+        v = a[f"settling_time{name}_s"]
+        return f"{v:.3g} s" if np.isfinite(v) else f"> {t[-1]:.3g} s"
+    top.set_title(f"{a['speed_rpm']:g} rpm, κ = {a['kappa']:.3g} N/m, F_c0 = {a['static_force_N']:g} N (design model): "
+                  f"settles in {settle('')} (LQG with integral action {settle('_lqg_integral')});\n"
+                  f"W1 {a['weight_W1']:g}, W2 {a['weight_W2']:g}, W3 {a['weight_W3']:g}, R {a['weight_R']:g}, "
+                  f"R_d {a['weight_R_d']:g}, q_i {a['weight_q_i']:g}; slowest time constant "
+                  f"{a['slowest_time_constant_s']:.3g} s; converged plant: {settle('_converged')}", fontsize=8)
     fig.tight_layout()
     return fig
