@@ -55,7 +55,7 @@ def plot_tube_lobes(result: dict) -> Figure:
     (the inset of fig 4.1)."""
     lobes = result["lobes"]
     variants = _tube_variants(lobes)
-    fig = Figure(figsize=(8, 9))
+    fig = Figure(figsize=(11, 9))
     ax, freq, zoom = fig.subplots(3, 1, gridspec_kw={"height_ratios": [3, 1.5, 2]})
     positive = np.concatenate([np.asarray(lobes[v]["kappa_crit"], dtype=float) for v in variants])
     positive = positive[np.isfinite(positive) & (positive > 0)]
@@ -66,7 +66,8 @@ def plot_tube_lobes(result: dict) -> Figure:
         t = lobes[v]
         ok = np.isfinite(t["chatter_frequency_hz"])
         style = STYLE.get(v, {"label": v})
-        freq.plot(t["speed_rpm"][ok], t["chatter_frequency_hz"][ok], ".", ms=3, color=style.get("color"))
+        freq.plot(t["speed_rpm"][ok], t["chatter_frequency_hz"][ok], ".", ms=3, color=style.get("color"),
+                  label=style["label"])
     first = lobes[variants[0]]
     rpm = first["speed_rpm"]
     k = np.where(np.isfinite(first["kappa_crit"]), first["kappa_crit"], kappa_max)
@@ -91,7 +92,7 @@ def plot_tube_lobes(result: dict) -> Figure:
     ax.set_ylabel("critical cutting stiffness κ (N/m)")
     ax.set_yscale("log")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.1, 1.0))  # outside: never over a curve
     kc = first["@attrs"].get("specific_force")
     if kc:
         b = ax.secondary_yaxis("right", functions=(lambda x: 1e3 * x / kc, lambda y: 1e-3 * y * kc))
@@ -103,6 +104,7 @@ def plot_tube_lobes(result: dict) -> Figure:
     freq.set_xlabel("spindle speed (rpm)")
     freq.grid(True, alpha=0.3)
     freq.set_xlim(ax.get_xlim())
+    freq.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.1, 1.0), markerscale=3)
     if len(variants) >= 2:
         a, bb = (np.array(lobes[v]["kappa_crit"], dtype=float) for v in variants[:2])
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -121,6 +123,8 @@ def plot_tube_lobes(result: dict) -> Figure:
     zoom.set_xlabel("spindle speed (rpm)")
     zoom.set_ylabel("κ (N/m)")
     zoom.grid(True, alpha=0.3)
+    if zoom.get_visible():
+        zoom.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.1, 1.0))
     fig.tight_layout()
     return fig
 
