@@ -36,3 +36,14 @@ lobes:
   methods: [sdm, isolated]
   speed: {start: 300, stop: 3000, count: 271}   # rpm; ASSUMPTION: no range is given
   kappa: {max: 6.0e5, min: 1.0e2, scan_points: 40, rtol: 1.0e-4}
+robust:                   # ch. 5.3: mu-synthesis (D-K, constant scales) at 1450 rpm (thinwall robust)
+  speed: 1450             # rpm, the dissertation's
+  ranges:                 # N/m, the two ranges of fig 5.9
+    - [1.0e5, 3.0e5]
+    - [0.0, 4.0e4]
+  iterations: 3           # D-K iterations (the lowest mu bound is kept)
+  weights: {y: 0.01, lam: 0.001, force: 0.001, noise: 0.01, disturbance: 1.0}   # ASSUMPTION: the dissertation's 0.1 on lambda and F_a relative to y; the overall 0.01 and the sensor noise are ours (docs/assumptions.md)
+  kappa: {max: 1.0e6, min: 1.0e2, scan_points: 40, rtol: 1.0e-3}   # the certifying kappa sweep
+  check_substeps: 4       # the converged plant: 4 sub-steps per pass, same 18 samples
+  reduce_tol: 1.0e-6      # Hankel tolerance of the controller reduction
+  lqg_target: 7.0e4       # the LQG of ch. 4 (set 1 target) at the same speed, for comparison

@@ -234,3 +234,20 @@ def test_settling_response_ends_at_the_steady_state_and_integral_action_zeroes_i
     t = np.arange(4001) * 60 / 900
     ts = settling_time(t, ys)
     assert 0 < ts < t[-1] and settling_time(t[:600], ys[:600]) == np.inf
+
+
+def test_rk4_closed_loop_confirms_a_lower_edge_of_the_range():
+    """Arm set 2 at 1800 rpm, designed for 2e5 N/m: the converged plant (m = 4) is stable on
+    [3.9e4, 2.2e5]. The RK4 simulation of the DDE with the sampled controller decays 3 %
+    above the lower edge and grows 3 % below it (the triangles of fig 4.2)."""
+    from thinwall_cli.case import load_case
+    from thinwall_cli.machining import arm_of, plant_variant
+    from thinwall_cli.workpiece import build_workpiece
+
+    case = load_case(CONFIGS / "fig_4_2.yaml").case
+    set2 = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
+    ctrl = design_lqg(set2, 2e5, 1.0, 1800)
+    r = kappa_range(set2, ctrl, 2e5, 1.0, 1800, SCAN, substeps=4)
+    assert r.stable_at_target and 3e4 < r.low < 5e4
+    above, below = (simulated_closed_loop_growth(set2, ctrl, f * r.low, 1800) for f in (1.03, 0.97))
+    assert above < 1 < below, (r.low, above, below)

@@ -369,6 +369,45 @@ def _stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
                    f"[{g['range_converged']['low']:.4g}, {g['range_converged']['high']:.4g}] N/m")
 
 
+def _stage_robust(loaded: LoadedCase, path: Path, options: dict) -> None:
+    from .machining import robust_tree
+    from .store import write_result
+
+    rb = loaded.case.robust
+
+    def show(r):
+        if np.isnan(r.low):
+            return "stable nowhere below the range's centre"
+        text = f"[{r.low:.4g}, {r.high:.4g}]"
+        return text if r.stable_at_target else text + " (NOT stable at the centre)"
+
+    def report(kind, *a):
+        if kind == "iteration":
+            i, it, n, gamma, mu = a
+            click.echo(f"  range {i}: D-K iteration {it}/{n}: gamma {gamma:.4g}, mu upper bound {mu:.4g}")
+        elif kind == "range":
+            i, iv, seconds, dk, red = a
+            lo, hi = rb.ranges[i]
+            click.echo(f"robust {rb.speed:g} rpm, range [{lo:g}, {hi:g}] N/m: designed in {seconds:.1f} s, "
+                       f"{dk.K.nstates} states (reduced {red.states_after}); mu {min(dk.mu):.4g} "
+                       f"(uncertainty channel alone: complex {dk.mu_rs:.4g}, real {dk.mu_real_rs:.4g})")
+            for name, label in (("design", "design model (kappa-isolated, k = 18)"),
+                                ("converged", f"converged plant (m = {rb.check_substeps})"),
+                                ("reduced_design", "reduced controller, design model"),
+                                ("reduced_converged", "reduced controller, converged plant")):
+                r = iv[name]
+                ok = r.stable_at_target and r.low <= lo and r.high >= hi
+                click.echo(f"  {label}: stable for {show(r)} N/m: {'covers' if ok else 'does NOT cover'} the range")
+        else:
+            target, r1, r2, states, seconds = a
+            click.echo(f"LQG for {target:g} N/m at {rb.speed:g} rpm ({states} states, designed in {seconds:.2f} s): "
+                       f"design model {show(r1)}, converged plant {show(r2)} N/m")
+
+    click.echo(f"robust: mu-synthesis at {rb.speed:g} rpm for {len(rb.ranges)} kappa range(s)")
+    tree = robust_tree(loaded.case, progress=report)
+    write_result(path, tree, loaded.text, str(loaded.path))
+
+
 def _stage_tune(loaded: LoadedCase, path: Path, options: dict) -> None:
     from .store import write_result
     from .tuning_stage import tune_tree
@@ -390,12 +429,13 @@ STAGES = (
     Stage("lobes", lambda c: c.lobes is not None, _stage_lobes),
     Stage("pbh", lambda c: c.pbh is not None, _stage_pbh),
     Stage("design", lambda c: c.design is not None, _stage_design),
+    Stage("robust", lambda c: c.robust is not None, _stage_robust),
     Stage("tune", lambda c: c.tune is not None, _stage_tune),
 )
 _MISSING = {"modes": "tube, material and damping sections", "calibration": "a calibration section with target_omega2",
             "lobes": "a lobes section (speed grid, variants)", "tune": "a tune section (model, weights)",
             "pbh": "a pbh section (speed and kappa grids)",
-            "design": "a design section (target_kappa, speeds)"}
+            "design": "a design section (target_kappa, speeds)", "robust": "a robust section (speed, ranges)"}
 
 
 def _run_stages(loaded: LoadedCase, names, out, plots: bool, **options) -> None:
@@ -527,6 +567,23 @@ def design(case, out, plots):
     Example: thinwall design configs/fig_4_3.yaml
     """
     _run_stages(load_case(case), ["design"], out, plots)
+
+
+@main.command()
+@CASE
+@OUT
+@PLOTS
+@input_errors
+def robust(case, out, plots):
+    """Robust controllers (ch. 5) for the case's robust section: per kappa range a
+    mu-synthesis (D-K iteration) on the kappa-isolated lifted model, the kappa interval
+    each stabilises, certified by the kappa sweep on the design model and on the converged
+    plant, before and after order reduction, beside the LQG controller; writes
+    /robust/<rpm> and the lobe figure gains the ranges.
+
+    Example: thinwall robust configs/fig_5_9.yaml
+    """
+    _run_stages(load_case(case), ["robust"], out, plots)
 
 
 @main.command()

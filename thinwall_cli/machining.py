@@ -278,3 +278,73 @@ def settling_tree(case: Case, plant, scan: KappaScan) -> dict:
                                   "@attrs": {"stable_at_target": r.stable_at_target, "certified": r.certified}}
     group["@attrs"] = attrs
     return {f"settling/{rpm:g}": group}
+
+
+def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dict:
+    """/robust/<rpm>/range_<i>: the μ-synthesis controller of each κ range (design/robust.py),
+    its μ history, and the κ intervals it stabilises, certified by the κ sweep on the
+    design model and on the converged plant, before and after order reduction; beside it
+    the LQG controller of design/lqg.py at the same speed."""
+    import dataclasses
+    import time
+
+    from .design.lqg import Weights, design_lqg, kappa_range
+    from .design.robust import RobustWeights, certified_interval, dk_iteration, generalized_plant, reduce
+
+    rb, mu = case.robust, case.cutting.overlap
+    work = work or build_workpiece(case)
+    plant = plant_variant(work, "passive_arm", arm_of(case))
+    rpm, m = rb.speed, rb.check_substeps
+    scan = KappaScan(rb.kappa.max, rb.kappa.min, rb.kappa.scan_points, rb.kappa.rtol)
+    group = {}
+
+    def interval(r, lo, hi):
+        covers = bool(r.stable_at_target and r.low <= lo and r.high >= hi)
+        return {"low": r.low, "high": r.high, "crossings": r.crossings, "directions": r.directions,
+                "@attrs": {"stable_at_target": r.stable_at_target, "certified": r.certified, "covers_range": covers}}
+
+    for i, (lo, hi) in enumerate(rb.ranges):
+        t0 = time.perf_counter()
+        gp = generalized_plant(plant, rpm, lo, hi, mu, RobustWeights(**rb.weights.model_dump()))
+        plant_red = reduce(gp.P, 1e-9)
+        dk = dk_iteration(dataclasses.replace(gp, P=plant_red.G), rb.iterations,
+                          progress=(lambda it, n, g, v: progress("iteration", i, it, n, g, v)) if progress else None)
+        design_time = time.perf_counter() - t0
+        ctrl_red = reduce(dk.K, rb.reduce_tol)
+        iv = {"design": certified_interval(plant, rpm, dk.K, gp.kappa0, scan, mu),
+              "converged": certified_interval(plant, rpm, dk.K, gp.kappa0, scan, mu, m),
+              "reduced_design": certified_interval(plant, rpm, ctrl_red.G, gp.kappa0, scan, mu),
+              "reduced_converged": certified_interval(plant, rpm, ctrl_red.G, gp.kappa0, scan, mu, m)}
+        K = dk.K
+        g = {"A": np.asarray(K.A), "B": np.asarray(K.B), "C": np.asarray(K.C), "D": np.asarray(K.D),
+             "reduced": {"A": np.asarray(ctrl_red.G.A), "B": np.asarray(ctrl_red.G.B), "C": np.asarray(ctrl_red.G.C),
+                         "D": np.asarray(ctrl_red.G.D),
+                         "@attrs": {"states": ctrl_red.states_after, "hankel_tol": rb.reduce_tol,
+                                    "response_error": ctrl_red.response_error}},
+             "mu": np.array(dk.mu), "gamma": np.array(dk.gamma), "scales_T": dk.T,
+             **{f"interval_{name}": interval(r, lo, hi) for name, r in iv.items()},
+             "@attrs": {"kappa_low": lo, "kappa_high": hi, "kappa0": gp.kappa0, "radius": gp.radius, "dt": K.dt,
+                        "design_time_s": design_time, "mu_final": float(min(dk.mu)), "mu_rs_complex": dk.mu_rs,
+                        "mu_rs_real": dk.mu_real_rs, "controller_states": K.nstates,
+                        "plant_states": gp.P.nstates, "plant_minimal_states": plant_red.states_minimal,
+                        "plant_reduced_states": plant_red.states_after,
+                        "plant_reduction_error": plant_red.response_error,
+                        "plant_removed_stable": plant_red.removed_stable,
+                        "output_scale_m": gp.output_scale, "check_substeps": m, "iterations": rb.iterations,
+                        **{f"weight_{k}": v for k, v in rb.weights.model_dump().items()}}}
+        group[f"range_{i}"] = g
+        if progress:
+            progress("range", i, iv, design_time, dk, ctrl_red)
+    target = rb.lqg_target or (case.design.target_kappa if case.design else None)
+    if target:
+        weights = Weights(**case.design.weights.model_dump()) if case.design else Weights()
+        t0 = time.perf_counter()
+        ctrl = design_lqg(plant, target, mu, rpm, weights)
+        design_time = time.perf_counter() - t0
+        r1 = kappa_range(plant, ctrl, target, mu, rpm, scan)
+        r2 = kappa_range(plant, ctrl, target, mu, rpm, scan, m)
+        group["lqg"] = {"interval_design": interval(r1, target, target), "interval_converged": interval(r2, target, target),
+                        "@attrs": {"target_kappa": target, "controller_states": ctrl.states, "design_time_s": design_time}}
+        if progress:
+            progress("lqg", target, r1, r2, ctrl.states, design_time)
+    return {f"robust/{rpm:g}": group}

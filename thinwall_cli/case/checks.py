@@ -53,6 +53,8 @@ def _cross_checks(case: Case):
         return
     if case.design is not None and case.arm is None:
         yield (("design",), "an `arm` section (the actuator is the robot arm's)", "no arm section")
+    if case.robust is not None and case.arm is None:
+        yield (("robust",), "an `arm` section (the actuator is the robot arm's)", "no arm section")
     if case.design is not None and case.design.check_modes is not None and case.design.check_modes > case.modes.compute:
         yield (("design", "check_modes"), f"at most modes.compute = {case.modes.compute}", str(case.design.check_modes))
     if case.pbh is not None and case.arm is None:

@@ -317,6 +317,45 @@ class DesignSection(Section):
     settling: SettlingSection | None = None
 
 
+class RobustWeightsSection(Section):
+    """Weights of the generalised plant (design/robust.py), on the scaled signals: ``y`` on
+    the readings ỹ, ``lam`` on the cutting force λ̃, ``force`` on the actuator forces,
+    ``noise`` on the sensor noise, ``disturbance`` on the cutting-force disturbance."""
+
+    y: PositiveFloat = 0.01
+    lam: PositiveFloat = 0.001
+    force: PositiveFloat = 0.001
+    noise: PositiveFloat = 0.01
+    disturbance: PositiveFloat = 1.0
+
+
+class RobustSection(Section):
+    """`thinwall robust`: μ-synthesis by D-K iteration (constant scales) at ``speed`` (rpm)
+    for each κ range [low, high] (N/m) of ``ranges`` on the κ-isolated lift of the
+    passive-arm model; each controller certified by the κ sweep on the design model and on
+    the plant with ``check_substeps`` sub-steps per pass (the converged plant), reduced to
+    the Hankel tolerance ``reduce_tol`` and certified again; beside it, the LQG controller
+    of the design section for ``lqg_target`` (N/m) at the same speed."""
+
+    speed: PositiveFloat
+    ranges: Annotated[list[Annotated[list[NonNegativeFloat], Field(min_length=2, max_length=2)]],
+                      Field(min_length=1)]
+    iterations: Annotated[int, Field(ge=1, le=20)] = 3
+    weights: RobustWeightsSection = RobustWeightsSection()
+    kappa: KappaGrid = KappaGrid(max=1e6, rtol=1e-3)
+    check_substeps: Annotated[int, Field(ge=2)] = 4
+    reduce_tol: Annotated[float, Field(gt=0, lt=1)] = 1e-6
+    lqg_target: PositiveFloat | None = None
+
+    @field_validator("ranges")
+    @classmethod
+    def _ordered(cls, v):
+        for lo, hi in v:
+            if not lo < hi:
+                raise ValueError(f"each range needs low < high, found [{lo:g}, {hi:g}]")
+        return v
+
+
 class SdofSection(Section):
     """The 1-DOF reference of ch. 5.2 (5.19): mass (kg), stiffness (N/m), damping ratio;
     ``steps`` are the k of the semi-discretized lobes of fig 5.8; ``nyquist_rpm`` the speed
@@ -438,6 +477,7 @@ class Case(Section):
     lobes: Lobes | None = None
     pbh: PbhSection | None = None
     design: DesignSection | None = None
+    robust: RobustSection | None = None
     sdof: SdofSection | None = None
     tune: Tune | None = None
 

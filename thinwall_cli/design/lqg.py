@@ -231,7 +231,12 @@ def kappa_range(plant: PeriodicPlant, ctrl: Controller, target: float, overlap: 
                 scan: KappaScan, substeps: int = 1) -> KappaRange:
     """The stable κ interval of the fixed controller on ``plant`` around ``target``, by the
     certified search (search.py) on the closed loop's multipliers over [0, κ_max]."""
-    speed = _ClosedLoopSpeed(plant, ctrl, overlap, rpm, substeps)
+    return stable_interval(_ClosedLoopSpeed(plant, ctrl, overlap, rpm, substeps), target, scan)
+
+
+def stable_interval(speed, target: float, scan: KappaScan) -> KappaRange:
+    """`KappaRange` around ``target`` from the certified search on any closed loop offering
+    `search.SpeedModel` with its own monitor (`stability.lobes._OwnMonitor`)."""
     brackets, near, mon = monitor_search(speed, scan)
     res = speed.resolve(brackets, near, mon, scan)
     ks, counts = np.asarray(res.crossings, dtype=float), np.asarray(res.counts_after, dtype=int)

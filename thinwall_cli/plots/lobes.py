@@ -47,6 +47,29 @@ def _controlled_markers(ax, ctl):
         ax.plot(rpm[show], low[show], "^", color="m", ms=5, label="controlled, design model: lowest κ")
 
 
+def _robust_markers(ax, robust: dict, floor: float):
+    """Fig 5.9: per robust design the κ range asked for (pentagrams joined by a line) and the
+    interval the controller stabilises by the κ sweep: on the design model (thick bar just
+    right of the speed) and on the converged plant (thin bar just left)."""
+    for rpm, group in robust.items():
+        s = float(rpm)
+        for j, name in enumerate(sorted(k for k in group if k.startswith("range_"))):
+            g = group[name]
+            a = g["@attrs"]
+            color = ("navy", "m", "C8", "C9")[j % 4]
+            lo, hi = max(a["kappa_low"], floor), a["kappa_high"]
+            ax.plot([s, s], [lo, hi], "-p", color=color, ms=8, lw=1.2,
+                    label=f"robust design range [{a['kappa_low']:.3g}, {a['kappa_high']:.3g}] at {s:g} rpm")
+            for key, dx, lw, label in (("interval_design", 25, 5, "stabilised, design model"),
+                                       ("interval_converged", -25, 2, "stabilised, converged plant")):
+                iv = g[key]
+                low, high = float(iv["low"]), float(iv["high"])
+                if np.isfinite(low):
+                    top = high if np.isfinite(high) else ax.get_ylim()[1]
+                    ax.plot([s + dx, s + dx], [max(low, floor), top], "-", color=color, lw=lw, alpha=0.5,
+                            label=f"  {label}: [{low:.3g}, {high:.3g}]")
+
+
 def plot_tube_lobes(result: dict) -> Figure:
     """Figs 4.1/4.2/5.9: critical κ against speed per variant — the stable region (below the
     first variant's curve) shaded, the absolute limit (its minimum over speed) marked, b_lim
@@ -88,6 +111,8 @@ def plot_tube_lobes(result: dict) -> Figure:
         ax.set_ylim(floor, 2 * kappa_max)
     if "controlled" in lobes:
         _controlled_markers(ax, lobes["controlled"])
+    if "robust" in result:
+        _robust_markers(ax, result["robust"], floor)
     ax.set_xlabel("spindle speed (rpm)")
     ax.set_ylabel("critical cutting stiffness κ (N/m)")
     ax.set_yscale("log")

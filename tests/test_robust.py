@@ -1,0 +1,133 @@
+"""Robust control (ch. 5): the μ upper bound against exact values, discrete H∞ synthesis
+against a published optimum, and D-K on a small lifted cutting model certified by the κ
+sweep."""
+import control
+import numpy as np
+import pytest
+
+from thinwall_cli.design.robust import (generalized_plant, hinf_norm, hinf_synthesis, lft, mu_upper_bound,
+                                        real_mu_of_uncertainty, reduce)
+
+
+def _random(rng, n, m=None):
+    m = n if m is None else m
+    return rng.normal(size=(n, m)) + 1j * rng.normal(size=(n, m))
+
+
+def test_mu_bound_of_a_repeated_scalar_alone_is_the_spectral_radius():
+    """δ I_k alone: μ = ρ(M). The bound is never below it and, optimised over T, within 3 %."""
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        M = _random(rng, 6)
+        bound, T, _ = mu_upper_bound(M, 6)
+        rho = np.abs(np.linalg.eigvals(M)).max()
+        assert rho * (1 - 1e-9) <= bound <= 1.03 * rho
+        assert np.linalg.norm(T @ M @ np.linalg.inv(T), 2) == pytest.approx(bound)
+
+
+def test_mu_bound_of_a_full_block_is_the_largest_singular_value():
+    """With the repeated block decoupled (M = [[0, 0], [M21, M22]]) μ = σ̄(M22), the full block's
+    value; the bound reaches it within 3 % by scaling the coupling away, and is valid
+    (≥ max(ρ(M11), σ̄(M22)), ≤ σ̄(M)) on coupled random matrices."""
+    rng = np.random.default_rng(1)
+    M = np.zeros((7, 5), dtype=complex)
+    M[3:, :3], M[3:, 3:] = _random(rng, 4, 3), _random(rng, 4, 2)
+    bound, _, _ = mu_upper_bound(M, 3)
+    s22 = np.linalg.norm(M[3:, 3:], 2)
+    assert s22 * (1 - 1e-9) <= bound <= 1.03 * s22
+    for _ in range(5):
+        M = _random(rng, 7, 5)
+        bound, _, _ = mu_upper_bound(M, 3)
+        lower = max(np.abs(np.linalg.eigvals(M[:3, :3])).max(), np.linalg.norm(M[3:, 3:], 2))
+        assert lower * (1 - 1e-9) <= bound <= np.linalg.norm(M, 2) * (1 + 1e-9)
+
+
+def test_discrete_hinf_synthesis_reaches_the_published_optimum_of_an_unstable_plant():
+    """P11 = 0, P12 = P21 = 1, P22 = G = 1/(s − a): min ‖K(1 − GK)⁻¹‖∞ = 1/σ_H(1/(s + a)) = 2a
+    (Glover 1986; Zhou, Doyle & Glover, ch. 17). Mapped to discrete time by the bilinear
+    substitution s = (z − 1)/(z + 1), which keeps every H∞ norm, the optimum is the same;
+    the returned controller's closed loop is stable and its norm does not exceed γ."""
+    a = 0.5
+    # continuous P: state x' = a x + u; z = u; y = x + w
+    Ac, Bc, Cc, Dc = np.array([[a]]), np.array([[0.0, 1.0]]), np.array([[0.0], [1.0]]), np.array([[0.0, 1.0], [1.0, 0.0]])
+    Ii = np.linalg.inv(np.eye(1) - Ac)  # z = (1 + s)/(1 − s)
+    P = control.ss(Ii @ (np.eye(1) + Ac), np.sqrt(2) * Ii @ Bc, np.sqrt(2) * Cc @ Ii, Dc + Cc @ Ii @ Bc, dt=0.1)
+    res = hinf_synthesis(P, 1, 1, rtol=1e-4)
+    assert res.gamma == pytest.approx(2 * a, rel=2e-3)
+    CL = lft(P, res.K, 1, 1)
+    assert np.abs(np.linalg.eigvals(CL.A)).max() < 1
+    assert hinf_norm(CL) <= res.gamma * (1 + 1e-6)
+
+
+def test_balanced_truncation_keeps_unstable_modes_and_bounds_the_error():
+    """Discrete balanced truncation of the stable part: the unstable modes stay, the error
+    is below twice the sum of the discarded Hankel singular values (relative to ‖G‖∞)."""
+    rng = np.random.default_rng(3)
+    G = control.drss(12, 2, 2)
+    A = np.asarray(G.A).copy()
+    A[0, :], A[:, 0], A[0, 0] = 0.0, 0.0, 1.3  # one unstable mode
+    G = control.ss(A, G.B + 0.1 * rng.normal(size=(12, 2)), G.C, G.D, dt=1.0)
+    red = reduce(G, tol=1e-3)
+    assert red.removed_stable and red.states_after < red.states_minimal
+    assert np.isclose(np.abs(np.linalg.eigvals(np.asarray(red.G.A))), 1.3).any()
+    discarded = red.hankel[red.hankel <= 1e-3 * red.hankel[0]].sum()
+    peak = max(np.linalg.norm(G(np.exp(1j * t)), 2) for t in np.linspace(0.01, np.pi, 64))
+    assert red.response_error <= 2 * discarded / peak * 1.01 + 1e-12
+
+
+@pytest.fixture(scope="module")
+def sdof_arm():
+    """The 1-DOF cutting model of ch. 5.2 (m = 1 kg, k = 1e5 N/m, ζ = 0.02) with an actuator
+    force on the mass, six passes per revolution."""
+    from thinwall_cli.plant.periodic import PeriodicPlant
+
+    m, kst, zeta, P = 1.0, 1e5, 0.02, 6
+    A0 = np.array([[0.0, 1.0], [-kst / m, -2 * zeta * np.sqrt(kst * m) / m]])
+    e, f = np.array([0.0, 1 / m]), np.array([1.0, 0.0])
+    return PeriodicPlant(np.stack([A0] * P), np.stack([e] * P), np.stack([f] * P), e.copy(), np.zeros((P, 2)))
+
+
+def test_generalized_plant_closed_at_delta_is_the_kappa_isolated_loop(sdof_arm):
+    """u_δ = −δ y_δ gives κ = κ0 + rδ: the state matrix equals the κ-isolated closed loop of
+    sdm/isolated.closed_loop_map at that κ (same spectrum), and the κ-sweep model of the
+    certificate, with a zero controller, has the multipliers of the isolated lobes' monodromy."""
+    from thinwall_cli.design.robust import _isolated_speed
+    from thinwall_cli.sdm.isolated import closed_loop_map, isolated_lift, isolated_monodromy, isolated_steps
+
+    gp = generalized_plant(sdof_arm, 400, 2e4, 6e4)
+    k = gp.k
+    A, B, C, D = (np.asarray(x) for x in (gp.P.A, gp.P.B, gp.P.C, gp.P.D))
+    steps = isolated_steps(sdof_arm.A0, sdof_arm.b_actuator, sdof_arm.e, sdof_arm.f, 60 / 400)
+    lift = isolated_lift(steps)
+    for delta in (-0.5, 0.7):
+        Acl = A - delta * B[:, :k] @ np.linalg.solve(np.eye(k) + delta * D[:k, :k], C[:k])
+        ref = np.linalg.eigvals(closed_loop_map(lift, gp.kappa0 + gp.radius * delta))
+        got = np.linalg.eigvals(Acl)
+        assert max(np.min(np.abs(got - z)) for z in ref) < 1e-8 * np.abs(ref).max()
+    zero = control.ss(np.zeros((1, 1)), np.zeros((1, k)), np.zeros((k, 1)), np.zeros((k, k)), dt=60 / 400)
+    speed = _isolated_speed(sdof_arm, 400, zero, 1.0)
+    z = speed.multipliers([3e4])[0]
+    ref = np.linalg.eigvals(isolated_monodromy(steps, 3e4))
+    top = np.sort(np.abs(z))[::-1][:4]
+    assert np.allclose(top, np.sort(np.abs(ref))[::-1][:4], rtol=1e-9)
+
+
+def test_dk_on_the_1dof_model_covers_a_range_the_lqg_does_not_and_the_sweep_confirms_it(sdof_arm):
+    """400 rpm, κ ∈ [0, 4e4] N/m: D-K reaches μ < 1; the κ sweep of the closed loop (design
+    model) covers the range; the real μ of the uncertainty channel predicts the edge
+    κ0 + r/μ_R where the sweep finds it; the LQG designed at the range's centre does not
+    cover the range (its own design model, the ch. 2 lift)."""
+    from thinwall_cli.design.lqg import design_lqg, kappa_range
+    from thinwall_cli.design.robust import certified_interval, dk_iteration
+    from thinwall_cli.stability.search import KappaScan
+
+    scan = KappaScan(2e6, 1e2, 40, 1e-3)
+    gp = generalized_plant(sdof_arm, 400, 0.0, 4e4)
+    dk = dk_iteration(gp, 2)
+    assert min(dk.mu) < 1 and dk.mu_rs < 1
+    iv = certified_interval(sdof_arm, 400, dk.K, gp.kappa0, scan)
+    assert iv.stable_at_target and iv.low == 0.0 and iv.high > 4e4
+    assert gp.kappa0 + gp.radius / dk.mu_real_rs == pytest.approx(iv.high, rel=1e-2)
+    lqg = design_lqg(sdof_arm, gp.kappa0, 1.0, 400)
+    r = kappa_range(sdof_arm, lqg, gp.kappa0, 1.0, 400, scan)
+    assert r.stable_at_target and r.high < 4e4
