@@ -44,6 +44,6 @@ robust:                   # ch. 5.3: mu-synthesis (D-K, constant scales) at 1450
   iterations: 3           # D-K iterations (the lowest mu bound is kept)
   weights: {y: 0.01, lam: 0.001, force: 0.001, noise: 0.01, disturbance: 1.0}   # ASSUMPTION: the dissertation's 0.1 on lambda and F_a relative to y; the overall 0.01 and the sensor noise are ours (docs/assumptions.md)
   kappa: {max: 1.0e6, min: 1.0e2, scan_points: 40, rtol: 1.0e-3}   # the certifying kappa sweep
-  check_substeps: 4       # the converged plant: 4 sub-steps per pass, same 18 samples
+  check_substeps: 8       # the converged plant: 8 sub-steps per pass, same 18 samples (4 leaves the [1e5, 3e5] upper edge 4 % high against 8)
   reduce_tol: 1.0e-6      # Hankel tolerance of the controller reduction
   lqg_target: 7.0e4       # the LQG of ch. 4 (set 1 target) at the same speed, for comparison

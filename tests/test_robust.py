@@ -131,3 +131,30 @@ def test_dk_on_the_1dof_model_covers_a_range_the_lqg_does_not_and_the_sweep_conf
     lqg = design_lqg(sdof_arm, gp.kappa0, 1.0, 400)
     r = kappa_range(sdof_arm, lqg, gp.kappa0, 1.0, 400, scan)
     assert r.stable_at_target and r.high < 4e4
+
+
+def test_robust_cli_writes_the_controller_mu_history_and_certified_intervals(tmp_path):
+    import h5py
+    import yaml
+    from click.testing import CliRunner
+
+    from thinwall_cli.cli import main
+
+    from .conftest import CONFIGS
+
+    data = yaml.safe_load((CONFIGS / "fig_5_9.yaml").read_text())
+    data.pop("lobes")
+    data["robust"].update({"ranges": [[0.0, 4.0e4]], "iterations": 1, "check_substeps": 2,
+                           "kappa": {"max": 2.0e5, "rtol": 1.0e-3}})
+    case = tmp_path / "r.yaml"
+    case.write_text(yaml.safe_dump(data))
+    run = CliRunner().invoke(main, ["robust", str(case), "--out", str(tmp_path / "o"), "--no-plots"])
+    assert run.exit_code == 0, run.output
+    assert "range [0, 40000] N/m" in run.output and "covers the range" in run.output
+    with h5py.File(tmp_path / "o" / "fig_5_9.h5") as f:
+        g = f["robust/1450/range_0"]
+        assert g["mu"].shape == (1,) and g["A"].shape[0] == g.attrs["controller_states"]
+        assert g["interval_design"]["low"][()] == 0.0 and g["interval_design"]["high"][()] > 4e4
+        assert g["interval_design"].attrs["covers_range"]
+        assert np.isfinite(g.attrs["converged_error_estimate"])
+        assert "lqg" in f["robust/1450"]

@@ -386,13 +386,14 @@ def _stage_robust(loaded: LoadedCase, path: Path, options: dict) -> None:
             i, it, n, gamma, mu = a
             click.echo(f"  range {i}: D-K iteration {it}/{n}: gamma {gamma:.4g}, mu upper bound {mu:.4g}")
         elif kind == "range":
-            i, iv, seconds, dk, red = a
+            i, iv, seconds, dk, red, err = a
             lo, hi = rb.ranges[i]
             click.echo(f"robust {rb.speed:g} rpm, range [{lo:g}, {hi:g}] N/m: designed in {seconds:.1f} s, "
                        f"{dk.K.nstates} states (reduced {red.states_after}); mu {min(dk.mu):.4g} "
                        f"(uncertainty channel alone: complex {dk.mu_rs:.4g}, real {dk.mu_real_rs:.4g})")
             for name, label in (("design", "design model (kappa-isolated, k = 18)"),
-                                ("converged", f"converged plant (m = {rb.check_substeps})"),
+                                ("converged", f"converged plant (m = {rb.check_substeps}, edges within an estimated "
+                                              f"{100 * err:.2g} %: Richardson on m/2 and m)"),
                                 ("reduced_design", "reduced controller, design model"),
                                 ("reduced_converged", "reduced controller, converged plant")):
                 r = iv[name]

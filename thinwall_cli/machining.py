@@ -313,9 +313,12 @@ def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
         ctrl_red = reduce(dk.K, rb.reduce_tol)
         iv = {"design": certified_interval(plant, rpm, dk.K, gp.kappa0, scan, mu),
               "converged": certified_interval(plant, rpm, dk.K, gp.kappa0, scan, mu, m),
+              "converged_half": certified_interval(plant, rpm, dk.K, gp.kappa0, scan, mu, m // 2),
               "reduced_design": certified_interval(plant, rpm, ctrl_red.G, gp.kappa0, scan, mu),
               "reduced_converged": certified_interval(plant, rpm, ctrl_red.G, gp.kappa0, scan, mu, m)}
         K = dk.K
+        edges = [(iv["converged"].low, iv["converged_half"].low), (iv["converged"].high, iv["converged_half"].high)]
+        err = max((abs(a - b) / 3 / a for a, b in edges if np.isfinite(a) and np.isfinite(b) and a > 0), default=np.nan)
         g = {"A": np.asarray(K.A), "B": np.asarray(K.B), "C": np.asarray(K.C), "D": np.asarray(K.D),
              "reduced": {"A": np.asarray(ctrl_red.G.A), "B": np.asarray(ctrl_red.G.B), "C": np.asarray(ctrl_red.G.C),
                          "D": np.asarray(ctrl_red.G.D),
@@ -331,10 +334,11 @@ def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
                         "plant_reduction_error": plant_red.response_error,
                         "plant_removed_stable": plant_red.removed_stable,
                         "output_scale_m": gp.output_scale, "check_substeps": m, "iterations": rb.iterations,
+                        "converged_error_estimate": err,
                         **{f"weight_{k}": v for k, v in rb.weights.model_dump().items()}}}
         group[f"range_{i}"] = g
         if progress:
-            progress("range", i, iv, design_time, dk, ctrl_red)
+            progress("range", i, iv, design_time, dk, ctrl_red, err)
     target = rb.lqg_target or (case.design.target_kappa if case.design else None)
     if target:
         weights = Weights(**case.design.weights.model_dump()) if case.design else Weights()
