@@ -16,6 +16,7 @@ Run:  .venv/bin/python bench/lobes.py [--quick] [--sweep]
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from pathlib import Path
 
@@ -56,7 +57,7 @@ def main():
     case = load_case(ROOT / "configs" / "fig_4_1.yaml").case
     work = build_workpiece(case)
     plant = plant_variant(work, "passive_arm", arm_of(case))
-    scan = kappa_scan(case)
+    scan = dataclasses.replace(kappa_scan(case), first_only=False)  # every crossing, whatever the case says
     mu = case.cutting.overlap
     rpms = [1500, 2100, 2700] if args.quick else [1000, 1500, 2100, 2700]
     exact = Exact(plant, mu)

@@ -239,3 +239,20 @@ def test_run_does_every_stage_and_resumes(smoke, tmp_path):
     assert again.exit_code == 0
     with h5py.File(tmp_path / "smoke_lobes.h5") as f:
         assert np.array_equal(f["lobes/passive_arm_sdm/kappa_crit"][()], before)
+
+
+def test_first_only_gives_the_same_certified_lobe_and_stops_early(fig41_passive):
+    """`lobes.crossings: first`: the same κ_crit and certificate as the full search (exact and
+    k = 18 SDM), with the crossings checked only to just above it."""
+    import dataclasses
+
+    from thinwall_cli.stability.lobes import Exact, Fixed, SemiDiscretized
+
+    full = KappaScan(6e5, 1e2, 40, 1e-4)
+    first = dataclasses.replace(full, first_only=True)
+    for model in (Exact(fig41_passive), SemiDiscretized(fig41_passive, 1.0, Fixed(1))):
+        for rpm in (800, 1500):
+            a, b = boundary_at_speed(model, rpm, full), boundary_at_speed(model, rpm, first)
+            assert b.kappa_crit == pytest.approx(a.kappa_crit, rel=1e-9) and b.certified == a.certified
+            assert b.kappa_crit <= b.checked_to < full.kappa_max
+            assert len(b.crossings) < len(a.crossings)

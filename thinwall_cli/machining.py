@@ -41,7 +41,7 @@ def plant_variant(work: Workpiece, variant: str, arm: ArmParameters | None) -> P
 
 def kappa_scan(case: Case) -> KappaScan:
     k = case.lobes.kappa
-    return KappaScan(k.max, k.min, k.scan_points, k.rtol)
+    return KappaScan(k.max, k.min, k.scan_points, k.rtol, first_only=case.lobes.crossings == "first")
 
 
 def specific_force_of(case: Case) -> float | None:

@@ -58,6 +58,8 @@ def lobe_inputs(case) -> dict:
     out = case.model_dump(mode="json", include=set(sections))
     out["cutting"] = {"overlap": case.cutting.overlap}
     out["kappa"] = case.lobes.kappa.model_dump(mode="json")
+    if case.lobes.crossings != "all":  # (absent for "all": earlier result files stay resumable)
+        out["crossings"] = case.lobes.crossings
     return out
 
 

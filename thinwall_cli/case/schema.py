@@ -241,6 +241,7 @@ class Lobes(Section):
     methods: list[Literal["exact", "sdm", "isolated"]] = ["exact"]
     speed: SpeedGrid
     kappa: KappaGrid = KappaGrid()
+    crossings: Literal["all", "first"] = "all"  # every crossing up to kappa.max, or only the first loss of stability
 
 
 class KappaValues(Section):

@@ -91,14 +91,16 @@ class _OwnMonitor:
 
     def resolve(self, brackets, near_misses, monitor: Monitor, scan: KappaScan) -> SpeedResult:
         found = []
+        if scan.first_only:
+            brackets = brackets[:1]
         for b in brackets:
             self._refine(b.kappa_lo, b.kappa_hi, b.count_lo, b.count_hi, scan, found, 0)
         found.sort()
         n0 = int(monitor.counts()[0])  # the monitor starts at κ = 0
+        top = brackets[0].kappa_hi if scan.first_only and brackets else scan.kappa_max
         return SpeedResult(np.array([f[0] for f in found]), np.array([f[2] for f in found], dtype=int),
                            np.array([f[3] for f in found], dtype=int), n0,
-                           np.array([f[1] for f in found]), True, float("nan"), len(monitor.kappas),
-                           scan.kappa_max)
+                           np.array([f[1] for f in found]), True, float("nan"), len(monitor.kappas), top)
 
     def _count(self, kappa):
         return int(np.sum(np.abs(self.multipliers(np.array([kappa]))[0]) > 1.0))
@@ -251,6 +253,8 @@ class _ExactSpeed:
         seeds += [Crossing(nm.kappa * f, abs(np.angle(nm.multiplier)), 0, 0) for nm in near_misses for f in (0.97, 1.03)]
         n0 = int(np.sum(np.abs(fp.multipliers_at_zero()) > 1.0))
         refiner, out = _CountRefiner(fp, scan), []
+        if scan.first_only:
+            return self._first(refiner, brackets, seeds, n0, len(monitor.kappas), scan)
         top, n_top = refiner.highest_count(scan.kappa_max)
         try:
             if top > 0:
@@ -260,6 +264,31 @@ class _ExactSpeed:
         if top < scan.kappa_max:  # above it: Newton's crossings, not checked by counts
             out += refiner.newton(seeds, top, scan.kappa_max)
         res = _assemble(_unique(out, scan.rtol), n0, len(monitor.kappas))
+        kc = res.kappa_crit
+        certified = kc <= top if kc < np.inf else top == scan.kappa_max
+        return replace(res, certified=bool(certified), checked_to=top)
+
+    @staticmethod
+    def _first(refiner, brackets, seeds, n0, evaluations, scan) -> SpeedResult:
+        """``first_only``: the crossings up to just above the first loss of stability, checked
+        by counts like the rest — from the predictor's first bracket, doubled while the
+        exact count there is still 0 (the predictor can place it too low)."""
+        if n0 > 0:
+            return replace(_assemble([], n0, evaluations), checked_to=0.0)
+        top = min(scan.kappa_max, 1.05 * brackets[0].kappa_hi) if brackets else scan.kappa_max
+        out = []
+        try:
+            while True:
+                got, n_top = refiner.highest_count(top)
+                if n_top > 0 or got < top or top >= scan.kappa_max:  # got < top: unresolvable above
+                    top = got
+                    break
+                top = min(scan.kappa_max, 2 * top)
+            if top > 0:
+                refiner.refine(0.0, top, n0, n_top, [c for c in seeds if c.kappa <= top], out)
+        except ArithmeticError:
+            out, top = [], 0.0
+        res = _assemble(_unique(out, scan.rtol), n0, evaluations)
         kc = res.kappa_crit
         certified = kc <= top if kc < np.inf else top == scan.kappa_max
         return replace(res, certified=bool(certified), checked_to=top)

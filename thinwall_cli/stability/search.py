@@ -32,13 +32,15 @@ class KappaScan:
     """κ range (N/m) and the search settings.
 
     ``points`` is the initial number of evaluations (the search refines from there);
-    ``rtol`` the relative tolerance of each crossing."""
+    ``rtol`` the relative tolerance of each crossing; ``first_only``: stop at the first loss
+    of stability (the lobe), not every crossing up to ``kappa_max``."""
 
     kappa_max: float
     kappa_min: float
     points: int = 40
     rtol: float = 1e-4
     near_miss: float = 0.05
+    first_only: bool = False
 
     def parameter(self, kappa):
         return np.arcsinh(np.asarray(kappa, dtype=float) / self.kappa_min)
@@ -163,8 +165,11 @@ def monitor_search(model: SpeedModel, scan: KappaScan, max_rounds: int = 60,
         zs = [mon.z[i] for i in order]
         vs = [mon.speed[i] for i in order]
         counts = np.array([int(np.sum(np.abs(z) > 1.0)) for z in zs])
+        # first_only: nothing above the first count change needs resolving
+        change = np.flatnonzero(counts[1:] != counts[0])
+        last = change[0] + 1 if scan.first_only and change.size else len(ts) - 1
         split = []
-        for i in range(len(ts) - 1):
+        for i in range(last):
             L = ts[i + 1] - ts[i]
             rel = L / np.tanh(max(ts[i + 1], 1e-12))  # relative κ width
             if rel < scan.rtol:
