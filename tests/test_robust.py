@@ -133,6 +133,33 @@ def test_dk_on_the_1dof_model_covers_a_range_the_lqg_does_not_and_the_sweep_conf
     assert r.stable_at_target and r.high < 4e4
 
 
+def test_rk4_closed_loop_confirms_the_robust_controllers_converged_edge():
+    """Fig 5.9's [0, 4e4] N/m at 1450 rpm (arm set 1), one D-K step: in an RK4 simulation of
+    the DDE (tests/test_tube_dde.py), sampled as on the machine, the response decays 3 %
+    inside the converged plant's upper edge (m = 8) and grows 3 % outside it."""
+    from thinwall_cli.case import load_case
+    from thinwall_cli.design.lifted import control_model
+    from thinwall_cli.design.lqg import Controller
+    from thinwall_cli.design.robust import certified_interval, dk_iteration
+    from thinwall_cli.machining import arm_of, plant_variant
+    from thinwall_cli.stability.search import KappaScan
+    from thinwall_cli.workpiece import build_workpiece
+
+    from .conftest import CONFIGS
+    from .test_lqg import simulated_closed_loop_growth
+
+    case = load_case(CONFIGS / "fig_5_9.yaml").case
+    plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
+    gp = generalized_plant(plant, 1450, 0.0, 4e4)
+    K = dk_iteration(gp, 1).K
+    r = certified_interval(plant, 1450, K, gp.kappa0, KappaScan(3e5, 1e2, 40, 1e-3), substeps=8)
+    assert r.stable_at_target and r.low == 0.0 and r.high > 4e4
+    ctrl = Controller(np.asarray(K.A), np.asarray(K.B), np.asarray(K.C), np.asarray(K.D), K.dt, np.zeros((0, 0)),
+                      np.zeros((0, 0)), np.nan, np.nan, control_model(plant, gp.kappa0, 1.0, 1450))
+    inside, outside = (simulated_closed_loop_growth(plant, ctrl, f * r.high, 1450) for f in (0.97, 1.03))
+    assert inside < 1 < outside, (r.high, inside, outside)
+
+
 def test_robust_cli_writes_the_controller_mu_history_and_certified_intervals(tmp_path):
     import h5py
     import yaml

@@ -24,9 +24,9 @@ continuous only, and does not check ``dt``. A bilinear transform to SB10AD was t
 and rejected: the transformed plant has D22 ≠ 0 and SB10AD declared every γ inadmissible
 on the 1-DOF plant, where SB10DD succeeds.
 
-**μ and D-K.** The block structure is {δ I_k (repeated scalar), Δ_p (full complex k × 3k)}.
-The upper bound is inf over D of σ̄(D_L M D_R⁻¹) with D_L = blkdiag(T, I_3k),
-D_R = blkdiag(T, I_k), T invertible (it commutes with δ I_k; the full block's scalar is
+**μ and D-K.** The block structure is {δ I_k (repeated scalar), Δ_p (full complex, from the
+3k performance outputs to the 2k disturbances w_p, w_n)}. The upper bound is inf over D of
+σ̄(D_L M D_R⁻¹) with D_L = blkdiag(T, I_3k), D_R = blkdiag(T, I_2k), T invertible (it commutes with δ I_k; the full block's scalar is
 normalised to 1). Any T gives a valid upper bound; T is improved by a gradient method on
 the smooth maximum of σ̄ (`mu_upper_bound`). D-K uses **constant** real scales T (the
 frequency-wise optimum is not fitted by a rational D(z)): the K step is H∞ synthesis on
@@ -215,8 +215,7 @@ def hinf_synthesis(P: control.StateSpace, nmeas: int, ncon: int, gamma_start: fl
             lo = mid
         else:
             hi, best = mid, r
-    # the controller acts on the balanced states' plant: same input-output map
-    return HinfResult(best.K, best.gamma, best.achieved, best.rho, steps)
+    return HinfResult(best.K, best.gamma, best.achieved, best.rho, steps)  # K fits P too: same I/O map
 
 
 # -- the μ upper bound ----------------------------------------------------------------------
@@ -349,9 +348,7 @@ def dk_iteration(gp: GeneralizedPlant, iterations: int = 4, thetas: np.ndarray |
         Ps = control.ss(P.A, np.asarray(P.B) @ R, L @ np.asarray(P.C), L @ np.asarray(P.D) @ R, dt=P.dt)
         syn = hinf_synthesis(Ps, ny, nu)
         CL = lft(P, syn.K, ny, nu)
-        Ms = responses(CL, thetas)
-        # performance block square: the k performance inputs against 3k outputs
-        mu, T_new, _ = mu_upper_bound(Ms, k, T0=T)
+        mu, T_new, _ = mu_upper_bound(responses(CL, thetas), k, T0=T)  # the bound for this K, improved T
         out.mu.append(mu)
         out.gamma.append(syn.gamma)
         if progress:
