@@ -45,6 +45,7 @@ import scipy.linalg as sla
 
 from ..plant.periodic import PeriodicPlant
 from ..sdm.isolated import isolated_lift, isolated_steps
+from ..stability.lobes import _OwnMonitor
 from .lifted import output_scale
 
 
@@ -367,7 +368,7 @@ def dk_iteration(gp: GeneralizedPlant, iterations: int = 4, thetas: np.ndarray |
 # -- certificate: the κ sweep of the closed loop -------------------------------------------
 
 @dataclass(frozen=True)
-class _IsolatedClosedLoop:
+class _IsolatedClosedLoop(_OwnMonitor):
     """The κ-isolated plant (k = 18) with the controller in the loop as a `search.SpeedModel`:
     per κ the closed-loop revolution map of [X; ỹ_{i−1}; ξ], built by stepping through the
     passes (no (I + κD₂)⁻¹: its entries grow like (κ‖D‖)^k). The controller reads the scaled
@@ -400,11 +401,8 @@ class _IsolatedClosedLoop:
 
 
 def _isolated_speed(plant: PeriodicPlant, rpm: float, K: control.StateSpace, overlap: float):
-    from ..stability.lobes import _OwnMonitor
-
-    cls = type("_IsolatedClosedLoopSpeed", (_IsolatedClosedLoop, _OwnMonitor), {})
     steps = isolated_steps(plant.A0, plant.b_actuator, plant.e, plant.f, 60.0 / rpm)
-    return cls(steps, K, output_scale(plant), overlap)
+    return _IsolatedClosedLoop(steps, K, output_scale(plant), overlap)
 
 
 def certified_interval(plant: PeriodicPlant, rpm: float, K: control.StateSpace, target: float, scan,
