@@ -87,25 +87,29 @@ def sdof_arm():
     return PeriodicPlant(np.stack([A0] * P), np.stack([e] * P), np.stack([f] * P), e.copy(), np.zeros((P, 2)))
 
 
-def test_generalized_plant_closed_at_delta_is_the_kappa_isolated_loop(sdof_arm):
+@pytest.mark.parametrize("m", [1, 2])
+def test_generalized_plant_closed_at_delta_is_the_kappa_isolated_loop(sdof_arm, m):
     """u_δ = −δ y_δ gives κ = κ0 + rδ: the state matrix equals the κ-isolated closed loop of
     sdm/isolated.closed_loop_map at that κ (same spectrum), and the κ-sweep model of the
-    certificate, with a zero controller, has the multipliers of the isolated lobes' monodromy."""
+    certificate, with a zero controller, has the multipliers of the isolated lobes' monodromy
+    — with one step per pass and with the design model resolved m = 2 times finer."""
     from thinwall_cli.design.robust import _isolated_speed
     from thinwall_cli.sdm.isolated import closed_loop_map, isolated_lift, isolated_monodromy, isolated_steps
 
-    gp = generalized_plant(sdof_arm, 400, 2e4, 6e4)
-    k = gp.k
+    gp = generalized_plant(sdof_arm, 400, 2e4, 6e4, substeps=m)
+    k = gp.nd
+    assert gp.k == 6 and k == 6 * m
     A, B, C, D = (np.asarray(x) for x in (gp.P.A, gp.P.B, gp.P.C, gp.P.D))
-    steps = isolated_steps(sdof_arm.A0, sdof_arm.b_actuator, sdof_arm.e, sdof_arm.f, 60 / 400)
+    rep = lambda x: np.repeat(x, m, axis=0)  # noqa: E731
+    steps = isolated_steps(rep(sdof_arm.A0), sdof_arm.b_actuator, rep(sdof_arm.e), rep(sdof_arm.f), 60 / 400)
     lift = isolated_lift(steps)
     for delta in (-0.5, 0.7):
         Acl = A - delta * B[:, :k] @ np.linalg.solve(np.eye(k) + delta * D[:k, :k], C[:k])
         ref = np.linalg.eigvals(closed_loop_map(lift, gp.kappa0 + gp.radius * delta))
         got = np.linalg.eigvals(Acl)
         assert max(np.min(np.abs(got - z)) for z in ref) < 1e-8 * np.abs(ref).max()
-    zero = control.ss(np.zeros((1, 1)), np.zeros((1, k)), np.zeros((k, 1)), np.zeros((k, k)), dt=60 / 400)
-    speed = _isolated_speed(sdof_arm, 400, zero, 1.0)
+    zero = control.ss(np.zeros((1, 1)), np.zeros((1, 6)), np.zeros((6, 1)), np.zeros((6, 6)), dt=60 / 400)
+    speed = _isolated_speed(sdof_arm, 400, zero, 1.0, m)
     z = speed.multipliers([3e4])[0]
     ref = np.linalg.eigvals(isolated_monodromy(steps, 3e4))
     top = np.sort(np.abs(z))[::-1][:4]

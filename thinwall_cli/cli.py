@@ -391,7 +391,7 @@ def _stage_robust(loaded: LoadedCase, path: Path, options: dict) -> None:
             click.echo(f"robust {rb.speed:g} rpm, range [{lo:g}, {hi:g}] N/m: designed in {seconds:.1f} s, "
                        f"{dk.K.nstates} states (reduced {red.states_after}); mu {min(dk.mu):.4g} "
                        f"(uncertainty channel alone: complex {dk.mu_rs:.4g}, real {dk.mu_real_rs:.4g})")
-            for name, label in (("design", "design model (kappa-isolated, k = 18)"),
+            for name, label in (("design", f"design model (kappa-isolated, {rb.design_substeps} step(s) per pass)"),
                                 ("converged", f"converged plant (m = {rb.check_substeps}, edges within an estimated "
                                               f"{100 * err:.2g} %: Richardson on m/2 and m)"),
                                 ("reduced_design", "reduced controller, design model"),

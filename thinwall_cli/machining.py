@@ -305,16 +305,17 @@ def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
 
     for i, (lo, hi) in enumerate(rb.ranges):
         t0 = time.perf_counter()
-        gp = generalized_plant(plant, rpm, lo, hi, mu, RobustWeights(**rb.weights.model_dump()))
+        gp = generalized_plant(plant, rpm, lo, hi, mu, RobustWeights(**rb.weights.model_dump()), rb.design_substeps)
         plant_red = reduce(gp.P, 1e-9)
         dk = dk_iteration(dataclasses.replace(gp, P=plant_red.G), rb.iterations,
                           progress=(lambda it, n, g, v: progress("iteration", i, it, n, g, v)) if progress else None)
         design_time = time.perf_counter() - t0
         ctrl_red = reduce(dk.K, rb.reduce_tol)
-        iv = {"design": certified_interval(plant, rpm, dk.K, gp.kappa0, scan, mu),
+        ds = rb.design_substeps
+        iv = {"design": certified_interval(plant, rpm, dk.K, gp.kappa0, scan, mu, design_substeps=ds),
               "converged": certified_interval(plant, rpm, dk.K, gp.kappa0, scan, mu, m),
               "converged_half": certified_interval(plant, rpm, dk.K, gp.kappa0, scan, mu, m // 2),
-              "reduced_design": certified_interval(plant, rpm, ctrl_red.G, gp.kappa0, scan, mu),
+              "reduced_design": certified_interval(plant, rpm, ctrl_red.G, gp.kappa0, scan, mu, design_substeps=ds),
               "reduced_converged": certified_interval(plant, rpm, ctrl_red.G, gp.kappa0, scan, mu, m)}
         K = dk.K
         edges = [(iv["converged"].low, iv["converged_half"].low), (iv["converged"].high, iv["converged_half"].high)]
@@ -334,7 +335,7 @@ def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
                         "plant_reduction_error": plant_red.response_error,
                         "plant_removed_stable": plant_red.removed_stable,
                         "output_scale_m": gp.output_scale, "check_substeps": m, "iterations": rb.iterations,
-                        "converged_error_estimate": err,
+                        "converged_error_estimate": err, "design_substeps": ds, "uncertainty_channels": gp.nd,
                         **{f"weight_{k}": v for k, v in rb.weights.model_dump().items()}}}
         group[f"range_{i}"] = g
         if progress:

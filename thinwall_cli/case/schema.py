@@ -333,7 +333,8 @@ class RobustWeightsSection(Section):
 class RobustSection(Section):
     """`thinwall robust`: μ-synthesis by D-K iteration (constant scales) at ``speed`` (rpm)
     for each κ range [low, high] (N/m) of ``ranges`` on the κ-isolated lift of the
-    passive-arm model; each controller certified by the κ sweep on the design model and on
+    passive-arm model, resolved ``design_substeps`` times finer than one step per pass (the
+    controller's 18 samples unchanged); each controller certified by the κ sweep on the design model and on
     the plant with ``check_substeps`` sub-steps per pass (the converged plant), reduced to
     the Hankel tolerance ``reduce_tol`` and certified again; beside it, the LQG controller
     of the design section for ``lqg_target`` (N/m) at the same speed."""
@@ -342,6 +343,7 @@ class RobustSection(Section):
     ranges: Annotated[list[Annotated[list[NonNegativeFloat], Field(min_length=2, max_length=2)]],
                       Field(min_length=1)]
     iterations: Annotated[int, Field(ge=1, le=20)] = 3
+    design_substeps: Annotated[int, Field(ge=1, le=8)] = 1
     weights: RobustWeightsSection = RobustWeightsSection()
     kappa: KappaGrid = KappaGrid(max=1e6, rtol=1e-3)
     check_substeps: Annotated[int, Field(ge=2)] = 4

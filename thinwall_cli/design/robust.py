@@ -64,7 +64,9 @@ class RobustWeights:
 
 @dataclass(frozen=True)
 class GeneralizedPlant:
-    """The discrete generalised plant (module docstring) and its data."""
+    """The discrete generalised plant (module docstring) and its data: ``k`` measurements
+    and controls (one per element pass), ``nd`` uncertainty channels (one per step of the
+    design model: k × ``substeps``)."""
 
     P: control.StateSpace
     k: int
@@ -72,46 +74,52 @@ class GeneralizedPlant:
     radius: float
     output_scale: float
     plant_states: int
+    nd: int = 0
+    substeps: int = 1
 
-    @property
-    def inputs(self) -> dict:
-        k = self.k
-        return {"u_delta": slice(0, k), "w_p": slice(k, 2 * k), "w_n": slice(2 * k, 3 * k), "F_a": slice(3 * k, 4 * k)}
-
-    @property
-    def outputs(self) -> dict:
-        k = self.k
-        return {"y_delta": slice(0, k), "e": slice(k, 4 * k), "y_m": slice(4 * k, 5 * k)}
+    def __post_init__(self):
+        if not self.nd:
+            object.__setattr__(self, "nd", self.k)
 
 
 def generalized_plant(plant: PeriodicPlant, rpm: float, kappa_lo: float, kappa_hi: float,
-                      overlap: float = 1.0, weights: RobustWeights = RobustWeights()) -> GeneralizedPlant:
-    """The generalised plant of the κ-isolated lift at ``rpm`` for κ ∈ [κ_lo, κ_hi] (N/m)."""
+                      overlap: float = 1.0, weights: RobustWeights = RobustWeights(),
+                      substeps: int = 1) -> GeneralizedPlant:
+    """The generalised plant of the κ-isolated lift at ``rpm`` for κ ∈ [κ_lo, κ_hi] (N/m).
+
+    ``substeps`` m > 1 resolves the plant m times finer with the controller's samples
+    unchanged: the force held over the m steps of a pass, the sensor read at the start of
+    each pass, the cutting force and the uncertainty on every step (nd = 18 m channels)."""
     if not np.any(plant.b_actuator):
         raise ValueError("robust control needs the robot arm's actuator (variant passive_arm)")
-    T = 60.0 / rpm
-    lift = isolated_lift(isolated_steps(plant.A0, plant.b_actuator, plant.e, plant.f, T))
+    T, m = 60.0 / rpm, int(substeps)
+    rep = lambda x: np.repeat(x, m, axis=0)  # noqa: E731
+    lift = isolated_lift(isolated_steps(rep(plant.A0), plant.b_actuator, rep(plant.e), rep(plant.f), T))
     sy = output_scale(plant)
-    n, k = lift.A_r.shape[0], lift.C_r.shape[0]
+    n, nd = lift.A_r.shape[0], lift.C_r.shape[0]
+    k = nd // m
     k0, r = 0.5 * (kappa_lo + kappa_hi), 0.5 * (kappa_hi - kappa_lo)
-    I, Z = np.eye(k), np.zeros((k, k))
+    hold = np.kron(np.eye(k), np.ones((m, 1)))       # (nd, k): a pass's value on its m steps
+    pick = np.kron(np.eye(k), np.eye(1, m))          # (k, nd): the first step of each pass
+    I, Zd, Zk = np.eye(nd), np.zeros((nd, k)), np.zeros((k, k))
     # f = H (−κ0 C_r X + κ0 s_y μ p − κ0 D_1r F + u_δ + w_p), p the scaled previous readings
     H = sla.solve_triangular(I + k0 * lift.D_2r, I, lower=True)
-    fx = H @ np.hstack([-k0 * lift.C_r, k0 * sy * overlap * I])          # on [X; p]
-    fu = H @ np.hstack([I, weights.disturbance * I, Z, -k0 * lift.D_1r])  # on the inputs
-    Bf = np.hstack([Z, Z, Z, I])  # F_a among the inputs
-    # ŷ_i = (C_r X + D_1r F + D_2r f) / s_y
-    yx = (np.hstack([lift.C_r, np.zeros((k, k))]) + lift.D_2r @ fx) / sy
-    yu = (lift.D_1r @ Bf + lift.D_2r @ fu) / sy
-    A = np.vstack([np.hstack([lift.A_r, np.zeros((n, k))]) + lift.B_2r @ fx, yx])
-    B = np.vstack([lift.B_1r @ Bf + lift.B_2r @ fu, yu])
-    px = np.hstack([np.zeros((k, n)), I])
-    lam_x, lam_u = fx, fu - np.hstack([Z, weights.disturbance * I, Z, Z])  # λ̃ = f − w_p
+    D1 = lift.D_1r @ hold
+    fx = H @ np.hstack([-k0 * lift.C_r, k0 * sy * overlap * I])                       # on [X; p]
+    fu = H @ np.hstack([I, weights.disturbance * hold, Zd, -k0 * D1])                  # on the inputs
+    Bf = np.hstack([np.zeros((k, nd)), Zk, Zk, np.eye(k)])  # F_a among the inputs
+    # ŷ_i = (C_r X + D_1r F + D_2r f) / s_y on every step
+    yx = (np.hstack([lift.C_r, np.zeros((nd, nd))]) + lift.D_2r @ fx) / sy
+    yu = (D1 @ Bf + lift.D_2r @ fu) / sy
+    A = np.vstack([np.hstack([lift.A_r, np.zeros((n, nd))]) + lift.B_2r @ fx, yx])
+    B = np.vstack([lift.B_1r @ hold @ Bf + lift.B_2r @ fu, yu])
+    px = np.hstack([np.zeros((nd, n)), I])
+    lam_u = fu - np.hstack([np.zeros((nd, nd)), weights.disturbance * hold, Zd, Zd])  # λ̃ = f − w_p
     C = np.vstack([r * sy * (yx - overlap * px),   # y_δ = r̂ ẑ, r̂ = r s_y
-                   weights.y * yx, weights.lam * lam_x, np.zeros((k, n + k)), px])
-    D = np.vstack([r * sy * yu, weights.y * yu, weights.lam * lam_u, weights.force * Bf,
-                   np.hstack([Z, Z, weights.noise * I, Z])])
-    return GeneralizedPlant(control.ss(A, B, C, D, dt=T), k, k0, r, sy, n + k)
+                   weights.y * pick @ yx, weights.lam * fx, np.zeros((k, n + nd)), pick @ px])
+    D = np.vstack([r * sy * yu, weights.y * pick @ yu, weights.lam * lam_u, weights.force * Bf,
+                   np.hstack([np.zeros((k, nd)), Zk, weights.noise * np.eye(k), Zk])])
+    return GeneralizedPlant(control.ss(A, B, C, D, dt=T), k, k0, r, sy, n + nd, nd, m)
 
 
 # -- H∞ synthesis ---------------------------------------------------------------------------
@@ -339,8 +347,8 @@ def dk_iteration(gp: GeneralizedPlant, iterations: int = 4, thetas: np.ndarray |
     lowest μ bound."""
     t0 = time.perf_counter()
     thetas = frequency_grid(120) if thetas is None else thetas
-    k, P = gp.k, gp.P
-    ny, nu = k, k
+    k, P = gp.nd, gp.P
+    ny = nu = gp.k
     T = np.eye(k)
     best, out = None, DKResult(None)
     for it in range(iterations):
@@ -378,44 +386,46 @@ class _IsolatedClosedLoop(_OwnMonitor):
     K: control.StateSpace
     output_scale: float
     overlap: float = 1.0
+    substeps: int = 1
 
     def multipliers(self, kappas):
-        P, L, sy = self.steps.P, self.steps.L, self.output_scale
-        k, n, _ = P.shape
+        P, L, sy, m = self.steps.P, self.steps.L, self.output_scale, self.substeps
+        nd, n, _ = P.shape
         Ak, Bk, Ck, Dk = (np.asarray(x, dtype=float) for x in (self.K.A, self.K.B, self.K.C, self.K.D))
         nk = Ak.shape[0]
-        N = n + k + nk
+        N = n + nd + nk
         out = []
         for kappa in np.asarray(kappas, dtype=float):
             W = np.eye(N)
-            X, p, xi = W[:n], W[n:n + k], W[n + k:]
-            F = Ck @ xi + Dk @ p  # (k, N): the forces of this revolution
-            ys = np.empty((k, N))
-            for j in range(k):
+            X, p, xi = W[:n], W[n:n + nd], W[n + nd:]
+            F = Ck @ xi + Dk @ p[::m]  # (k, N): the forces of this revolution, from the pass readings
+            ys = np.empty((nd, N))
+            for j in range(nd):
                 ys[j] = L[j] @ X
                 lam = -kappa * (ys[j] - self.overlap * sy * p[j])
-                X = P[j] @ X + np.outer(self.steps.SB1[j], F[j]) + np.outer(self.steps.SB2[j], lam)
-            M = np.vstack([X, ys / sy, Ak @ xi + Bk @ p])
+                X = P[j] @ X + np.outer(self.steps.SB1[j], F[j // m]) + np.outer(self.steps.SB2[j], lam)
+            M = np.vstack([X, ys / sy, Ak @ xi + Bk @ p[::m]])
             out.append(np.linalg.eigvals(M))
         return out
 
 
-def _isolated_speed(plant: PeriodicPlant, rpm: float, K: control.StateSpace, overlap: float):
-    steps = isolated_steps(plant.A0, plant.b_actuator, plant.e, plant.f, 60.0 / rpm)
-    return _IsolatedClosedLoop(steps, K, output_scale(plant), overlap)
+def _isolated_speed(plant: PeriodicPlant, rpm: float, K: control.StateSpace, overlap: float, substeps: int = 1):
+    rep = lambda x: np.repeat(x, substeps, axis=0)  # noqa: E731
+    steps = isolated_steps(rep(plant.A0), plant.b_actuator, rep(plant.e), rep(plant.f), 60.0 / rpm)
+    return _IsolatedClosedLoop(steps, K, output_scale(plant), overlap, substeps)
 
 
 def certified_interval(plant: PeriodicPlant, rpm: float, K: control.StateSpace, target: float, scan,
-                       overlap: float = 1.0, substeps: int | None = None):
+                       overlap: float = 1.0, substeps: int | None = None, design_substeps: int = 1):
     """The stable κ interval around ``target`` of the closed loop with controller K, by the
-    certified search (design/lqg.stable_interval): on the κ-isolated k = 18 design model
-    (``substeps`` None), or on the ch. 2 lift semi-discretized ``substeps`` times finer with
+    certified search (design/lqg.stable_interval): on the κ-isolated design model with
+    ``design_substeps`` (``substeps`` None), or on the ch. 2 lift semi-discretized ``substeps`` times finer with
     the same 18 samples (the converged plant: design/lqg.kappa_range)."""
     from .lqg import Controller, kappa_range, stable_interval
     from .lifted import control_model
 
     if substeps is None:
-        return stable_interval(_isolated_speed(plant, rpm, K, overlap), target, scan)
+        return stable_interval(_isolated_speed(plant, rpm, K, overlap, design_substeps), target, scan)
     ctrl = Controller(np.asarray(K.A), np.asarray(K.B), np.asarray(K.C), np.asarray(K.D), K.dt,
                       np.zeros((0, 0)), np.zeros((0, 0)), np.nan, np.nan,
                       control_model(plant, max(target, 1.0), overlap, rpm))
