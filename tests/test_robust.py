@@ -175,7 +175,7 @@ def test_robust_cli_writes_the_controller_mu_history_and_certified_intervals(tmp
 
     data = yaml.safe_load((CONFIGS / "fig_5_9.yaml").read_text())
     data.pop("lobes")
-    data["robust"].update({"ranges": [[0.0, 4.0e4]], "iterations": 1, "check_substeps": 2,
+    data["robust"].update({"ranges": [[0.0, 4.0e4]], "iterations": 1, "check_substeps": 2, "design_substeps": 1,
                            "kappa": {"max": 2.0e5, "rtol": 1.0e-3}})
     case = tmp_path / "r.yaml"
     case.write_text(yaml.safe_dump(data))
