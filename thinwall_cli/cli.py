@@ -397,8 +397,8 @@ def _stage_robust(loaded: LoadedCase, path: Path, options: dict) -> None:
                                 ("reduced_design", "reduced controller, design model"),
                                 ("reduced_converged", "reduced controller, converged plant")):
                 r = iv[name]
-                ok = r.stable_at_target and r.low <= lo and r.high >= hi
-                click.echo(f"  {label}: stable for {show(r)} N/m: {'covers' if ok else 'does NOT cover'} the range")
+                click.echo(f"  {label}: stable for {show(r)} N/m: "
+                           f"{'covers' if r.covers(lo, hi) else 'does NOT cover'} the range")
         else:
             target, r1, r2, states, seconds = a
             click.echo(f"LQG for {target:g} N/m at {rb.speed:g} rpm ({states} states, designed in {seconds:.2f} s): "

@@ -219,9 +219,7 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
                             "check_modes": d.check_modes or case.modes.compute, "check_substeps": d.check_substeps,
                             "static_force_N": case.cutting.static_force}}
         for name, r in ranges.items():
-            group[f"range_{name}"] = {"low": r.low, "high": r.high, "crossings": r.crossings,
-                                      "directions": r.directions,
-                                      "@attrs": {"stable_at_target": r.stable_at_target, "certified": r.certified}}
+            group[f"range_{name}"] = r.group()
         tree[f"design/{rpm:g}"] = group
         rows.append((rpm, ranges, design_time, err))
         if progress:
@@ -273,9 +271,7 @@ def settling_tree(case: Case, plant, scan: KappaScan) -> dict:
             group[f"force{name}{plant_name}_N"] = u
             attrs[f"settling_time{name}{plant_name}_s"] = settling_time(time_s, y, st.band)
     for name, m in (("design", 1), ("converged", d.check_substeps)):
-        r = kappa_range(plant, ctrl, kappa, mu, rpm, scan, m)
-        group[f"range_{name}"] = {"low": r.low, "high": r.high, "crossings": r.crossings, "directions": r.directions,
-                                  "@attrs": {"stable_at_target": r.stable_at_target, "certified": r.certified}}
+        group[f"range_{name}"] = kappa_range(plant, ctrl, kappa, mu, rpm, scan, m).group()
     group["@attrs"] = attrs
     return {f"settling/{rpm:g}": group}
 
@@ -297,11 +293,6 @@ def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
     rpm, m = rb.speed, rb.check_substeps
     scan = KappaScan(rb.kappa.max, rb.kappa.min, rb.kappa.scan_points, rb.kappa.rtol)
     group = {}
-
-    def interval(r, lo, hi):
-        covers = bool(r.stable_at_target and r.low <= lo and r.high >= hi)
-        return {"low": r.low, "high": r.high, "crossings": r.crossings, "directions": r.directions,
-                "@attrs": {"stable_at_target": r.stable_at_target, "certified": r.certified, "covers_range": covers}}
 
     for i, (lo, hi) in enumerate(rb.ranges):
         t0 = time.perf_counter()
@@ -326,7 +317,7 @@ def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
                          "@attrs": {"states": ctrl_red.states_after, "hankel_tol": rb.reduce_tol,
                                     "response_error": ctrl_red.response_error}},
              "mu": np.array(dk.mu), "gamma": np.array(dk.gamma), "scales_T": dk.T,
-             **{f"interval_{name}": interval(r, lo, hi) for name, r in iv.items()},
+             **{f"interval_{name}": r.group(covers_range=r.covers(lo, hi)) for name, r in iv.items()},
              "@attrs": {"kappa_low": lo, "kappa_high": hi, "kappa0": gp.kappa0, "radius": gp.radius, "dt": K.dt,
                         "design_time_s": design_time, "mu_final": float(min(dk.mu)), "mu_rs_complex": dk.mu_rs,
                         "mu_rs_real": dk.mu_real_rs, "controller_states": K.nstates,
@@ -348,7 +339,8 @@ def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
         design_time = time.perf_counter() - t0
         r1 = kappa_range(plant, ctrl, target, mu, rpm, scan)
         r2 = kappa_range(plant, ctrl, target, mu, rpm, scan, m)
-        group["lqg"] = {"interval_design": interval(r1, target, target), "interval_converged": interval(r2, target, target),
+        group["lqg"] = {"interval_design": r1.group(covers_range=r1.covers(target, target)),
+                        "interval_converged": r2.group(covers_range=r2.covers(target, target)),
                         "@attrs": {"target_kappa": target, "controller_states": ctrl.states, "design_time_s": design_time}}
         if progress:
             progress("lqg", target, r1, r2, ctrl.states, design_time)

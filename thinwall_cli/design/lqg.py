@@ -226,6 +226,15 @@ class KappaRange:
     directions: np.ndarray
     certified: bool = True
 
+    def covers(self, lo: float, hi: float) -> bool:
+        """Stable at the target and over all of [lo, hi] (N/m)."""
+        return bool(self.stable_at_target and self.low <= lo and self.high >= hi)
+
+    def group(self, **attrs) -> dict:
+        """The result-file group of the range (docs/file-format.md)."""
+        return {"low": self.low, "high": self.high, "crossings": self.crossings, "directions": self.directions,
+                "@attrs": {"stable_at_target": self.stable_at_target, "certified": self.certified, **attrs}}
+
 
 def kappa_range(plant: PeriodicPlant, ctrl: Controller, target: float, overlap: float, rpm: float,
                 scan: KappaScan, substeps: int = 1) -> KappaRange:
