@@ -254,7 +254,11 @@ class _ExactSpeed:
         n0 = int(np.sum(np.abs(fp.multipliers_at_zero()) > 1.0))
         refiner, out = _CountRefiner(fp, scan), []
         if scan.first_only:
-            return self._first(refiner, brackets, seeds, n0, len(monitor.kappas), scan)
+            res = self._first(refiner, brackets, seeds, n0, len(monitor.kappas), scan)
+            if res is not None:
+                return res
+            full = replace(scan, first_only=False)  # the predictor placed it too low: search it all
+            return self.resolve(*monitor_search(self, full), full)
         top, n_top = refiner.highest_count(scan.kappa_max)
         try:
             if top > 0:
@@ -269,21 +273,20 @@ class _ExactSpeed:
         return replace(res, certified=bool(certified), checked_to=top)
 
     @staticmethod
-    def _first(refiner, brackets, seeds, n0, evaluations, scan) -> SpeedResult:
-        """``first_only``: the crossings up to just above the first loss of stability, checked
-        by counts like the rest — from the predictor's first bracket, doubled while the
-        exact count there is still 0 (the predictor can place it too low)."""
+    def _first(refiner, brackets, seeds, n0, evaluations, scan) -> SpeedResult | None:
+        """``first_only``: the crossings up to just above the predictor's first bracket,
+        checked by counts like the rest. None when the exact count there is still 0: the
+        exact first crossing lies above the range the monitor step-controlled, so the caller
+        searches the whole range instead."""
         if n0 > 0:
             return replace(_assemble([], n0, evaluations), checked_to=0.0)
         top = min(scan.kappa_max, 1.05 * brackets[0].kappa_hi) if brackets else scan.kappa_max
         out = []
         try:
-            while True:
-                got, n_top = refiner.highest_count(top)
-                if n_top > 0 or got < top or top >= scan.kappa_max:  # got < top: unresolvable above
-                    top = got
-                    break
-                top = min(scan.kappa_max, 2 * top)
+            got, n_top = refiner.highest_count(top)
+            if n_top == 0 and got == top < scan.kappa_max:
+                return None
+            top = got
             if top > 0:
                 refiner.refine(0.0, top, n0, n_top, [c for c in seeds if c.kappa <= top], out)
         except ArithmeticError:
