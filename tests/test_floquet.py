@@ -106,16 +106,18 @@ def test_exact_counts_catch_a_predictor_that_ranks_the_wrong_multiplier_first(fi
     assert bad.kappa_crit == pytest.approx(good.kappa_crit, rel=1e-6)
 
 
-def test_taylor_series_of_psi_on_the_circle_equals_the_direct_product(fig41):
-    """The count's samples come from Ψ̃'s Taylor coefficients; at random angles they equal
-    the product of matrix exponentials to 1e-12 of its size, at low and high κ."""
-    fp = FloquetProblem.from_plant(fig41["passive_arm"], 60 / 1000, 1.0)
-    w = np.exp(1j * np.random.default_rng(3).uniform(0, 2 * np.pi, 6))
-    for kappa in (2e4, 6e5):
-        D = fp.circle_series(kappa)
-        direct = fp.psi(kappa, 1 / w)
-        series = np.array([sum(d * x ** k for k, d in enumerate(D)) for x in w])
-        assert np.abs(series - direct).max() < 1e-12 * np.abs(direct).max(), kappa
+def test_taylor_patches_of_psi_equal_the_direct_product(fig41):
+    """Counts and Newton evaluate Ψ from a few Taylor patches per speed; on the unit circle
+    and just off it they equal the product of matrix exponentials to 1e-10 of its size, at
+    random κ up to 6e5 — also at 400 rpm, where the coarse patches are too ill-conditioned
+    at high κ and the guard must pick finer ones (without it: errors up to 1e3)."""
+    rng = np.random.default_rng(3)
+    for rpm in (400, 1000):
+        fp = FloquetProblem.from_plant(fig41["passive_arm"], 60 / rpm, 1.0)
+        for kappa in np.exp(rng.uniform(np.log(1e3), np.log(6e5), 12)):
+            z = np.exp(1j * rng.uniform(0, 2 * np.pi, 4)) * np.array([1.0, 1.0, 1.0005, 0.9995])
+            series, direct = fp.psi_series(kappa, z), fp.psi(kappa, z)
+            assert np.abs(series - direct).max() < 1e-10 * np.abs(direct).max(), (rpm, kappa)
 
 
 def test_every_crossing_to_kappa_max_agrees_with_a_dense_exact_count(fig41):

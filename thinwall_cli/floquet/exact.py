@@ -15,12 +15,21 @@ Counting (argument principle). With w = 1/z the exponents are affine in w, so
 w = 1/z for the multipliers z. The number of multipliers with |z| > 1 is the number of zeros
 of h in |w| < 1, the winding number of h on |w| = 1. Real coefficients give
 h(w̄) = conj h(w), so it is Δarg h over φ ∈ [0, π] (w = e^{iφ}) divided by π. h is sampled
-adaptively: an interval is halved while its phase step exceeds π/4 or while an eigenvalue
-μ_k of wΨ̃(w) at its ends lies closer to 1 than twice the eigenvalues' motion across it
-(two eigenvalues passing near 1 would otherwise cancel modulo 2π). The samples come from
-the Taylor coefficients of Ψ̃ (`taylor`: FFT of its values at roots of unity, to 1e-14 of
-the largest coefficient), so an extra sample costs one polynomial evaluation, not a
-product of matrix exponentials.
+adaptively: an interval is halved while its phase step exceeds π/4 or while, to first
+order from either end, log h moves by more than 1 across it (|Δφ · d log h/dφ| > 1, the
+derivative −iw tr((I − wΨ̃)⁻¹ d(wΨ̃)/dw) from an LU solve). Near a zero of h at distance ρ
+from the circle |d log h/dφ| ≈ 1/ρ, so the samples close in to spacing ~ρ there: two zeros
+passing the circle on either side, whose phase sweeps would cancel modulo 2π between coarse
+samples, are resolved.
+
+Taylor patches. Ψ depends on κ and z only through c = κ(1 − μ/z):
+Ψ = Φ(c), Φ(c) = ∏_j exp((A0_j − c e_j f_jᵀ) T_j), an entire function of one complex
+variable. Its Taylor coefficients about κ_b in v = 1 − c/κ_b (`patch`: FFT of its values at
+roots of unity, to 1e-14 of the largest coefficient) give Φ on every circle c = κ(1 − μw),
+|w| = 1, of a κ ≤ κ_b, since those lie in |v| ≤ 1. A few patches per speed (κ_b powers of 4,
+or of 2 where a coarse one is ill-conditioned: `_ladder`) serve every count and every Newton
+step of a search: one polynomial evaluation per sample instead of a product of matrix
+exponentials. Newton's crossings are polished on the product itself (`crossing`).
 """
 from __future__ import annotations
 
@@ -94,20 +103,60 @@ class FloquetProblem:
     def n(self) -> int:
         return self.A0.shape[1]
 
-    def exponents(self, kappa, w) -> np.ndarray:
+    def exponents(self, kappa, w, overlap: float | None = None) -> np.ndarray:
         """(A_j + w E_j F_jᵀ) T_j, the segments of `cutting_segments` with X(t − T) = w X(t),
-        for arrays κ, w of equal length K → (K, P, n, n)."""
-        A, E, F = cutting_segments(self.A0, self.e, self.f, np.atleast_1d(np.asarray(kappa, dtype=float)),
-                                   self.overlap)
+        for arrays κ, w of equal length K → (K, P, n, n); ``overlap`` overrides μ."""
+        mu = self.overlap if overlap is None else overlap
+        A, E, F = cutting_segments(self.A0, self.e, self.f, np.atleast_1d(np.asarray(kappa, dtype=float)), mu)
         M = A + np.atleast_1d(w)[:, None, None, None] * (E @ np.swapaxes(F, -1, -2))
         return M * self.durations[None, :, None, None]
 
     def psi(self, kappa, z) -> np.ndarray:
-        """Ψ(z) for arrays κ, z (broadcast to a common length K) → (K, n, n)."""
+        """Ψ(z) for arrays κ, z (broadcast to a common length K) → (K, n, n): the product
+        of the segment exponentials."""
         kappa, z = np.broadcast_arrays(np.atleast_1d(np.asarray(kappa, dtype=float)),
                                        np.atleast_1d(np.asarray(z, dtype=complex)))
         with np.errstate(over="ignore", invalid="ignore"):  # callers test for non-finite Ψ
             return _revolution(expm_batched(self.exponents(kappa, 1.0 / z)))
+
+    def psi_series(self, kappa, z) -> np.ndarray:
+        """Ψ(z) like `psi`, from a Taylor patch of Φ (module docstring) wherever the points
+        lie in it (|z| near 1): one polynomial evaluation instead of a product of matrix
+        exponentials. The patch is the one of the largest κ in the batch, so the points of
+        one Newton step share it (`_ladder`); else the product of exponentials."""
+        kappa, z = np.broadcast_arrays(np.atleast_1d(np.asarray(kappa, dtype=float)),
+                                       np.atleast_1d(np.asarray(z, dtype=complex)))
+        if self.overlap == 0.0 or not np.all(kappa > 0) or not np.all(np.isfinite(z)) or np.any(z == 0):
+            return self.psi(kappa, z)
+        ladder = self._ladder(float(kappa.max()))
+        if ladder is None:
+            return self.psi(kappa, z)
+        kb, C = ladder
+        v = 1.0 - kappa * (1.0 - self.overlap / z) / kb
+        if np.abs(v).max() > 1.0 + 1e-3:
+            return self.psi(kappa, z)
+        return _polyval(C, v)
+
+    def patch(self, kb: float, tol: float = 1e-14) -> np.ndarray:
+        """Taylor coefficients C_k of the entire v ↦ Φ(κ_b(1 − v)) = Σ_k C_k v^k (cached).
+        Every circle c = κ(1 − μw), |w| = 1, of a κ ≤ κ_b lies in |v| ≤ 1.
+
+        A product of segment exponentials, each of which needs far fewer terms than the
+        product: their coefficients are found first (from a few matrix exponentials per
+        segment), and the product is evaluated from them (`taylor`)."""
+        cache = self.__dict__.setdefault("_patches", {})
+        if kb in cache:
+            return cache[kb]
+
+        def finite(X):
+            if not np.all(np.isfinite(X)):
+                raise ArithmeticError(f"the monodromy overflows double precision at kappa = {kb:g}")
+            return X
+
+        with np.errstate(over="ignore", invalid="ignore"):
+            C = taylor(lambda v: finite(expm_batched(self.exponents(np.full(len(v), kb), v, overlap=1.0))), tol, 8)
+            cache[kb] = taylor(lambda v: finite(_revolution(_polyval(C, v))), tol, 32)
+        return cache[kb]
 
     # -- multipliers -------------------------------------------------------------------
 
@@ -118,7 +167,7 @@ class FloquetProblem:
     def multiplier(self, kappa: float, guess: complex, tol: float = 1e-13, maxiter: int = 60) -> complex:
         """The Floquet multiplier nearest ``guess`` at cutting stiffness ``kappa`` (N/m),
         by secant on g(z) = λ(Ψ(z)) − z to |g| ≤ ``tol``·max(1, |z|); NaN if it diverges."""
-        return multiplier_near(lambda z: self.psi(kappa, z)[0], guess, tol, maxiter)
+        return multiplier_near(lambda z: self.psi_series(kappa, z)[0], guess, tol, maxiter)
 
     def unstable_count(self, kappa: float, initial: int = 24, max_depth: int = 40,
                        max_samples: int = 4000) -> Count:
@@ -146,73 +195,104 @@ class FloquetProblem:
         if kappa == 0.0:
             lam = self.multipliers_at_zero()
             return Count(int(np.sum(np.abs(lam) > 1.0)), 1, float(np.min(np.abs(1 - np.abs(lam)))))
-        series = self.circle_series(kappa)
         phi = np.linspace(0.0, np.pi, initial + 1)
-        mu = _circle_eigenvalues(series, phi)
+        sign, logabs, rate = self._circle(kappa, phi)
         for _ in range(max_depth):
-            a, b = mu[:-1], mu[1:]
-            step = np.angle(np.prod((1 - b) / (1 - a), axis=1))
-            gap = np.abs(a[:, :, None] - b[:, None, :])
-            # each eigenvalue against its own motion to the nearest one at the other end
-            close = ((np.abs(1 - a) < 2 * gap.min(axis=2)).any(axis=1)
-                     | (np.abs(1 - b) < 2 * gap.min(axis=1)).any(axis=1))
-            split = (np.abs(step) > np.pi / 4) | close
-            if not split.any():
-                break
-            if len(phi) > max_samples:
+            step = np.angle(sign[1:] / sign[:-1])
+            # first order: log h moves by less than 1 across every interval, seen from either end
+            split = (np.abs(step) > np.pi / 4) | (np.diff(phi) * np.maximum(np.abs(rate[:-1]), np.abs(rate[1:])) > 1.0)
+            if not split.any() or len(phi) > max_samples:
                 break
             mid = 0.5 * (phi[:-1] + phi[1:])[split]
             order = np.argsort(np.concatenate([phi, mid]), kind="stable")
             phi = np.concatenate([phi, mid])[order]
-            mu = np.concatenate([mu, _circle_eigenvalues(series, mid)])[order]
+            new = self._circle(kappa, mid)
+            sign, logabs, rate = (np.concatenate([x, y])[order] for x, y in zip((sign, logabs, rate), new))
         if split.any():
             raise ArithmeticError(f"argument principle did not resolve at kappa = {kappa:g} "
                                   "(a multiplier on the unit circle?)")
-        total = float(np.sum(np.angle(np.prod((1 - mu[1:]) / (1 - mu[:-1]), axis=1))))
+        total = float(np.sum(np.angle(sign[1:] / sign[:-1])))
+        # where a zero of h is near the circle: local minima of |h|, nearest zero first
+        # (distance ≈ 1/|d log h/dφ|); their eigenvalues give the distance of μ_k to 1
+        pad = np.concatenate([[np.inf], logabs, [np.inf]])
+        minima = np.flatnonzero((logabs <= pad[:-2]) & (logabs <= pad[2:]))
+        minima = minima[np.argsort(-np.abs(rate[minima]))][:3]
+        w = np.exp(1j * phi[minima])
+        mu = np.linalg.eigvals(w[:, None, None] * self.psi_series(kappa, 1.0 / w))
         dist = np.abs(1 - mu).min(axis=1)
-        pad = np.concatenate([[np.inf], dist, [np.inf]])
-        minima = np.flatnonzero((dist <= pad[:-2]) & (dist <= pad[2:]) & (dist < 0.5))
-        near = tuple(float(phi[i]) for i in minima[np.argsort(dist[minima])][:3])
-        return Count(int(round(total / np.pi)), len(phi), float(dist.min()), float(phi[np.argmin(dist)]), near)
+        near = tuple(float(phi[i]) for i, d in sorted(zip(minima, dist), key=lambda x: x[1]) if d < 0.5)
+        return Count(int(round(total / np.pi)), len(phi), float(dist.min()), float(phi[minima[np.argmin(dist)]]), near)
 
-    def circle_series(self, kappa: float, tol: float = 1e-14) -> np.ndarray:
-        """Taylor coefficients D_k of the entire Ψ̃(w) = Ψ(1/w) = Σ_k D_k w^k (`taylor`).
+    def _ladder(self, kappa: float) -> tuple[float, np.ndarray] | None:
+        """(κ_b, `patch`) for κ: the smallest power of 4 (N/m) κ_b ≥ κ, so that a few
+        patches serve a whole search, else the smallest power of 2; None when neither gives
+        Ψ on κ's circle to ~1e-11: it overflows, or Σ_k |C_k| exceeds 1e5 times the largest
+        value of Ψ on the circle (the rounding of the sum is ~1e-16 of Σ_k |C_k|; measured
+        on the tube: errors of 1e-15–1e-14 of max |Ψ| at ratios below 1e3, 8e-12 at 8e4,
+        7e-11 at 1e6, 1e3 at 1e16)."""
+        cache = self.__dict__.setdefault("_ladder_choice", {})
+        if kappa not in cache:
+            cache[kappa] = None
+            w = np.exp(1j * np.linspace(0.0, np.pi, 9))
+            for base in (4.0, 2.0):
+                kb = base ** int(np.ceil(np.log(kappa) / np.log(base) - 1e-9))
+                try:
+                    C = self.patch(kb)
+                except ArithmeticError:
+                    continue
+                P = np.abs(_polyval(C, 1.0 - kappa * (1.0 - self.overlap * w) / kb)).max()
+                if np.isfinite(P) and np.abs(C).sum(axis=0).max() <= 1e5 * P:
+                    cache[kappa] = kb
+                    break
+        kb = cache[kappa]
+        return None if kb is None else (kb, self.patch(kb))
 
-        Ψ̃ is a product of segment exponentials e^{(A_j + wE_jF_jᵀ)T_j}, each of which
-        needs far fewer terms than the product: their coefficients are found first (from
-        a few matrix exponentials per segment), and the product is evaluated from them."""
-        def segments(w):
-            E = expm_batched(self.exponents(np.full(len(w), kappa), w))
-            if not np.all(np.isfinite(E)):
-                raise ArithmeticError(f"the monodromy overflows double precision at kappa = {kappa:g}")
-            return E
-
-        C = taylor(segments, tol, 8)  # (K, P, n, n)
-
-        def product(w):
-            out = _revolution(_polyval(C, w))
-            if not np.all(np.isfinite(out)):
-                raise ArithmeticError(f"the monodromy overflows double precision at kappa = {kappa:g}")
-            return out
-
-        return taylor(product, tol, 32)
+    def _circle(self, kappa: float, phi: np.ndarray):
+        """h(w) = det(I − wΨ̃(w)) at w = e^{iφ}: its phase factor, log|h| and d log h/dφ
+        (= −i w tr((I − wΨ̃)⁻¹ d(wΨ̃)/dw), Ψ̃ and its derivative from the Taylor patch)."""
+        w = np.exp(1j * phi)
+        if self.overlap == 0.0:  # Ψ does not depend on z
+            P = np.broadcast_to(self.psi(kappa, 1.0), (len(w), self.n, self.n))
+            dP = np.zeros_like(P)
+        else:
+            kb, C = self._ladder(kappa) or (kappa, self.patch(kappa))  # else κ's own circle
+            both = np.stack([C, np.concatenate([C[1:] * np.arange(1, len(C))[:, None, None], C[:1] * 0])], axis=1)
+            P, dP = np.moveaxis(_polyval(both, 1.0 - kappa * (1.0 - self.overlap * w) / kb), 1, 0)
+            dP = dP * (kappa * self.overlap / kb)
+        M = w[:, None, None] * P
+        G = np.eye(self.n) - M
+        if not np.all(np.isfinite(G)):
+            raise ArithmeticError(f"the monodromy overflows double precision at kappa = {kappa:g}")
+        sign, logabs = np.linalg.slogdet(G)
+        try:
+            rate = -1j * w * np.trace(np.linalg.solve(G, P + w[:, None, None] * dP), axis1=1, axis2=2)
+        except np.linalg.LinAlgError:
+            raise ArithmeticError(f"a multiplier on the unit circle at kappa = {kappa:g}") from None
+        return sign, logabs, rate
 
     # -- boundary ----------------------------------------------------------------------
 
     def crossing(self, kappa: float, theta: float, tol: float = 1e-11, maxiter: int = 15,
-                 classify: bool = True, within: tuple[float, float] | None = None) -> Crossing | None:
+                 classify: bool = True, within: tuple[float, float] | None = None,
+                 exact: bool = True) -> Crossing | None:
         """Newton on (log κ, θ) for e^{iθ} ∈ spec Ψ_κ(e^{iθ}), from a guess; None if it
-        does not converge (or leaves ``within`` = (κ_lo, κ_hi) by more than a factor 2).
+        does not converge (or leaves ``within`` = (κ_lo, κ_hi) by more than a factor 1.25).
         The residual is log(λ e^{−iθ}), λ the eigenvalue of Ψ nearest e^{iθ}; the Jacobian
-        by forward differences, evaluated in the same batch. ``classify=False`` skips the
-        direction (`classify` adds it later)."""
+        by forward differences, evaluated in the same batch. The iterates use Ψ's Taylor
+        patches (`psi_series`); with ``exact`` a converged point is accepted only when the
+        residual of the product of exponentials (`psi`) is below ``tol`` too, else Newton
+        goes on with it (``exact=False``: a search's candidates, polished once accepted).
+        ``classify=False`` skips the direction (`classify` adds it later)."""
         u, th = np.log(kappa), float(theta)
-        u_lo, u_hi = (-np.inf, 60.0) if within is None else (np.log(max(within[0], 1e-300) / 2), np.log(2 * within[1]))
+        u_lo, u_hi = (-np.inf, 60.0) if within is None else (np.log(max(within[0], 1e-300) / 1.25), np.log(1.25 * within[1]))
         h = 1e-6
 
-        def residuals(us, ths):
+        def residuals(us, ths, direct):
             z = np.exp(1j * np.asarray(ths))
-            M = self.psi(np.exp(us), z)
+            try:
+                M = self.psi(np.exp(us), z) if direct else self.psi_series(np.exp(us), z)
+            except ArithmeticError:
+                M = self.psi(np.exp(us), z)
             if not np.all(np.isfinite(M)):
                 return np.full(len(z), np.nan + 0j)
             lam = np.linalg.eigvals(M)
@@ -220,13 +300,16 @@ class FloquetProblem:
             with np.errstate(divide="ignore", invalid="ignore"):  # a zero eigenvalue: not finite, handled
                 return np.log(near / z)
 
+        direct = False
         for _ in range(maxiter):
-            r = residuals(np.array([u, u + h, u]), np.array([th, th, th + h]))
+            r = residuals(np.array([u, u + h, u]), np.array([th, th, th + h]), direct)
             if not np.all(np.isfinite(r)):
                 return None
             if abs(r[0]) < tol:
-                c = Crossing(float(np.exp(u)), float(th), 0, 0)
-                return self.classify(c) if classify else c
+                if direct or not exact or abs(residuals(np.array([u]), np.array([th]), True)[0]) < tol:
+                    c = Crossing(float(np.exp(u)), float(th), 0, 0)
+                    return self.classify(c) if classify else c
+                direct = True
             J = np.array([[(r[1] - r[0]).real, (r[2] - r[0]).real],
                           [(r[1] - r[0]).imag, (r[2] - r[0]).imag]]) / h
             try:
@@ -308,12 +391,6 @@ def taylor(f, tol: float = 1e-14, start: int = 32, max_terms: int = 4096) -> np.
             return c[:N // 2].real
         N *= 2
     raise ArithmeticError(f"more than {max_terms} Taylor terms needed")
-
-
-def _circle_eigenvalues(series: np.ndarray, phi: np.ndarray) -> np.ndarray:
-    """Eigenvalues μ_k of wΨ̃(w), w = e^{iφ}, from the Taylor coefficients of Ψ̃."""
-    w = np.exp(1j * phi)
-    return np.linalg.eigvals(w[:, None, None] * _polyval(series, w))
 
 
 def _revolution(E: np.ndarray) -> np.ndarray:

@@ -267,7 +267,7 @@ class _ExactSpeed:
             out, top = [], 0.0
         if top < scan.kappa_max:  # above it: Newton's crossings, not checked by counts
             out += refiner.newton(seeds, top, scan.kappa_max)
-        res = _assemble(_unique(out, scan.rtol), n0, len(monitor.kappas))
+        res = _assemble(refiner.polish(_unique(out, scan.rtol)), n0, len(monitor.kappas))
         kc = res.kappa_crit
         certified = kc <= top if kc < np.inf else top == scan.kappa_max
         return replace(res, certified=bool(certified), checked_to=top)
@@ -291,7 +291,7 @@ class _ExactSpeed:
                 refiner.refine(0.0, top, n0, n_top, [c for c in seeds if c.kappa <= top], out)
         except ArithmeticError:
             out, top = [], 0.0
-        res = _assemble(_unique(out, scan.rtol), n0, evaluations)
+        res = _assemble(refiner.polish(_unique(out, scan.rtol)), n0, evaluations)
         kc = res.kappa_crit
         certified = kc <= top if kc < np.inf else top == scan.kappa_max
         return replace(res, certified=bool(certified), checked_to=top)
@@ -320,6 +320,7 @@ class _CountRefiner:
     problem: FloquetProblem
     scan: KappaScan
     cache: dict = field(default_factory=dict)
+    tried: dict = field(default_factory=dict)
 
     def count(self, kappa: float):
         if kappa not in self.cache:
@@ -342,12 +343,32 @@ class _CountRefiner:
         they are; ``first``: stop at the first found), classified, ascending."""
         found = []
         for s in seeds:
-            c = s if s.direction else self.problem.crossing(s.kappa, s.theta, classify=False, within=(lo, hi))
+            c = s if s.direction else self._newton(s, lo, hi)
             if c is not None and lo < c.kappa <= hi and not any(_same(c, o, self.scan.rtol) for o in found):
                 found.append(c)
                 if first:
                     break
         return sorted((c if c.direction else self.problem.classify(c) for c in found), key=lambda c: c.kappa)
+
+    def _newton(self, seed: Crossing, lo, hi) -> Crossing | None:
+        """`FloquetProblem.crossing` from a seed, remembered: a crossing it reached serves
+        every interval (the caller keeps those inside), a failure only the same interval."""
+        done = self.tried.get((seed.kappa, seed.theta))
+        if done is not None and (done[0] is not None or done[1] == (lo, hi)):
+            return done[0]
+        c = self.problem.crossing(seed.kappa, seed.theta, classify=False, within=(lo, hi), exact=False)
+        self.tried[(seed.kappa, seed.theta)] = (c, (lo, hi))
+        return c
+
+    def polish(self, found: list[Crossing]) -> list[Crossing]:
+        """The accepted crossings on the product of exponentials (the search ran on Ψ's
+        Taylor patches): Newton from each with ``exact``; kept as found if it moves."""
+        out = []
+        for c in found:
+            p = self.problem.crossing(c.kappa, c.theta, classify=False)
+            ok = p is not None and abs(p.kappa / c.kappa - 1) < self.scan.rtol and abs(p.theta - c.theta) < 1e-3
+            out.append(replace(c, kappa=p.kappa, theta=p.theta) if ok else c)
+        return out
 
     def near_circle(self, lo, hi) -> list[Crossing]:
         """A crossing in (lo, hi] by Newton from the angles where the counts at its ends saw

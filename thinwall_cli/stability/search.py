@@ -15,7 +15,9 @@ Any other interval is halved until it is resolved or shorter than ``rtol`` in re
 So a multiplier cannot cross the circle and return between two evaluations unless its
 speed changes by more than a factor two inside an interval it was measured on — the stated
 reason no window is skipped. Intervals whose counts differ are brackets; each holds at
-least one crossing, which the model refines. Closest approaches (a multiplier within
+least one crossing, which the model refines (by counts inside it: step control does not
+reach into a bracket, so the first one, which holds κ_crit, is narrowed to 5 % in κ and
+the later ones to 25 %). Closest approaches (a multiplier within
 ``near_miss`` of the circle at a local minimum of its distance, with no count change) are
 handed to the model too: the exact method checks each against the exact multipliers.
 """
@@ -140,8 +142,11 @@ def _matched_speed(z: np.ndarray, z_pert: np.ndarray, dt: float) -> np.ndarray:
 
 def monitor_search(model: SpeedModel, scan: KappaScan, max_rounds: int = 60,
                    eta: float = 1e-4, relevant: float = 0.3,
-                   bracket_width: float = 0.05, max_evaluations: int = 800) -> tuple[list[Bracket], list[NearMiss], Monitor]:
-    """Brackets and near misses of the monitor over [0, κ_max] (module docstring)."""
+                   bracket_width: float = 0.05, later_width: float = 0.25,
+                   max_evaluations: int = 800) -> tuple[list[Bracket], list[NearMiss], Monitor]:
+    """Brackets and near misses of the monitor over [0, κ_max] (module docstring): the
+    first bracket (the first loss of stability) is narrowed to ``bracket_width`` in
+    relative κ, the later ones to ``later_width`` (the models resolve them by counts)."""
     mon = Monitor()
     t_max = float(scan.parameter(scan.kappa_max))
 
@@ -174,8 +179,8 @@ def monitor_search(model: SpeedModel, scan: KappaScan, max_rounds: int = 60,
             rel = L / np.tanh(max(ts[i + 1], 1e-12))  # relative κ width
             if rel < scan.rtol:
                 continue
-            if counts[i] != counts[i + 1]:
-                unsafe = rel > bracket_width  # a bracket: the model refines it
+            if counts[i] != counts[i + 1]:  # a bracket: the model refines it
+                unsafe = rel > (bracket_width if i == change[0] else later_width)
             else:
                 unsafe = any(np.any(np.abs(np.abs(z) - 1.0) < 2.0 * np.abs(v) * L)
                              for z, v in ((zs[i], vs[i]), (zs[i + 1], vs[i + 1])))
