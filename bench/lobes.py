@@ -3,9 +3,10 @@
 Case: the tube with the passive arm of fig 4.1 (configs/fig_4_1.yaml), its κ range.
 
 1. Per speed: the exact Floquet method (certified search on a predictor, Newton on the exact
-   problem, exact counts) against the ch. 2 SDM at the smallest sub-step count m (doubling
-   1, 2, 4, …) whose κ_crit is within 0.1 % of the exact one, both through the same certified
-   search; warm-up excluded (one speed is run first and not timed), BLAS pinned to one thread.
+   problem, exact counts) against the ch. 2 SDM at the smallest sub-step count m whose
+   κ_crit is within 0.1 % of the exact one (any integer: its cheapest run at equal accuracy),
+   both through the same certified search; warm-up excluded (one speed is run first and not
+   timed), BLAS pinned to one thread.
 2. The old literal (2.25) reference against the reduced-history map at k = 18, same search.
 3. ``--sweep``: the wall time of the demo sweep (both variants, the case's speeds, 2 workers).
 
@@ -49,6 +50,21 @@ def sdm_kappa(plant, mu, rpm, m, guess):
     return brentq(g, lo, hi, rtol=1e-8)
 
 
+def smallest_m(plant, mu, rpm, exact, tol=1e-3, limit=64):
+    """The smallest sub-step count m whose SDM κ_crit is within ``tol`` of the exact one
+    (the SDM's cheapest run at equal accuracy): doubled until within, then bisected between
+    the last two (the error falls monotonically in m, ~1/m²). Found cheaply by Brent on ρ."""
+    ok = lambda m: abs(sdm_kappa(plant, mu, rpm, m, exact) / exact - 1) <= tol  # noqa: E731
+    hi = 1
+    while hi < limit and not ok(hi):
+        hi *= 2
+    lo = hi // 2  # not within (or 0)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (lo, mid) if ok(mid) else (mid, hi)
+    return hi
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="3 speeds instead of 4 (skips the slowest)")
@@ -71,9 +87,7 @@ def main():
     t_exact = t_sdm = 0.0
     for rpm in rpms:
         e, te = timed(exact, rpm, scan)
-        m = 1  # the smallest m within 0.1 %, found cheaply (Brent on rho near the exact boundary)
-        while m < 64 and abs(sdm_kappa(plant, mu, rpm, m, e.kappa_crit) / e.kappa_crit - 1) > 1e-3:
-            m *= 2
+        m = smallest_m(plant, mu, rpm, e.kappa_crit)
         s, ts = timed(SemiDiscretized(plant, mu, m), rpm, scan)
         err = s.kappa_crit / e.kappa_crit - 1
         t_exact += te

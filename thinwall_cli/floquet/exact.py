@@ -33,7 +33,7 @@ exponentials. Newton's crossings are polished on the product itself (`crossing`)
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -142,8 +142,8 @@ class FloquetProblem:
         Every circle c = κ(1 − μw), |w| = 1, of a κ ≤ κ_b lies in |v| ≤ 1.
 
         A product of segment exponentials, each of which needs far fewer terms than the
-        product: their coefficients are found first (from a few matrix exponentials per
-        segment), and the product is evaluated from them (`taylor`)."""
+        product: their coefficients are found first (`segment_series`), and the product is
+        evaluated from them (`taylor`)."""
         cache = self.__dict__.setdefault("_patches", {})
         if kb in cache:
             return cache[kb]
@@ -153,10 +153,34 @@ class FloquetProblem:
                 raise ArithmeticError(f"the monodromy overflows double precision at kappa = {kb:g}")
             return X
 
+        segments = self.segment_series(kb, tol)
         with np.errstate(over="ignore", invalid="ignore"):
-            C = taylor(lambda v: finite(expm_batched(self.exponents(np.full(len(v), kb), v, overlap=1.0))), tol, 8)
-            cache[kb] = taylor(lambda v: finite(_revolution(_polyval(C, v))), tol, 32)
+            cache[kb] = taylor(lambda v: finite(_revolution(segments(v))), tol, 32)
         return cache[kb]
+
+    def segment_series(self, kb: float, tol: float = 1e-14):
+        """v ↦ the segment exponentials e^{(A0_j − c e_j f_jᵀ)T_j}, c = κ_b(1 − v), from Taylor
+        coefficients in v (a few matrix exponentials per segment). The coefficients of a
+        larger κ_b' serve too (the disk |c − κ_b| ≤ κ_b lies in that of κ_b'), where their
+        sum stays within 1e3 of the segment values (a segment grows like the 1/P-th root of
+        the revolution, so mostly they do): a search makes them once per speed."""
+        cache = self.__dict__.setdefault("_segments", {})
+        with np.errstate(over="ignore", invalid="ignore"):
+            for k0 in sorted(k for k in cache if k >= kb):
+                C0, mass = cache[k0]
+                probe = _polyval(C0, 1.0 - kb * (1.0 - np.exp(1j * np.linspace(0, np.pi, 5))) / k0)
+                if np.all(np.isfinite(probe)) and mass <= 1e3 * np.abs(probe).max():
+                    return lambda v, C0=C0, k0=k0: _polyval(C0, 1.0 - kb * (1.0 - v) / k0)
+            exps = lambda v: expm_batched(self.exponents(np.full(len(v), kb), v, overlap=1.0))  # noqa: E731
+
+            def finite(X):
+                if not np.all(np.isfinite(X)):
+                    raise ArithmeticError(f"the monodromy overflows double precision at kappa = {kb:g}")
+                return X
+
+            C = taylor(lambda v: finite(exps(v)), tol, 8)
+        cache[kb] = (C, float(np.abs(C).sum(axis=0).max()))
+        return lambda v: _polyval(C, v)
 
     # -- multipliers -------------------------------------------------------------------
 
@@ -169,7 +193,7 @@ class FloquetProblem:
         by secant on g(z) = λ(Ψ(z)) − z to |g| ≤ ``tol``·max(1, |z|); NaN if it diverges."""
         return multiplier_near(lambda z: self.psi_series(kappa, z)[0], guess, tol, maxiter)
 
-    def unstable_count(self, kappa: float, initial: int = 24, max_depth: int = 40,
+    def unstable_count(self, kappa: float, initial: int = 12, max_depth: int = 40,
                        max_samples: int = 4000) -> Count:
         """Number of multipliers with |z| > 1 by the argument principle (module docstring).
 
@@ -300,18 +324,24 @@ class FloquetProblem:
             with np.errstate(divide="ignore", invalid="ignore"):  # a zero eigenvalue: not finite, handled
                 return np.log(near / z)
 
-        direct = False
+        mu, direct = self.overlap, False
         for _ in range(maxiter):
-            r = residuals(np.array([u, u + h, u]), np.array([th, th, th + h]), direct)
+            kappa, z = np.exp(u), np.exp(1j * th)
+            c = kappa * (1 - mu / z)
+            if abs(c) > 1e-6 * kappa:  # Ψ = Φ(c), holomorphic: the θ-derivative follows from κ's
+                r = residuals(np.array([u, u + h]), np.array([th, th]), direct)
+                a = (r[1] - r[0]) / h / c  # d log λ / dc
+                J_u, J_th = a * c, a * 1j * kappa * mu / z - 1j
+            else:
+                r = residuals(np.array([u, u + h, u]), np.array([th, th, th + h]), direct)
+                a, J_u, J_th = None, (r[1] - r[0]) / h, (r[2] - r[0]) / h
             if not np.all(np.isfinite(r)):
                 return None
             if abs(r[0]) < tol:
                 if direct or not exact or abs(residuals(np.array([u]), np.array([th]), True)[0]) < tol:
-                    c = Crossing(float(np.exp(u)), float(th), 0, 0)
-                    return self.classify(c) if classify else c
+                    return self._crossing_at(kappa, th, a, classify)
                 direct = True
-            J = np.array([[(r[1] - r[0]).real, (r[2] - r[0]).real],
-                          [(r[1] - r[0]).imag, (r[2] - r[0]).imag]]) / h
+            J = np.array([[J_u.real, J_th.real], [J_u.imag, J_th.imag]])
             try:
                 du, dth = np.linalg.solve(J, -np.array([r[0].real, r[0].imag]))
             except np.linalg.LinAlgError:
@@ -321,6 +351,24 @@ class FloquetProblem:
             if not np.isfinite(u) or not u_lo < u < u_hi:
                 return None
         return None
+
+    def _crossing_at(self, kappa: float, theta: float, a: complex | None, classify: bool) -> Crossing:
+        """The converged crossing; its direction from a = d log λ/dc where known: along the
+        multiplier, λ(κ(1 − μ/z)) = z gives d log z/dκ = a(1 − μ/z) / (1 − aκμ/z), whose
+        real part's sign is the direction (else, or if it nearly vanishes, `classify`)."""
+        theta = float(np.angle(np.exp(1j * theta)))
+        real = min(abs(theta), abs(abs(theta) - np.pi)) < 1e-6
+        if real:
+            theta = 0.0 if abs(theta) < 1e-6 else np.pi
+        c = Crossing(float(kappa), abs(theta), 0, 0)
+        if not classify:
+            return c
+        if a is not None:
+            z, mu = np.exp(1j * theta), self.overlap
+            rate = a * (1 - mu / z) / (1 - a * kappa * mu / z)
+            if np.isfinite(rate) and abs(rate.real) > 1e-6 * abs(rate):
+                return replace(c, direction=1 if rate.real > 0 else -1, multiplicity=1 if real else 2)
+        return self.classify(c)
 
     def classify(self, c: Crossing) -> Crossing:
         """Direction and multiplicity of a crossing (multipliers at κ(1 ± 1e-6))."""

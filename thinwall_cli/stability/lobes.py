@@ -140,6 +140,44 @@ class _SdmSpeed(_OwnMonitor):
     weights: tuple[float, float]
     literal: bool = False
     max_elements: float = 2e7
+    interpolated: bool = False  # step maps from a Chebyshev interpolant in κ (`_step_maps`)
+
+    def _step_maps(self, kappas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """e^{A_iΔt} (K, P, n, n) and V_iE_i (K, P, n, 1) of the P segments at each κ.
+
+        ``interpolated``: the maps are entire in κ and, over a search's range, nearly
+        polynomials of low degree; they are interpolated at Chebyshev nodes on [0, R]
+        (R the smallest power of 2 ≥ the largest κ asked, cached per R), nodes doubled from
+        16 until the last 4 coefficients are below 1e-13 of the largest (measured on the
+        tube: 4e-15 with 16 nodes on [0, 6e5]): one small matrix product per batch
+        instead of P matrix exponentials per κ."""
+        p = self.plant
+        dt = self.period / (p.positions * self.m)
+
+        def direct(k):
+            A, E, _ = cutting_segments(p.A0, p.e, p.f, k, self.overlap)
+            P, VE = block_exponential(A.reshape(-1, p.n, p.n), E.reshape(-1, p.n, 1), dt)
+            return np.concatenate([P, VE], axis=-1).reshape(len(k), p.positions, p.n, p.n + 1)
+
+        if not self.interpolated or len(kappas) == 0 or not np.all(kappas >= 0):
+            G = direct(kappas)
+        else:
+            R = 2.0 ** np.ceil(np.log2(max(float(kappas.max()), 1.0)))
+            cache = self.__dict__.setdefault("_chebyshev", {})
+            if R not in cache:
+                for N in (16, 32, 64, 128):
+                    x = np.cos(np.pi * (np.arange(N) + 0.5) / N)
+                    T = np.cos(np.outer(np.arange(N), np.arccos(x)))
+                    c = (2.0 / N) * np.tensordot(T, direct(R * (x + 1) / 2), axes=(1, 0))
+                    c[0] /= 2
+                    size = np.abs(c).reshape(N, -1).max(axis=1)
+                    if size[-4:].max() <= 1e-13 * size.max():
+                        break
+                cache[R] = c
+            c = cache[R]
+            T = np.cos(np.outer(np.arccos(np.clip(2 * kappas / R - 1, -1, 1)), np.arange(len(c))))
+            G = np.tensordot(T, c, axes=(1, 0))
+        return G[..., :p.n], G[..., p.n:]
 
     def multipliers(self, kappas: np.ndarray) -> list[np.ndarray]:
         p, m = self.plant, self.m
@@ -155,10 +193,9 @@ class _SdmSpeed(_OwnMonitor):
         out = []
         for s in range(0, len(kappas), chunk):
             kk = kappas[s:s + chunk]
-            A, E, _ = cutting_segments(p.A0, p.e, p.f, kk, self.overlap)
-            Pk, VE = block_exponential(A.reshape(-1, p.n, p.n), E.reshape(-1, p.n, 1), self.period / len(owner))
-            Pk = Pk.reshape(len(kk), p.positions, p.n, p.n)[:, owner]
-            VE = VE.reshape(len(kk), p.positions, p.n, 1)[:, owner]
+            Pk, VE = self._step_maps(kk)
+            Pk = Pk[:, owner]
+            VE = VE[:, owner]
             out.extend(np.linalg.eigvals(reduced_monodromies(Pk, VE, F, wa, wb)))
         return out
 
@@ -302,7 +339,8 @@ class _CountRefiner:
 
     Newton (`FloquetProblem.crossing`) runs from the seeds inside the interval, or else from
     the angles where multipliers pass near the circle in the counts at its ends; each
-    crossing it reaches is classified locally (`FloquetProblem.classify`). Then:
+    crossing it reaches is classified locally (from its Newton Jacobian, else
+    `FloquetProblem.classify`). Then:
 
     * the interval starts stable at κ = 0 (it holds the first loss of stability), or holds
       one crossing c that does not explain its count change: the counts at c(1 ± 10 rtol)
@@ -356,7 +394,7 @@ class _CountRefiner:
         done = self.tried.get((seed.kappa, seed.theta))
         if done is not None and (done[0] is not None or done[1] == (lo, hi)):
             return done[0]
-        c = self.problem.crossing(seed.kappa, seed.theta, classify=False, within=(lo, hi), exact=False)
+        c = self.problem.crossing(seed.kappa, seed.theta, within=(lo, hi), exact=False)
         self.tried[(seed.kappa, seed.theta)] = (c, (lo, hi))
         return c
 
@@ -471,7 +509,7 @@ class Exact:
 
     def at_speed(self, rpm: float) -> _ExactSpeed:
         T = 60.0 / rpm
-        pred = _SdmSpeed(self.plant, self.overlap, T, self.substeps_at(rpm), tuple(self.weights))
+        pred = _SdmSpeed(self.plant, self.overlap, T, self.substeps_at(rpm), tuple(self.weights), interpolated=True)
         return _ExactSpeed(FloquetProblem.from_plant(self.plant, T, self.overlap), pred)
 
 
