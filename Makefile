@@ -50,7 +50,7 @@ pbh: $(STAMP)
 
 ## bench: the exact method against SDM at equal accuracy (prints "speedup: <ratio>" last)
 bench: $(STAMP)
-	$(BIN)/python bench/lobes.py --quick
+	$(BIN)/python bench/lobes.py
 
 fig-3.3 table-3.3: $(STAMP)
 	$(TW) modes configs/table_3_2.yaml --out $(OUT)/table_3_2

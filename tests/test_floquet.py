@@ -145,3 +145,28 @@ def test_crossings_are_checked_as_high_as_double_precision_resolves_the_count(fi
     r = speed_result(Exact(fig41["no_arm"]), 300, KappaScan(6e5, 1e2, 40, 1e-4))
     assert r.checked_to == 3e5 and r.certified and r.kappa_crit < 3e4
     assert fp.unstable_count(r.kappa_crit * 0.999).count == 0 < fp.unstable_count(r.kappa_crit * 1.001).count
+
+
+def _rotations(pairs, T=1.0):
+    """A FloquetProblem without cutting whose multipliers are the pairs r e^{±iα}."""
+    n = 2 * len(pairs)
+    A = np.zeros((n, n))
+    for i, (r, a) in enumerate(pairs):
+        A[2 * i:2 * i + 2, 2 * i:2 * i + 2] = np.array([[np.log(r), -a], [a, np.log(r)]]) / T
+    return FloquetProblem(A[None], np.zeros((1, n)), np.zeros((1, n)), np.array([T]), 0.0)
+
+
+@pytest.mark.parametrize("pairs, naive_fails", [([(1.0001, 1.0), (1.0001, 1.0 + 1e-5)], True),
+                                                ([(1.0001, 1.0), (0.9999, 1.0 + 1e-5)], False),
+                                                ([(1 + 1e-6, 2.0), (1 + 1e-6, 2.0 + 1e-7), (0.5, 0.3)], True)])
+def test_count_resolves_multipliers_clustered_at_the_circle(pairs, naive_fails):
+    """Multipliers 1e-4 … 1e-6 from the circle, 1e-5 … 1e-7 apart in angle: the count's
+    log-derivative sampling closes in on them. A fixed 25-sample count reads two pairs just
+    outside as none (their phase sweeps add to 2π inside one step); a pair on either side
+    cancels and fools neither."""
+    fp = _rotations(pairs)
+    expected = 2 * sum(r > 1 for r, _ in pairs)
+    assert fp.unstable_count(1.0).count == expected
+    w = np.exp(1j * np.linspace(0, np.pi, 25))
+    h = np.linalg.det(np.eye(fp.n) - w[:, None, None] * fp.psi(1.0, 1 / w))
+    assert (round(np.sum(np.angle(h[1:] / h[:-1])) / np.pi) != expected) == naive_fails

@@ -63,10 +63,16 @@ def test_balanced_truncation_keeps_unstable_modes_and_bounds_the_error():
     """Discrete balanced truncation of the stable part: the unstable modes stay, the error
     is below twice the sum of the discarded Hankel singular values (relative to ‖G‖∞)."""
     rng = np.random.default_rng(3)
-    G = control.drss(12, 2, 2)
-    A = np.asarray(G.A).copy()
-    A[0, :], A[:, 0], A[0, 0] = 0.0, 0.0, 1.3  # one unstable mode
-    G = control.ss(A, G.B + 0.1 * rng.normal(size=(12, 2)), G.C, G.D, dt=1.0)
+    # 11 stable modes of decaying weight (some surely below 1e-3 of the largest Hankel
+    # value), mixed by a random similarity, plus one unstable mode
+    Q = np.linalg.qr(rng.normal(size=(11, 11)))[0]
+    weight = np.logspace(0, -4, 11)[:, None]
+    As = Q @ np.diag(rng.uniform(-0.9, 0.9, 11)) @ Q.T
+    A = np.zeros((12, 12))
+    A[0, 0], A[1:, 1:] = 1.3, As
+    B = np.vstack([rng.normal(size=(1, 2)), Q @ (weight * rng.normal(size=(11, 2)))])
+    C = np.hstack([rng.normal(size=(2, 1)), (rng.normal(size=(2, 11)) * weight.T) @ Q.T])
+    G = control.ss(A, B, C, rng.normal(size=(2, 2)), dt=1.0)
     red = reduce(G, tol=1e-3)
     assert red.removed_stable and red.states_after < red.states_minimal
     assert np.isclose(np.abs(np.linalg.eigvals(np.asarray(red.G.A))), 1.3).any()
