@@ -170,3 +170,18 @@ def test_count_resolves_multipliers_clustered_at_the_circle(pairs, naive_fails):
     w = np.exp(1j * np.linspace(0, np.pi, 25))
     h = np.linalg.det(np.eye(fp.n) - w[:, None, None] * fp.psi(1.0, 1 / w))
     assert (round(np.sum(np.angle(h[1:] / h[:-1])) / np.pi) != expected) == naive_fails
+
+
+def test_two_missed_crossings_whose_counts_cancel_are_found(fig41):
+    """No arm, 2430 rpm, κ to 6e5: 7 crossings, one of them a gain of stability (−1). An
+    earlier version kept 5: a loss and a gain it missed in one interval left that
+    interval's end counts explained. The counts between consecutive crossings catch it;
+    at 30 κ over the range the exact count equals the one the crossings imply."""
+    r = speed_result(Exact(fig41["no_arm"]), 2430, KappaScan(6e5, 1e2, 40, 1e-4))
+    assert r.certified and r.checked_to == 6e5
+    assert list(r.directions) == [1, 1, 1, 1, -1, 1, 1] and list(r.counts_after) == [2, 4, 6, 8, 6, 8, 10]
+    fp = FloquetProblem.from_plant(fig41["no_arm"], 60 / 2430, 1.0)
+    for kappa in np.geomspace(2e4, 6e5, 30):
+        if np.min(np.abs(r.crossings / kappa - 1)) > 1e-3:
+            before = np.flatnonzero(r.crossings < kappa)
+            assert fp.unstable_count(kappa).count == (r.counts_after[before[-1]] if before.size else 0), kappa

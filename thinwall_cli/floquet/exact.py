@@ -145,17 +145,10 @@ class FloquetProblem:
         product: their coefficients are found first (`segment_series`), and the product is
         evaluated from them (`taylor`)."""
         cache = self.__dict__.setdefault("_patches", {})
-        if kb in cache:
-            return cache[kb]
-
-        def finite(X):
-            if not np.all(np.isfinite(X)):
-                raise ArithmeticError(f"the monodromy overflows double precision at kappa = {kb:g}")
-            return X
-
-        segments = self.segment_series(kb, tol)
-        with np.errstate(over="ignore", invalid="ignore"):
-            cache[kb] = taylor(lambda v: finite(_revolution(segments(v))), tol, 32)
+        if kb not in cache:
+            segments = self.segment_series(kb, tol)
+            with np.errstate(over="ignore", invalid="ignore"):
+                cache[kb] = taylor(lambda v: _finite(_revolution(segments(v)), kb), tol, 32)
         return cache[kb]
 
     def segment_series(self, kb: float, tol: float = 1e-14):
@@ -171,14 +164,7 @@ class FloquetProblem:
                 probe = _polyval(C0, 1.0 - kb * (1.0 - np.exp(1j * np.linspace(0, np.pi, 5))) / k0)
                 if np.all(np.isfinite(probe)) and mass <= 1e3 * np.abs(probe).max():
                     return lambda v, C0=C0, k0=k0: _polyval(C0, 1.0 - kb * (1.0 - v) / k0)
-            exps = lambda v: expm_batched(self.exponents(np.full(len(v), kb), v, overlap=1.0))  # noqa: E731
-
-            def finite(X):
-                if not np.all(np.isfinite(X)):
-                    raise ArithmeticError(f"the monodromy overflows double precision at kappa = {kb:g}")
-                return X
-
-            C = taylor(lambda v: finite(exps(v)), tol, 8)
+            C = taylor(lambda v: _finite(expm_batched(self.exponents(np.full(len(v), kb), v, overlap=1.0)), kb), tol, 8)
         cache[kb] = (C, float(np.abs(C).sum(axis=0).max()))
         return lambda v: _polyval(C, v)
 
@@ -283,10 +269,7 @@ class FloquetProblem:
             both = np.stack([C, np.concatenate([C[1:] * np.arange(1, len(C))[:, None, None], C[:1] * 0])], axis=1)
             P, dP = np.moveaxis(_polyval(both, 1.0 - kappa * (1.0 - self.overlap * w) / kb), 1, 0)
             dP = dP * (kappa * self.overlap / kb)
-        M = w[:, None, None] * P
-        G = np.eye(self.n) - M
-        if not np.all(np.isfinite(G)):
-            raise ArithmeticError(f"the monodromy overflows double precision at kappa = {kappa:g}")
+        G = np.eye(self.n) - _finite(w[:, None, None] * P, kappa)
         sign, logabs = np.linalg.slogdet(G)
         try:
             rate = -1j * w * np.trace(np.linalg.solve(G, P + w[:, None, None] * dP), axis1=1, axis2=2)
@@ -439,6 +422,12 @@ def taylor(f, tol: float = 1e-14, start: int = 32, max_terms: int = 4096) -> np.
             return c[:N // 2].real
         N *= 2
     raise ArithmeticError(f"more than {max_terms} Taylor terms needed")
+
+
+def _finite(X: np.ndarray, kappa: float) -> np.ndarray:
+    if not np.all(np.isfinite(X)):
+        raise ArithmeticError(f"the monodromy overflows double precision at kappa = {kappa:g}")
+    return X
 
 
 def _revolution(E: np.ndarray) -> np.ndarray:

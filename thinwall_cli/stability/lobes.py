@@ -147,10 +147,11 @@ class _SdmSpeed(_OwnMonitor):
 
         ``interpolated``: the maps are entire in κ and, over a search's range, nearly
         polynomials of low degree; they are interpolated at Chebyshev nodes on [0, R]
-        (R the smallest power of 2 ≥ the largest κ asked, cached per R), nodes doubled from
-        16 until the last 4 coefficients are below 1e-13 of the largest (measured on the
-        tube: 4e-15 with 16 nodes on [0, 6e5]): one small matrix product per batch
-        instead of P matrix exponentials per κ."""
+        (R the smallest power of 2 ≥ the largest κ asked, or an R already made that covers
+        it), nodes doubled from 16 until the last 4 coefficients are below 1e-13 of the
+        largest, else the direct maps (measured on the tube: 4e-15 with 16 nodes on
+        [0, 6e5]): one small matrix product per batch instead of P matrix exponentials
+        per κ."""
         p = self.plant
         dt = self.period / (p.positions * self.m)
 
@@ -162,21 +163,26 @@ class _SdmSpeed(_OwnMonitor):
         if not self.interpolated or len(kappas) == 0 or not np.all(kappas >= 0):
             G = direct(kappas)
         else:
-            R = 2.0 ** np.ceil(np.log2(max(float(kappas.max()), 1.0)))
             cache = self.__dict__.setdefault("_chebyshev", {})
+            top = float(kappas.max())
+            R = min([r for r in cache if r >= top], default=2.0 ** np.ceil(np.log2(max(top, 1.0))))
             if R not in cache:
+                cache[R] = None  # unless the coefficients decay: the direct maps
                 for N in (16, 32, 64, 128):
                     x = np.cos(np.pi * (np.arange(N) + 0.5) / N)
                     T = np.cos(np.outer(np.arange(N), np.arccos(x)))
                     c = (2.0 / N) * np.tensordot(T, direct(R * (x + 1) / 2), axes=(1, 0))
                     c[0] /= 2
                     size = np.abs(c).reshape(N, -1).max(axis=1)
-                    if size[-4:].max() <= 1e-13 * size.max():
+                    if np.all(np.isfinite(size)) and size[-4:].max() <= 1e-13 * size.max():
+                        cache[R] = c
                         break
-                cache[R] = c
             c = cache[R]
-            T = np.cos(np.outer(np.arccos(np.clip(2 * kappas / R - 1, -1, 1)), np.arange(len(c))))
-            G = np.tensordot(T, c, axes=(1, 0))
+            if c is None:
+                G = direct(kappas)
+            else:
+                T = np.cos(np.outer(np.arccos(np.clip(2 * kappas / R - 1, -1, 1)), np.arange(len(c))))
+                G = np.tensordot(T, c, axes=(1, 0))
         return G[..., :p.n], G[..., p.n:]
 
     def multipliers(self, kappas: np.ndarray) -> list[np.ndarray]:
@@ -300,6 +306,7 @@ class _ExactSpeed:
         try:
             if top > 0:
                 refiner.refine(0.0, top, n0, n_top, seeds, out)
+                out = refiner.verify(out, n0, top)
         except ArithmeticError:  # a count the double-precision monodromy cannot resolve
             out, top = [], 0.0
         if top < scan.kappa_max:  # above it: Newton's crossings, not checked by counts
@@ -326,6 +333,7 @@ class _ExactSpeed:
             top = got
             if top > 0:
                 refiner.refine(0.0, top, n0, n_top, [c for c in seeds if c.kappa <= top], out)
+                out = refiner.verify(out, n0, top)
         except ArithmeticError:
             out, top = [], 0.0
         res = _assemble(refiner.polish(_unique(out, scan.rtol)), n0, evaluations)
@@ -397,6 +405,42 @@ class _CountRefiner:
         c = self.problem.crossing(seed.kappa, seed.theta, within=(lo, hi), exact=False)
         self.tried[(seed.kappa, seed.theta)] = (c, (lo, hi))
         return c
+
+    def verify(self, found: list[Crossing], n0: int, top: float, rounds: int = 4) -> list[Crossing]:
+        """The exact count between consecutive crossings (at their geometric mean; below the
+        first at half of it, above the last at its mean with ``top``; and every count the
+        search already made inside the gap) must equal the count they imply. Where it does not, both halves of that gap are refined again: two
+        crossings missed in one interval whose count changes cancel (a loss and a gain, as
+        at 2430 rpm without the arm, where an earlier version kept 5 of 7) pass the
+        interval's own check, not this one. Windows between two samples stay the
+        predictor's to exclude."""
+        d = 10 * self.scan.rtol
+        for _ in range(rounds):
+            found = _unique(found, self.scan.rtol)
+            ks = [c.kappa for c in found]
+            running = np.cumsum([n0] + [c.direction * c.multiplicity for c in found])
+            gaps = [(0.0, ks[0] if ks else top, n0)] + [
+                (a, b, n) for a, b, n in zip(ks, ks[1:] + [top], running[1:])]
+            extra = []
+            for a, b, n in gaps:
+                if b <= a * (1 + 4 * d):
+                    continue
+                mid = 0.5 * b if a == 0.0 else np.sqrt(a * b)
+                nm = self.count(mid).count
+                # counts already made inside the gap check it too (free)
+                seen = [(k, c.count) for k, c in self.cache.items() if a * (1 + 2 * d) < k < b * (1 - 2 * d)]
+                if nm == n and all(c == n for _, c in seen):
+                    continue
+                if nm == n:  # a cached one disagrees: split there instead
+                    mid, nm = next((k, c) for k, c in seen if c != n)
+                lo, hi = (0.0, b * (1 - d)) if a == 0.0 else (a * (1 + d), b * (1 - d) if b < top else b)
+                nlo = n0 if lo == 0.0 else self.count(lo).count
+                self.refine(lo, mid, nlo, nm, [], extra)
+                self.refine(mid, hi, nm, self.count(hi).count, [], extra)
+            if not extra:
+                return found
+            found = found + extra
+        return _unique(found, self.scan.rtol)
 
     def polish(self, found: list[Crossing]) -> list[Crossing]:
         """The accepted crossings on the product of exponentials (the search ran on Ψ's
