@@ -1,5 +1,7 @@
 """Exact Floquet stability (delay = period) against published numbers, closed forms, the
 semi-discretization's converged limit and an independent time simulation."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy.optimize import brentq
@@ -185,3 +187,18 @@ def test_two_missed_crossings_whose_counts_cancel_are_found(fig41):
         if np.min(np.abs(r.crossings / kappa - 1)) > 1e-3:
             before = np.flatnonzero(r.crossings < kappa)
             assert fp.unstable_count(kappa).count == (r.counts_after[before[-1]] if before.size else 0), kappa
+
+
+def test_interpolated_predictor_equals_the_direct_semi_discretization(fig41):
+    """The exact method's predictor takes its step maps from a Chebyshev interpolant in κ;
+    its multipliers equal those of the step maps made directly, to 1e-9, at random κ up to
+    6e5 and just above (the perturbed copies of the monitor), at 2 and 1 sub-steps."""
+    rng = np.random.default_rng(5)
+    kappas = np.concatenate([[0.0, 6e5 * (1 + 1e-4)], rng.uniform(0, 6e5, 6)])
+    for rpm in (1000, 2100):
+        model = Exact(fig41["passive_arm"])
+        fast = model.at_speed(rpm).predictor
+        slow = replace(fast, interpolated=False)
+        for a, b in zip(fast.multipliers(kappas), slow.multipliers(kappas)):
+            a, b = np.sort_complex(a), np.sort_complex(b)
+            assert np.abs(a - b).max() < 1e-9 * max(1.0, np.abs(b).max()), rpm

@@ -159,9 +159,11 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
         last = start = time.monotonic()
         for count, (i, b) in enumerate(sweep(model, rpm, todo, scan, jobs, backend, scheduler)):
             first = time.monotonic() - start
-            if count == 0 and first * len(todo) / jobs >= 10:  # a long run: say how long
+            if count == 0 and first * len(todo) / jobs >= 10:  # a long run: say how long, at most
+                # the first speed also starts the workers, and low speeds (first) are the slow ones
                 note(f"lobes {variant} ({model.method}): first speed in {first:.1f} s; "
-                     f"{len(todo)} speeds on {jobs} worker(s): about {first * len(todo) / jobs:.0f} s")
+                     f"{len(todo)} speeds on {jobs} worker(s): likely under {first * len(todo) / jobs:.0f} s "
+                     f"(the progress line's ETA follows the actual rate)")
             for name, attr, _ in COLUMNS:
                 cols[name][i] = getattr(b, attr)
             cols["crossings"][i], cols["directions"][i] = b.crossings, b.directions

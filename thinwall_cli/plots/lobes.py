@@ -10,7 +10,7 @@ STYLE = {"no_arm": dict(color="k", ls="-", label="no arm (exact)"),
          "no_arm_sdm": dict(color="0.5", ls=":", label="no arm, ch. 2 SDM"),
          "passive_arm_sdm": dict(color="C1", ls=":", label="passive arm, ch. 2 SDM"),
          "no_arm_isolated": dict(color="C0", ls="-", label="no arm, κ-isolated (ch. 5)"),
-         "passive_arm_isolated": dict(color="C1", ls="--", label="passive arm, κ-isolated (ch. 5)")}
+         "passive_arm_isolated": dict(color="C4", ls="--", label="passive arm, κ-isolated (ch. 5)")}
 
 
 def _curve(ax, table, floor=0.0, **style):
