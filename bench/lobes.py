@@ -12,7 +12,7 @@ Case: the tube with the passive arm of fig 4.1 (configs/fig_4_1.yaml), its κ ra
 
 The last line is ``speedup: <ratio>`` (SDM time at equal accuracy / exact time, item 1).
 
-Run:  .venv/bin/python bench/lobes.py [--quick] [--sweep]
+Run:  .venv/bin/python bench/lobes.py [--quick] [--sweep] [--tol 1e-4] [--rpm 1500 ...]
 """
 from __future__ import annotations
 
@@ -69,25 +69,27 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="3 speeds instead of 4 (skips the slowest)")
     ap.add_argument("--sweep", action="store_true", help="also time the demo's whole sweep on 2 workers")
+    ap.add_argument("--tol", type=float, default=1e-3, help="the equal accuracy in kappa_crit (default 0.1 %%)")
+    ap.add_argument("--rpm", type=float, nargs="+", help="the speeds (default 1000 1500 2100 2700)")
     args = ap.parse_args()
     case = load_case(ROOT / "configs" / "fig_4_1.yaml").case
     work = build_workpiece(case)
     plant = plant_variant(work, "passive_arm", arm_of(case))
     scan = dataclasses.replace(kappa_scan(case), first_only=False)  # every crossing, whatever the case says
     mu = case.cutting.overlap
-    rpms = [1500, 2100, 2700] if args.quick else [1000, 1500, 2100, 2700]
+    rpms = args.rpm or ([1500, 2100, 2700] if args.quick else [1000, 1500, 2100, 2700])
     exact = Exact(plant, mu)
     pin = threadpool_limits(limits=1)
     timed(exact, 1450, scan)  # warm-up
     timed(SemiDiscretized(plant, mu, 2), 1450, scan)
 
-    print("1. exact method vs ch. 2 SDM at the sub-steps that reach 0.1 % in kappa_crit (same search)")
+    print(f"1. exact method vs ch. 2 SDM at the sub-steps that reach {100 * args.tol:g} % in kappa_crit (same search)")
     print(f"{'rpm':>6} {'exact (N/m)':>12} {'t exact':>8} {'m':>3} {'k':>4} {'SDM (N/m)':>12} {'error':>8} "
           f"{'t SDM':>8} {'ratio':>7}")
     t_exact = t_sdm = 0.0
     for rpm in rpms:
         e, te = timed(exact, rpm, scan)
-        m = smallest_m(plant, mu, rpm, e.kappa_crit)
+        m = smallest_m(plant, mu, rpm, e.kappa_crit, args.tol, limit=256)
         s, ts = timed(SemiDiscretized(plant, mu, m), rpm, scan)
         err = s.kappa_crit / e.kappa_crit - 1
         t_exact += te
