@@ -241,21 +241,38 @@ class FloquetProblem:
         on the tube: errors of 1e-15–1e-14 of max |Ψ| at ratios below 1e3, 8e-12 at 8e4,
         7e-11 at 1e6, 1e3 at 1e16)."""
         cache = self.__dict__.setdefault("_ladder_choice", {})
-        if kappa not in cache:
-            cache[kappa] = None
+        key = round(1000 * np.log(kappa))  # bins of 0.1 % in κ: Newton's iterates share a choice
+        if key not in cache:
+            cache[key] = None
             w = np.exp(1j * np.linspace(0.0, np.pi, 9))
             for base in (4.0, 2.0):
-                kb = base ** int(np.ceil(np.log(kappa) / np.log(base) - 1e-9))
+                kb = base ** int(np.ceil(np.log(kappa * 1.001) / np.log(base) - 1e-9))
                 try:
                     C = self.patch(kb)
                 except ArithmeticError:
                     continue
                 P = np.abs(_polyval(C, 1.0 - kappa * (1.0 - self.overlap * w) / kb)).max()
-                if np.isfinite(P) and np.abs(C).sum(axis=0).max() <= 1e5 * P:
-                    cache[kappa] = kb
+                if np.isfinite(P) and self._mass(kb) <= 1e5 * P:
+                    cache[key] = kb
                     break
-        kb = cache[kappa]
+        kb = cache[key]
         return None if kb is None else (kb, self.patch(kb))
+
+    def _mass(self, kb: float) -> float:
+        """Σ_k |C_k| of a patch (its largest entry), cached."""
+        cache = self.__dict__.setdefault("_masses", {})
+        if kb not in cache:
+            cache[kb] = float(np.abs(self.patch(kb)).sum(axis=0).max())
+        return cache[kb]
+
+    def _with_derivative(self, kb: float) -> np.ndarray:
+        """A patch's coefficients stacked with those of its derivative in v, (N, 2, n, n)."""
+        cache = self.__dict__.setdefault("_derivatives", {})
+        if kb not in cache:
+            C = self.patch(kb)
+            dC = np.concatenate([C[1:] * np.arange(1, len(C))[:, None, None], np.zeros_like(C[:1])])
+            cache[kb] = np.stack([C, dC], axis=1)
+        return cache[kb]
 
     def _circle(self, kappa: float, phi: np.ndarray):
         """h(w) = det(I − wΨ̃(w)) at w = e^{iφ}: its phase factor, log|h| and d log h/dφ
@@ -265,8 +282,8 @@ class FloquetProblem:
             P = np.broadcast_to(self.psi(kappa, 1.0), (len(w), self.n, self.n))
             dP = np.zeros_like(P)
         else:
-            kb, C = self._ladder(kappa) or (kappa, self.patch(kappa))  # else κ's own circle
-            both = np.stack([C, np.concatenate([C[1:] * np.arange(1, len(C))[:, None, None], C[:1] * 0])], axis=1)
+            kb, _ = self._ladder(kappa) or (kappa, self.patch(kappa))  # else κ's own circle
+            both = self._with_derivative(kb)
             P, dP = np.moveaxis(_polyval(both, 1.0 - kappa * (1.0 - self.overlap * w) / kb), 1, 0)
             dP = dP * (kappa * self.overlap / kb)
         G = np.eye(self.n) - _finite(w[:, None, None] * P, kappa)
@@ -439,9 +456,12 @@ def _revolution(E: np.ndarray) -> np.ndarray:
 
 
 def _polyval(c: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Σ_k c_k w^k for each w (one matrix product: Vandermonde × coefficients)."""
-    V = w[:, None] ** np.arange(len(c))
-    return (V @ c.reshape(len(c), -1)).reshape(len(w), *c.shape[1:])
+    """Σ_k c_k w^k for each w (one matrix product: Vandermonde × coefficients; real
+    coefficients at complex points as two real products)."""
+    V = np.vander(np.asarray(w), len(c), increasing=True)
+    flat = c.reshape(len(c), -1)
+    out = V.real @ flat + 1j * (V.imag @ flat) if np.isrealobj(flat) and np.iscomplexobj(V) else V @ flat
+    return out.reshape(len(V), *c.shape[1:])
 
 
 def multiplier_near(psi, guess: complex, tol: float = 1e-13, maxiter: int = 60) -> complex:
