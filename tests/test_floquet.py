@@ -202,3 +202,12 @@ def test_interpolated_predictor_equals_the_direct_semi_discretization(fig41):
         for a, b in zip(fast.multipliers(kappas), slow.multipliers(kappas)):
             a, b = np.sort_complex(a), np.sort_complex(b)
             assert np.abs(a - b).max() < 1e-9 * max(1.0, np.abs(b).max()), rpm
+
+
+def test_semi_discretized_search_keeps_a_narrow_window_in_a_later_bracket(fig41):
+    """k = 18 SDM without the arm, 600 rpm: a window of 1 % (5.679e5 gain, 5.737e5 loss of
+    stability, counts 8 → 10 → 8) lies in the monitor's last bracket. With brackets left
+    25 % wide its Brent-and-count refinement lost it; narrowed to 5 % they are kept."""
+    r = speed_result(SemiDiscretized(fig41["no_arm"], 1.0, 1), 600, KappaScan(6e5, 1e2, 40, 1e-4))
+    assert len(r.crossings) == 10 and list(r.directions[-3:]) == [1, 1, -1]
+    assert r.crossings[-2] == pytest.approx(5.679e5, rel=1e-3) and r.crossings[-1] == pytest.approx(5.737e5, rel=1e-3)

@@ -245,10 +245,9 @@ def kappa_range(plant: PeriodicPlant, ctrl: Controller, target: float, overlap: 
 
 def stable_interval(speed, target: float, scan: KappaScan) -> KappaRange:
     """`KappaRange` around ``target`` from the certified search on any closed loop offering
-    `search.SpeedModel` with its own monitor (`stability.lobes._OwnMonitor`). Either edge
-    of the range can be any crossing, so every bracket is narrowed to 5 % (the lobes
-    narrow only the first one so far, the one that holds κ_crit)."""
-    brackets, near, mon = monitor_search(speed, scan, later_width=0.05)
+    `search.SpeedModel` with its own monitor (`stability.lobes._OwnMonitor`, which
+    narrows every bracket to 5 %: either edge of the range can be any crossing)."""
+    brackets, near, mon = monitor_search(speed, scan)
     res = speed.resolve(brackets, near, mon, scan)
     ks, counts = np.asarray(res.crossings, dtype=float), np.asarray(res.counts_after, dtype=int)
     edges = np.concatenate([[0.0], ks, [np.inf]])

@@ -87,14 +87,21 @@ def steps_for(rate: float, period: float, positions: int, per_period: float = 2.
 # --- the semi-discretized speed models (their own multipliers are the monitor) ----------
 
 class _OwnMonitor:
-    """Shared by sdm and isolated: brackets refined by Brent on the order statistic."""
+    """Shared by sdm and isolated: brackets refined by Brent on the order statistic. The
+    refinement bisects counts only where a bracket's end counts differ, so a window inside
+    a wide bracket can escape it: every bracket is narrowed to 5 % (on fig 4.3's tables,
+    25 % lost 14 and 12 of 485 and 471 crossings, windows about 1 % wide)."""
+
+    later_width = 0.05
 
     def resolve(self, brackets, near_misses, monitor: Monitor, scan: KappaScan) -> SpeedResult:
         found = []
         if scan.first_only:
             brackets = brackets[:1]
         for b in brackets:
-            self._refine(b.kappa_lo, b.kappa_hi, b.count_lo, b.count_hi, scan, found, 0)
+            inside = []
+            self._refine(b.kappa_lo, b.kappa_hi, b.count_lo, b.count_hi, scan, inside, 0)
+            found += self._verify(b, inside, scan)
         found.sort()
         n0 = int(monitor.counts()[0])  # the monitor starts at κ = 0
         top = brackets[0].kappa_hi if scan.first_only and brackets else scan.kappa_max
@@ -104,6 +111,34 @@ class _OwnMonitor:
 
     def _count(self, kappa):
         return int(np.sum(np.abs(self.multipliers(np.array([kappa]))[0]) > 1.0))
+
+    def _verify(self, b: Bracket, found: list, scan: KappaScan, rounds: int = 3) -> list:
+        """Step control does not reach into a bracket: the count between consecutive
+        crossings inside it (and between them and its ends) at their geometric mean must
+        equal the count they imply, else that gap is refined again — a window inside the
+        bracket, or two crossings whose changes cancel."""
+        d = 10 * scan.rtol
+        for _ in range(rounds):
+            found.sort()
+            edges = [b.kappa_lo] + [f[0] for f in found] + [b.kappa_hi]
+            counts = [b.count_lo] + [f[3] for f in found]
+            extra = []
+            for lo, hi, n in zip(edges[:-1], edges[1:], counts):
+                a, c = (lo * (1 + d) if lo > b.kappa_lo else lo), (hi * (1 - d) if hi < b.kappa_hi else hi)
+                if c <= a * (1 + 2 * d):
+                    continue
+                mid = np.sqrt(a * c) if a > 0 else 0.5 * c
+                nm = self._count(mid)
+                if nm != n:
+                    na = b.count_lo if a == b.kappa_lo else self._count(a)
+                    nc = b.count_hi if c == b.kappa_hi else self._count(c)
+                    self._refine(a, mid, na, nm, scan, extra, 0)
+                    self._refine(mid, c, nm, nc, scan, extra, 0)
+            extra = [e for e in extra if all(abs(e[0] / f[0] - 1) > scan.rtol for f in found)]
+            if not extra:
+                break
+            found = found + extra
+        return found
 
     def _refine(self, lo, hi, nlo, nhi, scan, found, depth):
         if nlo == nhi or depth > 10 or hi <= lo * (1 + scan.rtol):
@@ -282,6 +317,7 @@ class Isolated(_Discretized):
 class _ExactSpeed:
     problem: FloquetProblem
     predictor: _SdmSpeed
+    later_width = 0.25  # its exact counts check every gap between crossings (`_CountRefiner.verify`)
 
     def multipliers(self, kappas):
         return self.predictor.multipliers(kappas)

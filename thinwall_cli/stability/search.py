@@ -17,7 +17,8 @@ speed changes by more than a factor two inside an interval it was measured on �
 reason no window is skipped. Intervals whose counts differ are brackets; each holds at
 least one crossing, which the model refines (by counts inside it: step control does not
 reach into a bracket, so the first one, which holds κ_crit, is narrowed to 5 % in κ and
-the later ones to 25 %). Closest approaches (a multiplier within
+the later ones as far as the model's resolver needs: 5 % for the semi-discretized methods,
+25 % for the exact one, which checks every gap between crossings by exact counts). Closest approaches (a multiplier within
 ``near_miss`` of the circle at a local minimum of its distance, with no count change) are
 handed to the model too: the exact method checks each against the exact multipliers.
 """
@@ -84,7 +85,11 @@ class Monitor:
 
 
 class SpeedModel(Protocol):
-    """What a stability model offers at one spindle speed (`StabilityModel.at_speed`)."""
+    """What a stability model offers at one spindle speed (`StabilityModel.at_speed`):
+    its monitor's multipliers, how wide a bracket after the first its ``resolve`` can take
+    (``later_width``, relative κ), and ``resolve``."""
+
+    later_width: float
 
     def multipliers(self, kappas: np.ndarray) -> list[np.ndarray]:
         """Monitor multipliers for each κ of a batch."""
@@ -142,11 +147,11 @@ def _matched_speed(z: np.ndarray, z_pert: np.ndarray, dt: float) -> np.ndarray:
 
 def monitor_search(model: SpeedModel, scan: KappaScan, max_rounds: int = 60,
                    eta: float = 1e-4, relevant: float = 0.3,
-                   bracket_width: float = 0.05, later_width: float = 0.25,
-                   max_evaluations: int = 800) -> tuple[list[Bracket], list[NearMiss], Monitor]:
+                   bracket_width: float = 0.05, max_evaluations: int = 800) -> tuple[list[Bracket], list[NearMiss], Monitor]:
     """Brackets and near misses of the monitor over [0, κ_max] (module docstring): the
     first bracket (the first loss of stability) is narrowed to ``bracket_width`` in
-    relative κ, the later ones to ``later_width`` (the models resolve them by counts)."""
+    relative κ, the later ones to the model's ``later_width``."""
+    later_width = model.later_width
     mon = Monitor()
     t_max = float(scan.parameter(scan.kappa_max))
 
