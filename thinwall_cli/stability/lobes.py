@@ -113,27 +113,15 @@ class _OwnMonitor:
         return int(np.sum(np.abs(self.multipliers(np.array([kappa]))[0]) > 1.0))
 
     def _verify(self, b: Bracket, found: list, scan: KappaScan, rounds: int = 3) -> list:
-        """Step control does not reach into a bracket: the count between consecutive
-        crossings inside it (and between them and its ends) at their geometric mean must
-        equal the count they imply, else that gap is refined again — a window inside the
-        bracket, or two crossings whose changes cancel."""
-        d = 10 * scan.rtol
+        """Step control does not reach into a bracket: its gaps between crossings are
+        checked by counts (`_recheck_gaps`) and refined again where they disagree — a
+        window inside the bracket, or two crossings whose changes cancel."""
         for _ in range(rounds):
             found.sort()
-            edges = [b.kappa_lo] + [f[0] for f in found] + [b.kappa_hi]
-            counts = [b.count_lo] + [f[3] for f in found]
             extra = []
-            for lo, hi, n in zip(edges[:-1], edges[1:], counts):
-                a, c = (lo * (1 + d) if lo > b.kappa_lo else lo), (hi * (1 - d) if hi < b.kappa_hi else hi)
-                if c <= a * (1 + 2 * d):
-                    continue
-                mid = np.sqrt(a * c) if a > 0 else 0.5 * c
-                nm = self._count(mid)
-                if nm != n:
-                    na = b.count_lo if a == b.kappa_lo else self._count(a)
-                    nc = b.count_hi if c == b.kappa_hi else self._count(c)
-                    self._refine(a, mid, na, nm, scan, extra, 0)
-                    self._refine(mid, c, nm, nc, scan, extra, 0)
+            _recheck_gaps([b.kappa_lo] + [f[0] for f in found] + [b.kappa_hi], [b.count_lo] + [f[3] for f in found],
+                          b.count_hi, self._count,
+                          lambda lo, hi, nlo, nhi: self._refine(lo, hi, nlo, nhi, scan, extra, 0), 10 * scan.rtol)
             extra = [e for e in extra if all(abs(e[0] / f[0] - 1) > scan.rtol for f in found)]
             if not extra:
                 break
@@ -331,7 +319,7 @@ class _ExactSpeed:
                  for b in brackets]
         seeds += [Crossing(nm.kappa * f, abs(np.angle(nm.multiplier)), 0, 0) for nm in near_misses for f in (0.97, 1.03)]
         n0 = int(np.sum(np.abs(fp.multipliers_at_zero()) > 1.0))
-        refiner, out = _CountRefiner(fp, scan), []
+        refiner = _CountRefiner(fp, scan)
         if scan.first_only:
             res = self._first(refiner, brackets, seeds, n0, len(monitor.kappas), scan)
             if res is not None:
@@ -339,15 +327,23 @@ class _ExactSpeed:
             full = replace(scan, first_only=False)  # the predictor placed it too low: search it all
             return self.resolve(*monitor_search(self, full), full)
         top, n_top = refiner.highest_count(scan.kappa_max)
+        return self._checked(refiner, top, n_top, n0, seeds, len(monitor.kappas), scan, above=True)
+
+    @staticmethod
+    def _checked(refiner, top, n_top, n0, seeds, evaluations, scan, above=False) -> SpeedResult:
+        """The crossings in (0, top] by counts (refined, gaps verified, polished), ``above``
+        also Newton's up to κ_max (unchecked); certified when κ_crit ≤ top, or, with no
+        crossing, top = κ_max."""
+        out = []
         try:
             if top > 0:
                 refiner.refine(0.0, top, n0, n_top, seeds, out)
-                out = refiner.verify(out, n0, top)
+                out = refiner.verify(out, n0, n_top, top)
         except ArithmeticError:  # a count the double-precision monodromy cannot resolve
             out, top = [], 0.0
-        if top < scan.kappa_max:  # above it: Newton's crossings, not checked by counts
+        if above and top < scan.kappa_max:  # above it: Newton's crossings, not checked by counts
             out += refiner.newton(seeds, top, scan.kappa_max)
-        res = _assemble(refiner.polish(_unique(out, scan.rtol)), n0, len(monitor.kappas))
+        res = _assemble(refiner.polish(_unique(out, scan.rtol)), n0, evaluations)
         kc = res.kappa_crit
         certified = kc <= top if kc < np.inf else top == scan.kappa_max
         return replace(res, certified=bool(certified), checked_to=top)
@@ -361,21 +357,11 @@ class _ExactSpeed:
         if n0 > 0:
             return replace(_assemble([], n0, evaluations), checked_to=0.0)
         top = min(scan.kappa_max, 1.05 * brackets[0].kappa_hi) if brackets else scan.kappa_max
-        out = []
-        try:
-            got, n_top = refiner.highest_count(top)
-            if n_top == 0 and got == top < scan.kappa_max:
-                return None
-            top = got
-            if top > 0:
-                refiner.refine(0.0, top, n0, n_top, [c for c in seeds if c.kappa <= top], out)
-                out = refiner.verify(out, n0, top)
-        except ArithmeticError:
-            out, top = [], 0.0
-        res = _assemble(refiner.polish(_unique(out, scan.rtol)), n0, evaluations)
-        kc = res.kappa_crit
-        certified = kc <= top if kc < np.inf else top == scan.kappa_max
-        return replace(res, certified=bool(certified), checked_to=top)
+        got, n_top = refiner.highest_count(top)
+        if n_top == 0 and got == top < scan.kappa_max:
+            return None
+        return _ExactSpeed._checked(refiner, got, n_top, n0, seeds, evaluations, scan)
+
 
 @dataclass
 class _CountRefiner:
@@ -442,37 +428,22 @@ class _CountRefiner:
         self.tried[(seed.kappa, seed.theta)] = (c, (lo, hi))
         return c
 
-    def verify(self, found: list[Crossing], n0: int, top: float, rounds: int = 4) -> list[Crossing]:
-        """The exact count between consecutive crossings (at their geometric mean; below the
-        first at half of it, above the last at its mean with ``top``; and every count the
-        search already made inside the gap) must equal the count they imply. Where it does not, both halves of that gap are refined again: two
-        crossings missed in one interval whose count changes cancel (a loss and a gain, as
-        at 2430 rpm without the arm, where an earlier version kept 5 of 7) pass the
-        interval's own check, not this one. Windows between two samples stay the
-        predictor's to exclude."""
-        d = 10 * self.scan.rtol
+    def verify(self, found: list[Crossing], n0: int, n_top: int, top: float, rounds: int = 4) -> list[Crossing]:
+        """The gaps between consecutive crossings in (0, top] checked by exact counts
+        (`_recheck_gaps`, also against every count the search already made inside a gap),
+        and refined again where they disagree: two crossings missed in one interval whose
+        count changes cancel (a loss and a gain, as at 2430 rpm without the arm, where an
+        earlier version kept 5 of 7) pass the interval's own check, not this one. Windows
+        between two samples stay the predictor's to exclude."""
         for _ in range(rounds):
             found = _unique(found, self.scan.rtol)
-            ks = [c.kappa for c in found]
             running = np.cumsum([n0] + [c.direction * c.multiplicity for c in found])
-            gaps = [(0.0, ks[0] if ks else top, n0)] + [
-                (a, b, n) for a, b, n in zip(ks, ks[1:] + [top], running[1:])]
             extra = []
-            for a, b, n in gaps:
-                if b <= a * (1 + 4 * d):
-                    continue
-                mid = 0.5 * b if a == 0.0 else np.sqrt(a * b)
-                nm = self.count(mid).count
-                # counts already made inside the gap check it too (free)
-                seen = [(k, c.count) for k, c in self.cache.items() if a * (1 + 2 * d) < k < b * (1 - 2 * d)]
-                if nm == n and all(c == n for _, c in seen):
-                    continue
-                if nm == n:  # a cached one disagrees: split there instead
-                    mid, nm = next((k, c) for k, c in seen if c != n)
-                lo, hi = (0.0, b * (1 - d)) if a == 0.0 else (a * (1 + d), b * (1 - d) if b < top else b)
-                nlo = n0 if lo == 0.0 else self.count(lo).count
-                self.refine(lo, mid, nlo, nm, [], extra)
-                self.refine(mid, hi, nm, self.count(hi).count, [], extra)
+            _recheck_gaps([0.0] + [c.kappa for c in found] + [top], list(running), n_top,
+                          lambda k: self.count(k).count,
+                          lambda lo, hi, nlo, nhi: self.refine(lo, hi, nlo, nhi, [], extra),
+                          10 * self.scan.rtol,
+                          lambda a, b: [(k, c.count) for k, c in self.cache.items() if a < k < b])
             if not extra:
                 return found
             found = found + extra
@@ -531,6 +502,30 @@ class _CountRefiner:
             nm = self.count(mid).count
             self.refine(lo, mid, nlo, nm, [], out, depth + 1)
             self.refine(mid, hi, nm, nhi, [], out, depth + 1)
+
+
+def _recheck_gaps(edges, counts, end_count, count, refine, d, made=lambda a, b: ()) -> None:
+    """Counts between consecutive crossings. ``edges`` = [start, κ_1 … κ_n, end]: the
+    crossings and the ends of their interval; ``counts[i]`` the count they imply on
+    (edges[i], edges[i+1]); ``end_count`` the count at the end; ``count(κ)`` the model's.
+    Each gap, kept ``d`` (relative) away from its crossings, is checked at its geometric
+    mean (half its end when it starts at 0) and at the counts ``made(a, b)`` already
+    inside it; where one disagrees, ``refine(lo, hi, n_lo, n_hi)`` runs on both halves."""
+    last = len(edges) - 2
+    for i, (lo, hi, n) in enumerate(zip(edges[:-1], edges[1:], counts)):
+        a = lo * (1 + d) if i > 0 else lo
+        c = hi * (1 - d) if i < last else hi
+        if c <= a * (1 + 2 * d):
+            continue
+        mid = np.sqrt(a * c) if a > 0 else 0.5 * c
+        nm = count(mid)
+        if nm == n:
+            other = [(k, m) for k, m in made(a * (1 + d), c * (1 - d)) if m != n]
+            if not other:
+                continue
+            mid, nm = other[0]  # a count already made disagrees: split there
+        refine(a, mid, counts[0] if i == 0 else count(a), nm)
+        refine(mid, c, nm, end_count if i == last else count(c))
 
 
 def _same(a: Crossing, b: Crossing, rtol: float) -> bool:
