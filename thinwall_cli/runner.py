@@ -4,7 +4,8 @@ The table of a variant is rewritten (atomically) at most every ``flush_seconds``
 end, so a stopped run loses at most that much work. On a rerun, a stored table is reused
 when it was computed from the same *inputs* — the canonical parsed content of every section
 the lobes depend on (`lobe_inputs`: tube, material, mesh, clamp, contact, modes, damping,
-arm, the cutting overlap, sdm, the κ grid, sdof), not the case text, so comments, the
+arm, the cutting overlap, sdm, the κ grid, sdof, and the search's version), not the case
+text, so comments, the
 description or a tuning section do not void it — and the same speed grid: only speeds whose
 ``status`` is still −1 are computed. b_lim is derived when the table is written, so a new
 ``specific_force`` reuses everything.
@@ -52,6 +53,12 @@ def lobe_highlights(kappa_crit, best: int = 5) -> tuple[int, list[int]]:
     return int(np.argmin(np.where(finite, k, np.inf))), sorted(peaks, key=lambda j: -k[j])[:best]
 
 
+# Raised whenever the search can report other crossings for the same inputs, so that a table
+# stored by an earlier version is recomputed, not resumed. 2: gaps between crossings checked
+# by counts (an earlier exact search could miss a loss and a gain of stability that cancel).
+SEARCH_VERSION = 2
+
+
 def lobe_inputs(case) -> dict:
     """The parsed case content the lobe tables depend on, section by section (JSON-able)."""
     sections = ("tube", "material", "mesh", "clamp", "contact", "modes", "damping", "arm", "sdm", "sdof")
@@ -60,6 +67,7 @@ def lobe_inputs(case) -> dict:
     out["kappa"] = case.lobes.kappa.model_dump(mode="json")
     if case.lobes.crossings != "all":  # (absent for "all": earlier result files stay resumable)
         out["crossings"] = case.lobes.crossings
+    out["search"] = SEARCH_VERSION
     return out
 
 
@@ -159,8 +167,9 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
         last = start = time.monotonic()
         for count, (i, b) in enumerate(sweep(model, rpm, todo, scan, jobs, backend, scheduler)):
             first = time.monotonic() - start
-            if count == 0 and first * len(todo) / jobs >= 10:  # a long run: say how long, at most
-                # the first speed also starts the workers, and low speeds (first) are the slow ones
+            if count == 0 and first * len(todo) / jobs >= 10:  # a long run: say how long
+                # (an over-estimate: the first speed also starts the workers, and low speeds,
+                # the slow ones, come first)
                 note(f"lobes {variant} ({model.method}): first speed in {first:.1f} s; "
                      f"{len(todo)} speeds on {jobs} worker(s): likely under {first * len(todo) / jobs:.0f} s "
                      f"(the progress line's ETA follows the actual rate)")
