@@ -95,3 +95,25 @@ def test_defaults_reproduce_the_paper_mesh():
     assert (case.mesh.axial, case.mesh.circumferential, case.mesh.radial) == (4, 18, 1)
     assert case.clamp.jaws == 3 and case.modes.keep == 7
     assert re.match("hex8", case.mesh.element)
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("name: a\nname: b\n", "line 2, column 1): expected each key once; found 'name' a second time (first on line 1)"),
+    ("name: a\nlobes:\n\tspeed: 1\n", "line 3): expected spaces for indentation; found a tab"),
+    ("name: &x a\ndescription: *x\n", "expected each value written out; found an anchor or alias"),
+    ("name: no\n", "expected true or false (or a quoted string); found 'no'"),
+])
+def test_yaml_constructs_a_loader_would_reinterpret_are_errors(text, expected):
+    """A key given twice (PyYAML keeps the last silently), tabs, anchors and aliases, and
+    YAML 1.1's yes/no/on/off booleans: each a clear error with its line."""
+    with pytest.raises(CaseError) as err:
+        parse_case(text, "case.yaml")
+    assert str(err.value).startswith("case.yaml (") and expected in str(err.value)
+
+
+def test_exponent_without_a_dot_is_a_number():
+    """YAML 1.1 reads 1e5 as the string '1e5'; the case loader reads it as the number, as
+    YAML 1.2 does (a quoted "1e5" stays a string)."""
+    from thinwall_cli.case import _CaseLoader
+
+    assert yaml.load("a: 1e5\nb: '1e5'\n", Loader=_CaseLoader) == {"a": 1e5, "b": "1e5"}

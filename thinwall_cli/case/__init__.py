@@ -4,6 +4,7 @@ and error messages naming the file, key path, line, expectation and finding (err
 """
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import yaml
@@ -21,15 +22,66 @@ __all__ = ["Case", "CaseError", "LoadedCase", "load_case", "parse_case", "Arm", 
            "Tube", "Tune", "TuneModel", "TuneWeights"]
 
 
+_NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+_YES_NO = re.compile(r"^(y|Y|yes|Yes|YES|n|N|no|No|NO|on|On|ON|off|Off|OFF)$")
+
+
+class _Strict(yaml.MarkedYAMLError):
+    """A construct the case loader refuses (`_CaseLoader`)."""
+
+
+class _CaseLoader(yaml.SafeLoader):
+    """PyYAML's safe loader made strict where YAML 1.1 would choose silently (README,
+    "Case files"): a key given twice, an anchor or alias, and an unquoted yes/no/on/off are
+    errors; 1e5 (no dot) is a number, as in YAML 1.2, not the string YAML 1.1 makes of it."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent) or getattr(self.peek_event(), "anchor", None):
+            mark = self.peek_event().start_mark
+            raise _Strict(None, None, "expected each value written out; found an anchor or alias (&name, *name)", mark)
+        return super().compose_node(parent, index)
+
+    def construct_mapping(self, node, deep=False):
+        seen = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            if key in seen:
+                raise _Strict(None, None, f"expected each key once; found {key!r} a second time (first on line {seen[key]})",
+                                           key_node.start_mark)
+            seen[key] = key_node.start_mark.line + 1
+        return super().construct_mapping(node, deep)
+
+    def construct_yaml_bool(self, node):
+        if _YES_NO.match(node.value):
+            raise _Strict(None, None, f"expected true or false (or a quoted string); found {node.value!r}, "
+                         "which YAML 1.1 would read as a boolean", node.start_mark)
+        return super().construct_yaml_bool(node)
+
+    def construct_yaml_str(self, node):
+        value = super().construct_yaml_str(node)
+        if node.style is None and _NUMBER.match(value):  # unquoted 1e5: a number
+            return float(value)
+        return value
+
+
+_CaseLoader.add_constructor("tag:yaml.org,2002:bool", _CaseLoader.construct_yaml_bool)
+_CaseLoader.add_constructor("tag:yaml.org,2002:str", _CaseLoader.construct_yaml_str)
+
+
 def parse_case(text: str, file: str = "<case>") -> "Case":
     """Validate case text; raise `CaseError` with every problem found."""
+    tab = next((i for i, line in enumerate(text.splitlines()) if line[:len(line) - len(line.lstrip())].count("\t")), None)
+    if tab is not None:
+        raise CaseError(f"{file} (line {tab + 1}): expected spaces for indentation; found a tab")
     try:
-        data = yaml.safe_load(text)
-        root = yaml.compose(text)
+        data = yaml.load(text, Loader=_CaseLoader)  # noqa: S506 (a SafeLoader)
+        root = yaml.compose(text, Loader=_CaseLoader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
         problem = getattr(exc, "problem", None) or str(exc)
+        if isinstance(exc, _Strict):
+            raise CaseError(f"{file}{where}: {problem}") from None
         raise CaseError(f"{file}{where}: expected valid YAML; found a syntax error: {problem}") from None
     if not isinstance(data, dict):
         raise CaseError(f"{file}: (top level): expected a mapping of sections; found {_describe(data)}")
