@@ -38,4 +38,4 @@ lobes:
   methods: [exact, sdm]   # exact Floquet (the model's answer) and the ch. 2 k = 18 "as published"
   speed: {start: 300, stop: 3000, count: 91}    # rpm, every 30 rpm; ASSUMPTION: no range is given
   kappa: {max: 6.0e5, min: 1.0e2, scan_points: 40, rtol: 1.0e-4}   # ASSUMPTION: every kappa_crit (exact and k = 18) is below 4e5 N/m here; crossings are reported up to max
-  crossings: first        # the lobe (first loss of stability) is what fig 4.1 shows: 7-10x faster; "all" (the default) reports every crossing up to kappa.max
+  crossings: first        # the lobe (first loss of stability) is what fig 4.1 shows; "edges" (the default) the stable set up to kappa.max, "all" every crossing

@@ -1,6 +1,5 @@
 """Exact Floquet stability (delay = period) against published numbers, closed forms, the
 semi-discretization's converged limit and an independent time simulation."""
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -92,20 +91,18 @@ def test_exact_boundary_separates_decay_from_growth_in_time_simulation(fig41, va
     assert below < 1 < above, (kc, below, above)
 
 
-def test_exact_counts_catch_a_predictor_that_ranks_the_wrong_multiplier_first(fig41):
-    """Passive arm, 800 rpm: a k = 18 predictor (predictor_steps 0.5 → m = 1) puts its first
-    crossing at 5.3e4 N/m on a branch whose exact crossing is not the first; the exact count
-    just below it is not 0, and bisecting the exact counts finds the true boundary, the same
-    as with the default predictor."""
-    plant, scan = fig41["passive_arm"], KappaScan(3e5, 1e2, 24, 1e-6)
-    coarse = Exact(plant, predictor_steps=0.5)
-    assert coarse.substeps_at(800) == 1
+def test_exact_counts_find_the_boundary_a_coarse_semi_discretization_ranks_wrong(fig41):
+    """Passive arm, 800 rpm: the k = 18 SDM puts its first crossing at 5.3e4 N/m, on a branch
+    whose exact crossing is not the first (an earlier exact search used such a predictor to
+    place crossings). The count monitor needs no predictor: its κ_crit is certified by exact
+    counts just below and above it, and agrees with the multipliers there."""
+    plant, scan = fig41["passive_arm"], KappaScan(3e5, 1e2, 24, 1e-6, crossings="first")
     first_predicted = boundary_at_speed(SemiDiscretized(plant, 1.0, 1), 800, scan).kappa_crit
     good = boundary_at_speed(Exact(plant), 800, scan)
-    bad = boundary_at_speed(coarse, 800, scan)
-    assert good.certified and bad.certified
-    assert first_predicted > 1.2 * good.kappa_crit
-    assert bad.kappa_crit == pytest.approx(good.kappa_crit, rel=1e-6)
+    assert good.certified and first_predicted > 1.2 * good.kappa_crit
+    fp = FloquetProblem.from_plant(plant, 60 / 800, 1.0)
+    kc = good.kappa_crit
+    assert fp.unstable_count(kc * (1 - 1e-5)).count == 0 < fp.unstable_count(kc * (1 + 1e-5)).count
 
 
 def test_taylor_patches_of_psi_equal_the_direct_product(fig41):
@@ -128,7 +125,7 @@ def test_every_crossing_to_kappa_max_agrees_with_a_dense_exact_count(fig41):
     alone misses half of the crossings (an earlier version reported 2 of 7 and two above
     κ_max). At 40 κ spread over the range, the exact count equals the count at κ = 0 plus
     the stored crossings below it, each with its direction and multiplicity."""
-    r = speed_result(Exact(fig41["passive_arm"]), 1500, KappaScan(6e5, 1e2, 40, 1e-4))
+    r = speed_result(Exact(fig41["passive_arm"]), 1500, KappaScan(6e5, 1e2, 40, 1e-4, crossings="all"))
     assert r.certified and r.checked_to == 6e5 and len(r.crossings) >= 7 and r.count_at_zero == 0
     fp = FloquetProblem.from_plant(fig41["passive_arm"], 60 / 1500, 1.0)
     for kappa in np.geomspace(1e4, 6e5, 40):
@@ -145,7 +142,8 @@ def test_crossings_are_checked_as_high_as_double_precision_resolves_the_count(fi
     with pytest.raises(ArithmeticError):
         fp.unstable_count(6e5)
     r = speed_result(Exact(fig41["no_arm"]), 300, KappaScan(6e5, 1e2, 40, 1e-4))
-    assert r.checked_to == 3e5 and r.certified and r.kappa_crit < 3e4
+    assert 1e5 < r.checked_to < 6e5 and r.certified and r.kappa_crit < 3e4
+    fp.unstable_count(r.checked_to)  # resolvable
     assert fp.unstable_count(r.kappa_crit * 0.999).count == 0 < fp.unstable_count(r.kappa_crit * 1.001).count
 
 
@@ -179,7 +177,7 @@ def test_two_missed_crossings_whose_counts_cancel_are_found(fig41):
     earlier version kept 5: a loss and a gain it missed in one interval left that
     interval's end counts explained. The counts between consecutive crossings catch it;
     at 30 κ over the range the exact count equals the one the crossings imply."""
-    r = speed_result(Exact(fig41["no_arm"]), 2430, KappaScan(6e5, 1e2, 40, 1e-4))
+    r = speed_result(Exact(fig41["no_arm"]), 2430, KappaScan(6e5, 1e2, 40, 1e-4, crossings="all"))
     assert r.certified and r.checked_to == 6e5
     assert list(r.directions) == [1, 1, 1, 1, -1, 1, 1] and list(r.counts_after) == [2, 4, 6, 8, 6, 8, 10]
     fp = FloquetProblem.from_plant(fig41["no_arm"], 60 / 2430, 1.0)
@@ -189,25 +187,10 @@ def test_two_missed_crossings_whose_counts_cancel_are_found(fig41):
             assert fp.unstable_count(kappa).count == (r.counts_after[before[-1]] if before.size else 0), kappa
 
 
-def test_interpolated_predictor_equals_the_direct_semi_discretization(fig41):
-    """The exact method's predictor takes its step maps from a Chebyshev interpolant in κ;
-    its multipliers equal those of the step maps made directly, to 1e-9, at random κ up to
-    6e5 and just above (the perturbed copies of the monitor), at 2 and 1 sub-steps."""
-    rng = np.random.default_rng(5)
-    kappas = np.concatenate([[0.0, 6e5 * (1 + 1e-4)], rng.uniform(0, 6e5, 6)])
-    for rpm in (1000, 2100):
-        model = Exact(fig41["passive_arm"])
-        fast = model.at_speed(rpm).predictor
-        slow = replace(fast, interpolated=False)
-        for a, b in zip(fast.multipliers(kappas), slow.multipliers(kappas)):
-            a, b = np.sort_complex(a), np.sort_complex(b)
-            assert np.abs(a - b).max() < 1e-9 * max(1.0, np.abs(b).max()), rpm
-
-
 def test_semi_discretized_search_keeps_a_narrow_window_in_a_later_bracket(fig41):
     """k = 18 SDM without the arm, 600 rpm: a window of 1 % (5.679e5 gain, 5.737e5 loss of
     stability, counts 8 → 10 → 8) lies in the monitor's last bracket. With brackets left
     25 % wide its Brent-and-count refinement lost it; narrowed to 5 % they are kept."""
-    r = speed_result(SemiDiscretized(fig41["no_arm"], 1.0, 1), 600, KappaScan(6e5, 1e2, 40, 1e-4))
+    r = speed_result(SemiDiscretized(fig41["no_arm"], 1.0, 1), 600, KappaScan(6e5, 1e2, 40, 1e-4, crossings="all"))
     assert len(r.crossings) == 10 and list(r.directions[-3:]) == [1, 1, -1]
     assert r.crossings[-2] == pytest.approx(5.679e5, rel=1e-3) and r.crossings[-1] == pytest.approx(5.737e5, rel=1e-3)

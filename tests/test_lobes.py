@@ -248,8 +248,8 @@ def test_first_only_gives_the_same_certified_lobe_and_stops_early(fig41_passive)
 
     from thinwall_cli.stability.lobes import Exact, Fixed, SemiDiscretized
 
-    full = KappaScan(6e5, 1e2, 40, 1e-4)
-    first = dataclasses.replace(full, first_only=True)
+    full = KappaScan(6e5, 1e2, 40, 1e-4, crossings="all")
+    first = dataclasses.replace(full, crossings="first")
     for model in (Exact(fig41_passive), SemiDiscretized(fig41_passive, 1.0, Fixed(1))):
         for rpm in (800, 1500):
             a, b = boundary_at_speed(model, rpm, full), boundary_at_speed(model, rpm, first)

@@ -41,7 +41,7 @@ def plant_variant(work: Workpiece, variant: str, arm: ArmParameters | None) -> P
 
 def kappa_scan(case: Case) -> KappaScan:
     k = case.lobes.kappa
-    return KappaScan(k.max, k.min, k.scan_points, k.rtol, first_only=case.lobes.crossings == "first")
+    return KappaScan(k.max, k.min, k.scan_points, k.rtol, crossings=case.lobes.crossings)
 
 
 def specific_force_of(case: Case) -> float | None:
@@ -83,7 +83,7 @@ def lobe_models(case: Case, work: Workpiece | None = None) -> dict[str, object]:
         if mu == 1.0:
             models["sdof_exact"] = SdofExact(ref, "closed_form")
         models["sdof_nyquist"] = SdofExact(ref, "nyquist", mu)
-        models["sdof_floquet"] = Exact(plant, mu, (wa, wb))
+        models["sdof_floquet"] = Exact(plant, mu)
         for k in sd.steps:
             # the 1-DOF plant has two identical segments: k steps = k/2 sub-steps each
             models[f"sdof_sdm_k{k}"] = SemiDiscretized(plant, mu, Fixed(max(k // 2, 1)), weights=(wa, wb))
@@ -96,7 +96,7 @@ def lobe_models(case: Case, work: Workpiece | None = None) -> dict[str, object]:
         for method in case.lobes.methods:
             name = variant_name(variant, method)
             if method == "exact":
-                models[name] = Exact(plant, mu, (wa, wb))
+                models[name] = Exact(plant, mu)
             elif method == "sdm":
                 models[name] = SemiDiscretized(plant, mu, sub, weights=(wa, wb))
             else:

@@ -56,7 +56,8 @@ def lobe_highlights(kappa_crit, best: int = 5) -> tuple[int, list[int]]:
 # Raised whenever the search can report other crossings for the same inputs, so that a table
 # stored by an earlier version is recomputed, not resumed. 2: gaps between crossings checked
 # by counts (an earlier exact search could miss a loss and a gain of stability that cancel).
-SEARCH_VERSION = 2
+# 3: the exact method monitored by exact counts (no SDM predictor); the stable set (edges) by default.
+SEARCH_VERSION = 3
 
 
 def lobe_inputs(case) -> dict:
@@ -65,8 +66,7 @@ def lobe_inputs(case) -> dict:
     out = case.model_dump(mode="json", include=set(sections))
     out["cutting"] = {"overlap": case.cutting.overlap}
     out["kappa"] = case.lobes.kappa.model_dump(mode="json")
-    if case.lobes.crossings != "all":  # (absent for "all": earlier result files stay resumable)
-        out["crossings"] = case.lobes.crossings
+    out["crossings"] = case.lobes.crossings
     out["search"] = SEARCH_VERSION
     return out
 

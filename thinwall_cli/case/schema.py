@@ -241,7 +241,9 @@ class Lobes(Section):
     methods: list[Literal["exact", "sdm", "isolated"]] = ["exact"]
     speed: SpeedGrid
     kappa: KappaGrid = KappaGrid()
-    crossings: Literal["all", "first"] = "all"  # every crossing up to kappa.max, or only the first loss of stability
+    # the edges of the stable set up to kappa.max, every crossing (the count function), or only the
+    # first loss of stability
+    crossings: Literal["edges", "all", "first"] = "edges"
 
 
 class KappaValues(Section):

@@ -46,13 +46,17 @@ class Count:
     """Unstable multipliers at one κ: ``count`` (|z| > 1), ``samples`` of the circle used,
     ``closest`` = min |1 − μ_k| over the samples (0 would be a multiplier on the circle),
     ``near`` the angles of the (at most 3) deepest local minima of min_k |1 − μ_k| below 0.5,
-    where multipliers pass near the circle: seeds for `FloquetProblem.crossing`."""
+    where multipliers pass near the circle: seeds for `FloquetProblem.crossing`;
+    ``kappa_rate`` the largest |∂ log h/∂κ| over the samples: near a zero of h at distance ρ
+    from the circle moving at |dw/dκ| it is ≈ |dw/dκ|/ρ, so Δκ · kappa_rate < 1/2 at both
+    ends of an interval means no multiplier reaches the circle inside it, to first order."""
 
     count: int
     samples: int
     closest: float
     closest_theta: float = float("nan")
     near: tuple = ()
+    kappa_rate: float = 0.0  # max over the samples of |d log h/dκ| (1/(N/m)): step control in κ
 
 
 @dataclass(frozen=True)
@@ -206,7 +210,7 @@ class FloquetProblem:
             lam = self.multipliers_at_zero()
             return Count(int(np.sum(np.abs(lam) > 1.0)), 1, float(np.min(np.abs(1 - np.abs(lam)))))
         phi = np.linspace(0.0, np.pi, initial + 1)
-        sign, logabs, rate = self._circle(kappa, phi)
+        sign, logabs, rate, krate = self._circle(kappa, phi)
         for _ in range(max_depth):
             step = np.angle(sign[1:] / sign[:-1])
             # first order: log h moves by less than 1 across every interval, seen from either end
@@ -217,7 +221,8 @@ class FloquetProblem:
             order = np.argsort(np.concatenate([phi, mid]), kind="stable")
             phi = np.concatenate([phi, mid])[order]
             new = self._circle(kappa, mid)
-            sign, logabs, rate = (np.concatenate([x, y])[order] for x, y in zip((sign, logabs, rate), new))
+            sign, logabs, rate, krate = (np.concatenate([x, y])[order]
+                                         for x, y in zip((sign, logabs, rate, krate), new))
         if split.any():
             raise ArithmeticError(f"argument principle did not resolve at kappa = {kappa:g} "
                                   "(a multiplier on the unit circle?)")
@@ -231,7 +236,8 @@ class FloquetProblem:
         mu = np.linalg.eigvals(w[:, None, None] * self.psi_series(kappa, 1.0 / w))
         dist = np.abs(1 - mu).min(axis=1)
         near = tuple(float(phi[i]) for i, d in sorted(zip(minima, dist), key=lambda x: x[1]) if d < 0.5)
-        return Count(int(round(total / np.pi)), len(phi), float(dist.min()), float(phi[minima[np.argmin(dist)]]), near)
+        return Count(int(round(total / np.pi)), len(phi), float(dist.min()), float(phi[minima[np.argmin(dist)]]), near,
+                     float(np.abs(krate).max()))
 
     def _ladder(self, kappa: float) -> tuple[float, np.ndarray] | None:
         """(κ_b, `patch`) for κ: the smallest power of 4 (N/m) κ_b ≥ κ, so that a few
@@ -275,24 +281,32 @@ class FloquetProblem:
         return cache[kb]
 
     def _circle(self, kappa: float, phi: np.ndarray):
-        """h(w) = det(I − wΨ̃(w)) at w = e^{iφ}: its phase factor, log|h| and d log h/dφ
-        (= −i w tr((I − wΨ̃)⁻¹ d(wΨ̃)/dw), Ψ̃ and its derivative from the Taylor patch)."""
+        """h(w) = det(I − wΨ̃(w)) at w = e^{iφ}: its phase factor, log|h|, d log h/dφ
+        (= −i w tr((I − wΨ̃)⁻¹ d(wΨ̃)/dw)) and ∂ log h/∂κ (= −tr((I − wΨ̃)⁻¹ w ∂Ψ̃/∂κ)), Ψ̃
+        and its derivatives from the Taylor patch: with v = 1 − κ(1 − μw)/κ_b,
+        ∂Ψ̃/∂w = Φ_v κμ/κ_b and ∂Ψ̃/∂κ = −Φ_v (1 − μw)/κ_b."""
         w = np.exp(1j * phi)
-        if self.overlap == 0.0:  # Ψ does not depend on z
+        if self.overlap == 0.0:  # Ψ does not depend on z; its κ-derivative by a difference
             P = np.broadcast_to(self.psi(kappa, 1.0), (len(w), self.n, self.n))
+            dk = 1e-6 * kappa
+            dPk = np.broadcast_to((self.psi(kappa + dk, 1.0) - self.psi(kappa, 1.0)) / dk, P.shape)
             dP = np.zeros_like(P)
         else:
             kb, _ = self._ladder(kappa) or (kappa, self.patch(kappa))  # else κ's own circle
             both = self._with_derivative(kb)
-            P, dP = np.moveaxis(_polyval(both, 1.0 - kappa * (1.0 - self.overlap * w) / kb), 1, 0)
-            dP = dP * (kappa * self.overlap / kb)
+            P, dPv = np.moveaxis(_polyval(both, 1.0 - kappa * (1.0 - self.overlap * w) / kb), 1, 0)
+            dP = dPv * (kappa * self.overlap / kb)
+            dPk = -dPv * ((1.0 - self.overlap * w) / kb)[:, None, None]
         G = np.eye(self.n) - _finite(w[:, None, None] * P, kappa)
         sign, logabs = np.linalg.slogdet(G)
         try:
-            rate = -1j * w * np.trace(np.linalg.solve(G, P + w[:, None, None] * dP), axis1=1, axis2=2)
+            X = np.linalg.solve(G, np.concatenate([P + w[:, None, None] * dP, dPk], axis=2))
         except np.linalg.LinAlgError:
             raise ArithmeticError(f"a multiplier on the unit circle at kappa = {kappa:g}") from None
-        return sign, logabs, rate
+        n = self.n
+        rate = -1j * w * np.trace(X[:, :, :n], axis1=1, axis2=2)
+        krate = -w * np.trace(X[:, :, n:], axis1=1, axis2=2)
+        return sign, logabs, rate, krate
 
     # -- boundary ----------------------------------------------------------------------
 

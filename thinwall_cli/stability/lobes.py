@@ -3,14 +3,12 @@
 Three methods, one interface (`search.StabilityModel`):
 
 * `Exact` (default): the Floquet multipliers of the delay = period DDE (floquet/exact.py),
-  no discretization error. The certified search of search.py runs on a semi-discretized
-  predictor; every predicted crossing and every near miss seeds Newton on the exact
-  problem, and the crossings are checked and completed by exact counts of unstable
-  multipliers (argument principle; `_CountRefiner`): the first loss of stability by the
-  counts just below and above it, the rest by the count at κ_max (or the highest κ whose
-  count double precision resolves, stored as ``checked_to``), and where the counts are not
-  explained — the predictor missed a crossing, typically one of the tube's near-degenerate
-  mode pairs — by counts between the crossings, bisected where needed.
+  no discretization error. Its search (`count_search`) is monitored by exact counts of
+  unstable multipliers (argument principle) with step control from ∂ log h/∂κ on the unit
+  circle — nothing in it grows with the part's frequencies — and each edge of the stable
+  set is found by Newton on the exact problem and count bisection (`_CountRefiner`), the
+  gaps between its crossings checked by counts. Where double precision cannot resolve a
+  count (low speeds, high κ) the search stops below it (``checked_to``).
 * `SemiDiscretized` (ch. 2, "as published" with ``Fixed(1)``): the reduced-history
   monodromy; its own multipliers are the monitor, so its search is exact for the method.
 * `Isolated` (ch. 5): the κ-isolated lifted closed loop, likewise.
@@ -163,49 +161,14 @@ class _SdmSpeed(_OwnMonitor):
     weights: tuple[float, float]
     literal: bool = False
     max_elements: float = 2e7
-    interpolated: bool = False  # step maps from a Chebyshev interpolant in κ (`_step_maps`)
 
     def _step_maps(self, kappas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """e^{A_iΔt} (K, P, n, n) and V_iE_i (K, P, n, 1) of the P segments at each κ.
-
-        ``interpolated``: the maps are entire in κ and, over a search's range, nearly
-        polynomials of low degree; they are interpolated at Chebyshev nodes on [0, R]
-        (R the smallest power of 2 ≥ the largest κ asked, or an R already made that covers
-        it), nodes doubled from 16 until the last 4 coefficients are below 1e-13 of the
-        largest, else the direct maps (measured on the tube: 4e-15 with 16 nodes on
-        [0, 6e5]): one small matrix product per batch instead of P matrix exponentials
-        per κ."""
+        """e^{A_iΔt} (K, P, n, n) and V_iE_i (K, P, n, 1) of the P segments at each κ."""
         p = self.plant
         dt = self.period / (p.positions * self.m)
-
-        def direct(k):
-            A, E, _ = cutting_segments(p.A0, p.e, p.f, k, self.overlap)
-            P, VE = block_exponential(A.reshape(-1, p.n, p.n), E.reshape(-1, p.n, 1), dt)
-            return np.concatenate([P, VE], axis=-1).reshape(len(k), p.positions, p.n, p.n + 1)
-
-        if not self.interpolated or len(kappas) == 0 or not np.all(kappas >= 0):
-            G = direct(kappas)
-        else:
-            cache = self.__dict__.setdefault("_chebyshev", {})
-            top = float(kappas.max())
-            R = min([r for r in cache if r >= top], default=2.0 ** np.ceil(np.log2(max(top, 1.0))))
-            if R not in cache:
-                cache[R] = None  # unless the coefficients decay: the direct maps
-                for N in (16, 32, 64, 128):
-                    x = np.cos(np.pi * (np.arange(N) + 0.5) / N)
-                    T = np.cos(np.outer(np.arange(N), np.arccos(x)))
-                    c = (2.0 / N) * np.tensordot(T, direct(R * (x + 1) / 2), axes=(1, 0))
-                    c[0] /= 2
-                    size = np.abs(c).reshape(N, -1).max(axis=1)
-                    if np.all(np.isfinite(size)) and size[-4:].max() <= 1e-13 * size.max():
-                        cache[R] = c
-                        break
-            c = cache[R]
-            if c is None:
-                G = direct(kappas)
-            else:
-                T = np.cos(np.outer(np.arccos(np.clip(2 * kappas / R - 1, -1, 1)), np.arange(len(c))))
-                G = np.tensordot(T, c, axes=(1, 0))
+        A, E, _ = cutting_segments(p.A0, p.e, p.f, kappas, self.overlap)
+        P, VE = block_exponential(A.reshape(-1, p.n, p.n), E.reshape(-1, p.n, 1), dt)
+        G = np.concatenate([P, VE], axis=-1).reshape(len(kappas), p.positions, p.n, p.n + 1)
         return G[..., :p.n], G[..., p.n:]
 
     def multipliers(self, kappas: np.ndarray) -> list[np.ndarray]:
@@ -303,64 +266,184 @@ class Isolated(_Discretized):
 
 @dataclass(frozen=True)
 class _ExactSpeed:
+    """The exact method at one speed: its monitor is the exact count itself (`count_search`);
+    nothing in it grows with the part's frequencies."""
+
     problem: FloquetProblem
-    predictor: _SdmSpeed
-    later_width = 0.25  # its exact counts check every gap between crossings (`_CountRefiner.verify`)
 
-    def multipliers(self, kappas):
-        return self.predictor.multipliers(kappas)
+    def search(self, scan: KappaScan) -> SpeedResult:
+        return count_search(self.problem, scan)
 
-    def resolve(self, brackets: list[Bracket], near_misses: list[NearMiss], monitor: Monitor,
-                scan: KappaScan) -> SpeedResult:
-        """Newton on the exact problem from every bracket (at most 5 % wide) and from either
-        side of every near miss, checked and completed by exact counts (`_CountRefiner`)."""
-        fp = self.problem
-        seeds = [Crossing(np.sqrt(b.kappa_lo * b.kappa_hi) if b.kappa_lo > 0 else b.kappa_hi, b.theta, 0, 0)
-                 for b in brackets]
-        seeds += [Crossing(nm.kappa * f, abs(np.angle(nm.multiplier)), 0, 0) for nm in near_misses for f in (0.97, 1.03)]
-        n0 = int(np.sum(np.abs(fp.multipliers_at_zero()) > 1.0))
-        refiner = _CountRefiner(fp, scan)
+
+@dataclass
+class _Evaluation:
+    """One κ of the count monitor: the exact count (None where double precision cannot
+    resolve it) and, for unstable κ in a stable-set search, the unstable multipliers found
+    (with d log|z|/dt each), computed on demand."""
+
+    kappa: float
+    count: object  # floquet.exact.Count | None
+    outside: list | None = None  # unstable multipliers found
+    speeds: list = field(default_factory=list)  # d log|z|/dt of each
+    untried: list = field(default_factory=list)  # Newton starts not yet tried
+
+
+def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 60, bracket_width: float = 0.05,
+                 max_evaluations: int = 600) -> SpeedResult:
+    """The certified search of the exact problem at one speed, monitored by exact counts.
+
+    The search walks t = asinh(κ/κ_min) over [0, κ_max] like `search.monitor_search`, but
+    every evaluation is an exact count of unstable multipliers (argument principle) with
+    ∂ log h/∂κ on the count's samples (`floquet.exact.Count.kappa_rate`). An interval is
+    kept when
+
+    * its ends have the same count and, seen from either end, log h cannot move by 1/2
+      across it (Δκ · kappa_rate ≤ 1/2: no multiplier reaches the circle inside, to first
+      order, the same margin as the multiplier test of search.py); or
+    * (stable set, ``crossings: edges``) it is unstable at both ends and at each end some
+      unstable multiplier (`_stays_out`) cannot reach the circle inside it: the count
+      cannot return to 0;
+
+    else it is halved, down to ``rtol``. A bracket (counts differ) that is an edge of the
+    stable set (or any bracket for ``crossings: all``) is narrowed to ``bracket_width`` and
+    its crossings found by `_CountRefiner` (Newton, count bisection, gaps checked by
+    counts). No semi-discretized predictor is involved: a count is n × n work per sample
+    (the Taylor patches' degree still grows with the part's frequencies, docs/methods.md).
+    The initial grid is counted in ascending κ and stops at the first count double
+    precision cannot resolve (ArithmeticError): nothing above it is reported
+    (``checked_to``); ``first``: it also stops at the first count change."""
+    refiner = _CountRefiner(fp, scan)
+    evals: dict[float, _Evaluation] = {}
+
+    def evaluate(t: float) -> _Evaluation:
+        if t not in evals:
+            k = float(scan.kappa(t))
+            try:
+                c = refiner.count(k) if k > 0 else refiner.count(0.0)
+            except ArithmeticError:
+                c = None
+            evals[t] = _Evaluation(k, c)
+        return evals[t]
+
+    t_max = float(scan.parameter(scan.kappa_max))
+    for t in np.linspace(0.0, t_max, max(scan.points, 2)):  # ascending; nothing above a failed count
+        e = evaluate(float(t))
+        if e.count is None or (scan.first_only and e.count.count != evals[0.0].count.count):
+            break  # (first: the first bracket is known)
+    rate0 = _rate_near_zero(fp, scan)
+    resolved = True
+    for _ in range(max_rounds):
+        ts = sorted(evals)
+        ev = [evals[t] for t in ts]
+        bad = next((i for i, e in enumerate(ev) if e.count is None), len(ev))
+        ts, ev = ts[:bad], ev[:bad]
+        n = [e.count.count for e in ev]
+        change = next((i for i in range(1, len(n)) if n[i] != n[0]), None)
+        last = change if scan.first_only and change is not None else len(ts) - 1
+        if scan.first_only and n and n[0] > 0:
+            last = 0
+        split = []
+        for i in range(last):
+            a, b = ev[i], ev[i + 1]
+            L = ts[i + 1] - ts[i]
+            rel = (b.kappa - a.kappa) / b.kappa
+            if rel < scan.rtol:
+                continue
+            if not scan.every and n[i] > 0 and n[i + 1] > 0:
+                unsafe = not (_stays_out(fp, scan, a, ts[i], L, _hints(ev, i))
+                              and _stays_out(fp, scan, b, ts[i + 1], L, _hints(ev, i + 1)))
+            elif n[i] != n[i + 1]:
+                unsafe = rel > bracket_width
+            else:
+                ra = rate0 if a.kappa == 0 else a.count.kappa_rate
+                unsafe = (b.kappa - a.kappa) * max(ra, b.count.kappa_rate) > 0.5
+            if unsafe:
+                split.append(0.5 * (ts[i] + ts[i + 1]))
+        if not split:
+            break
+        if len(evals) + len(split) > max_evaluations:
+            resolved = False
+            break
+        for t in sorted(split):
+            evaluate(t)
+    ts = sorted(evals)
+    ev = [evals[t] for t in ts]
+    bad = next((i for i, e in enumerate(ev) if e.count is None), len(ev))
+    top = ev[bad - 1].kappa if bad < len(ev) else scan.kappa_max
+    ev = ev[:bad]
+    n = [e.count.count for e in ev]
+    n0 = n[0]
+    found = []
+    for i in range(len(ev) - 1):
+        if n[i] == n[i + 1] or (not scan.every and n[i] > 0 and n[i + 1] > 0):
+            continue
+        lo, hi = ev[i].kappa, ev[i + 1].kappa
+        inside = []
+        refiner.refine(lo, hi, n[i], n[i + 1], [], inside)
+        inside = refiner.verify(inside, n[i], n[i + 1], hi, lo=lo)
+        running = n[i]
+        for c in refiner.polish(inside):
+            running += c.direction * c.multiplicity
+            found.append((c, running))
         if scan.first_only:
-            res = self._first(refiner, brackets, seeds, n0, len(monitor.kappas), scan)
-            if res is not None:
-                return res
-            full = replace(scan, first_only=False)  # the predictor placed it too low: search it all
-            return self.resolve(*monitor_search(self, full), full)
-        top, n_top = refiner.highest_count(scan.kappa_max)
-        return self._checked(refiner, top, n_top, n0, seeds, len(monitor.kappas), scan, above=True)
+            top = hi
+            break
+    found.sort(key=lambda x: x[0].kappa)
+    res = SpeedResult(np.array([c.kappa for c, _ in found]), np.array([c.direction for c, _ in found], dtype=int),
+                      np.array([max(0, m) for _, m in found], dtype=int), n0,
+                      np.array([c.theta for c, _ in found]), True, float("nan"), len(evals), top)
+    kc = res.kappa_crit
+    certified = resolved and (kc <= top if kc < np.inf else top == scan.kappa_max)
+    return replace(res, certified=bool(certified))
 
-    @staticmethod
-    def _checked(refiner, top, n_top, n0, seeds, evaluations, scan, above=False) -> SpeedResult:
-        """The crossings in (0, top] by counts (refined, gaps verified, polished), ``above``
-        also Newton's up to κ_max (unchecked); certified when κ_crit ≤ top, or, with no
-        crossing, top = κ_max."""
-        out = []
-        try:
-            if top > 0:
-                refiner.refine(0.0, top, n0, n_top, seeds, out)
-                out = refiner.verify(out, n0, n_top, top)
-        except ArithmeticError:  # a count the double-precision monodromy cannot resolve
-            out, top = [], 0.0
-        if above and top < scan.kappa_max:  # above it: Newton's crossings, not checked by counts
-            out += refiner.newton(seeds, top, scan.kappa_max)
-        res = _assemble(refiner.polish(_unique(out, scan.rtol)), n0, evaluations)
-        kc = res.kappa_crit
-        certified = kc <= top if kc < np.inf else top == scan.kappa_max
-        return replace(res, certified=bool(certified), checked_to=top)
 
-    @staticmethod
-    def _first(refiner, brackets, seeds, n0, evaluations, scan) -> SpeedResult | None:
-        """``first_only``: the crossings up to just above the predictor's first bracket,
-        checked by counts like the rest. None when the exact count there is still 0: the
-        exact first crossing lies above the range the monitor step-controlled, so the caller
-        searches the whole range instead."""
-        if n0 > 0:
-            return replace(_assemble([], n0, evaluations), checked_to=0.0)
-        top = min(scan.kappa_max, 1.05 * brackets[0].kappa_hi) if brackets else scan.kappa_max
-        got, n_top = refiner.highest_count(top)
-        if n_top == 0 and got == top < scan.kappa_max:
-            return None
-        return _ExactSpeed._checked(refiner, got, n_top, n0, seeds, evaluations, scan)
+def _hints(ev: list, i: int, reach: int = 3) -> list:
+    """The unstable multipliers already found at the nearest ``reach`` evaluations below
+    and above index i that have some (continuation starts for Newton)."""
+    below = [e.outside for e in reversed(ev[:i]) if e.outside][:reach]
+    above = [e.outside for e in ev[i + 1:] if e.outside][:reach]
+    return [z for group in below + above for z in group]
+
+
+def _rate_near_zero(fp: FloquetProblem, scan: KappaScan) -> float:
+    """kappa_rate at κ = 0 (the count there comes from eigenvalues), from a count at a κ far
+    below the scan's resolution."""
+    try:
+        return fp.unstable_count(1e-6 * scan.kappa_min).kappa_rate
+    except ArithmeticError:
+        return np.inf
+
+
+def _stays_out(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t: float, L: float,
+               hints: list = (), eta: float = 1e-4) -> bool:
+    """Some unstable multiplier at ``e`` cannot reach the unit circle within L in t, to first
+    order: log|z| > 2 |d log|z|/dt| L. The multipliers by Newton (secant on λ(Ψ(z)) = z),
+    tried until one holds: from ``hints`` (the unstable multipliers of a neighbouring κ,
+    outermost first), then from just outside the circle at the count's near angles (where
+    a pair straddles the circle, e^{iφ} alone finds the inner one); each one's speed from
+    the same Newton at t + η."""
+    if e.kappa <= 0:
+        return False
+    if e.outside is None:
+        e.outside = []
+        e.untried = sorted(hints, key=lambda z: -abs(z)) + [r * np.exp(1j * phi) for phi in e.count.near
+                                                             for r in (1.02, 1.1, 1.3)]
+    held = lambda z, v: np.log(abs(z)) > 2.0 * abs(v) * L  # noqa: E731
+    if any(held(z, v) for z, v in zip(e.outside, e.speeds)):
+        return True
+    dt = eta * max(1.0, t)
+    while e.untried:
+        z = fp.multiplier(e.kappa, e.untried.pop(0))
+        if not np.isfinite(z) or abs(z) <= 1.0 or any(abs(z - s) < 1e-8 * abs(z) for s in e.outside):
+            continue
+        zp = fp.multiplier(float(scan.kappa(t + dt)), z)
+        if not (np.isfinite(zp) and abs(zp - z) < 0.1 * abs(z)):
+            continue
+        e.outside.append(complex(z))
+        e.speeds.append((np.log(abs(zp)) - np.log(abs(z))) / dt)
+        if held(z, e.speeds[-1]):
+            return True
+    return False
 
 
 @dataclass
@@ -395,17 +478,6 @@ class _CountRefiner:
             self.cache[kappa] = self.problem.unstable_count(kappa)
         return self.cache[kappa]
 
-    def highest_count(self, kappa: float) -> tuple[float, int]:
-        """The count at κ, or at the highest κ/2^j the double-precision monodromy resolves
-        (low speeds: long revolutions, multipliers spanning > 1e20 at high κ); (0, 0) if none
-        above κ_min."""
-        while kappa >= self.scan.kappa_min:
-            try:
-                return kappa, self.count(kappa).count
-            except ArithmeticError:
-                kappa /= 2
-        return 0.0, 0
-
     def newton(self, seeds: list[Crossing], lo, hi, first: bool = False) -> list[Crossing]:
         """The distinct crossings in (lo, hi] from the seeds (classified ones are taken as
         they are; ``first``: stop at the first found), classified, ascending."""
@@ -428,8 +500,9 @@ class _CountRefiner:
         self.tried[(seed.kappa, seed.theta)] = (c, (lo, hi))
         return c
 
-    def verify(self, found: list[Crossing], n0: int, n_top: int, top: float, rounds: int = 4) -> list[Crossing]:
-        """The gaps between consecutive crossings in (0, top] checked by exact counts
+    def verify(self, found: list[Crossing], n0: int, n_top: int, top: float, rounds: int = 4,
+               lo: float = 0.0) -> list[Crossing]:
+        """The gaps between consecutive crossings in (lo, top] checked by exact counts
         (`_recheck_gaps`, also against every count the search already made inside a gap),
         and refined again where they disagree: two crossings missed in one interval whose
         count changes cancel (a loss and a gain, as at 2430 rpm without the arm, where an
@@ -439,7 +512,7 @@ class _CountRefiner:
             found = _unique(found, self.scan.rtol)
             running = np.cumsum([n0] + [c.direction * c.multiplicity for c in found])
             extra = []
-            _recheck_gaps([0.0] + [c.kappa for c in found] + [top], list(running), n_top,
+            _recheck_gaps([lo] + [c.kappa for c in found] + [top], list(running), n_top,
                           lambda k: self.count(k).count,
                           lambda lo, hi, nlo, nhi: self.refine(lo, hi, nlo, nhi, [], extra),
                           10 * self.scan.rtol,
@@ -563,29 +636,18 @@ class Exact:
         The tube (or 1-DOF) plant of one variant, SI units.
     overlap : float
         μ ∈ [0, 1] of the cutting law.
-    weights : (float, float)
-        Delayed-state weights of the SDM predictor (2.22).
-    predictor_steps : float
-        The predictor's steps per period of the fastest structural mode (it only places
-        crossings; exact Newton and exact counts decide).
     """
 
     plant: PeriodicPlant
     overlap: float = 1.0
-    weights: tuple[float, float] = (0.5, 0.5)
-    predictor_steps: float = 3.0
     method = "exact"
 
     def substeps_at(self, rpm: float) -> int:
-        """Sub-steps of the predictor (the structural modes, not the actuator: the predictor
-        only has to place the crossings; the exact correction sees every mode)."""
-        return steps_for(self.plant.fastest_rate(structural=True), 60.0 / rpm, self.plant.positions,
-                         self.predictor_steps)
+        """0: no discretization."""
+        return 0
 
     def at_speed(self, rpm: float) -> _ExactSpeed:
-        T = 60.0 / rpm
-        pred = _SdmSpeed(self.plant, self.overlap, T, self.substeps_at(rpm), tuple(self.weights), interpolated=True)
-        return _ExactSpeed(FloquetProblem.from_plant(self.plant, T, self.overlap), pred)
+        return _ExactSpeed(FloquetProblem.from_plant(self.plant, 60.0 / rpm, self.overlap))
 
 
 def _boundary(result: SpeedResult, substeps: int, rho0: float, chatter: float = float("nan")) -> Boundary:
@@ -617,6 +679,8 @@ def speed_result(model, rpm: float, scan: KappaScan, m: int | None = None) -> Sp
         unstable multipliers after it, its angle θ (rad), ``certified`` and ``checked_to``.
     """
     speed = model.at_speed(rpm) if m is None else model.at_speed(rpm, m)
+    if hasattr(speed, "search"):  # the exact method: its own count monitor
+        return speed.search(scan)
     brackets, near, mon = monitor_search(speed, scan)
     res = speed.resolve(brackets, near, mon, scan)
     return res if mon.resolved else replace(res, certified=False)

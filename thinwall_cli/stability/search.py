@@ -12,6 +12,10 @@ logarithmic above κ_min) and keeps an interval [t_a, t_b] only when
   κ(1 + η) in the same batch and each eigenvalue matched to its perturbed copy).
 
 Any other interval is halved until it is resolved or shorter than ``rtol`` in relative κ.
+For the stable set (``crossings: edges``, the default) an interval unstable at both ends
+needs only a reason its count cannot return to 0: some multiplier outside the circle at
+either end that cannot reach it inside (the same first-order test); brackets between
+unstable counts are not edges and are neither narrowed nor resolved.
 So a multiplier cannot cross the circle and return between two evaluations unless its
 speed changes by more than a factor two inside an interval it was measured on — the stated
 reason no window is skipped. Intervals whose counts differ are brackets; each holds at
@@ -35,15 +39,30 @@ class KappaScan:
     """κ range (N/m) and the search settings.
 
     ``points`` is the initial number of evaluations (the search refines from there);
-    ``rtol`` the relative tolerance of each crossing; ``first_only``: stop at the first loss
-    of stability (the lobe), not every crossing up to ``kappa_max``."""
+    ``rtol`` the relative tolerance of each crossing; ``crossings``: ``"edges"`` (default)
+    the edges of the stable set {κ : no multiplier outside the unit circle} up to
+    ``kappa_max`` — inside an unstable interval the search only needs a reason the count
+    cannot return to 0, not its crossings; ``"all"`` every crossing (the count function);
+    ``"first"`` only the first loss of stability (the lobe)."""
 
     kappa_max: float
     kappa_min: float
     points: int = 40
     rtol: float = 1e-4
     near_miss: float = 0.05
-    first_only: bool = False
+    crossings: str = "edges"
+
+    def __post_init__(self):
+        if self.crossings not in ("edges", "all", "first"):
+            raise ValueError(f"crossings must be 'edges', 'all' or 'first', got {self.crossings!r}")
+
+    @property
+    def first_only(self) -> bool:
+        return self.crossings == "first"
+
+    @property
+    def every(self) -> bool:
+        return self.crossings == "all"
 
     def parameter(self, kappa):
         return np.arcsinh(np.asarray(kappa, dtype=float) / self.kappa_min)
@@ -145,6 +164,13 @@ def _matched_speed(z: np.ndarray, z_pert: np.ndarray, dt: float) -> np.ndarray:
     return (np.abs(z_pert[j]) - np.abs(z)) / dt
 
 
+def _held(z: np.ndarray, v: np.ndarray, L: float) -> bool:
+    """Some multiplier outside the unit circle cannot reach it within L to first order (its
+    distance exceeds twice its speed times L): the count stays above 0 there."""
+    out = np.abs(z) > 1.0
+    return bool(np.any(np.abs(z[out]) - 1.0 > 2.0 * np.abs(v[out]) * L))
+
+
 def monitor_search(model: SpeedModel, scan: KappaScan, max_rounds: int = 60,
                    eta: float = 1e-4, relevant: float = 0.3,
                    bracket_width: float = 0.05, max_evaluations: int = 800) -> tuple[list[Bracket], list[NearMiss], Monitor]:
@@ -184,7 +210,10 @@ def monitor_search(model: SpeedModel, scan: KappaScan, max_rounds: int = 60,
             rel = L / np.tanh(max(ts[i + 1], 1e-12))  # relative κ width
             if rel < scan.rtol:
                 continue
-            if counts[i] != counts[i + 1]:  # a bracket: the model refines it
+            if not scan.every and counts[i] > 0 and counts[i + 1] > 0:
+                # unstable at both ends: only a return to 0 matters
+                unsafe = not (_held(zs[i], vs[i], L) and _held(zs[i + 1], vs[i + 1], L))
+            elif counts[i] != counts[i + 1]:  # a bracket: the model refines it
                 unsafe = rel > (bracket_width if i == change[0] else later_width)
             else:
                 unsafe = any(np.any(np.abs(np.abs(z) - 1.0) < 2.0 * np.abs(v) * L)
@@ -204,6 +233,8 @@ def monitor_search(model: SpeedModel, scan: KappaScan, max_rounds: int = 60,
     counts = mon.counts()
     brackets = []
     for i in np.flatnonzero(counts[:-1] != counts[1:]):
+        if not scan.every and counts[i] > 0 and counts[i + 1] > 0:
+            continue  # between unstable states: not an edge of the stable set
         a, b = mon.z[i], mon.z[i + 1]
         # the multiplier that crossed: the one nearest the circle at the upper end
         cand = b if b.size else a
@@ -214,7 +245,7 @@ def monitor_search(model: SpeedModel, scan: KappaScan, max_rounds: int = 60,
     near = []
     for i in range(1, len(dist) - 1):
         if (dist[i] < scan.near_miss and dist[i] <= dist[i - 1] and dist[i] <= dist[i + 1]
-                and counts[i - 1] == counts[i] == counts[i + 1]):
+                and counts[i - 1] == counts[i] == counts[i + 1] and (scan.every or counts[i] == 0)):
             z = mon.z[i]
             near.append(NearMiss(mon.kappas[i], complex(z[np.argmin(np.abs(np.abs(z) - 1.0))]), int(counts[i])))
     return brackets, near, mon
