@@ -12,7 +12,10 @@ Case: the tube with the passive arm of fig 4.1 (configs/fig_4_1.yaml), its κ ra
 
 The last line is ``speedup: <ratio>`` (SDM time at equal accuracy / exact time, item 1).
 
-Run:  .venv/bin/python bench/lobes.py [--quick] [--sweep] [--tol 1e-4] [--rpm 1500 ...]
+Both searches resolve the same thing: the edges of the stable set (default), every crossing
+(``--crossings all``, the count function) or the first loss of stability.
+
+Run:  .venv/bin/python bench/lobes.py [--quick] [--sweep] [--tol 1e-4] [--rpm 1500 ...] [--crossings all]
 """
 from __future__ import annotations
 
@@ -71,11 +74,13 @@ def main():
     ap.add_argument("--sweep", action="store_true", help="also time the demo's whole sweep on 2 workers")
     ap.add_argument("--tol", type=float, default=1e-3, help="the equal accuracy in kappa_crit (default 0.1 %%)")
     ap.add_argument("--rpm", type=float, nargs="+", help="the speeds (default 1000 1500 2100 2700)")
+    ap.add_argument("--crossings", default="edges", choices=["edges", "all", "first"],
+                    help="what both searches resolve (default: the stable set's edges)")
     args = ap.parse_args()
     case = load_case(ROOT / "configs" / "fig_4_1.yaml").case
     work = build_workpiece(case)
     plant = plant_variant(work, "passive_arm", arm_of(case))
-    scan = dataclasses.replace(kappa_scan(case), first_only=False)  # every crossing, whatever the case says
+    scan = dataclasses.replace(kappa_scan(case), crossings=args.crossings)  # whatever the case says
     mu = case.cutting.overlap
     rpms = args.rpm or ([1500, 2100, 2700] if args.quick else [1000, 1500, 2100, 2700])
     exact = Exact(plant, mu)
