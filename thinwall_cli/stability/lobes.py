@@ -34,7 +34,7 @@ from ..sdm.isolated import isolated_monodromies, isolated_steps
 from ..sdm.monodromy import literal_monodromy, reduced_monodromies
 from ..sdm.steps import block_exponential
 from .sdof import Sdof, closed_form_boundary, nyquist_kappa
-from .search import Bracket, KappaScan, Monitor, NearMiss, SpeedResult, monitor_search
+from .search import Bracket, KappaScan, Monitor, SpeedResult, monitor_search
 
 STABLE_TO_UNSTABLE, UNSTABLE_AT_ZERO, NO_CROSSING = 0, 1, 2
 STATUS_TEXT = {
