@@ -29,7 +29,7 @@ import scipy.linalg as sla
 
 from ..plant.periodic import PeriodicPlant
 from ..stability.lobes import _OwnMonitor
-from ..stability.search import KappaScan, monitor_search
+from ..stability.search import KappaScan
 from .lifted import ControlModel, control_model, lifted_control_model
 
 
@@ -247,8 +247,7 @@ def stable_interval(speed, target: float, scan: KappaScan) -> KappaRange:
     """`KappaRange` around ``target`` from the certified search on any closed loop offering
     `search.SpeedModel` with its own monitor (`stability.lobes._OwnMonitor`, which
     narrows every bracket to 5 %: either edge of the range can be any crossing)."""
-    brackets, near, mon = monitor_search(speed, scan)
-    res = speed.resolve(brackets, near, mon, scan)
+    res = speed.search(scan)
     ks, counts = np.asarray(res.crossings, dtype=float), np.asarray(res.counts_after, dtype=int)
     edges = np.concatenate([[0.0], ks, [np.inf]])
     level = np.concatenate([[res.count_at_zero], counts])  # count on (edges[i], edges[i + 1])
@@ -257,7 +256,7 @@ def stable_interval(speed, target: float, scan: KappaScan) -> KappaRange:
     below = [iv for iv in stable if iv[1] <= target]
     low, high = hit[0] if hit else (below[-1] if below else (np.nan, np.nan))
     return KappaRange(float(low), float(high), bool(hit), ks, np.asarray(res.directions, dtype=int),
-                      bool(mon.resolved))
+                      bool(res.certified))
 
 
 def _forced_loop(plant, ctrl, kappa, overlap, rpm, static_force, substeps):

@@ -92,6 +92,13 @@ class _OwnMonitor:
 
     later_width = 0.05
 
+    def search(self, scan: KappaScan) -> SpeedResult:
+        """`search.monitor_search` on the model's own multipliers, then `resolve`; not
+        certified when the monitor ran out of evaluations."""
+        brackets, near, mon = monitor_search(self, scan)
+        res = self.resolve(brackets, near, mon, scan)
+        return res if mon.resolved else replace(res, certified=False)
+
     def resolve(self, brackets, near_misses, monitor: Monitor, scan: KappaScan) -> SpeedResult:
         found = []
         if scan.first_only:
@@ -319,7 +326,7 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 60, brac
         if t not in evals:
             k = float(scan.kappa(t))
             try:
-                c = refiner.count(k) if k > 0 else refiner.count(0.0)
+                c = refiner.count(k)
             except ArithmeticError:
                 c = None
             evals[t] = _Evaluation(k, c)
@@ -333,10 +340,7 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 60, brac
     rate0 = _rate_near_zero(fp, scan)
     resolved = True
     for _ in range(max_rounds):
-        ts = sorted(evals)
-        ev = [evals[t] for t in ts]
-        bad = next((i for i, e in enumerate(ev) if e.count is None), len(ev))
-        ts, ev = ts[:bad], ev[:bad]
+        ts, ev = _counted(evals)
         n = [e.count.count for e in ev]
         change = next((i for i in range(1, len(n)) if n[i] != n[0]), None)
         last = change if scan.first_only and change is not None else len(ts) - 1
@@ -366,11 +370,8 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 60, brac
             break
         for t in sorted(split):
             evaluate(t)
-    ts = sorted(evals)
-    ev = [evals[t] for t in ts]
-    bad = next((i for i, e in enumerate(ev) if e.count is None), len(ev))
-    top = ev[bad - 1].kappa if bad < len(ev) else scan.kappa_max
-    ev = ev[:bad]
+    ts, ev = _counted(evals)
+    top = ev[-1].kappa if len(ev) < len(evals) else scan.kappa_max
     n = [e.count.count for e in ev]
     n0 = n[0]
     found = []
@@ -395,6 +396,13 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 60, brac
     kc = res.kappa_crit
     certified = resolved and (kc <= top if kc < np.inf else top == scan.kappa_max)
     return replace(res, certified=bool(certified))
+
+
+def _counted(evals: dict) -> tuple[list, list]:
+    """The evaluated t and `_Evaluation`s in ascending κ, up to the first count that failed."""
+    ts = sorted(evals)
+    bad = next((i for i, t in enumerate(ts) if evals[t].count is None), len(ts))
+    return ts[:bad], [evals[t] for t in ts[:bad]]
 
 
 def _hints(ev: list, i: int, reach: int = 3) -> list:
@@ -615,16 +623,6 @@ def _unique(found, rtol):
     return out
 
 
-def _assemble(found, n0, evaluations) -> SpeedResult:
-    counts, n = [], n0
-    for c in found:
-        n = max(0, n + c.direction * c.multiplicity)
-        counts.append(n)
-    return SpeedResult(np.array([c.kappa for c in found]), np.array([c.direction for c in found], dtype=int),
-                       np.array(counts, dtype=int), n0, np.array([c.theta for c in found]), True,
-                       float("nan"), evaluations)
-
-
 @dataclass(frozen=True)
 class Exact:
     """Exact Floquet stability (delay = period, piecewise-constant coefficients): the
@@ -679,11 +677,7 @@ def speed_result(model, rpm: float, scan: KappaScan, m: int | None = None) -> Sp
         unstable multipliers after it, its angle θ (rad), ``certified`` and ``checked_to``.
     """
     speed = model.at_speed(rpm) if m is None else model.at_speed(rpm, m)
-    if hasattr(speed, "search"):  # the exact method: its own count monitor
-        return speed.search(scan)
-    brackets, near, mon = monitor_search(speed, scan)
-    res = speed.resolve(brackets, near, mon, scan)
-    return res if mon.resolved else replace(res, certified=False)
+    return speed.search(scan)
 
 
 def boundary_at_speed(model, rpm: float, scan: KappaScan) -> Boundary:

@@ -104,8 +104,16 @@ class Monitor:
 
 
 class SpeedModel(Protocol):
-    """What a stability model offers at one spindle speed (`StabilityModel.at_speed`):
-    its monitor's multipliers, how wide a bracket after the first its ``resolve`` can take
+    """What a stability model offers at one spindle speed (`StabilityModel.at_speed`): its
+    certified search over [0, κ_max]."""
+
+    def search(self, scan: KappaScan) -> "SpeedResult":
+        """The crossings the scan asks for (`KappaScan.crossings`), certified."""
+
+
+class MonitoredSpeed(SpeedModel, Protocol):
+    """A speed model whose own multipliers are the monitor of `monitor_search`: its
+    multipliers, how wide a bracket after the first its ``resolve`` can take
     (``later_width``, relative κ), and ``resolve``."""
 
     later_width: float
@@ -171,7 +179,7 @@ def _held(z: np.ndarray, v: np.ndarray, L: float) -> bool:
     return bool(np.any(np.abs(z[out]) - 1.0 > 2.0 * np.abs(v[out]) * L))
 
 
-def monitor_search(model: SpeedModel, scan: KappaScan, max_rounds: int = 60,
+def monitor_search(model: MonitoredSpeed, scan: KappaScan, max_rounds: int = 60,
                    eta: float = 1e-4, relevant: float = 0.3,
                    bracket_width: float = 0.05, max_evaluations: int = 800) -> tuple[list[Bracket], list[NearMiss], Monitor]:
     """Brackets and near misses of the monitor over [0, κ_max] (module docstring): the
