@@ -97,7 +97,7 @@ def _table(variant, model, cols, scan, complete, inputs=None, specific_force=Non
     elif isinstance(sub, Converged):
         attrs["substeps_rule"] = f"converged: Richardson on m, 2m to relative error {sub.tol:g}"
     elif method == "exact":
-        attrs["substeps_rule"] = "exact Floquet (substeps: the search predictor's)"
+        attrs["substeps_rule"] = "exact Floquet (no discretization)"
     if inputs is not None:
         attrs["inputs_sha256"], attrs["inputs"] = _digest(inputs), json.dumps(inputs, sort_keys=True)
     table = {"speed_rpm": cols["speed_rpm"], **{name: cols[name] for name, _, _ in COLUMNS},

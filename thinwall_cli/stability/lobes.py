@@ -474,7 +474,7 @@ class _CountRefiner:
       crossing at its upper end.
 
     Accepted crossings can still hide a window of equal counts at both ends between them:
-    excluding those is the predictor's job (its step-controlled monitor)."""
+    excluding those is the monitor's job (`count_search`'s step control)."""
 
     problem: FloquetProblem
     scan: KappaScan
@@ -515,7 +515,7 @@ class _CountRefiner:
         and refined again where they disagree: two crossings missed in one interval whose
         count changes cancel (a loss and a gain, as at 2430 rpm without the arm, where an
         earlier version kept 5 of 7) pass the interval's own check, not this one. Windows
-        between two samples stay the predictor's to exclude."""
+        between two samples stay the monitor's to exclude."""
         for _ in range(rounds):
             found = _unique(found, self.scan.rtol)
             running = np.cumsum([n0] + [c.direction * c.multiplicity for c in found])

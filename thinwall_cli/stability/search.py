@@ -1,8 +1,8 @@
 """Certified boundary search in κ at one spindle speed (DESIGN §3 "Boundaries, not grids").
 
-Every stability model offers, at a speed, a *monitor*: the multipliers of a monodromy
-(its own for the semi-discretized methods, a predictor's for the exact method) for a batch
-of κ. The search walks κ ∈ [0, κ_max] in the parameter t = asinh(κ/κ_min) (linear near 0,
+The semi-discretized methods and the controllers' closed loops offer, at a speed, a
+*monitor*: the multipliers of their own monodromy for a batch of κ (the exact method has its
+own monitor of exact counts, `stability.lobes.count_search`). The search walks κ ∈ [0, κ_max] in the parameter t = asinh(κ/κ_min) (linear near 0,
 logarithmic above κ_min) and keeps an interval [t_a, t_b] only when
 
 * the number of monitor multipliers outside the unit circle is the same at both ends, and
