@@ -194,3 +194,25 @@ def test_semi_discretized_search_keeps_a_narrow_window_in_a_later_bracket(fig41)
     r = speed_result(SemiDiscretized(fig41["no_arm"], 1.0, 1), 600, KappaScan(6e5, 1e2, 40, 1e-4, crossings="all"))
     assert len(r.crossings) == 10 and list(r.directions[-3:]) == [1, 1, -1]
     assert r.crossings[-2] == pytest.approx(5.679e5, rel=1e-3) and r.crossings[-1] == pytest.approx(5.737e5, rel=1e-3)
+
+
+def test_count_on_a_smaller_circle_counts_the_multipliers_beyond_its_radius():
+    """`unstable_count(radius=ρ)` counts the multipliers with |z| > 1/ρ: on rotation pairs of
+    known moduli 1.3, 2.5 and 0.7 it gives 4 beyond 1.25 (ρ = 0.8), 2 beyond 2 and 0
+    beyond 4."""
+    fp = _rotations([(1.3, 0.4), (2.5, 2.0), (0.7, 1.1)])
+    assert [fp.unstable_count(1.0, radius=r).count for r in (1.0, 0.8, 0.5, 0.25)] == [4, 4, 2, 0]
+
+
+def test_stable_set_to_twenty_times_the_stiffness_is_certified_on_the_1dof_model():
+    """The 1-DOF model of configs/fig_5_6.yaml, κ to 2e6 = 20 k: above κ_crit up to 20
+    multipliers are unstable. The stable-set search needs only that the count cannot return
+    to 0 there (counts on smaller circles, or Newton's unstable multipliers); an earlier
+    version of it, with Newton alone, ran out of evaluations and left the speed uncertified.
+    Its one edge equals the closed form."""
+    scan = KappaScan(2e6, 1e2, 60, 1e-6)
+    for rpm in (300, 1500):
+        kappa, _ = closed_form_boundary(SD, 60 / rpm)
+        r = speed_result(Exact(sdof_plant(1.0, 1e5, 0.02)), rpm, scan)
+        assert r.certified and r.checked_to > 1e5 and len(r.crossings) == 1  # 300 rpm: counts resolve to 1.6e5
+        assert r.crossings[0] == pytest.approx(kappa, rel=1e-8)

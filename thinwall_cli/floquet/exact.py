@@ -184,7 +184,7 @@ class FloquetProblem:
         return multiplier_near(lambda z: self.psi_series(kappa, z)[0], guess, tol, maxiter)
 
     def unstable_count(self, kappa: float, initial: int = 12, max_depth: int = 40,
-                       max_samples: int = 4000) -> Count:
+                       max_samples: int = 4000, radius: float = 1.0) -> Count:
         """Number of multipliers with |z| > 1 by the argument principle (module docstring).
 
         Parameters
@@ -193,6 +193,9 @@ class FloquetProblem:
             Cutting stiffness (N/m).
         initial, max_depth, max_samples : int
             Initial samples of φ ∈ [0, π], halvings, and the sample budget.
+        radius : float
+            Count on |w| = radius instead: the multipliers with |z| > 1/radius (κ > 0;
+            radius ≤ 1, where the Taylor patch of κ's circle covers it).
 
         Returns
         -------
@@ -210,7 +213,7 @@ class FloquetProblem:
             lam = self.multipliers_at_zero()
             return Count(int(np.sum(np.abs(lam) > 1.0)), 1, float(np.min(np.abs(1 - np.abs(lam)))))
         phi = np.linspace(0.0, np.pi, initial + 1)
-        sign, logabs, rate, krate = self._circle(kappa, phi)
+        sign, logabs, rate, krate = self._circle(kappa, phi, radius)
         for _ in range(max_depth):
             step = np.angle(sign[1:] / sign[:-1])
             # first order: log h moves by less than 1 across every interval, seen from either end
@@ -220,7 +223,7 @@ class FloquetProblem:
             mid = 0.5 * (phi[:-1] + phi[1:])[split]
             order = np.argsort(np.concatenate([phi, mid]), kind="stable")
             phi = np.concatenate([phi, mid])[order]
-            new = self._circle(kappa, mid)
+            new = self._circle(kappa, mid, radius)
             sign, logabs, rate, krate = (np.concatenate([x, y])[order]
                                          for x, y in zip((sign, logabs, rate, krate), new))
         if split.any():
@@ -232,7 +235,7 @@ class FloquetProblem:
         pad = np.concatenate([[np.inf], logabs, [np.inf]])
         minima = np.flatnonzero((logabs <= pad[:-2]) & (logabs <= pad[2:]))
         minima = minima[np.argsort(-np.abs(rate[minima]))][:3]
-        w = np.exp(1j * phi[minima])
+        w = radius * np.exp(1j * phi[minima])
         mu = np.linalg.eigvals(w[:, None, None] * self.psi_series(kappa, 1.0 / w))
         dist = np.abs(1 - mu).min(axis=1)
         near = tuple(float(phi[i]) for i, d in sorted(zip(minima, dist), key=lambda x: x[1]) if d < 0.5)
@@ -280,12 +283,12 @@ class FloquetProblem:
             cache[kb] = np.stack([C, dC], axis=1)
         return cache[kb]
 
-    def _circle(self, kappa: float, phi: np.ndarray):
-        """h(w) = det(I − wΨ̃(w)) at w = e^{iφ}: its phase factor, log|h|, d log h/dφ
+    def _circle(self, kappa: float, phi: np.ndarray, radius: float = 1.0):
+        """h(w) = det(I − wΨ̃(w)) at w = radius · e^{iφ}: its phase factor, log|h|, d log h/dφ
         (= −i w tr((I − wΨ̃)⁻¹ d(wΨ̃)/dw)) and ∂ log h/∂κ (= −tr((I − wΨ̃)⁻¹ w ∂Ψ̃/∂κ)), Ψ̃
         and its derivatives from the Taylor patch: with v = 1 − κ(1 − μw)/κ_b,
         ∂Ψ̃/∂w = Φ_v κμ/κ_b and ∂Ψ̃/∂κ = −Φ_v (1 − μw)/κ_b."""
-        w = np.exp(1j * phi)
+        w = radius * np.exp(1j * phi)
         if self.overlap == 0.0:  # Ψ does not depend on z; its κ-derivative by a difference
             P = np.broadcast_to(self.psi(kappa, 1.0), (len(w), self.n, self.n))
             dk = 1e-6 * kappa

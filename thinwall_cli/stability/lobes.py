@@ -284,13 +284,15 @@ class _ExactSpeed:
 
 @dataclass
 class _Evaluation:
-    """One κ of the count monitor: the exact count (None where double precision cannot
-    resolve it) and, for unstable κ in a stable-set search, the unstable multipliers found
-    (with d log|z|/dt each), computed on demand."""
+    """One κ of the count monitor: the exact count on the unit circle (None where double
+    precision cannot resolve it) and, on demand, unstable multipliers found by Newton and
+    counts on the circles |w| = ρ < 1 (the multipliers with |z| > 1/ρ; None where
+    unresolved)."""
 
     kappa: float
     count: object  # floquet.exact.Count | None
-    outside: list | None = None  # unstable multipliers found
+    rings: dict = field(default_factory=dict)
+    outside: list | None = None  # unstable multipliers found by Newton (`_stays_out`)
     speeds: list = field(default_factory=list)  # d log|z|/dt of each
     untried: list = field(default_factory=list)  # Newton starts not yet tried
 
@@ -307,9 +309,11 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 60, brac
     * its ends have the same count and, seen from either end, log h cannot move by 1/2
       across it (Δκ · kappa_rate ≤ 1/2: no multiplier reaches the circle inside, to first
       order, the same margin as the multiplier test of search.py); or
-    * (stable set, ``crossings: edges``) it is unstable at both ends and at each end some
-      unstable multiplier (`_stays_out`) cannot reach the circle inside it: the count
-      cannot return to 0;
+    * (stable set, ``crossings: edges``) it is unstable at both ends and the count cannot
+      return to 0: the above holds, or, on a smaller circle |w| = ρ, both ends count a
+      multiplier with |z| > 1/ρ that cannot reach that circle inside it
+      (`_stays_unstable`), or at each end an unstable multiplier found by Newton cannot
+      reach the unit circle inside it (`_stays_out`);
 
     else it is halved, down to ``rtol``. A bracket (counts differ) that is an edge of the
     stable set (or any bracket for ``crossings: all``) is narrowed to ``bracket_width`` and
@@ -349,18 +353,20 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 60, brac
         split = []
         for i in range(last):
             a, b = ev[i], ev[i + 1]
-            L = ts[i + 1] - ts[i]
             rel = (b.kappa - a.kappa) / b.kappa
             if rel < scan.rtol:
                 continue
+            ra = rate0 if a.kappa == 0 else a.count.kappa_rate
+            steady = n[i] == n[i + 1] and (b.kappa - a.kappa) * max(ra, b.count.kappa_rate) <= 0.5
             if not scan.every and n[i] > 0 and n[i + 1] > 0:
-                unsafe = not (_stays_out(fp, scan, a, ts[i], L, _hints(ev, i))
-                              and _stays_out(fp, scan, b, ts[i + 1], L, _hints(ev, i + 1)))
+                L = ts[i + 1] - ts[i]
+                unsafe = not (steady or _stays_unstable(fp, scan, a, b)
+                              or (_stays_out(fp, scan, a, ts[i], L, _hints(ev, i))
+                                  and _stays_out(fp, scan, b, ts[i + 1], L, _hints(ev, i + 1))))
             elif n[i] != n[i + 1]:
                 unsafe = rel > bracket_width
             else:
-                ra = rate0 if a.kappa == 0 else a.count.kappa_rate
-                unsafe = (b.kappa - a.kappa) * max(ra, b.count.kappa_rate) > 0.5
+                unsafe = not steady
             if unsafe:
                 split.append(0.5 * (ts[i] + ts[i + 1]))
         if not split:
@@ -450,6 +456,38 @@ def _stays_out(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t: float, L:
         e.outside.append(complex(z))
         e.speeds.append((np.log(abs(zp)) - np.log(abs(z))) / dt)
         if held(z, e.speeds[-1]):
+            return True
+    return False
+
+
+RINGS = (0.95, 0.8, 0.6, 0.4, 0.25)  # |w| = ρ: the multipliers with |z| > 1.05 … 4
+
+
+def _ring(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, rho: float):
+    """The count on |w| = ρ at ``e`` (at κ = 0: at a κ far below the scan's resolution),
+    cached; None where double precision cannot resolve it."""
+    if rho not in e.rings:
+        try:
+            e.rings[rho] = fp.unstable_count(e.kappa if e.kappa > 0 else 1e-6 * scan.kappa_min, radius=rho)
+        except ArithmeticError:
+            e.rings[rho] = None
+    return e.rings[rho]
+
+
+def _stays_unstable(fp: FloquetProblem, scan: KappaScan, a: _Evaluation, b: _Evaluation) -> bool:
+    """The count cannot return to 0 between two unstable evaluations: on some circle
+    |w| = ρ < 1 (`RINGS`, outermost first) both ends count a multiplier with |z| > 1/ρ and,
+    seen from either end, none crosses that circle inside (Δκ · kappa_rate ≤ 1/2, the
+    unit-circle test on the smaller circle): one multiplier stays outside the unit circle
+    throughout. The rings are nested, so a ring that counts 0 at an end ends the search."""
+    dk = b.kappa - a.kappa
+    for rho in RINGS:
+        ca, cb = _ring(fp, scan, a, rho), _ring(fp, scan, b, rho)
+        if ca is None or cb is None:
+            continue
+        if ca.count == 0 or cb.count == 0:
+            return False
+        if dk * max(ca.kappa_rate, cb.kappa_rate) <= 0.5:
             return True
     return False
 
