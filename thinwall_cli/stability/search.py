@@ -2,8 +2,9 @@
 
 The semi-discretized methods and the controllers' closed loops offer, at a speed, a
 *monitor*: the multipliers of their own monodromy for a batch of κ (the exact method has its
-own monitor of exact counts, `stability.lobes.count_search`). The search walks κ ∈ [0, κ_max] in the parameter t = asinh(κ/κ_min) (linear near 0,
-logarithmic above κ_min) and keeps an interval [t_a, t_b] only when
+own monitor of exact counts, `stability.lobes.count_search`). The search walks
+κ ∈ [0, κ_max] in the parameter t = asinh(κ/κ_min) (linear near 0, logarithmic above κ_min)
+and keeps an interval [t_a, t_b] only when
 
 * the number of monitor multipliers outside the unit circle is the same at both ends, and
 * no multiplier can reach the circle inside it to first order: for every multiplier at
@@ -13,9 +14,9 @@ logarithmic above κ_min) and keeps an interval [t_a, t_b] only when
 
 Any other interval is halved until it is resolved or shorter than ``rtol`` in relative κ.
 For the stable set (``crossings: edges``, the default) an interval unstable at both ends
-needs only a reason its count cannot return to 0: some multiplier outside the circle at
-either end that cannot reach it inside (the same first-order test); brackets between
-unstable counts are not edges and are neither narrowed nor resolved.
+needs only a reason its count cannot return to 0: the test above, or at each end some
+multiplier outside the circle that cannot reach it inside (the same first-order test);
+brackets between unstable counts are not edges and are neither narrowed nor resolved.
 So a multiplier cannot cross the circle and return between two evaluations unless its
 speed changes by more than a factor two inside an interval it was measured on — the stated
 reason no window is skipped. Intervals whose counts differ are brackets; each holds at
@@ -218,14 +219,15 @@ def monitor_search(model: MonitoredSpeed, scan: KappaScan, max_rounds: int = 60,
             rel = L / np.tanh(max(ts[i + 1], 1e-12))  # relative κ width
             if rel < scan.rtol:
                 continue
+            steady = counts[i] == counts[i + 1] and not any(
+                np.any(np.abs(np.abs(z) - 1.0) < 2.0 * np.abs(v) * L) for z, v in ((zs[i], vs[i]), (zs[i + 1], vs[i + 1])))
             if not scan.every and counts[i] > 0 and counts[i + 1] > 0:
                 # unstable at both ends: only a return to 0 matters
-                unsafe = not (_held(zs[i], vs[i], L) and _held(zs[i + 1], vs[i + 1], L))
+                unsafe = not (steady or _held(zs[i], vs[i], L) and _held(zs[i + 1], vs[i + 1], L))
             elif counts[i] != counts[i + 1]:  # a bracket: the model refines it
                 unsafe = rel > (bracket_width if i == change[0] else later_width)
             else:
-                unsafe = any(np.any(np.abs(np.abs(z) - 1.0) < 2.0 * np.abs(v) * L)
-                             for z, v in ((zs[i], vs[i]), (zs[i + 1], vs[i + 1])))
+                unsafe = not steady
             if unsafe:
                 split.append(0.5 * (ts[i] + ts[i + 1]))
         if not split:
