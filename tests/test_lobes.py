@@ -179,10 +179,11 @@ def test_jobs_and_resume_give_identical_tables(smoke, tmp_path):
         run_lobes(case, part, jobs=1, progress=stop_after_three, flush_seconds=0.0)
     with h5py.File(part) as f:
         status = f["lobes/no_arm_sdm/status"][()]
-        assert np.sum(status >= 0) == 2 and not f["lobes/no_arm_sdm"].attrs["complete"]
+        # the third finished before the stop: flushed with the others
+        assert np.sum(status >= 0) == 3 and not f["lobes/no_arm_sdm"].attrs["complete"]
     computed = []
     run_lobes(case, part, jobs=1, progress=lambda v, d, t: computed.append((v, d)))
-    assert ("no_arm_sdm", 2) == computed[0]  # resumed with two speeds already on disk
+    assert ("no_arm_sdm", 3) == computed[0]  # resumed with three speeds already on disk
     assert_same(tables(one), tables(part))
 
 

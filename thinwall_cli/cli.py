@@ -7,6 +7,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import os
+import signal
 import sys
 import tempfile
 from dataclasses import dataclass
@@ -76,6 +77,37 @@ def _writing(loaded: LoadedCase, out: str | None):
             yield path
     except ResultLocked as exc:
         _fail(str(exc))
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT, SIGTERM or SIGHUP while a command computes (joblib treats it as a
+    KeyboardInterrupt: the workers are stopped)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+        self.name = signal.Signals(signum).name
+
+
+@contextlib.contextmanager
+def _stoppable():
+    """SIGINT, SIGTERM and SIGHUP raise `Interrupted` in the main thread (once: a second
+    signal during the clean-up, which flushes and releases the lock, is ignored), also where
+    a shell started us with SIGINT ignored (a background job): a stop must be clean."""
+    raised = []
+
+    def handler(signum, frame):
+        if not raised:
+            raised.append(signum)
+            raise Interrupted(signum)
+
+    names = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    before = {s: signal.signal(s, handler) for s in names}
+    try:
+        yield
+    finally:
+        for s, h in before.items():
+            signal.signal(s, h)
 
 
 def _warn(messages) -> None:
@@ -448,13 +480,35 @@ def _run_stages(loaded: LoadedCase, names, out, plots: bool, **options) -> None:
     chosen = [s for s in chosen if s.applies(loaded.case)]
     if not chosen:
         _fail(f"{loaded.path}: lobes: expected a lobes or tune section; found none")
-    with _writing(loaded, out) as path:
-        for stage in chosen:
-            stage.run(loaded, path, options)
-        click.echo(f"wrote {path}")
-        if plots:
-            for p in _write_plots(path):
-                click.echo(f"wrote {p}")
+    from .stability.sweep import WorkerDied
+
+    running = [None]
+    try:
+        with _stoppable(), _writing(loaded, out) as path:
+            for stage in chosen:
+                running[0] = stage.name
+                stage.run(loaded, path, options)
+            click.echo(f"wrote {path}")
+            if plots:
+                running[0] = "plots"
+                for p in _write_plots(path):
+                    click.echo(f"wrote {p}")
+    except Interrupted as exc:
+        import shlex
+
+        command = shlex.join(["thinwall", *sys.argv[1:]])
+        path = _result_path(loaded, out)
+        if not path.exists():
+            kept = "nothing was written; rerun: "
+        elif running[0] == "lobes":
+            kept = f"the speeds finished so far are in {path}; rerun the same command to resume: "
+        else:
+            kept = f"the stages before it are in {path}; rerun: "
+        click.echo(f"\nstopped by {exc.name} during {running[0] or 'setup'}: {kept}{command}", err=True)
+        sys.exit(128 + exc.signum)
+    except WorkerDied as exc:
+        click.echo(f"error: {exc}; rerunning resumes", err=True)
+        sys.exit(1)
 
 
 @main.command()

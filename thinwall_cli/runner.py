@@ -109,6 +109,16 @@ def _table(variant, model, cols, scan, complete, inputs=None, specific_force=Non
     return table
 
 
+def _spread(indices: np.ndarray) -> list[int]:
+    """The indices in bit-reversed order of their position (0, n/2, n/4, 3n/4, …): the
+    first few finished speeds sample the whole range, so the work estimate is fair and a
+    stopped sweep has a coarse diagram over the range instead of its low end."""
+    n = len(indices)
+    bits = max(1, int(np.ceil(np.log2(max(n, 2)))))
+    rev = [int(format(k, f"0{bits}b")[::-1], 2) for k in range(n)]
+    return [int(indices[k]) for k in np.argsort(rev, kind="stable")]
+
+
 def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "loky",
               scheduler: str | None = None, resume: bool = True, progress=None,
               flush_seconds: float = 2.0, warn=None, note=None) -> dict[str, dict]:
@@ -155,7 +165,7 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
                 c = old["crossings"][i]
                 cols["crossings"][i] = c[~np.isnan(c)]
                 cols["directions"][i] = old["crossing_direction"][i][:len(cols["crossings"][i])]
-        todo = np.flatnonzero(cols["status"] == PENDING)
+        todo = _spread(np.flatnonzero(cols["status"] == PENDING))
 
         def flush(complete):
             table = _table(variant, model, cols, scan, complete, inputs, kc)
@@ -165,21 +175,33 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
         if progress:
             progress(variant, n - len(todo), n)
         last = start = time.monotonic()
-        for count, (i, b) in enumerate(sweep(model, rpm, todo, scan, jobs, backend, scheduler)):
-            first = time.monotonic() - start
-            if count == 0 and first * len(todo) / jobs >= 10:  # a long run: say how long
-                # (an over-estimate: the first speed also starts the workers, and low speeds,
-                # the slow ones, come first)
-                note(f"lobes {variant} ({model.method}): first speed in {first:.1f} s; "
-                     f"{len(todo)} speeds on {jobs} worker(s): likely under {first * len(todo) / jobs:.0f} s "
-                     f"(the progress line's ETA follows the actual rate)")
-            for name, attr, _ in COLUMNS:
-                cols[name][i] = getattr(b, attr)
-            cols["crossings"][i], cols["directions"][i] = b.crossings, b.directions
-            if progress:
-                progress(variant, int(np.sum(cols["status"] >= 0)), n)
-            if time.monotonic() - last > flush_seconds:
-                flush(False)
-                last = time.monotonic()
+        told = False
+        try:
+            for count, (i, b) in enumerate(sweep(model, rpm, todo, scan, jobs, backend, scheduler, warn=warn),
+                                            start=1):
+                for name, attr, _ in COLUMNS:
+                    cols[name][i] = getattr(b, attr)
+                cols["crossings"][i], cols["directions"][i] = b.crossings, b.directions
+                if progress:
+                    progress(variant, int(np.sum(cols["status"] >= 0)), n)
+                elapsed = time.monotonic() - start
+                if count == jobs:
+                    warm = elapsed  # every worker started and finished one speed
+                # the work estimate once 5 % of the speeds (and two per worker) are done: the
+                # first speed alone also pays for starting the workers and over-predicted 4-6x,
+                # so the rate is taken after each worker's first speed;
+                # the speeds are taken spread over the range (`_spread`), so 5 % is a fair sample
+                if not told and count >= max(2 * jobs, 0.05 * len(todo)) and count < len(todo):
+                    told = True
+                    left = (elapsed - warm) * (len(todo) - count) / (count - jobs)
+                    if left >= 10:
+                        note(f"lobes {variant} ({model.method}): {count} of {len(todo)} speeds in {elapsed:.0f} s "
+                             f"on {jobs} worker(s); about {left:.0f} s to go")
+                if time.monotonic() - last > flush_seconds:
+                    flush(False)
+                    last = time.monotonic()
+        except BaseException:  # a signal, a dead worker, an error: keep the finished speeds
+            flush(False)
+            raise
         out[variant] = flush(True)
     return out

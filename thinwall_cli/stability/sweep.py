@@ -3,9 +3,18 @@
 Every speed is computed independently by the same deterministic code with BLAS pinned to
 one thread, so the results are bit-identical for any worker count or backend. Results are
 yielded as they complete, so the caller can flush them to disk and resume after a stop.
+
+Stops. Closing the generator (the caller stopped by a signal or an error) shuts the workers
+down (loky: killed; dask: the LocalCluster closed). A worker whose parent dies without
+closing it (kill -9) exits within a second (`_watch_parent`), so nothing keeps computing
+for a result nobody will write. A worker that dies (a signal, out of memory) fails the
+tasks it held: the unfinished speeds are retried once on fresh workers, then `WorkerDied`.
 """
 from __future__ import annotations
 
+import os
+import signal
+import threading
 from typing import Iterable, Iterator
 
 from threadpoolctl import threadpool_limits
@@ -13,6 +22,10 @@ from threadpoolctl import threadpool_limits
 from .lobes import Boundary, KappaScan, SdofExact, boundary_at_speed, sdof_boundary
 
 BACKENDS = ("loky", "dask")
+
+
+class WorkerDied(RuntimeError):
+    """A worker process died twice on the same speeds."""
 
 
 def evaluate(model, rpm: float, scan: KappaScan) -> Boundary:
@@ -23,12 +36,40 @@ def evaluate(model, rpm: float, scan: KappaScan) -> Boundary:
         return boundary_at_speed(model, rpm, scan)
 
 
-def _indexed(model, index, rpm, scan):
-    return index, evaluate(model, rpm, scan)
+_WATCHED: list[int] = []
+
+
+def _watch_parent(interval: float = 0.5) -> None:
+    """In a worker process: exit when the process that started it is gone (its parent
+    pid changes), and leave SIGINT to the parent (a terminal's Ctrl-C reaches the whole
+    process group; the parent stops the sweep and the workers)."""
+    if _WATCHED:
+        return
+    parent = os.getppid()
+    _WATCHED.append(parent)
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread (a dask worker's task thread): the nanny handles it
+        pass
+
+    def watch():
+        import time
+        while os.getppid() == parent:
+            time.sleep(interval)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="thinwall-parent-watch", daemon=True).start()
+
+
+
+def _indexed(fn, model, index, rpm, scan):
+    _watch_parent()
+    return index, fn(model, rpm, scan)
 
 
 def sweep(model, speeds, indices: Iterable[int], scan: KappaScan, jobs: int = 1,
-          backend: str = "loky", scheduler: str | None = None) -> Iterator[tuple[int, Boundary]]:
+          backend: str = "loky", scheduler: str | None = None, fn=evaluate,
+          warn=None) -> Iterator[tuple[int, Boundary]]:
     """The boundaries at ``speeds[index]`` for ``index`` in ``indices``, as they complete.
 
     Parameters
@@ -47,23 +88,68 @@ def sweep(model, speeds, indices: Iterable[int], scan: KappaScan, jobs: int = 1,
         ``dask`` runs on the dask.distributed scheduler at ``scheduler`` (an address such as
         ``tcp://host:8786``), or on a LocalCluster of ``jobs`` single-threaded worker
         processes when no address is given.
+    fn : callable
+        ``fn(model, rpm, scan)`` per speed (`evaluate`; tests pass others).
+    warn : callable, optional
+        Gets the message when a dead worker's speeds are retried.
 
     Yields
     ------
     (int, Boundary)
         The index and its boundary, in completion order; bit-identical for any ``jobs`` and
         backend.
+
+    Raises
+    ------
+    WorkerDied
+        A worker died on the same unfinished speeds twice.
     """
     indices = list(indices)
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     if backend == "loky" and jobs == 1:
         for i in indices:
-            yield _indexed(model, i, speeds[i], scan)
+            yield i, fn(model, speeds[i], scan)
         return
+    from joblib.externals.loky.process_executor import TerminatedWorkerError
+
+    done: set[int] = set()
+    for attempt in (1, 2):
+        todo = [i for i in indices if i not in done]
+        try:
+            for i, b in _parallel(fn, model, speeds, todo, scan, jobs, backend, scheduler):
+                done.add(i)
+                yield i, b
+            return
+        except (TerminatedWorkerError, _dask_died()) as exc:
+            left = [float(speeds[i]) for i in indices if i not in done]
+            if attempt == 2:
+                raise WorkerDied(f"a worker process died twice while computing the speeds "
+                                 f"{_speeds_text(left)} ({type(exc).__name__}); the finished speeds "
+                                 f"are kept; run with --jobs 1 to see the failure in this process") from None
+            if warn:
+                warn(f"a worker process died ({type(exc).__name__}); retrying the "
+                     f"{len(left)} unfinished speeds once on new workers")
+
+
+def _speeds_text(rpm: list[float], most: int = 6) -> str:
+    shown = ", ".join(f"{r:g}" for r in rpm[:most])
+    return f"{shown}{', …' if len(rpm) > most else ''} rpm ({len(rpm)} speeds)"
+
+
+def _dask_died():
+    """dask's error for a task whose worker died (KilledWorker), or a class nothing raises."""
+    try:
+        from distributed.scheduler import KilledWorker
+        return KilledWorker
+    except ImportError:  # dask not installed
+        return WorkerDied
+
+
+def _parallel(fn, model, speeds, indices, scan, jobs, backend, scheduler):
     from joblib import Parallel, delayed, parallel_config
 
-    tasks = (delayed(_indexed)(model, i, speeds[i], scan) for i in indices)
+    tasks = (delayed(_indexed)(fn, model, i, speeds[i], scan) for i in indices)
     if backend == "loky":
         with parallel_config(backend="loky", inner_max_num_threads=1):
             yield from Parallel(n_jobs=jobs, return_as="generator_unordered")(tasks)
@@ -72,8 +158,10 @@ def sweep(model, speeds, indices: Iterable[int], scan: KappaScan, jobs: int = 1,
 
     cluster = None if scheduler else LocalCluster(n_workers=jobs, threads_per_worker=1,
                                                    processes=True, dashboard_address=None)
-    with Client(scheduler or cluster) as client:
-        with parallel_config(backend="dask", client=client):
-            yield from Parallel(n_jobs=-1, return_as="generator_unordered")(tasks)
-    if cluster is not None:
-        cluster.close()
+    try:
+        with Client(scheduler or cluster) as client:
+            with parallel_config(backend="dask", client=client):
+                yield from Parallel(n_jobs=-1, return_as="generator_unordered")(tasks)
+    finally:
+        if cluster is not None:
+            cluster.close()

@@ -1,0 +1,127 @@
+"""Long runs that stop: a dead worker is retried once, then reported; workers of a parent
+killed with SIGKILL exit; SIGINT / SIGTERM stop `thinwall lobes` with the finished speeds
+saved, no lock, no worker left, and a rerun resumes."""
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+
+from thinwall_cli.stability.sweep import WorkerDied, sweep
+
+from .conftest import CONFIGS, ROOT
+
+
+def die_once(marker, rpm, scan):
+    """Kill this worker at the speed 2 the first time (``marker`` records it)."""
+    if rpm == 2 and not os.path.exists(marker):
+        Path(marker).write_text("died")
+        os._exit(3)
+    return 2 * rpm
+
+
+def die_always(marker, rpm, scan):
+    if rpm == 2:
+        os._exit(3)
+    return 2 * rpm
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f"/proc/{pid}/stat") as f:  # a zombie is gone for our purpose
+        return f.read().split(") ")[1][0] != "Z"
+
+
+def test_a_dead_worker_is_retried_once(tmp_path):
+    warned = []
+    got = dict(sweep(str(tmp_path / "marker"), [1, 2, 3, 4, 5], range(5), None, jobs=2,
+                     fn=die_once, warn=warned.append))
+    assert got == {0: 2, 1: 4, 2: 6, 3: 8, 4: 10}
+    assert len(warned) == 1 and "retrying" in warned[0]
+
+
+def test_a_worker_that_dies_twice_is_reported(tmp_path):
+    with pytest.raises(WorkerDied, match="died twice while computing the speeds 2"):
+        list(sweep(str(tmp_path / "marker"), [1, 2, 3], range(3), None, jobs=2, fn=die_always))
+
+
+def test_workers_of_a_killed_parent_exit(tmp_path):
+    """kill -9 of the process running a sweep: its workers stop within seconds, instead
+    of computing for a result nobody will write."""
+    script = tmp_path / "parent.py"
+    script.write_text(textwrap.dedent(f"""
+        import os, sys, time
+        sys.path.insert(0, {str(ROOT)!r})
+        from thinwall_cli.stability.sweep import sweep
+
+        def slow(d, rpm, scan):
+            open(os.path.join(d, str(os.getpid())), "w").close()
+            time.sleep(120)
+
+        if __name__ == "__main__":
+            list(sweep({str(tmp_path)!r}, [1, 2, 3, 4], range(4), None, jobs=2, fn=slow))
+        """))
+    parent = subprocess.Popen([sys.executable, str(script)], cwd=tmp_path)
+    try:
+        deadline = time.monotonic() + 60
+        while len(pids := [int(p.name) for p in tmp_path.iterdir() if p.name.isdigit()]) < 2:
+            assert time.monotonic() < deadline, "the workers did not start"
+            time.sleep(0.2)
+        parent.kill()
+        parent.wait()
+        deadline = time.monotonic() + 10
+        while any(_alive(p) for p in pids) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not any(_alive(p) for p in pids)
+    finally:
+        parent.kill()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_stops_lobes_cleanly_and_the_rerun_resumes(tmp_path, sig):
+    data = yaml.safe_load((CONFIGS / "smoke_lobes.yaml").read_text())
+    data["name"] = "stop"
+    data["lobes"]["methods"] = ["sdm"]
+    data["lobes"]["variants"] = ["no_arm"]
+    data["lobes"]["speed"] = {"start": 600, "stop": 1600, "count": 24}
+    case = tmp_path / "stop.yaml"
+    case.write_text(yaml.safe_dump(data))
+    result = tmp_path / "out" / "stop.h5"
+    command = [sys.executable, "-m", "thinwall_cli", "lobes", str(case), "--out", str(tmp_path / "out"),
+               "--jobs", "2", "--no-plots"]
+    run = subprocess.Popen(command, cwd=ROOT, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not result.exists():  # the first flush: some speeds are done
+        assert run.poll() is None and time.monotonic() < deadline, run.stderr.read() if run.poll() else "slow"
+        time.sleep(0.1)
+    run.send_signal(sig)
+    err = run.communicate(timeout=60)[1]
+    assert run.returncode == 128 + sig, err
+    assert f"stopped by {signal.Signals(sig).name}" in err and "resume" in err
+    assert not result.with_name("stop.h5.lock").exists()
+    with h5py.File(result) as f:
+        status = f["lobes/no_arm_sdm/status"][()]
+        assert not f["lobes/no_arm_sdm"].attrs["complete"]
+    done = int(np.sum(status >= 0))
+    assert 0 < done < 24
+    deadline = time.monotonic() + 5  # no worker or resource tracker left after a moment
+    while (left := subprocess.run(["pgrep", "-a", "-s", str(run.pid)], capture_output=True, text=True).stdout):
+        assert time.monotonic() < deadline, left
+        time.sleep(0.2)
+    if sig != signal.SIGINT:
+        return  # the rerun is the same after either signal
+    again = subprocess.run(command, cwd=ROOT, stderr=subprocess.PIPE, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+    assert f"resuming lobes no_arm_sdm: {done} of 24 speeds done" in again.stderr
+    with h5py.File(result) as f:
+        assert f["lobes/no_arm_sdm"].attrs["complete"] and np.all(f["lobes/no_arm_sdm/status"][()] >= 0)
