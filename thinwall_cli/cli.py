@@ -324,6 +324,15 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
         return text + (f", chatter {f:.1f} Hz" if np.isfinite(f) else "")
 
     lines = [f"{head}, absolute limit {value(i)} at {rpm[i]:.0f} rpm{flags}"]
+    attrs = t["@attrs"]
+    if "traced_absolute_limit_kappa" in attrs:  # the lobe curve between the grid speeds
+        kt, rt = attrs["traced_absolute_limit_kappa"], attrs["traced_absolute_limit_rpm"]
+        kc = attrs.get("specific_force")
+        gaps = int(attrs.get("traced_gaps", 0))
+        lines.append(f"  traced lobes: absolute limit {kt:.4g} N/m" + (f" (b_lim {1e3 * kt / kc:.3g} mm)" if kc else "")
+                     + f" at {rt:.1f} rpm, {100 * (k[i] / kt - 1):.1f} % below the grid's; "
+                     f"{len(t['minima']['kappa'])} lobe minima, {len(t['cusps']['kappa'])} cusps"
+                     + (f", {gaps} spans not traced" if gaps else ""))
 
     def peak(j):
         return f"{rpm[j]:.0f} rpm: {k[j]:.4g} N/m" + (f" = {t['b_lim_mm'][j]:.3g} mm" if has_b else "")

@@ -23,6 +23,7 @@ from .case import LoadedCase
 from .machining import discretization_warnings, kappa_scan, lobe_models, sdof_reference_tree, specific_force_of, speeds
 from .stability.lobes import STATUS_TEXT, Converged, Fixed
 from .stability.sweep import sweep
+from .stability.trace import trace_table
 from .store import ATTRS, read_result, write_result
 
 PENDING = -1
@@ -31,7 +32,8 @@ PENDING = -1
 COLUMNS = (("kappa_crit", "kappa_crit", np.nan), ("rho_at_zero", "rho_at_zero", np.nan),
            ("status", "status", np.int8(PENDING)), ("substeps", "substeps", np.int32(0)),
            ("chatter_frequency_hz", "chatter_hz", np.nan), ("certified", "certified", False),
-           ("error_estimate", "error_estimate", np.nan), ("crossings_checked_to", "checked_to", np.nan))
+           ("error_estimate", "error_estimate", np.nan), ("crossings_checked_to", "checked_to", np.nan),
+           ("theta_crit", "theta_crit", np.nan))
 
 
 def _padded(rows, width, fill, dtype):
@@ -67,6 +69,7 @@ def lobe_inputs(case) -> dict:
     out["cutting"] = {"overlap": case.cutting.overlap}
     out["kappa"] = case.lobes.kappa.model_dump(mode="json")
     out["crossings"] = case.lobes.crossings
+    out["trace"] = case.lobes.trace
     out["search"] = SEARCH_VERSION
     return out
 
@@ -103,6 +106,10 @@ def _table(variant, model, cols, scan, complete, inputs=None, specific_force=Non
     table = {"speed_rpm": cols["speed_rpm"], **{name: cols[name] for name, _, _ in COLUMNS},
              "crossings": _padded(cols["crossings"], width, np.nan, float),
              "crossing_direction": _padded(cols["directions"], width, 0, np.int8), ATTRS: attrs}
+    if cols.get("trace") is not None:
+        table.update(cols["trace"])
+        attrs.update(cols["trace"]["@trace_attrs"])
+        del table["@trace_attrs"]
     if specific_force:
         table["b_lim_mm"] = 1e3 * np.asarray(cols["kappa_crit"], dtype=float) / specific_force
         attrs["specific_force"] = specific_force
@@ -203,5 +210,21 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
         except BaseException:  # a signal, a dead worker, an error: keep the finished speeds
             flush(False)
             raise
+        if case.lobes.trace and model.method == "exact":
+            cols["trace"] = _stored_trace(old) if not len(todo) else None
+            if cols["trace"] is None:
+                flush(False)  # the grid is done; the table is complete once traced
+                cols["trace"] = trace_table(model, rpm, cols, scan, jobs, backend, scheduler,
+                                            progress=(lambda d, t: progress(f"{variant} trace", d, t)) if progress else None,
+                                            warn=warn)
         out[variant] = flush(True)
     return out
+
+
+def _stored_trace(old) -> dict | None:
+    """The traced curve of a stored table whose every speed was reused (same inputs)."""
+    if old is None or "branches" not in old or not old.get(ATTRS, {}).get("complete"):
+        return None
+    keys = ("branches", "minima", "cusps")
+    attrs = {k: v for k, v in old[ATTRS].items() if k.startswith("traced_")}
+    return {**{k: old[k] for k in keys if k in old}, "@trace_attrs": attrs}

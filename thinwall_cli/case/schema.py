@@ -244,6 +244,9 @@ class Lobes(Section):
     # the edges of the stable set up to kappa.max, every crossing (the count function), or only the
     # first loss of stability
     crossings: Literal["edges", "all", "first"] = "edges"
+    # exact tables: the lobe curve between grid speeds traced by continuation (branches, cusps,
+    # minima; the absolute limit the lowest traced minimum)
+    trace: bool = True
 
 
 class KappaValues(Section):

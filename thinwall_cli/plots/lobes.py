@@ -13,12 +13,40 @@ STYLE = {"no_arm": dict(color="k", ls="-", label="no arm (exact)"),
          "passive_arm_isolated": dict(color="C4", ls="--", label="passive arm, κ-isolated (ch. 5)")}
 
 
+def traced_curve(table) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The traced lobe curve of a table (``branches``), in speed order: (rpm, κ, drawn)
+    with ``drawn[j]`` False where the span from point j to j + 1 was not traced (a gap, or
+    an interval not traced): never drawn or shaded as a curve."""
+    b = table.get("branches")
+    if not isinstance(b, dict) or not len(b.get("kappa", ())):
+        return None
+    rpm, k = np.asarray(b["speed_rpm"], dtype=float), np.asarray(b["kappa"], dtype=float)
+    key = np.asarray(b["interval"]) * 100000 + np.asarray(b["branch"])
+    same = key[1:] == key[:-1]
+    # a cusp ends one branch and starts the next at the same point: the curve goes on
+    cusp = ~same & np.isclose(rpm[1:], rpm[:-1], rtol=1e-12, atol=0) & np.isclose(k[1:], k[:-1], rtol=1e-9)
+    # consecutive intervals meet at a grid speed
+    grid = ~same & (np.asarray(b["interval"])[1:] == np.asarray(b["interval"])[:-1] + 1) & np.isclose(rpm[1:], rpm[:-1])
+    return rpm, k, np.append(same | cusp | grid, False)
+
+
 def _curve(ax, table, floor=0.0, **style):
-    """κ_crit against speed; speeds unstable at κ = 0 are marked with × at ``floor``."""
+    """κ_crit against speed: the traced curve where the table has one (the grid speeds as
+    dots), else the grid's polyline; speeds unstable at κ = 0 are marked with × at ``floor``."""
     rpm, k = table["speed_rpm"], np.array(table["kappa_crit"], dtype=float)
     done = table["status"] >= 0
     k = np.where(np.isfinite(k), k, np.nan)
-    ax.plot(rpm[done], k[done], **style)
+    traced = traced_curve(table)
+    if traced is None:
+        ax.plot(rpm[done], k[done], **style)
+    else:
+        r, kk, drawn = traced
+        line = np.where(drawn | np.append(False, drawn[:-1]), kk, np.nan)  # NaN breaks the line at gaps
+        ax.plot(r, line, **{**style, "label": style.get("label", "") + ", traced"})
+        ax.plot(rpm[done], k[done], ".", ms=2.5, color=style.get("color"))
+        m = table.get("minima", {})
+        if len(m.get("kappa", ())):
+            ax.plot(m["speed_rpm"], m["kappa"], "v", ms=3, color=style.get("color"), alpha=0.7)
     zero = done & (table["status"] == 1)
     if zero.any():
         ax.plot(rpm[zero], np.full(zero.sum(), floor), "x", color=style.get("color"), ms=6,
@@ -93,14 +121,23 @@ def plot_tube_lobes(result: dict) -> Figure:
                   label=style["label"])
     first = lobes[variants[0]]
     rpm = first["speed_rpm"]
-    k = np.where(np.isfinite(first["kappa_crit"]), first["kappa_crit"], kappa_max)
-    ax.fill_between(rpm, floor, k, color="C2", alpha=0.08, lw=0)
+    traced = traced_curve(first)
+    if traced is None:
+        k = np.where(np.isfinite(first["kappa_crit"]), first["kappa_crit"], kappa_max)
+        ax.fill_between(rpm, floor, k, color="C2", alpha=0.08, lw=0)
+    else:  # shaded only under traced spans
+        r, kk, drawn = traced
+        ax.fill_between(r, floor, kk, where=drawn | np.append(False, drawn[:-1]), color="C2", alpha=0.08, lw=0,
+                        interpolate=False)
     finite = np.isfinite(first["kappa_crit"]) & (first["status"] >= 0)
     if finite.any():
         i = int(np.nanargmin(np.where(finite, first["kappa_crit"], np.nan)))
-        kmin = float(first["kappa_crit"][i])
+        kmin, at = float(first["kappa_crit"][i]), float(rpm[i])
+        attrs = first["@attrs"]
+        if "traced_absolute_limit_kappa" in attrs:
+            kmin, at = float(attrs["traced_absolute_limit_kappa"]), float(attrs["traced_absolute_limit_rpm"])
         ax.axhline(kmin, color="C2", lw=0.8, ls="--")
-        ax.annotate(f"absolute limit {kmin:.3g} N/m at {rpm[i]:.0f} rpm", (rpm[0], kmin), xytext=(2, -9),
+        ax.annotate(f"absolute limit {kmin:.4g} N/m at {at:.1f} rpm", (rpm[0], kmin), xytext=(2, -9),
                     textcoords="offset points", fontsize=7, color="C2")
         ax.text(0.99, 0.02, f"stable below the curve ({STYLE.get(variants[0], {}).get('label', variants[0])})",
                 transform=ax.transAxes, ha="right", va="bottom", fontsize=7, color="C2")
@@ -140,6 +177,10 @@ def plot_tube_lobes(result: dict) -> Figure:
         for v in variants[:2]:
             t = {key: (val[lo:hi] if isinstance(val, np.ndarray) and val.ndim and len(val) == len(rpm) else val)
                  for key, val in lobes[v].items()}
+            for group in ("branches", "minima"):  # the traced curve within the window
+                if isinstance(t.get(group), dict) and "speed_rpm" in t[group]:
+                    keep = (t[group]["speed_rpm"] >= rpm[lo]) & (t[group]["speed_rpm"] <= rpm[hi - 1])
+                    t[group] = {key: np.asarray(val)[keep] for key, val in t[group].items()}
             _curve(zoom, t, marker="o", ms=3, **STYLE.get(v, {"label": v}))
         names = [STYLE.get(v, {"label": v})["label"] for v in variants[:2]]
         zoom.set_title(f"zoom: where '{names[0]}' and '{names[1]}' differ most", fontsize=9)

@@ -75,6 +75,7 @@ class Boundary:
     certified: bool = True
     error_estimate: float = float("nan")
     checked_to: float = float("nan")
+    theta_crit: float = float("nan")  # angle (rad) of the multiplier crossing at kappa_crit
 
 
 def steps_for(rate: float, period: float, positions: int, per_period: float = 2.0) -> int:
@@ -691,7 +692,7 @@ def _boundary(result: SpeedResult, substeps: int, rho0: float, chatter: float = 
     status = UNSTABLE_AT_ZERO if result.count_at_zero > 0 else (NO_CROSSING if kc == np.inf else STABLE_TO_UNSTABLE)
     return Boundary(kc, np.asarray(result.crossings, dtype=float), rho0, status, substeps,
                     np.asarray(result.directions, dtype=int), chatter, result.certified, result.error_estimate,
-                    result.checked_to)
+                    result.checked_to, result.theta_crit)
 
 
 def speed_result(model, rpm: float, scan: KappaScan, m: int | None = None) -> SpeedResult:

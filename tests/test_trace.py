@@ -1,0 +1,60 @@
+"""The lobe curve traced between grid speeds (stability/trace.py) against the 1-DOF closed
+form (every lobe's minimum is 2kζ(1 + ζ)) and against independent per-speed searches on the
+tube: its points, a lobe minimum between two grid speeds 30 rpm apart, and a cusp."""
+import numpy as np
+import pytest
+
+from thinwall_cli.plant.periodic import sdof_plant
+from thinwall_cli.stability.lobes import Exact, KappaScan, speed_result
+from thinwall_cli.stability.sdof import Sdof, closed_form_boundary
+from thinwall_cli.stability.trace import Characteristic, trace_interval
+
+from .test_floquet import fig41  # noqa: F401  (the fig 4.1 plants, a module fixture)
+
+SD = Sdof(1.0, 1e5, 0.02)
+SCAN = KappaScan(6e5, 1e2, 40, 1e-6, crossings="first")
+
+
+def traced(model, rpm_a, rpm_b, scan=SCAN):
+    start = speed_result(model, rpm_a, scan)
+    return trace_interval(Characteristic.of(model.plant, model.overlap), rpm_a, rpm_b,
+                          (start.kappa_crit, start.theta_crit), scan)
+
+
+def test_sdof_trace_is_the_closed_form_and_its_minima_are_2k_zeta_1_plus_zeta():
+    model = Exact(sdof_plant(SD.mass, SD.stiffness, SD.damping_ratio), 1.0)
+    tr = traced(model, 500.0, 900.0, KappaScan(1e6, 1e2, 40, 1e-6, crossings="first"))
+    assert tr.rpm[-1] == pytest.approx(900.0, rel=1e-12) and all(tr.certified)
+    for r, k in zip(tr.rpm, tr.kappa):
+        assert k == pytest.approx(closed_form_boundary(SD, 60.0 / r)[0], rel=1e-8), r
+    floor = 2 * SD.stiffness * SD.damping_ratio * (1 + SD.damping_ratio)
+    assert len(tr.minima) >= 2
+    for r, k, _ in tr.minima:
+        assert k == pytest.approx(floor, rel=1e-8), r
+    for r, k, *_ in tr.cusps:  # a cusp: the envelope there, and a local maximum of it
+        assert k == pytest.approx(closed_form_boundary(SD, 60.0 / r)[0], rel=1e-7)
+        for side in (r * (1 - 1e-4), r * (1 + 1e-4)):
+            assert closed_form_boundary(SD, 60.0 / side)[0] < k
+    assert len(tr.cusps) >= 1
+
+
+def test_tube_trace_finds_the_minimum_between_grid_speeds(fig41):  # noqa: F811
+    """fig 4.1, no arm, 300-330 rpm: the grid sees 2.069e4 and 1.883e4 N/m; the lobe between
+    them dips lower, and the traced minimum is what dense independent searches give."""
+    model = Exact(fig41["no_arm"], 1.0)
+    tr = traced(model, 300.0, 330.0)
+    ends = [speed_result(model, r, SCAN).kappa_crit for r in (300.0, 330.0)]
+    assert tr.kappa[-1] == pytest.approx(ends[1], rel=1e-9)
+    for r, k in list(zip(tr.rpm, tr.kappa))[1:-1:2]:
+        assert k == pytest.approx(speed_result(model, r, SCAN).kappa_crit, rel=1e-7), r
+    assert len(tr.minima) == 1
+    r_min, k_min, _ = tr.minima[0]
+    assert 300 < r_min < 330 and k_min < 0.9 * min(ends)
+    dense = [speed_result(model, r, SCAN).kappa_crit for r in np.linspace(r_min - 0.3, r_min + 0.3, 7)]
+    assert min(dense) >= k_min * (1 - 1e-9)
+    assert min(dense) == pytest.approx(k_min, rel=1e-4)
+    assert len(tr.cusps) == 1
+    r_c, k_c, *_ = tr.cusps[0]
+    assert speed_result(model, r_c, SCAN).kappa_crit == pytest.approx(k_c, rel=1e-6)
+    for side in (r_c - 0.05, r_c + 0.05):
+        assert speed_result(model, side, SCAN).kappa_crit < k_c

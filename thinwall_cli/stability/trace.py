@@ -1,0 +1,439 @@
+"""The lobe curve between grid speeds, traced by continuation of the exact characteristic.
+
+A boundary branch is a curve of (T, κ, θ), T = 60/Ω the revolution, on which e^{iθ} is a
+multiplier: F(T, κ, θ) = log(λ e^{−iθ}) = 0, λ the eigenvalue of Ψ_{T,κ}(e^{iθ}) nearest
+e^{iθ} (floquet/exact.py; the segment durations are T/P). Two real equations in three
+unknowns: a curve, followed by pseudo-arclength continuation in x = (log T, log κ, θ):
+
+* predictor: x + h t, t the unit null vector of the 2 × 3 Jacobian J (forward
+  differences, one batch of products of matrix exponentials: no Taylor patch, no
+  discretization), oriented towards higher speeds;
+* corrector: Newton on (F(x), t·(x − x_pred)) = 0;
+* step control from the branch's curvature: a step is refused when Newton needs more than
+  4 iterations or the tangent turns by more than 0.4 rad, and h halves; it doubles after
+  steps that turned the tangent by less than 0.1 rad. In these variables a lobe is a turn of θ by about 2π at a nearly
+  constant chatter frequency, so the number of steps per lobe does not depend on how stiff
+  the part is (a stiff part has more lobes in the same speed range, not harder ones).
+
+The lobe curve is the lowest branch, κ_crit(Ω). The trace of a grid interval starts from
+the certified κ_crit at its lower speed and follows it; at every accepted point an exact
+count at κ(1 − δ) must be 0 (the point is the lowest loss of stability at its speed). A
+nonzero count means a lower branch has come in since the last point: the search at that
+speed finds it, and the cusp, where the two branches cross, is solved for on both
+branches at once (Newton on (T, κ, θ_a, θ_b): four equations). Along a branch, a lobe's
+minimum is where dκ/dT = 0; it is bracketed by a sign change of the tangent's κ component
+and found by Brent's method on κ(T) (each value by Newton at fixed T).
+
+Between two accepted points the step bound is the argument that no other branch dips under
+the curve unseen: a step turns θ by at most 2π/12, 1/12 of the branch's own lobe; a branch
+of a lobe as wide or wider cannot pass under it between two counts. A lobe of a much
+higher chatter frequency, narrower than two steps, could: the grid speeds' own searches
+still see it where it reaches them. Where a step fails at the smallest h (a fold, a branch
+leaving κ_max), the trace restarts from the search at the next point it can reach.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from ..floquet.exact import FloquetProblem, _revolution
+from ..sdm.steps import expm_batched
+from .search import KappaScan
+
+# x[0] = 100 log T: a unit is a 1 % change of speed, so that a lobe of the soft tube (a few %
+# wide) or of a stiff part (0.2 %) is not a needle in the variables
+DELTA = 1e-5  # the count below a traced point is taken at κ(1 − DELTA)
+THETA_STEP = 2 * np.pi / 8  # most θ may turn per step
+MAX_TURN = 0.4  # most the tangent may turn per step (rad)
+
+
+@dataclass(frozen=True)
+class Characteristic:
+    """F(T, κ, θ) of one plant variant (batched), and the problem at one speed."""
+
+    base: FloquetProblem  # the problem at T = 1 s
+    scale: float = 100.0  # x[0] = scale · log T (SPEED_SCALE)
+
+    @classmethod
+    def of(cls, plant, overlap: float) -> "Characteristic":
+        return cls(FloquetProblem.from_plant(plant, 1.0, overlap))
+
+    def at(self, T: float) -> FloquetProblem:
+        return replace(self.base, durations=self.base.durations * T)
+
+    def rpm(self, a: float) -> float:
+        """The speed at x[0] = a."""
+        return float(60.0 / np.exp(a / self.scale))
+
+    def a(self, rpm: float) -> float:
+        return float(self.scale * np.log(60.0 / rpm))
+
+    def problem(self, a: float) -> FloquetProblem:
+        return self.at(60.0 / self.rpm(a))
+
+    def residual(self, a, u, th) -> np.ndarray:
+        """F at arrays x = (scale · log T, log κ, θ) (broadcast) → complex array."""
+        a, u, th = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, dtype=float)) for v in (a, u, th)))
+        z = np.exp(1j * th)
+        M = self.base.exponents(np.exp(u), 1.0 / z) * np.exp(a / self.scale)[:, None, None, None]
+        with np.errstate(over="ignore", invalid="ignore"):
+            Psi = _revolution(expm_batched(M))
+        out = np.full(len(z), np.nan + 0j)
+        ok = np.all(np.isfinite(Psi), axis=(1, 2))
+        if ok.any():
+            lam = np.linalg.eigvals(Psi[ok])
+            near = lam[np.arange(len(lam)), np.argmin(np.abs(lam - z[ok, None]), axis=1)]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                out[ok] = np.log(near / z[ok])
+        return out
+
+    def jacobian(self, x: np.ndarray, h: float = 1e-7) -> tuple[np.ndarray, np.ndarray]:
+        """(F(x) as 2 reals, the 2 × 3 real Jacobian) by forward differences, one batch.
+        Ψ depends on κ and θ only through c = κ(1 − μe^{−iθ}) (floquet/exact.py), so one
+        difference in log κ gives d log λ/dc and with it both columns (as in
+        `FloquetProblem.crossing`), unless c is near 0."""
+        kappa, z, mu = np.exp(x[1]), np.exp(1j * x[2]), self.base.overlap
+        c = kappa * (1 - mu / z)
+        holo = abs(c) > 1e-6 * kappa
+        steps = np.eye(3)[:2] if holo else np.eye(3)  # (log T, log κ) or all three
+        pts = np.vstack([x, x + h * steps])
+        r = self.residual(pts[:, 0], pts[:, 1], pts[:, 2])
+        F = np.array([r[0].real, r[0].imag])
+        d = (r[1:] - r[0]) / h
+        if holo:
+            a = d[1] / c  # d log λ / dc (the difference in log κ moves c by h·c)
+            d = np.array([d[0], a * c, a * 1j * kappa * mu / z - 1j])
+        return F, np.array([d.real, d.imag])
+
+    def solve_at(self, a: float, u: float, th: float, tol: float = 1e-11, maxiter: int = 12):
+        """Newton at fixed T on (log κ, θ); (u, θ) or None."""
+        for _ in range(maxiter):
+            F, J = self.jacobian(np.array([a, u, th]))
+            if not np.all(np.isfinite(J)) or not np.all(np.isfinite(F)):
+                return None
+            if np.hypot(*F) < tol:
+                return u, th
+            try:
+                du, dth = np.linalg.solve(J[:, 1:], -F)
+            except np.linalg.LinAlgError:
+                return None
+            s = max(1.0, abs(du) / 0.3, abs(dth) / 0.3)
+            u, th = u + du / s, th + dth / s
+        return None
+
+
+def _tangent(J: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
+    t = np.cross(J[0], J[1])
+    t /= np.linalg.norm(t)
+    if previous is None:
+        return -t if t[0] > 0 else t  # towards shorter revolutions: higher speeds
+    return -t if t @ previous < 0 else t
+
+
+@dataclass
+class Trace:
+    """One grid interval's traced lobe curve: points (rpm, κ, θ, branch id, certified),
+    cusps (rpm, κ, the two branch ids), minima (rpm, κ, branch id) and the spans left
+    untraced (where two branches' crossing was not the lowest at its speed)."""
+
+    rpm: list = field(default_factory=list)
+    kappa: list = field(default_factory=list)
+    theta: list = field(default_factory=list)
+    branch: list = field(default_factory=list)
+    certified: list = field(default_factory=list)
+    cusps: list = field(default_factory=list)
+    minima: list = field(default_factory=list)
+    gaps: list = field(default_factory=list)  # (rpm, rpm) spans not traced
+    restarts: int = 0
+    steps: int = 0
+
+    def add(self, ch, x, branch, certified):
+        self.rpm.append(ch.rpm(x[0]))
+        self.kappa.append(float(np.exp(x[1])))
+        self.theta.append(float(np.angle(np.exp(1j * x[2]))))
+        self.branch.append(branch)
+        self.certified.append(bool(certified))
+
+
+def _count_below(ch: Characteristic, a: float, kappa: float):
+    try:
+        return ch.problem(a).unstable_count(kappa * (1 - DELTA)).count
+    except ArithmeticError:
+        return None
+
+
+def _lowest(ch: Characteristic, a: float, scan: KappaScan):
+    """The lowest loss of stability at T = e^a by the certified search: (u, θ) or None."""
+    from .lobes import count_search
+
+    res = count_search(ch.problem(a), replace(scan, crossings="first"))
+    if res.count_at_zero > 0 or not np.isfinite(res.kappa_crit) or not res.certified:
+        return None
+    return np.log(res.kappa_crit), _signed_theta(ch, a, np.log(res.kappa_crit), res.theta_crit)
+
+
+def _signed_theta(ch, a, u, th):
+    """θ or −θ, whichever solves F at (a, u) (the search reports |θ|)."""
+    r = ch.residual([a, a], [u, u], [th, -th])
+    return th if abs(r[0]) <= abs(r[1]) else -th
+
+
+def _on_branch(ch: Characteristic, a: float, known: list):
+    """The branch's (u, θ) at log T = a by Newton at fixed T from the nearest of its
+    ``known`` points (x, tangent), predicted along that tangent; appended to ``known``."""
+    x, t = min(known, key=lambda p: abs(p[0][0] - a))
+    guess = x + (a - x[0]) / t[0] * t
+    sol = ch.solve_at(a, guess[1], guess[2])
+    if sol is not None:
+        known.append((np.array([a, *sol]), t))
+    return sol
+
+
+def _cusp(ch: Characteristic, A: tuple, B: tuple, a_hi: float, a_lo: float, xtol: float = 1e-8):
+    """Where branch A (below at log T = a_hi) and branch B (below at a_lo < a_hi) cross:
+    Brent on g(a) = u_A(a) − u_B(a) (g > 0 at a_lo; g < 0 at a_hi, or B not there), each
+    u by Newton at fixed T; (a, u, θ_A, θ_B) or None."""
+    known_a, known_b = [A], [B]
+
+    def g(a):
+        sa, sb = _on_branch(ch, a, known_a), _on_branch(ch, a, known_b)
+        if sa is None:
+            return np.nan
+        return -1.0 if sb is None else sa[0] - sb[0]
+
+    lo, hi = a_lo, a_hi
+    g_lo, g_hi = g(lo), g(hi)
+    if not (g_lo > 0 and g_hi < 0):
+        return None
+    for _ in range(200):  # bisection where B is missing, else Brent's steps by secant
+        if hi - lo < xtol:
+            break
+        mid = 0.5 * (lo + hi)
+        gm = g(mid)
+        if np.isnan(gm):
+            return None
+        if gm > 0:
+            lo, g_lo = mid, gm
+        else:
+            hi, g_hi = mid, gm
+        if g_hi != -1.0:  # both branches present on the bracket: finish by Brent
+            from scipy.optimize import brentq
+            try:
+                c = brentq(g, lo, hi, xtol=xtol)
+            except ValueError:
+                return None
+            lo = hi = c
+            break
+    c = 0.5 * (lo + hi)
+    sa, sb = _on_branch(ch, c, known_a), _on_branch(ch, c, known_b)
+    if sa is None or sb is None:
+        return None
+    return c, 0.5 * (sa[0] + sb[0]), sa[1], sb[1]
+
+
+def _minimum(ch: Characteristic, p: tuple, q: tuple):
+    """κ's minimum over T on the branch through the points p and q ((x, tangent), on
+    either side of it): bounded Brent on u(a), each value by Newton at fixed T from the
+    nearest point already solved (`_on_branch`); (a, u) or None."""
+    known = [p, q]
+
+    def u_of(a):
+        sol = _on_branch(ch, a, known)
+        return np.inf if sol is None else sol[0]
+
+    lo, hi = sorted((p[0][0], q[0][0]))
+    r = minimize_scalar(u_of, bounds=(lo, hi), method="bounded", options={"xatol": 1e-6})
+    if not np.isfinite(r.fun):
+        return None
+    return float(r.x), float(r.fun)
+
+
+def trace_interval(ch: Characteristic, rpm_a: float, rpm_b: float, start: tuple[float, float],
+                   scan: KappaScan, h0: float = 0.25, h_min: float = 1e-6, max_steps: int = 20000) -> Trace:
+    """The lobe curve κ_crit(Ω) from ``rpm_a`` (where it is ``start`` = (κ, θ), θ signed or
+    not) to ``rpm_b`` > rpm_a, as a `Trace`."""
+    out = Trace()
+    a_end, a = ch.a(rpm_b), ch.a(rpm_a)
+    u = np.log(start[0])
+    x = np.array([a, u, _signed_theta(ch, a, u, start[1])])
+    branch, h = 0, h0
+    t = _tangent(ch.jacobian(x)[1], None)
+    out.add(ch, x, branch, True)
+    while x[0] > a_end and out.steps < max_steps:
+        out.steps += 1
+        t_new = t
+        h = min(h, THETA_STEP / max(abs(t_new[2]), 1e-12))
+        accepted = None
+        while h >= h_min:
+            pred = x + h * t_new
+            if pred[0] <= a_end:  # land on the interval's end speed exactly
+                pred = x + (a_end - x[0]) / t_new[0] * t_new
+                pred[0] = a_end
+            got = _correct(ch, pred, t_new)
+            y, Jy = got if got is not None else (None, None)
+            if y is not None and (pred[0] == a_end or y[0] < a_end):
+                sol = ch.solve_at(a_end, y[1], y[2])  # the end speed itself
+                y = None if sol is None else np.array([a_end, *sol])
+                Jy = None if sol is None else ch.jacobian(y)[1]
+            if y is not None:
+                ty = _tangent(Jy, t_new)
+                turn = np.arccos(np.clip(ty @ t_new, -1, 1))
+                if turn <= MAX_TURN and y[0] < x[0]:
+                    accepted = (y, ty)
+                    break
+            h /= 2
+        if accepted is None:  # a fold or a branch leaving κ_max: restart from the search
+            out.restarts += 1
+            a_next = x[0] - max(1e-2, 1e-3 * abs(x[0] - a_end))
+            a_next = max(a_next, a_end)
+            low = _lowest(ch, a_next, scan)
+            out.gaps.append((ch.rpm(x[0]), ch.rpm(a_next)))
+            if low is None:
+                break
+            branch += 1
+            x, h = np.array([a_next, *low]), h0
+            t = _tangent(ch.jacobian(x)[1], None)
+            out.add(ch, x, branch, True)
+            continue
+        y, ty = accepted
+        if y[1] > np.log(scan.kappa_max):  # left the κ range: the search takes over
+            low = _lowest(ch, y[0], scan)
+            if low is None:
+                break
+            branch += 1
+            x, h = np.array([y[0], *low]), h0
+            t = _tangent(ch.jacobian(x)[1], None)
+            out.add(ch, x, branch, True)
+            continue
+        n = _count_below(ch, y[0], np.exp(y[1]))
+        if n == 0:
+            # a minimum of κ between x and y: du/da > 0 before it, < 0 after (a = log T falls)
+            if (t[1] / t[0]) > 0 > (ty[1] / ty[0]):
+                m = _minimum(ch, (x, t), (y, ty))
+                if m is not None:
+                    out.minima.append((ch.rpm(m[0]), float(np.exp(m[1])), branch))
+            x, t = y, ty
+            out.add(ch, x, branch, True)
+            h *= 2.0 if turn < MAX_TURN / 4 else (1.3 if turn < MAX_TURN / 2 else 1.0)
+            continue
+        if n is not None and h > 0.05:  # a lower branch came in: close in on where, by halving
+            h /= 4
+            continue
+        # a lower branch came in between x and y: find it at y's speed, then the cusp
+        low = _lowest(ch, y[0], scan)
+        if low is None:
+            out.add(ch, y, branch, False)
+            break
+        xb = np.array([y[0], *low])
+        _, Jb = ch.jacobian(xb)
+        c = _cusp(ch, (x, t), (xb, _tangent(Jb, None)), x[0], y[0])
+        if c is None or _count_below(ch, c[0], np.exp(c[1])) != 0:
+            # not located, or a third branch is lower there: the span from x to y is left
+            # untraced (a gap between branch ids), and the trace goes on at y's speed
+            out.gaps.append((ch.rpm(x[0]), ch.rpm(y[0])))
+            branch += 1
+            x, t, h = xb, _tangent(Jb, None), h0
+            out.add(ch, x, branch, True)
+            continue
+        out.add(ch, np.array([c[0], c[1], c[2]]), branch, True)
+        out.cusps.append((ch.rpm(c[0]), float(np.exp(c[1])), branch, branch + 1))
+        branch += 1
+        x = np.array([c[0], c[1], c[3]])
+        _, Jx = ch.jacobian(x)
+        t, h = _tangent(Jx, None), h0
+        out.add(ch, x, branch, True)
+    return out
+
+
+def _correct(ch: Characteristic, pred: np.ndarray, t: np.ndarray, tol: float = 1e-11, maxiter: int = 4):
+    """Newton on (F(y), t·(y − pred)) = 0 from the predictor; (y, J(y)) or None (not
+    converged in ``maxiter``: the step is too long for the branch's curvature)."""
+    y = pred.copy()
+    for k in range(maxiter + 1):
+        F, J = ch.jacobian(y)
+        if not (np.all(np.isfinite(F)) and np.all(np.isfinite(J))):
+            return None
+        if np.hypot(*F) < tol:
+            return y, J
+        if k == maxiter:
+            return None
+        try:
+            dy = np.linalg.solve(np.vstack([J, t]), -np.array([F[0], F[1], t @ (y - pred)]))
+        except np.linalg.LinAlgError:
+            return None
+        y = y + dy
+    return None
+
+
+def _trace_task(ch: Characteristic, item: tuple, scan: KappaScan) -> Trace:
+    """One grid interval (top-level, so workers can unpickle it), single-threaded BLAS."""
+    from threadpoolctl import threadpool_limits
+
+    rpm_a, rpm_b, kappa, theta = item
+    with threadpool_limits(limits=1):
+        try:
+            return trace_interval(ch, rpm_a, rpm_b, (kappa, theta), scan)
+        except ArithmeticError:
+            return Trace(restarts=-1)  # not traced: the characteristic overflows in the interval
+
+
+def trace_table(model, rpm, cols: dict, scan: KappaScan, jobs: int = 1, backend: str = "loky",
+                scheduler: str | None = None, progress=None, warn=None) -> dict:
+    """The traced lobe curve of an exact lobe table: every grid interval whose lower speed
+    has a certified κ_crit, in parallel like the grid. Returns the groups ``branches``
+    (speed_rpm, kappa, theta, interval, branch, certified: one row per traced point, in
+    order along the curve), ``cusps`` and ``minima`` (speed_rpm, kappa, interval) and the
+    attributes of the traced absolute limit (``@trace_attrs``)."""
+    from .sweep import sweep
+
+    kc, th, status = (np.asarray(cols[k]) for k in ("kappa_crit", "theta_crit", "status"))
+    certified = np.asarray(cols["certified"], dtype=bool)
+    todo = [i for i in range(len(rpm) - 1)
+            if status[i] == 0 and certified[i] and np.isfinite(kc[i]) and np.isfinite(th[i])]
+    items = [(float(rpm[i]), float(rpm[i + 1]), float(kc[i]), float(th[i])) for i in todo]
+    ch = Characteristic.of(model.plant, model.overlap)
+    traces = {}
+    if progress:
+        progress(0, len(todo))
+    for j, tr in sweep(ch, items, range(len(todo)), scan, jobs, backend, scheduler, fn=_trace_task, warn=warn):
+        traces[todo[j]] = tr
+        if progress:
+            progress(len(traces), len(todo))
+    pts = {k: [] for k in ("speed_rpm", "kappa", "theta", "interval", "branch", "certified")}
+    minima = {k: [] for k in ("speed_rpm", "kappa", "interval")}
+    cusps = {k: [] for k in ("speed_rpm", "kappa", "interval")}
+    failed = [float(rpm[i]) for i in sorted(traces) if traces[i].restarts < 0]
+    for i in sorted(traces):
+        tr = traces[i]
+        if tr.restarts < 0:
+            continue
+        for key, vals in (("speed_rpm", tr.rpm), ("kappa", tr.kappa), ("theta", tr.theta),
+                          ("branch", tr.branch), ("certified", tr.certified)):
+            pts[key] += list(vals)
+        pts["interval"] += [i] * len(tr.rpm)
+        for group, rows in ((minima, tr.minima), (cusps, tr.cusps)):
+            for r, k, *_ in rows:
+                group["speed_rpm"].append(r)
+                group["kappa"].append(k)
+                group["interval"].append(i)
+    if failed and warn:
+        warn(f"trace: the characteristic overflows in the intervals from {failed} rpm; not traced there")
+    # the absolute limit: the lowest of the certified traced points, the minima and the grid
+    cand = [(k, r) for k, r, c in zip(pts["kappa"], pts["speed_rpm"], pts["certified"]) if c]
+    cand += list(zip(minima["kappa"], minima["speed_rpm"]))
+    cand += [(float(kc[i]), float(rpm[i])) for i in range(len(rpm)) if status[i] == 0 and certified[i]]
+    gaps = sum(len(t.gaps) for t in traces.values()) + len(failed)
+    attrs = {"traced_intervals": len(traces) - len(failed), "traced_gaps": int(gaps),
+             "traced_restarts": int(sum(max(t.restarts, 0) for t in traces.values())),
+             "traced_steps": int(sum(t.steps for t in traces.values()))}
+    if cand:
+        k, r = min(cand)
+        attrs.update(traced_absolute_limit_kappa=float(k), traced_absolute_limit_rpm=float(r))
+
+    def arrays(d):
+        return {k: np.asarray(v, dtype=np.int32 if k in ("interval", "branch") else (bool if k == "certified" else float))
+                for k, v in d.items()}
+
+    return {"branches": arrays(pts), "minima": arrays(minima), "cusps": arrays(cusps), "@trace_attrs": attrs}
