@@ -58,3 +58,34 @@ def test_tube_trace_finds_the_minimum_between_grid_speeds(fig41):  # noqa: F811
     assert speed_result(model, r_c, SCAN).kappa_crit == pytest.approx(k_c, rel=1e-6)
     for side in (r_c - 0.05, r_c + 0.05):
         assert speed_result(model, side, SCAN).kappa_crit < k_c
+
+
+def test_lobe_table_stores_the_trace_and_a_rerun_reuses_it(tmp_path):
+    import yaml
+
+    from thinwall_cli.case import LoadedCase, parse_case
+    from thinwall_cli.runner import run_lobes
+    from thinwall_cli.store import read_result
+
+    from .conftest import CONFIGS
+
+    data = yaml.safe_load((CONFIGS / "fig_4_1.yaml").read_text())
+    data["lobes"].update(variants=["no_arm"], methods=["exact"], speed={"start": 300, "stop": 360, "count": 3})
+    text = yaml.safe_dump(data)
+    case = LoadedCase(parse_case(text, str(tmp_path / "c.yaml")), tmp_path / "c.yaml", text)
+    path = tmp_path / "t.h5"
+    calls = []
+    run_lobes(case, path, progress=lambda v, d, t: calls.append(v))
+    t = read_result(path, "lobes/no_arm")
+    a = t["@attrs"]
+    assert {"branches", "minima", "cusps", "gaps"} <= set(t) and a["complete"]
+    assert a["traced_intervals"] == 2
+    assert a["traced_absolute_limit_kappa"] < np.nanmin(t["kappa_crit"])
+    assert a["traced_absolute_limit_kappa"] == pytest.approx(t["minima"]["kappa"].min())
+    assert np.all(np.diff(t["branches"]["speed_rpm"]) >= -1e-9)  # in speed order along the curve
+    assert "no_arm trace" in calls
+    calls.clear()
+    run_lobes(case, path, progress=lambda v, d, t: calls.append(v))
+    assert "no_arm trace" not in calls  # reused with the grid
+    again = read_result(path, "lobes/no_arm")
+    assert np.array_equal(again["branches"]["kappa"], t["branches"]["kappa"])

@@ -274,10 +274,11 @@ class _Progress:
         now = time.monotonic()
         t0, first = self.start.setdefault(variant, (now, done))
         elapsed = now - t0
-        line = f"{self.stage} {variant}: {done}/{total} speeds, {elapsed:.1f} s"
+        unit = "intervals" if variant.endswith(" trace") else "speeds"
+        line = f"{self.stage} {variant}: {done}/{total} {unit}, {elapsed:.1f} s"
         if done > first and done < total:
             rate = (done - first) / elapsed
-            line += f", {rate:.2f} speeds/s, ETA {(total - done) / rate:.0f} s"
+            line += f", {rate:.2f} {unit}/s, ETA {(total - done) / rate:.0f} s"
         if self.tty:
             click.echo("\r" + line + "   ", err=True, nl=done == total)
         elif done == total or now - self.last.get(variant, t0) >= self.every:

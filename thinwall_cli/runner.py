@@ -210,13 +210,13 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
         except BaseException:  # a signal, a dead worker, an error: keep the finished speeds
             flush(False)
             raise
-        if case.lobes.trace and model.method == "exact":
+        if case.lobes.trace != "none" and model.method == "exact":
             cols["trace"] = _stored_trace(old) if not len(todo) else None
             if cols["trace"] is None:
                 flush(False)  # the grid is done; the table is complete once traced
                 cols["trace"] = trace_table(model, rpm, cols, scan, jobs, backend, scheduler,
                                             progress=(lambda d, t: progress(f"{variant} trace", d, t)) if progress else None,
-                                            warn=warn)
+                                            warn=warn, mode=case.lobes.trace)
         out[variant] = flush(True)
     return out
 
@@ -225,6 +225,6 @@ def _stored_trace(old) -> dict | None:
     """The traced curve of a stored table whose every speed was reused (same inputs)."""
     if old is None or "branches" not in old or not old.get(ATTRS, {}).get("complete"):
         return None
-    keys = ("branches", "minima", "cusps")
+    keys = ("branches", "minima", "cusps", "gaps")
     attrs = {k: v for k, v in old[ATTRS].items() if k.startswith("traced_")}
     return {**{k: old[k] for k in keys if k in old}, "@trace_attrs": attrs}

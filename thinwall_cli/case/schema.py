@@ -245,8 +245,9 @@ class Lobes(Section):
     # first loss of stability
     crossings: Literal["edges", "all", "first"] = "edges"
     # exact tables: the lobe curve between grid speeds traced by continuation (branches, cusps,
-    # minima; the absolute limit the lowest traced minimum)
-    trace: bool = True
+    # minima; the absolute limit the lowest traced minimum). auto: intervals wider than two lobes
+    # are traced to their first lobe minimum only; all: every interval whole; none: grid only
+    trace: Literal["auto", "all", "none"] = "auto"
 
 
 class KappaValues(Section):

@@ -41,8 +41,9 @@ def _curve(ax, table, floor=0.0, **style):
         ax.plot(rpm[done], k[done], **style)
     else:
         r, kk, drawn = traced
-        line = np.where(drawn | np.append(False, drawn[:-1]), kk, np.nan)  # NaN breaks the line at gaps
-        ax.plot(r, line, **{**style, "label": style.get("label", "") + ", traced"})
+        cut = np.flatnonzero(~drawn[:-1]) + 1  # a NaN after every span not traced breaks the line
+        ax.plot(np.insert(r, cut, np.nan), np.insert(kk, cut, np.nan),
+                **{**style, "label": style.get("label", "") + ", traced"})
         ax.plot(rpm[done], k[done], ".", ms=2.5, color=style.get("color"))
         m = table.get("minima", {})
         if len(m.get("kappa", ())):

@@ -3,33 +3,35 @@
 A boundary branch is a curve of (T, κ, θ), T = 60/Ω the revolution, on which e^{iθ} is a
 multiplier: F(T, κ, θ) = log(λ e^{−iθ}) = 0, λ the eigenvalue of Ψ_{T,κ}(e^{iθ}) nearest
 e^{iθ} (floquet/exact.py; the segment durations are T/P). Two real equations in three
-unknowns: a curve, followed by pseudo-arclength continuation in x = (log T, log κ, θ):
+unknowns: a curve, followed by pseudo-arclength continuation in x = (100 log T, log κ, θ)
+(a unit of the first is a 1 % change of speed, so that a lobe of the soft tube, a few %
+wide, or of a stiff part, 0.2 %, is not a needle in these variables):
 
 * predictor: x + h t, t the unit null vector of the 2 × 3 Jacobian J (forward
   differences, one batch of products of matrix exponentials: no Taylor patch, no
   discretization), oriented towards higher speeds;
 * corrector: Newton on (F(x), t·(x − x_pred)) = 0;
 * step control from the branch's curvature: a step is refused when Newton needs more than
-  4 iterations or the tangent turns by more than 0.4 rad, and h halves; it doubles after
-  steps that turned the tangent by less than 0.1 rad. In these variables a lobe is a turn of θ by about 2π at a nearly
-  constant chatter frequency, so the number of steps per lobe does not depend on how stiff
-  the part is (a stiff part has more lobes in the same speed range, not harder ones).
+  4 iterations, the tangent turns by more than MAX_TURN or θ by more than THETA_STEP, and
+  h halves; it doubles after steps that turned the tangent by less than MAX_TURN/4.
 
 The lobe curve is the lowest branch, κ_crit(Ω). The trace of a grid interval starts from
-the certified κ_crit at its lower speed and follows it; at every accepted point an exact
-count at κ(1 − δ) must be 0 (the point is the lowest loss of stability at its speed). A
-nonzero count means a lower branch has come in since the last point: the search at that
-speed finds it, and the cusp, where the two branches cross, is solved for on both
-branches at once (Newton on (T, κ, θ_a, θ_b): four equations). Along a branch, a lobe's
-minimum is where dκ/dT = 0; it is bracketed by a sign change of the tangent's κ component
-and found by Brent's method on κ(T) (each value by Newton at fixed T).
+the certified κ_crit at its lower speed, follows it and lands on the next grid speed; at
+every accepted point an exact count at κ(1 − DELTA) must be 0 (the point is the lowest loss
+of stability at its speed). A nonzero count means a lower branch has come in since the last
+point: the certified search at that speed finds it, and the cusp, where the two branches
+cross, by Brent on u_A(T) − u_B(T) (each value by Newton at fixed T); a cusp that is not the
+lowest loss of stability at its speed (a third branch) is retried with a shorter step, and
+finally left as a gap (`Trace.gaps`: never drawn as a curve). A lobe's minimum is where
+dκ/dT = 0, bracketed by a sign change of the tangent's κ component and found by bounded
+Brent on κ(T).
 
 Between two accepted points the step bound is the argument that no other branch dips under
-the curve unseen: a step turns θ by at most 2π/12, 1/12 of the branch's own lobe; a branch
-of a lobe as wide or wider cannot pass under it between two counts. A lobe of a much
-higher chatter frequency, narrower than two steps, could: the grid speeds' own searches
-still see it where it reaches them. Where a step fails at the smallest h (a fold, a branch
-leaving κ_max), the trace restarts from the search at the next point it can reach.
+the curve unseen: a step turns θ by at most 2π/5 of the branch's own lobe; a branch of a
+lobe as wide or wider cannot pass under it between two counts. A lobe of a much higher
+chatter frequency, narrower than two steps, could: the grid speeds' own searches still see
+it where it reaches them. Where a step fails at the smallest h (a fold, a branch leaving
+κ_max), the trace restarts from the search a little further on (a gap).
 """
 from __future__ import annotations
 
@@ -42,11 +44,9 @@ from ..floquet.exact import FloquetProblem, _revolution
 from ..sdm.steps import expm_batched
 from .search import KappaScan
 
-# x[0] = 100 log T: a unit is a 1 % change of speed, so that a lobe of the soft tube (a few %
-# wide) or of a stiff part (0.2 %) is not a needle in the variables
 DELTA = 1e-5  # the count below a traced point is taken at κ(1 − DELTA)
-THETA_STEP = 2 * np.pi / 8  # most θ may turn per step
-MAX_TURN = 0.4  # most the tangent may turn per step (rad)
+THETA_STEP = 2 * np.pi / 5  # most θ may turn per step
+MAX_TURN = 0.8  # most the tangent may turn per step (rad)
 
 
 @dataclass(frozen=True)
@@ -54,7 +54,7 @@ class Characteristic:
     """F(T, κ, θ) of one plant variant (batched), and the problem at one speed."""
 
     base: FloquetProblem  # the problem at T = 1 s
-    scale: float = 100.0  # x[0] = scale · log T (SPEED_SCALE)
+    scale: float = 100.0  # x[0] = scale · log T
 
     @classmethod
     def of(cls, plant, overlap: float) -> "Characteristic":
@@ -71,16 +71,28 @@ class Characteristic:
         return float(self.scale * np.log(60.0 / rpm))
 
     def problem(self, a: float) -> FloquetProblem:
-        return self.at(60.0 / self.rpm(a))
+        """The problem at x[0] = a; the last few are kept, so that a count and a search at
+        the same speed share their Taylor patches."""
+        cache = self.__dict__.setdefault("_problems", {})
+        if a not in cache:
+            if len(cache) >= 4:
+                cache.pop(next(iter(cache)))
+            cache[a] = self.at(60.0 / self.rpm(a))
+        return cache[a]
 
     def residual(self, a, u, th) -> np.ndarray:
         """F at arrays x = (scale · log T, log κ, θ) (broadcast) → complex array."""
         a, u, th = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, dtype=float)) for v in (a, u, th)))
+        out = np.full(len(a), np.nan + 0j)
+        good = np.isfinite(a) & np.isfinite(th) & (np.abs(u) < 100.0)  # κ beyond e^±100 N/m: a diverged iterate
+        if not good.all():
+            if good.any():
+                out[good] = self.residual(a[good], u[good], th[good])
+            return out
         z = np.exp(1j * th)
         M = self.base.exponents(np.exp(u), 1.0 / z) * np.exp(a / self.scale)[:, None, None, None]
         with np.errstate(over="ignore", invalid="ignore"):
             Psi = _revolution(expm_batched(M))
-        out = np.full(len(z), np.nan + 0j)
         ok = np.all(np.isfinite(Psi), axis=(1, 2))
         if ok.any():
             lam = np.linalg.eigvals(Psi[ok])
@@ -145,7 +157,7 @@ class Trace:
     certified: list = field(default_factory=list)
     cusps: list = field(default_factory=list)
     minima: list = field(default_factory=list)
-    gaps: list = field(default_factory=list)  # (rpm, rpm) spans not traced
+    gaps: list = field(default_factory=list)  # (rpm, rpm, why) spans not traced
     restarts: int = 0
     steps: int = 0
 
@@ -207,7 +219,7 @@ def _cusp(ch: Characteristic, A: tuple, B: tuple, a_hi: float, a_lo: float, xtol
     g_lo, g_hi = g(lo), g(hi)
     if not (g_lo > 0 and g_hi < 0):
         return None
-    for _ in range(200):  # bisection where B is missing, else Brent's steps by secant
+    for _ in range(40):  # bisection while B is missing at the upper end, then Brent
         if hi - lo < xtol:
             break
         mid = 0.5 * (lo + hi)
@@ -251,9 +263,11 @@ def _minimum(ch: Characteristic, p: tuple, q: tuple):
 
 
 def trace_interval(ch: Characteristic, rpm_a: float, rpm_b: float, start: tuple[float, float],
-                   scan: KappaScan, h0: float = 0.25, h_min: float = 1e-6, max_steps: int = 20000) -> Trace:
+                   scan: KappaScan, h0: float = 0.25, h_min: float = 1e-6, max_steps: int = 20000,
+                   first_minimum: bool = False) -> Trace:
     """The lobe curve κ_crit(Ω) from ``rpm_a`` (where it is ``start`` = (κ, θ), θ signed or
-    not) to ``rpm_b`` > rpm_a, as a `Trace`."""
+    not) to ``rpm_b`` > rpm_a, as a `Trace`. ``first_minimum``: stop after the first lobe
+    minimum (the rest of the interval a gap), for intervals wider than many lobes."""
     out = Trace()
     a_end, a = ch.a(rpm_b), ch.a(rpm_a)
     u = np.log(start[0])
@@ -289,7 +303,7 @@ def trace_interval(ch: Characteristic, rpm_a: float, rpm_b: float, start: tuple[
             a_next = x[0] - max(1e-2, 1e-3 * abs(x[0] - a_end))
             a_next = max(a_next, a_end)
             low = _lowest(ch, a_next, scan)
-            out.gaps.append((ch.rpm(x[0]), ch.rpm(a_next)))
+            out.gaps.append((ch.rpm(x[0]), ch.rpm(a_next), "step failed"))
             if low is None:
                 break
             branch += 1
@@ -316,10 +330,10 @@ def trace_interval(ch: Characteristic, rpm_a: float, rpm_b: float, start: tuple[
                     out.minima.append((ch.rpm(m[0]), float(np.exp(m[1])), branch))
             x, t = y, ty
             out.add(ch, x, branch, True)
+            if first_minimum and out.minima and x[0] > a_end:
+                out.gaps.append((ch.rpm(x[0]), rpm_b, "lobes narrower than the grid: first minimum only"))
+                break
             h *= 2.0 if turn < MAX_TURN / 4 else (1.3 if turn < MAX_TURN / 2 else 1.0)
-            continue
-        if n is not None and h > 0.05:  # a lower branch came in: close in on where, by halving
-            h /= 4
             continue
         # a lower branch came in between x and y: find it at y's speed, then the cusp
         low = _lowest(ch, y[0], scan)
@@ -330,14 +344,23 @@ def trace_interval(ch: Characteristic, rpm_a: float, rpm_b: float, start: tuple[
         _, Jb = ch.jacobian(xb)
         c = _cusp(ch, (x, t), (xb, _tangent(Jb, None)), x[0], y[0])
         if c is None or _count_below(ch, c[0], np.exp(c[1])) != 0:
-            # not located, or a third branch is lower there: the span from x to y is left
-            # untraced (a gap between branch ids), and the trace goes on at y's speed
-            out.gaps.append((ch.rpm(x[0]), ch.rpm(y[0])))
+            if h > 0.05:  # not located, or a third branch is lower there: close in on it
+                h /= 4
+                continue
+            # still not: the span from x to y is left untraced (a gap between branch
+            # ids), and the trace goes on at y's speed
+            out.gaps.append((ch.rpm(x[0]), ch.rpm(y[0]), "cusp not located" if c is None else "cusp not lowest"))
             branch += 1
             x, t, h = xb, _tangent(Jb, None), h0
             out.add(ch, x, branch, True)
             continue
-        out.add(ch, np.array([c[0], c[1], c[2]]), branch, True)
+        xa = np.array([c[0], c[1], c[2]])
+        ta = _tangent(ch.jacobian(xa)[1], t)
+        if (t[1] / t[0]) > 0 > (ta[1] / ta[0]):  # A passed its minimum before the cusp
+            m = _minimum(ch, (x, t), (xa, ta))
+            if m is not None:
+                out.minima.append((ch.rpm(m[0]), float(np.exp(m[1])), branch))
+        out.add(ch, xa, branch, True)
         out.cusps.append((ch.rpm(c[0]), float(np.exp(c[1])), branch, branch + 1))
         branch += 1
         x = np.array([c[0], c[1], c[3]])
@@ -371,28 +394,43 @@ def _trace_task(ch: Characteristic, item: tuple, scan: KappaScan) -> Trace:
     """One grid interval (top-level, so workers can unpickle it), single-threaded BLAS."""
     from threadpoolctl import threadpool_limits
 
-    rpm_a, rpm_b, kappa, theta = item
+    rpm_a, rpm_b, kappa, theta, first_minimum = item
     with threadpool_limits(limits=1):
         try:
-            return trace_interval(ch, rpm_a, rpm_b, (kappa, theta), scan)
-        except ArithmeticError:
-            return Trace(restarts=-1)  # not traced: the characteristic overflows in the interval
+            return trace_interval(ch, rpm_a, rpm_b, (kappa, theta), scan, first_minimum=first_minimum)
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError):
+            return Trace(restarts=-1)  # not traced: double precision cannot follow it there
+
+
+def lobes_between(chatter_hz: float, rpm_a: float, rpm_b: float) -> float:
+    """How many lobes lie between two speeds: the phase θ = ω_c T − 2πl of a lobe family
+    turns once per lobe, ω_c T changing by 2π f_c · 60 (1/Ω_a − 1/Ω_b)."""
+    return float(chatter_hz * 60.0 * (1.0 / rpm_a - 1.0 / rpm_b))
 
 
 def trace_table(model, rpm, cols: dict, scan: KappaScan, jobs: int = 1, backend: str = "loky",
-                scheduler: str | None = None, progress=None, warn=None) -> dict:
+                scheduler: str | None = None, progress=None, warn=None, mode="auto", max_lobes: float = 2.0) -> dict:
     """The traced lobe curve of an exact lobe table: every grid interval whose lower speed
     has a certified κ_crit, in parallel like the grid. Returns the groups ``branches``
     (speed_rpm, kappa, theta, interval, branch, certified: one row per traced point, in
-    order along the curve), ``cusps`` and ``minima`` (speed_rpm, kappa, interval) and the
-    attributes of the traced absolute limit (``@trace_attrs``)."""
+    order along the curve), ``cusps`` and ``minima`` (speed_rpm, kappa, interval), ``gaps``
+    (from_rpm, to_rpm, interval: spans not traced) and the attributes of the traced
+    absolute limit (``@trace_attrs``)."""
     from .sweep import sweep
 
     kc, th, status = (np.asarray(cols[k]) for k in ("kappa_crit", "theta_crit", "status"))
     certified = np.asarray(cols["certified"], dtype=bool)
     todo = [i for i in range(len(rpm) - 1)
             if status[i] == 0 and certified[i] and np.isfinite(kc[i]) and np.isfinite(th[i])]
-    items = [(float(rpm[i]), float(rpm[i + 1]), float(kc[i]), float(th[i])) for i in todo]
+    many = [mode == "auto" and lobes_between(float(cols["chatter_frequency_hz"][i]), rpm[i], rpm[i + 1]) > max_lobes
+            for i in todo]
+    items = [(float(rpm[i]), float(rpm[i + 1]), float(kc[i]), float(th[i]), m) for i, m in zip(todo, many)]
+    if any(many) and warn:
+        wide = [float(rpm[i]) for i, m in zip(todo, many) if m]
+        warn(f"trace: at {min(wide):g}-{max(wide):g} rpm ({len(wide)} grid intervals) the lobes are narrower "
+             f"than the speed grid (more than {max_lobes:g} lobes per interval): each of those intervals is "
+             f"traced to its first lobe minimum only (the absolute limit comes from those minima); "
+             f"lobes.trace: all traces them whole (slower), a finer speed grid draws them")
     ch = Characteristic.of(model.plant, model.overlap)
     traces = {}
     if progress:
@@ -404,6 +442,7 @@ def trace_table(model, rpm, cols: dict, scan: KappaScan, jobs: int = 1, backend:
     pts = {k: [] for k in ("speed_rpm", "kappa", "theta", "interval", "branch", "certified")}
     minima = {k: [] for k in ("speed_rpm", "kappa", "interval")}
     cusps = {k: [] for k in ("speed_rpm", "kappa", "interval")}
+    gaps = {k: [] for k in ("from_rpm", "to_rpm", "interval")}
     failed = [float(rpm[i]) for i in sorted(traces) if traces[i].restarts < 0]
     for i in sorted(traces):
         tr = traces[i]
@@ -413,19 +452,24 @@ def trace_table(model, rpm, cols: dict, scan: KappaScan, jobs: int = 1, backend:
                           ("branch", tr.branch), ("certified", tr.certified)):
             pts[key] += list(vals)
         pts["interval"] += [i] * len(tr.rpm)
+        for lo, hi, _ in tr.gaps:
+            gaps["from_rpm"].append(lo)
+            gaps["to_rpm"].append(hi)
+            gaps["interval"].append(i)
         for group, rows in ((minima, tr.minima), (cusps, tr.cusps)):
             for r, k, *_ in rows:
                 group["speed_rpm"].append(r)
                 group["kappa"].append(k)
                 group["interval"].append(i)
     if failed and warn:
-        warn(f"trace: the characteristic overflows in the intervals from {failed} rpm; not traced there")
+        warn(f"trace: double precision cannot follow the curve in the intervals from {failed} rpm; "
+             "not traced there (the grid's values stand)")
     # the absolute limit: the lowest of the certified traced points, the minima and the grid
     cand = [(k, r) for k, r, c in zip(pts["kappa"], pts["speed_rpm"], pts["certified"]) if c]
     cand += list(zip(minima["kappa"], minima["speed_rpm"]))
     cand += [(float(kc[i]), float(rpm[i])) for i in range(len(rpm)) if status[i] == 0 and certified[i]]
-    gaps = sum(len(t.gaps) for t in traces.values()) + len(failed)
-    attrs = {"traced_intervals": len(traces) - len(failed), "traced_gaps": int(gaps),
+    attrs = {"traced_intervals": len(traces) - len(failed), "traced_gaps": len(gaps["interval"]),
+             "traced_failed_intervals": len(failed),
              "traced_restarts": int(sum(max(t.restarts, 0) for t in traces.values())),
              "traced_steps": int(sum(t.steps for t in traces.values()))}
     if cand:
@@ -436,4 +480,5 @@ def trace_table(model, rpm, cols: dict, scan: KappaScan, jobs: int = 1, backend:
         return {k: np.asarray(v, dtype=np.int32 if k in ("interval", "branch") else (bool if k == "certified" else float))
                 for k, v in d.items()}
 
-    return {"branches": arrays(pts), "minima": arrays(minima), "cusps": arrays(cusps), "@trace_attrs": attrs}
+    return {"branches": arrays(pts), "minima": arrays(minima), "cusps": arrays(cusps), "gaps": arrays(gaps),
+            "@trace_attrs": attrs}
