@@ -6,10 +6,11 @@ one process, warm-up excluded.
 
 - traced: the case's 30 rpm grid (independent certified searches) plus the trace between its
   speeds (stability/trace.py); its absolute limit is the lowest traced lobe minimum.
-- independent: the straightforward way to the same number, a uniform grid of independent
-  certified searches, halved in spacing (from 30 rpm) until its lowest κ_crit is within
-  ``--tol`` (0.1 %) of the traced limit; its time is that of the final grid (every speed
-  in it computed once).
+- independent: the straightforward way to the same curve, a uniform grid of independent
+  certified searches, halved in spacing (from 30 rpm) until every traced lobe minimum is
+  matched to ``--tol`` (0.1 %) by the grid's lowest κ_crit within one spacing of it (the
+  lowest one alone can be hit by luck: a grid point 0.1 rpm from it); its time is that of
+  the final grid (every speed in it computed once).
 
 Prints per variant the three absolute limits (30 rpm grid, traced, final dense grid) and
 times; the last line is ``traced speedup: <independent/traced>`` (both variants).
@@ -59,11 +60,12 @@ def main():
         grid = np.linspace(args.start, args.stop, n)
         res = [speed_result(model, r, scan) for r in grid]
         k_grid = min(r.kappa_crit for r in res)
-        minima = []
+        minima, points = [], []
         for i in range(n - 1):
             tr = trace_interval(ch, grid[i], grid[i + 1], (res[i].kappa_crit, res[i].theta_crit), scan)
-            minima += [m[1] for m in tr.minima] + [c for c, ok in zip(tr.kappa, tr.certified) if ok]
-        k_traced = min([k_grid] + minima)
+            minima += [(m[0], m[1]) for m in tr.minima]
+            points += [c for c, ok in zip(tr.kappa, tr.certified) if ok]
+        k_traced = min([k_grid] + points + [m[1] for m in minima])
         t_traced = time.perf_counter() - t0
 
         times, values = {}, {}
@@ -76,15 +78,18 @@ def main():
                     values[r] = speed_result(model, r, scan).kappa_crit
                     times[r] = time.perf_counter() - t1
             k_dense = min(values[r] for r in speeds)
-            if k_dense <= k_traced * (1 + args.tol) or spacing < 0.05:
+            matched = all(min(values[r] for r in speeds if abs(r - rm) <= spacing) <= km * (1 + args.tol)
+                          for rm, km in minima)
+            if matched or spacing < 0.05:
                 break
             spacing /= 2
         t_dense = sum(times[r] for r in speeds)
         totals["traced"] += t_traced
         totals["independent"] += t_dense
         print(f"{variant:12s} absolute limit: grid 30 rpm {k_grid:.6g} N/m ({100 * (k_grid / k_traced - 1):.1f} % above), "
-              f"traced {k_traced:.8g} N/m in {t_traced:.1f} s; independent {len(speeds)} speeds at "
-              f"{spacing:g} rpm: {k_dense:.8g} N/m ({100 * (k_dense / k_traced - 1):.3f} % above) in {t_dense:.1f} s",
+              f"traced {k_traced:.8g} N/m ({len(minima)} lobe minima) in {t_traced:.1f} s; independent "
+              f"{len(speeds)} speeds at {spacing:g} rpm (every minimum to {args.tol:g}): {k_dense:.8g} N/m "
+              f"({100 * (k_dense / k_traced - 1):.3f} % above) in {t_dense:.1f} s",
               flush=True)
     pin.unregister()
     print(f"traced speedup: {totals['independent'] / totals['traced']:.1f}")

@@ -1,14 +1,22 @@
 """The lobe curve traced between grid speeds (stability/trace.py) against the 1-DOF closed
 form (every lobe's minimum is 2kζ(1 + ζ)) and against independent per-speed searches on the
 tube: its points, a lobe minimum between two grid speeds 30 rpm apart, and a cusp."""
+import csv
+
 import numpy as np
 import pytest
+import yaml
 
+from thinwall_cli.case import LoadedCase, parse_case
+from thinwall_cli.export import export_csv
 from thinwall_cli.plant.periodic import sdof_plant
+from thinwall_cli.runner import run_lobes
 from thinwall_cli.stability.lobes import Exact, KappaScan, speed_result
 from thinwall_cli.stability.sdof import Sdof, closed_form_boundary
 from thinwall_cli.stability.trace import Characteristic, trace_interval
+from thinwall_cli.store import read_result
 
+from .conftest import CONFIGS
 from .test_floquet import fig41  # noqa: F401  (the fig 4.1 plants, a module fixture)
 
 SD = Sdof(1.0, 1e5, 0.02)
@@ -60,15 +68,7 @@ def test_tube_trace_finds_the_minimum_between_grid_speeds(fig41):  # noqa: F811
         assert speed_result(model, side, SCAN).kappa_crit < k_c
 
 
-def test_lobe_table_stores_the_trace_and_a_rerun_reuses_it(tmp_path):
-    import yaml
-
-    from thinwall_cli.case import LoadedCase, parse_case
-    from thinwall_cli.runner import run_lobes
-    from thinwall_cli.store import read_result
-
-    from .conftest import CONFIGS
-
+def test_lobe_table_stores_the_trace_and_a_rerun_reuses_it_and_exports_it(tmp_path):
     data = yaml.safe_load((CONFIGS / "fig_4_1.yaml").read_text())
     data["lobes"].update(variants=["no_arm"], methods=["exact"], speed={"start": 300, "stop": 360, "count": 3})
     text = yaml.safe_dump(data)
@@ -89,3 +89,9 @@ def test_lobe_table_stores_the_trace_and_a_rerun_reuses_it(tmp_path):
     assert "no_arm trace" not in calls  # reused with the grid
     again = read_result(path, "lobes/no_arm")
     assert np.array_equal(again["branches"]["kappa"], t["branches"]["kappa"])
+    files = {p.name: p for p in export_csv(path, tmp_path / "csv")}
+    with open(files["lobes_no_arm_traced.csv"], newline="") as f:
+        rows = list(csv.reader(f))[1:]
+    points = [r for r in rows if r[0] == "point"]
+    assert np.array_equal(np.array([r[2] for r in points], dtype=float), t["branches"]["kappa"])
+    assert len([r for r in rows if r[0] == "minimum"]) == len(t["minima"]["kappa"])

@@ -1,7 +1,9 @@
 """CSV export of a result file's tables (`thinwall export`), for spreadsheets.
 
 One CSV per lobe table (`lobes_<variant>.csv`: one row per speed, the per-speed columns of
-docs/file-format.md with the crossings spread over numbered columns) and per tuning sweep
+docs/file-format.md with the crossings spread over numbered columns), per traced lobe table
+(`lobes_<variant>_traced.csv`: one row per traced point, minimum and cusp, with its kind) and
+per tuning sweep
 (`tune_<sweeps|estimator_sweeps>_<name>.csv`: one row per swept value with its metrics).
 The header names each column with its unit in brackets; files are written atomically.
 """
@@ -20,7 +22,8 @@ UNITS = {"speed_rpm": "rpm", "kappa_crit": "N/m", "b_lim_mm": "mm", "chatter_fre
          "certified": "bool", "error_estimate": "relative", "crossings_checked_to": "N/m",
          "rho_at_zero": "-", "status": "code", "substeps": "-", "crossing": "N/m", "direction": "+1 loss/-1 gain",
          "values": "weight", "overshoot": "fraction", "undershoot": "fraction", "rise_time": "s",
-         "settling_time": "s", "ripple": "fraction", "peak": "state units", "duration": "s", "max_slope": "1/s"}
+         "settling_time": "s", "ripple": "fraction", "peak": "state units", "duration": "s", "max_slope": "1/s",
+         "kappa": "N/m", "theta": "rad", "kind": "point/minimum/cusp", "interval": "-", "branch": "-"}
 LOBE_COLUMNS = ("speed_rpm", "kappa_crit", "b_lim_mm", "chatter_frequency_hz", "certified", "error_estimate",
                 "crossings_checked_to", "rho_at_zero", "status", "substeps")
 METRICS = ("overshoot", "undershoot", "rise_time", "settling_time", "ripple", "peak", "duration", "max_slope")
@@ -41,6 +44,19 @@ def lobe_rows(table: dict) -> tuple[list[str], list[list]]:
         c, d = table["crossings"][i], table["crossing_direction"][i]
         row += [x if np.isfinite(x) else "" for x in c] + [int(x) if x else "" for x in d]
         rows.append(row)
+    return names, rows
+
+
+def traced_rows(table: dict) -> tuple[list[str], list[list]]:
+    """The traced curve's points, then its lobe minima and cusps, one row each."""
+    b = table["branches"]
+    names = ["kind", "speed_rpm", "kappa", "theta", "interval", "branch", "certified"]
+    rows = [["point", *vals] for vals in zip(b["speed_rpm"], b["kappa"], b["theta"], b["interval"], b["branch"],
+                                             b["certified"])]
+    for kind, key in (("minimum", "minima"), ("cusp", "cusps")):
+        g = table.get(key, {})
+        rows += [[kind, r, k, "", i, "", ""] for r, k, i in zip(g.get("speed_rpm", ()), g.get("kappa", ()),
+                                                                g.get("interval", ()))]
     return names, rows
 
 
@@ -77,7 +93,8 @@ def export_csv(result_file, out_dir) -> list[Path]:
     result_file : path
         A thinwall HDF5 result.
     out_dir : path
-        Created if missing; files ``lobes_<variant>.csv``, ``tune_<kind>_<name>.csv``.
+        Created if missing; files ``lobes_<variant>.csv``, ``lobes_<variant>_traced.csv``,
+        ``tune_<kind>_<name>.csv``.
 
     Returns
     -------
@@ -91,6 +108,8 @@ def export_csv(result_file, out_dir) -> list[Path]:
     for variant, table in sorted(res.get("lobes", {}).items()):
         if isinstance(table, dict) and "kappa_crit" in table and "crossings" in table:
             written.append(_write(out_dir / f"lobes_{variant}.csv", *lobe_rows(table)))
+            if isinstance(table.get("branches"), dict) and len(table["branches"].get("kappa", ())):
+                written.append(_write(out_dir / f"lobes_{variant}_traced.csv", *traced_rows(table)))
     for kind in ("sweeps", "estimator_sweeps"):
         for name, group in sorted(res.get("tune", {}).get(kind, {}).items()):
             if isinstance(group, dict) and "values" in group:

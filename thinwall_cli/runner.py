@@ -8,7 +8,9 @@ arm, the cutting overlap, sdm, the κ grid, sdof, and the search's version), not
 text, so comments, the
 description or a tuning section do not void it — and the same speed grid: only speeds whose
 ``status`` is still −1 are computed. b_lim is derived when the table is written, so a new
-``specific_force`` reuses everything.
+``specific_force`` reuses everything. An exact table is then traced between its speeds
+(stability/trace.py, ``lobes.trace``); the table is ``complete`` once traced, and a rerun
+that reuses every speed reuses the trace too (a stop during the trace retraces).
 """
 from __future__ import annotations
 
