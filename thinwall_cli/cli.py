@@ -331,7 +331,8 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
         kc = attrs.get("specific_force")
         gaps = int(attrs.get("traced_gaps", 0))
         lines.append(f"  traced lobes: absolute limit {kt:.4g} N/m" + (f" (b_lim {1e3 * kt / kc:.3g} mm)" if kc else "")
-                     + f" at {rt:.1f} rpm, {100 * (k[i] / kt - 1):.1f} % below the grid's; "
+                     + f" at {rt:.1f} rpm" + (f" (the grid's is {100 * (k[i] / kt - 1):.1f} % higher)" if k[i] > 0 and kt > 0 else "")
+                     + "; "
                      f"{len(t['minima']['kappa'])} lobe minima, {len(t['cusps']['kappa'])} cusps"
                      + (f", {gaps} spans not traced" if gaps else ""))
 

@@ -44,6 +44,7 @@ from ..floquet.exact import FloquetProblem, _revolution
 from ..sdm.steps import expm_batched
 from .search import KappaScan
 
+NO_BOUNDARY = "no certified boundary in (0, kappa_max]: unstable at kappa = 0, stable to kappa_max, or not certified"
 DELTA = 1e-5  # the count below a traced point is taken at κ(1 − DELTA)
 THETA_STEP = 2 * np.pi / 5  # most θ may turn per step
 MAX_TURN = 0.8  # most the tangent may turn per step (rad)
@@ -170,8 +171,14 @@ class Trace:
 
 
 def _count_below(ch: Characteristic, a: float, kappa: float):
+    """Unstable multipliers at κ(1 − DELTA) at x[0] = a, or −1 when already unstable at κ = 0
+    (a parametric resonance: κ_crit is 0 there, whatever the branch does), None when double
+    precision cannot count."""
+    fp = ch.problem(a)
+    if np.max(np.abs(fp.multipliers_at_zero())) >= 1.0:
+        return -1
     try:
-        return ch.problem(a).unstable_count(kappa * (1 - DELTA)).count
+        return fp.unstable_count(kappa * (1 - DELTA)).count
     except ArithmeticError:
         return None
 
@@ -264,10 +271,21 @@ def _minimum(ch: Characteristic, p: tuple, q: tuple):
 
 def trace_interval(ch: Characteristic, rpm_a: float, rpm_b: float, start: tuple[float, float],
                    scan: KappaScan, h0: float = 0.25, h_min: float = 1e-6, max_steps: int = 20000,
-                   first_minimum: bool = False) -> Trace:
+                   first_minimum: bool = False, end: float | None = None) -> Trace:
     """The lobe curve κ_crit(Ω) from ``rpm_a`` (where it is ``start`` = (κ, θ), θ signed or
     not) to ``rpm_b`` > rpm_a, as a `Trace`. ``first_minimum``: stop after the first lobe
-    minimum (the rest of the interval a gap), for intervals wider than many lobes."""
+    minimum (the rest of the interval a gap), for intervals wider than many lobes. ``end``:
+    the certified κ_crit at ``rpm_b``; a trace that lands elsewhere has its last point
+    marked not certified and a gap before it."""
+    out = _trace(ch, rpm_a, rpm_b, start, scan, h0, h_min, max_steps, first_minimum)
+    if end is not None and out.rpm and np.isclose(out.rpm[-1], rpm_b, rtol=1e-9, atol=0) \
+            and (end == 0.0 or abs(out.kappa[-1] / end - 1) > 1e-6):
+        out.certified[-1] = False
+        out.gaps.append((out.rpm[-2] if len(out.rpm) > 1 else rpm_a, rpm_b, "landed off the grid's kappa_crit"))
+    return out
+
+
+def _trace(ch, rpm_a, rpm_b, start, scan, h0, h_min, max_steps, first_minimum) -> Trace:
     out = Trace()
     a_end, a = ch.a(rpm_b), ch.a(rpm_a)
     u = np.log(start[0])
@@ -305,6 +323,7 @@ def trace_interval(ch: Characteristic, rpm_a: float, rpm_b: float, start: tuple[
             low = _lowest(ch, a_next, scan)
             out.gaps.append((ch.rpm(x[0]), ch.rpm(a_next), "step failed"))
             if low is None:
+                out.gaps.append((ch.rpm(a_next), rpm_b, NO_BOUNDARY))
                 break
             branch += 1
             x, h = np.array([a_next, *low]), h0
@@ -315,6 +334,7 @@ def trace_interval(ch: Characteristic, rpm_a: float, rpm_b: float, start: tuple[
         if y[1] > np.log(scan.kappa_max):  # left the κ range: the search takes over
             low = _lowest(ch, y[0], scan)
             if low is None:
+                out.gaps.append((ch.rpm(x[0]), rpm_b, NO_BOUNDARY))
                 break
             branch += 1
             x, h = np.array([y[0], *low]), h0
@@ -338,7 +358,7 @@ def trace_interval(ch: Characteristic, rpm_a: float, rpm_b: float, start: tuple[
         # a lower branch came in between x and y: find it at y's speed, then the cusp
         low = _lowest(ch, y[0], scan)
         if low is None:
-            out.add(ch, y, branch, False)
+            out.gaps.append((ch.rpm(x[0]), rpm_b, NO_BOUNDARY))
             break
         xb = np.array([y[0], *low])
         _, Jb = ch.jacobian(xb)
@@ -394,10 +414,10 @@ def _trace_task(ch: Characteristic, item: tuple, scan: KappaScan) -> Trace:
     """One grid interval (top-level, so workers can unpickle it), single-threaded BLAS."""
     from threadpoolctl import threadpool_limits
 
-    rpm_a, rpm_b, kappa, theta, first_minimum = item
+    rpm_a, rpm_b, kappa, theta, first_minimum, end = item
     with threadpool_limits(limits=1):
         try:
-            return trace_interval(ch, rpm_a, rpm_b, (kappa, theta), scan, first_minimum=first_minimum)
+            return trace_interval(ch, rpm_a, rpm_b, (kappa, theta), scan, first_minimum=first_minimum, end=end)
         except (ArithmeticError, ValueError, np.linalg.LinAlgError):
             return Trace(restarts=-1)  # not traced: double precision cannot follow it there
 
@@ -424,7 +444,9 @@ def trace_table(model, rpm, cols: dict, scan: KappaScan, jobs: int = 1, backend:
             if status[i] == 0 and certified[i] and np.isfinite(kc[i]) and np.isfinite(th[i])]
     many = [mode == "auto" and lobes_between(float(cols["chatter_frequency_hz"][i]), rpm[i], rpm[i + 1]) > max_lobes
             for i in todo]
-    items = [(float(rpm[i]), float(rpm[i + 1]), float(kc[i]), float(th[i]), m) for i, m in zip(todo, many)]
+    ends = [float(kc[i + 1]) if status[i + 1] == 0 and certified[i + 1] else (0.0 if status[i + 1] == 1 else None)
+            for i in todo]
+    items = [(float(rpm[i]), float(rpm[i + 1]), float(kc[i]), float(th[i]), m, e) for i, m, e in zip(todo, many, ends)]
     if any(many) and warn:
         wide = [float(rpm[i]) for i, m in zip(todo, many) if m]
         warn(f"trace: at {min(wide):g}-{max(wide):g} rpm ({len(wide)} grid intervals) the lobes are narrower "
@@ -468,6 +490,7 @@ def trace_table(model, rpm, cols: dict, scan: KappaScan, jobs: int = 1, backend:
     cand = [(k, r) for k, r, c in zip(pts["kappa"], pts["speed_rpm"], pts["certified"]) if c]
     cand += list(zip(minima["kappa"], minima["speed_rpm"]))
     cand += [(float(kc[i]), float(rpm[i])) for i in range(len(rpm)) if status[i] == 0 and certified[i]]
+    cand += [(0.0, float(rpm[i])) for i in range(len(rpm)) if status[i] == 1]  # unstable without cutting
     attrs = {"traced_intervals": len(traces) - len(failed), "traced_gaps": len(gaps["interval"]),
              "traced_failed_intervals": len(failed),
              "traced_restarts": int(sum(max(t.restarts, 0) for t in traces.values())),
