@@ -21,3 +21,5 @@ lobes:
     min: 1.0e2
     scan_points: 60
     rtol: 1.0e-6
+  crossings: first       # figs 5.6 and 5.8 show the lobe (first loss of stability); the default "edges"
+                         # would also certify the stable set up to kappa.max (the exact table: 207 s instead of 25 s)
