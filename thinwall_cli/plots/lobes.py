@@ -128,8 +128,9 @@ def plot_tube_lobes(result: dict) -> Figure:
         ax.fill_between(rpm, floor, k, color="C2", alpha=0.08, lw=0)
     else:  # shaded only under traced spans
         r, kk, drawn = traced
-        ax.fill_between(r, floor, kk, where=drawn | np.append(False, drawn[:-1]), color="C2", alpha=0.08, lw=0,
-                        interpolate=False)
+        cut = np.flatnonzero(~drawn[:-1]) + 1  # no polygon across a span not traced
+        r, kk = np.insert(r, cut, np.nan), np.insert(kk, cut, np.nan)
+        ax.fill_between(r, floor, kk, where=np.isfinite(kk), color="C2", alpha=0.08, lw=0)
     finite = np.isfinite(first["kappa_crit"]) & (first["status"] >= 0)
     if finite.any():
         i = int(np.nanargmin(np.where(finite, first["kappa_crit"], np.nan)))
@@ -140,7 +141,9 @@ def plot_tube_lobes(result: dict) -> Figure:
         ax.axhline(kmin, color="C2", lw=0.8, ls="--")
         ax.annotate(f"absolute limit {kmin:.4g} N/m at {at:.1f} rpm", (rpm[0], kmin), xytext=(2, -9),
                     textcoords="offset points", fontsize=7, color="C2")
-        ax.text(0.99, 0.02, f"stable below the curve ({STYLE.get(variants[0], {}).get('label', variants[0])})",
+        untraced = int(attrs.get("traced_gaps", 0))
+        ax.text(0.99, 0.02, f"stable below the curve ({STYLE.get(variants[0], {}).get('label', variants[0])})"
+                + (f" where shaded; {untraced} spans not traced (▼: lobe minima)" if untraced else ""),
                 transform=ax.transAxes, ha="right", va="bottom", fontsize=7, color="C2")
     else:
         ax.text(0.5, 0.5, f"no boundary up to κ_max = {kappa_max:.3g} N/m at any speed:\n"
