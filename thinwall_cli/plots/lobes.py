@@ -15,8 +15,8 @@ STYLE = {"no_arm": dict(color="k", ls="-", label="no arm (exact)"),
 
 def traced_curve(table) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """The traced lobe curve of a table (``branches``), in speed order: (rpm, κ, drawn)
-    with ``drawn[j]`` False where the span from point j to j + 1 was not traced (a gap, or
-    an interval not traced): never drawn or shaded as a curve."""
+    with ``drawn[j]`` False where the span from point j to j + 1 was not traced (a gap, an
+    interval not traced, or a point not certified): never drawn or shaded as a curve."""
     b = table.get("branches")
     if not isinstance(b, dict) or not len(b.get("kappa", ())):
         return None
@@ -27,7 +27,8 @@ def traced_curve(table) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     cusp = ~same & np.isclose(rpm[1:], rpm[:-1], rtol=1e-12, atol=0) & np.isclose(k[1:], k[:-1], rtol=1e-9)
     # consecutive intervals meet at a grid speed
     grid = ~same & (np.asarray(b["interval"])[1:] == np.asarray(b["interval"])[:-1] + 1) & np.isclose(rpm[1:], rpm[:-1])
-    return rpm, k, np.append(same | cusp | grid, False)
+    ok = np.asarray(b["certified"], dtype=bool)
+    return rpm, k, np.append((same | cusp | grid) & ok[1:] & ok[:-1], False)
 
 
 def _curve(ax, table, floor=0.0, **style):

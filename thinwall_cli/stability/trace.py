@@ -38,7 +38,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.optimize import minimize_scalar
+from scipy.optimize import brentq, minimize_scalar
 
 from ..floquet.exact import FloquetProblem, _revolution
 from ..sdm.steps import expm_batched
@@ -161,6 +161,7 @@ class Trace:
     gaps: list = field(default_factory=list)  # (rpm, rpm, why) spans not traced
     restarts: int = 0
     steps: int = 0
+    failed: bool = False  # double precision could not follow the curve: nothing traced
 
     def add(self, ch, x, branch, certified):
         self.rpm.append(ch.rpm(x[0]))
@@ -220,7 +221,7 @@ def _cusp(ch: Characteristic, A: tuple, B: tuple, a_hi: float, a_lo: float, xtol
         sa, sb = _on_branch(ch, a, known_a), _on_branch(ch, a, known_b)
         if sa is None:
             return np.nan
-        return -1.0 if sb is None else sa[0] - sb[0]
+        return -np.inf if sb is None else sa[0] - sb[0]  # B not there: A is the lower
 
     lo, hi = a_lo, a_hi
     g_lo, g_hi = g(lo), g(hi)
@@ -237,8 +238,7 @@ def _cusp(ch: Characteristic, A: tuple, B: tuple, a_hi: float, a_lo: float, xtol
             lo, g_lo = mid, gm
         else:
             hi, g_hi = mid, gm
-        if g_hi != -1.0:  # both branches present on the bracket: finish by Brent
-            from scipy.optimize import brentq
+        if np.isfinite(g_hi):  # both branches present on the bracket: finish by Brent
             try:
                 c = brentq(g, lo, hi, xtol=xtol)
             except ValueError:
@@ -275,13 +275,16 @@ def trace_interval(ch: Characteristic, rpm_a: float, rpm_b: float, start: tuple[
     """The lobe curve κ_crit(Ω) from ``rpm_a`` (where it is ``start`` = (κ, θ), θ signed or
     not) to ``rpm_b`` > rpm_a, as a `Trace`. ``first_minimum``: stop after the first lobe
     minimum (the rest of the interval a gap), for intervals wider than many lobes. ``end``:
-    the certified κ_crit at ``rpm_b``; a trace that lands elsewhere has its last point
-    marked not certified and a gap before it."""
+    the certified κ_crit at ``rpm_b``; a trace that lands elsewhere keeps no certified point
+    after its start, no minimum and no cusp: the interval is a gap."""
     out = _trace(ch, rpm_a, rpm_b, start, scan, h0, h_min, max_steps, first_minimum)
     if end is not None and out.rpm and np.isclose(out.rpm[-1], rpm_b, rtol=1e-9, atol=0) \
             and (end == 0.0 or abs(out.kappa[-1] / end - 1) > 1e-6):
-        out.certified[-1] = False
-        out.gaps.append((out.rpm[-2] if len(out.rpm) > 1 else rpm_a, rpm_b, "landed off the grid's kappa_crit"))
+        # the curve jumped somewhere in the interval (a branch born below it, which no count
+        # at its points saw): nothing after the start is certified
+        out.certified[1:] = [False] * (len(out.certified) - 1)
+        out.minima, out.cusps = [], []
+        out.gaps = [(rpm_a, rpm_b, "landed off the next speed's kappa_crit: a jump inside")]
     return out
 
 
@@ -419,7 +422,7 @@ def _trace_task(ch: Characteristic, item: tuple, scan: KappaScan) -> Trace:
         try:
             return trace_interval(ch, rpm_a, rpm_b, (kappa, theta), scan, first_minimum=first_minimum, end=end)
         except (ArithmeticError, ValueError, np.linalg.LinAlgError):
-            return Trace(restarts=-1)  # not traced: double precision cannot follow it there
+            return Trace(failed=True)
 
 
 def lobes_between(chatter_hz: float, rpm_a: float, rpm_b: float) -> float:
@@ -465,10 +468,10 @@ def trace_table(model, rpm, cols: dict, scan: KappaScan, jobs: int = 1, backend:
     minima = {k: [] for k in ("speed_rpm", "kappa", "interval")}
     cusps = {k: [] for k in ("speed_rpm", "kappa", "interval")}
     gaps = {k: [] for k in ("from_rpm", "to_rpm", "interval")}
-    failed = [float(rpm[i]) for i in sorted(traces) if traces[i].restarts < 0]
+    failed = [float(rpm[i]) for i in sorted(traces) if traces[i].failed]
     for i in sorted(traces):
         tr = traces[i]
-        if tr.restarts < 0:
+        if tr.failed:
             continue
         for key, vals in (("speed_rpm", tr.rpm), ("kappa", tr.kappa), ("theta", tr.theta),
                           ("branch", tr.branch), ("certified", tr.certified)):
@@ -493,7 +496,7 @@ def trace_table(model, rpm, cols: dict, scan: KappaScan, jobs: int = 1, backend:
     cand += [(0.0, float(rpm[i])) for i in range(len(rpm)) if status[i] == 1]  # unstable without cutting
     attrs = {"traced_intervals": len(traces) - len(failed), "traced_gaps": len(gaps["interval"]),
              "traced_failed_intervals": len(failed),
-             "traced_restarts": int(sum(max(t.restarts, 0) for t in traces.values())),
+             "traced_restarts": int(sum(t.restarts for t in traces.values())),
              "traced_steps": int(sum(t.steps for t in traces.values()))}
     if cand:
         k, r = min(cand)
