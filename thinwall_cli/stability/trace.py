@@ -298,23 +298,22 @@ def _trace(ch, rpm_a, rpm_b, start, scan, h0, h_min, max_steps, first_minimum) -
     out.add(ch, x, branch, True)
     while x[0] > a_end and out.steps < max_steps:
         out.steps += 1
-        t_new = t
-        h = min(h, THETA_STEP / max(abs(t_new[2]), 1e-12))
+        h = min(h, THETA_STEP / max(abs(t[2]), 1e-12))
         accepted = None
         while h >= h_min:
-            pred = x + h * t_new
+            pred = x + h * t
             if pred[0] <= a_end:  # land on the interval's end speed exactly
-                pred = x + (a_end - x[0]) / t_new[0] * t_new
+                pred = x + (a_end - x[0]) / t[0] * t
                 pred[0] = a_end
-            got = _correct(ch, pred, t_new)
+            got = _correct(ch, pred, t)
             y, Jy = got if got is not None else (None, None)
             if y is not None and (pred[0] == a_end or y[0] < a_end):
                 sol = ch.solve_at(a_end, y[1], y[2])  # the end speed itself
                 y = None if sol is None else np.array([a_end, *sol])
                 Jy = None if sol is None else ch.jacobian(y)[1]
             if y is not None:
-                ty = _tangent(Jy, t_new)
-                turn = np.arccos(np.clip(ty @ t_new, -1, 1))
+                ty = _tangent(Jy, t)
+                turn = np.arccos(np.clip(ty @ t, -1, 1))
                 if turn <= MAX_TURN and y[0] < x[0]:
                     accepted = (y, ty)
                     break
