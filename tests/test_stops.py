@@ -51,7 +51,8 @@ def test_a_dead_worker_is_retried_once(tmp_path):
 
 
 def test_a_worker_that_dies_twice_is_reported(tmp_path):
-    with pytest.raises(WorkerDied, match="died twice while computing the speeds 2"):
+    # which other speeds were in flight (finished or not) depends on timing; 2 is among them
+    with pytest.raises(WorkerDied, match=r"died twice while computing the speeds ([0-9.]+, )*2(, [0-9.]+)* rpm"):
         list(sweep(str(tmp_path / "marker"), [1, 2, 3], range(3), None, jobs=2, fn=die_always))
 
 
