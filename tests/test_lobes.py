@@ -84,6 +84,23 @@ def test_search_finds_windows_narrower_than_any_grid_spacing():
     assert list(res.directions) == [-1, 1]
 
 
+def test_stable_window_half_a_percent_wide_above_kappa_crit_is_found():
+    """The default stable set (``crossings: edges``): one pair unstable on [26.1, 33.9]
+    (a bump), another from 0.5 % above its end. The window between them is an edge pair of
+    the stable set; the initial 24-point grid has no point in it."""
+    scan = KappaScan(100.0, 1.0, 24)  # default rtol and crossings
+    bump = dip(30.0, 1.3, 5.0, 0.5)
+    a = roots(bump, 20, 40)
+    kb = a[1] * 1.005
+    late = lambda k: 0.5 + 0.5 * k / kb  # noqa: E731  crosses at kb
+    grid = scan.kappa(np.linspace(0, scan.parameter(100.0), 24))
+    assert not np.any((grid > a[1]) & (grid < kb))
+    res, _ = search(Synthetic(bump, late), scan)
+    assert res.crossings == pytest.approx(a + [kb], rel=scan.rtol)
+    assert list(res.directions) == [1, -1, 1] and list(res.counts_after) == [2, 0, 2]
+    assert res.kappa_crit == pytest.approx(a[0], rel=scan.rtol)
+
+
 def test_fig_4_1_window_below_400_rpm_is_found(fig41_passive):
     """Set 1 passive arm, k = 18, 370 rpm: the old 80-point scan's first unstable point was
     2.26e5 N/m, 31 % above the boundary; the certified search agrees with a 3000-point scan."""

@@ -91,7 +91,7 @@ def test_lobe_table_stores_the_trace_and_a_rerun_reuses_it_and_exports_it(tmp_pa
     assert np.array_equal(again["branches"]["kappa"], t["branches"]["kappa"])
     files = {p.name: p for p in export_csv(path, tmp_path / "csv")}
     with open(files["lobes_no_arm_traced.csv"], newline="") as f:
-        rows = list(csv.reader(f))[1:]
+        rows = list(csv.reader(line for line in f if not line.startswith("#")))[1:]
     points = [r for r in rows if r[0] == "point"]
     assert np.array_equal(np.array([r[2] for r in points], dtype=float), t["branches"]["kappa"])
     assert len([r for r in rows if r[0] == "minimum"]) == len(t["minima"]["kappa"])

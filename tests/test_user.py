@@ -126,9 +126,15 @@ def test_csv_round_trip_equals_the_hdf5_table_and_b_lim_is_kappa_over_kc(small, 
     (csv_file,) = export_csv(path, tmp_path / "csv")
     table = read_result(path, "lobes/no_arm_sdm")
     with open(csv_file, newline="") as f:
-        rows = list(csv.reader(f))
+        notes = [line for line in f if line.startswith("#")]
+        f.seek(0)
+        rows = list(csv.reader(line for line in f if not line.startswith("#")))
     header, body = rows[0], rows[1:]
     assert header[:3] == ["speed_rpm [rpm]", "kappa_crit [N/m]", "b_lim_mm [mm]"]
+    text = "".join(notes)
+    assert "complete: all speeds computed" in text and "-1: not computed" in text and "1: unstable at kappa = 0" in text
+    assert "K_c = 2000 N/mm^2" in text and "Young's modulus 2.1e+08 Pa" in text
+    assert read_result(path)["@attrs"]["case_sha256"] in text
     column = {h.split(" [")[0]: [r[i] for r in body] for i, h in enumerate(header)}
     for key in ("speed_rpm", "kappa_crit", "b_lim_mm", "chatter_frequency_hz", "rho_at_zero"):
         assert np.array_equal(np.array(column[key], dtype=float), table[key]), key
@@ -163,3 +169,39 @@ def test_a_mesh_beyond_the_dof_budget_warns_with_its_memory_before_assembly(tmp_
     case.write_text(yaml.safe_dump(data))
     run = invoke("validate", case)
     assert run.exit_code == 0 and "110700 DOF" in run.output
+
+
+def test_a_partial_sweep_is_drawn_summarised_and_exported_as_partial(small, tmp_path):
+    """A sweep stopped after 2 of 5 speeds: the summary says "over 2 of 5", the figure marks
+    the 3 speeds not computed and shades nothing over them (it used to shade them stable up
+    to kappa.max), the CSV says INCOMPLETE."""
+    from matplotlib.collections import PolyCollection
+
+    from thinwall_cli.plots.lobes import plot_tube_lobes
+
+    data = yaml.safe_load(small)
+    data["lobes"]["speed"]["count"] = 5
+    path = tmp_path / "r.h5"
+
+    def stop(variant, done, total):
+        if done >= 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_lobes(loaded(yaml.safe_dump(data), tmp_path), path, progress=stop)
+    t = read_result(path, "lobes/no_arm_sdm")
+    missing = t["speed_rpm"][t["status"] < 0]
+    assert len(missing) == 3 and np.all(np.isnan(t["kappa_crit"][t["status"] < 0]))
+    assert "INCOMPLETE, over 2 of 5 speeds" in lobe_summary("no_arm_sdm", t, 6e5)[0]
+    ax = plot_tube_lobes(read_result(path)).axes[0]
+    for c in ax.collections:
+        if isinstance(c, PolyCollection):
+            for p in c.get_paths():
+                x = p.vertices[:, 0]
+                assert not np.any((missing >= x.min()) & (missing <= x.max())), (missing, x.min(), x.max())
+    labels = [h.get_label() for h in ax.get_legend().legend_handles]
+    assert any("not computed (3 speeds)" in lab for lab in labels)
+    assert "absolute limit" in " ".join(x.get_text() for x in ax.texts) and "over 2 of 5 speeds" in " ".join(
+        x.get_text() for x in ax.texts)
+    (csv_file,) = export_csv(path, tmp_path / "csv")
+    assert "# INCOMPLETE: 2 of 5 speeds computed" in csv_file.read_text()

@@ -304,16 +304,24 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
     speeds unstable at κ = 0 or not certified, and a hint when nothing was found."""
     from .runner import lobe_highlights
 
-    k, rpm = np.asarray(t["kappa_crit"], dtype=float), t["speed_rpm"]
+    from .plots.lobes import known
+
+    rpm, done, ok = t["speed_rpm"], np.asarray(t["status"]) >= 0, known(t)
+    k = np.where(ok, np.asarray(t["kappa_crit"], dtype=float), np.nan)  # only what was computed and certified
     has_b = "b_lim_mm" in t
-    zeros = int(np.sum(t["status"] == 1))
-    uncertified = int(np.sum(~np.asarray(t["certified"], dtype=bool)))
+    zeros = int(np.sum(ok & (t["status"] == 1)))
+    uncertified = int(np.sum(done & ~ok))
     flags = ((f", unstable at kappa = 0 at {zeros} speeds" if zeros else "")
-             + (f", NOT certified at {uncertified} speeds" if uncertified else ""))
+             + (f", NOT certified at {uncertified} speeds (left out)" if uncertified else ""))
     head = f"{variant} ({t['@attrs']['method']}): {len(k)} speeds"
+    if not done.all():
+        head = (f"{variant} ({t['@attrs']['method']}): INCOMPLETE, over {int(done.sum())} of {len(k)} speeds "
+                "(the rest not computed: rerun the command to resume)")
     finite = np.isfinite(k)
     if not finite.any():
-        return [f"{head}: stable up to kappa.max = {kappa_max:g} N/m at every speed{flags}; "
+        if not ok.any():
+            return [f"{head}: no speed computed and certified{flags}"]
+        return [f"{head}: stable up to kappa.max = {kappa_max:g} N/m at every {'certified ' if not ok.all() else ''}speed{flags}; "
                 "raise lobes.kappa.max to find the boundary"]
     i, peaks = lobe_highlights(k, best)
 
@@ -341,8 +349,9 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
 
     if peaks:
         lines.append("  best speeds (highest lobe peaks): " + "; ".join(peak(j) for j in peaks))
-    if (~finite).any():
-        lines.append(f"  stable to kappa.max = {kappa_max:g} N/m at {int(np.sum(~finite & (t['status'] >= 0)))} speeds")
+    stable = int(np.sum(ok & np.isinf(t["kappa_crit"])))
+    if stable:
+        lines.append(f"  stable to kappa.max = {kappa_max:g} N/m at {stable} speeds")
     return lines
 
 

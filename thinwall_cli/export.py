@@ -5,7 +5,9 @@ docs/file-format.md with the crossings spread over numbered columns), per traced
 (`lobes_<variant>_traced.csv`: one row per traced point, minimum and cusp, with its kind) and
 per tuning sweep
 (`tune_<sweeps|estimator_sweeps>_<name>.csv`: one row per swept value with its metrics).
-The header names each column with its unit in brackets; files are written atomically.
+A lobe CSV starts with ``#`` lines: the case file and its SHA-256, whether every speed was
+computed, what each status code means, K_c and the material behind b_lim. The header then
+names each column with its unit in brackets; files are written atomically.
 """
 from __future__ import annotations
 
@@ -32,6 +34,30 @@ METRICS = ("overshoot", "undershoot", "rise_time", "settling_time", "ripple", "p
 def _header(name: str) -> str:
     base = name.rsplit("_", 1)[0] if name.startswith(("crossing_", "direction_")) else name
     return f"{name} [{UNITS.get(base, '-')}]"
+
+
+def lobe_notes(variant: str, table: dict, root: dict) -> list[str]:
+    """The ``#`` lines above a lobe table's header: where it came from, whether it is
+    complete, what the status codes mean, and what b_lim was computed with."""
+    import json
+
+    a = table.get("@attrs", {})
+    status = np.asarray(table["status"])
+    done = int(np.sum(status >= 0))
+    inputs = json.loads(a["inputs"]) if "inputs" in a else {}
+    lines = [f"thinwall lobe table {variant} (method {a.get('method', '?')}) from {root.get('case_file', '?')}, "
+             f"case sha256 {a.get('case_sha256', root.get('case_sha256', '?'))}, thinwall {root.get('thinwall_version', '?')}",
+             "complete: all speeds computed" if done == len(status) and a.get("complete", True)
+             else f"INCOMPLETE: {done} of {len(status)} speeds computed (status -1: not computed); rerun the case to resume",
+             "status: " + a.get("status_legend", ""),
+             "certified: 1 = the search certified this speed's crossings; 0 = not certified (do not use the row)"]
+    if a.get("specific_force"):
+        lines.append(f"b_lim_mm = kappa_crit / K_c with K_c = {a['specific_force'] / 1e6:g} N/mm^2")
+    if inputs.get("material"):
+        m = inputs["material"]
+        lines.append(f"material: density {m['density']:g} kg/m^3, Young's modulus {m['youngs_modulus']:g} Pa, "
+                     f"Poisson ratio {m['poisson_ratio']:g}")
+    return lines
 
 
 def lobe_rows(table: dict) -> tuple[list[str], list[list]]:
@@ -65,8 +91,10 @@ def sweep_rows(group: dict) -> tuple[list[str], list[list]]:
     return cols, [[group[c][i] for c in cols] for i in range(len(group["values"]))]
 
 
-def _write(path: Path, names, rows) -> Path:
+def _write(path: Path, names, rows, notes=()) -> Path:
     buf = io.StringIO()
+    for line in notes:  # comment lines (pandas: read_csv(..., comment="#"))
+        buf.write(f"# {line}\n")
     w = csv.writer(buf, lineterminator="\n")
     w.writerow([_header(n) for n in names])
     for row in rows:
@@ -105,11 +133,13 @@ def export_csv(result_file, out_dir) -> list[Path]:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
+    root = res.get("@attrs", {})
     for variant, table in sorted(res.get("lobes", {}).items()):
         if isinstance(table, dict) and "kappa_crit" in table and "crossings" in table:
-            written.append(_write(out_dir / f"lobes_{variant}.csv", *lobe_rows(table)))
+            notes = lobe_notes(variant, table, root)
+            written.append(_write(out_dir / f"lobes_{variant}.csv", *lobe_rows(table), notes=notes))
             if isinstance(table.get("branches"), dict) and len(table["branches"].get("kappa", ())):
-                written.append(_write(out_dir / f"lobes_{variant}_traced.csv", *traced_rows(table)))
+                written.append(_write(out_dir / f"lobes_{variant}_traced.csv", *traced_rows(table), notes=notes))
     for kind in ("sweeps", "estimator_sweeps"):
         for name, group in sorted(res.get("tune", {}).get(kind, {}).items()):
             if isinstance(group, dict) and "values" in group:

@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib import colormaps
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 STYLE = {"no_arm": dict(color="k", ls="-", label="no arm (exact)"),
          "passive_arm": dict(color="C3", ls="-", label="passive arm (exact)"),
@@ -11,6 +12,20 @@ STYLE = {"no_arm": dict(color="k", ls="-", label="no arm (exact)"),
          "passive_arm_sdm": dict(color="C1", ls=":", label="passive arm, ch. 2 SDM"),
          "no_arm_isolated": dict(color="C0", ls="-", label="no arm, κ-isolated (ch. 5)"),
          "passive_arm_isolated": dict(color="C4", ls="--", label="passive arm, κ-isolated (ch. 5)")}
+
+
+def legends_right(fig: Figure, legends: list, right: float = 0.66) -> None:
+    """Lay the axes out in the left ``right`` of the figure, then give each (axes, legend
+    options) a legend just right of everything that axes draws (its b_lim axis and labels
+    included): never over a curve or a label."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig.tight_layout(rect=(0, 0, right, 1))
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    for ax, options in legends:
+        x1 = ax.get_tightbbox(renderer).x1
+        x = ax.transAxes.inverted().transform((x1, 0.0))[0]
+        ax.legend(loc="upper left", bbox_to_anchor=(x + 0.01, 1.0), borderaxespad=0.0, **options)
 
 
 def traced_curve(table) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -31,28 +46,54 @@ def traced_curve(table) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     return rpm, k, np.append((same | cusp | grid) & ok[1:] & ok[:-1], False)
 
 
-def _curve(ax, table, floor=0.0, **style):
+def known(table) -> np.ndarray:
+    """Speeds whose κ_crit was computed and certified: the only ones drawn or shaded."""
+    return (np.asarray(table["status"]) >= 0) & np.asarray(table["certified"], dtype=bool)
+
+
+def grid_curve(table, kappa_max: float) -> np.ndarray:
+    """κ_crit per grid speed for drawing: κ_max where stable over the whole range, NaN where
+    not computed or not certified (the polyline and the shading break there)."""
+    k = np.asarray(table["kappa_crit"], dtype=float)
+    return np.where(known(table), np.where(np.isfinite(k), k, kappa_max), np.nan)
+
+
+def _certified_kappa(table) -> np.ndarray:
+    """κ_crit where computed and certified, else NaN (a line breaks there)."""
+    return np.where(known(table), np.asarray(table["kappa_crit"], dtype=float), np.nan)
+
+
+def _curve(ax, table, floor=0.0, kappa_max=np.inf, **style):
     """κ_crit against speed: the traced curve where the table has one (the grid speeds as
-    dots), else the grid's polyline; speeds unstable at κ = 0 are marked with × at ``floor``."""
-    rpm, k = table["speed_rpm"], np.array(table["kappa_crit"], dtype=float)
-    done = table["status"] >= 0
-    k = np.where(np.isfinite(k), k, np.nan)
+    dots), else the grid's polyline through the certified speeds; speeds unstable at κ = 0
+    are marked with × at ``floor``, speeds not computed with | and speeds not certified
+    with ? there (never a line through them)."""
+    rpm = np.asarray(table["speed_rpm"], dtype=float)
+    ok = known(table)
+    k = grid_curve(table, kappa_max)
     traced = traced_curve(table)
     if traced is None:
-        ax.plot(rpm[done], k[done], **style)
+        ax.plot(rpm, np.where(np.isfinite(_certified_kappa(table)), k, np.nan), **style)
+        if not ok.all():  # isolated computed speeds have no line to either side
+            ax.plot(rpm[ok], k[ok], ".", ms=3, color=style.get("color"))
     else:
         r, kk, drawn = traced
         cut = np.flatnonzero(~drawn[:-1]) + 1  # a NaN after every span not traced breaks the line
         ax.plot(np.insert(r, cut, np.nan), np.insert(kk, cut, np.nan),
                 **{**style, "label": style.get("label", "") + ", traced"})
-        ax.plot(rpm[done], k[done], ".", ms=2.5, color=style.get("color"))
+        ax.plot(rpm[ok], k[ok], ".", ms=2.5, color=style.get("color"))
         m = table.get("minima", {})
         if len(m.get("kappa", ())):
-            ax.plot(m["speed_rpm"], m["kappa"], "v", ms=3, color=style.get("color"), alpha=0.7)
-    zero = done & (table["status"] == 1)
-    if zero.any():
-        ax.plot(rpm[zero], np.full(zero.sum(), floor), "x", color=style.get("color"), ms=6,
-                label=f"{style.get('label', '')}: unstable at κ = 0")
+            ax.plot(m["speed_rpm"], m["kappa"], "v", ms=3, color=style.get("color"), alpha=0.7,
+                    label=style.get("label", "") + ": lobe minima")
+    status = np.asarray(table["status"])
+    name = style.get("label", "")
+    for mask, marker, what in ((ok & (status == 1), "x", "unstable at κ = 0"),
+                               (status < 0, "|", "not computed"),
+                               ((status >= 0) & ~ok, "$?$", "not certified")):
+        if mask.any():
+            ax.plot(rpm[mask], np.full(mask.sum(), floor), marker, color=style.get("color"), ms=7,
+                    label=f"{name}: {what} ({int(mask.sum())} speeds)")
 
 
 def _tube_variants(lobes):
@@ -115,7 +156,7 @@ def plot_tube_lobes(result: dict) -> Figure:
     kappa_max = max(float(lobes[v]["@attrs"].get("kappa_max", 1.0)) for v in variants)
     floor = 0.7 * positive.min() if positive.size else 0.1 * kappa_max
     for v in variants:
-        _curve(ax, lobes[v], floor, **STYLE.get(v, {"label": v}))
+        _curve(ax, lobes[v], floor, kappa_max, **STYLE.get(v, {"label": v}))
         t = lobes[v]
         ok = np.isfinite(t["chatter_frequency_hz"])
         style = STYLE.get(v, {"label": v})
@@ -124,28 +165,30 @@ def plot_tube_lobes(result: dict) -> Figure:
     first = lobes[variants[0]]
     rpm = first["speed_rpm"]
     traced = traced_curve(first)
-    if traced is None:
-        k = np.where(np.isfinite(first["kappa_crit"]), first["kappa_crit"], kappa_max)
-        ax.fill_between(rpm, floor, k, color="C2", alpha=0.08, lw=0)
+    untraced = int(first["@attrs"].get("traced_gaps", 0))
+    shade = dict(color="C2", alpha=0.08, lw=0,
+                 label=f"stable (shaded): below the {STYLE.get(variants[0], {}).get('label', variants[0])} curve"
+                 + (f"; {untraced} spans not traced" if untraced else ""))
+    if traced is None:  # only between computed, certified speeds
+        k = grid_curve(first, kappa_max)
+        ax.fill_between(rpm, floor, k, where=np.isfinite(k), **shade)
     else:  # shaded only under traced spans
         r, kk, drawn = traced
         cut = np.flatnonzero(~drawn[:-1]) + 1  # no polygon across a span not traced
         r, kk = np.insert(r, cut, np.nan), np.insert(kk, cut, np.nan)
-        ax.fill_between(r, floor, kk, where=np.isfinite(kk), color="C2", alpha=0.08, lw=0)
-    finite = np.isfinite(first["kappa_crit"]) & (first["status"] >= 0)
+        ax.fill_between(r, floor, kk, where=np.isfinite(kk), **shade)
+    finite = np.isfinite(first["kappa_crit"]) & known(first)
     if finite.any():
         i = int(np.nanargmin(np.where(finite, first["kappa_crit"], np.nan)))
         kmin, at = float(first["kappa_crit"][i]), float(rpm[i])
         attrs = first["@attrs"]
         if "traced_absolute_limit_kappa" in attrs:
             kmin, at = float(attrs["traced_absolute_limit_kappa"]), float(attrs["traced_absolute_limit_rpm"])
+        n_known = int(known(first).sum())
+        over = f" over {n_known} of {len(rpm)} speeds" if n_known < len(rpm) else ""
         ax.axhline(kmin, color="C2", lw=0.8, ls="--")
-        ax.annotate(f"absolute limit {kmin:.4g} N/m at {at:.1f} rpm", (rpm[0], kmin), xytext=(2, -9),
-                    textcoords="offset points", fontsize=7, color="C2")
-        untraced = int(attrs.get("traced_gaps", 0))
-        ax.text(0.99, 0.02, f"stable below the curve ({STYLE.get(variants[0], {}).get('label', variants[0])})"
-                + (f" where shaded; {untraced} spans not traced (▼: lobe minima)" if untraced else ""),
-                transform=ax.transAxes, ha="right", va="bottom", fontsize=7, color="C2")
+        ax.annotate(f"absolute limit {kmin:.4g} N/m at {at:.1f} rpm{over}", (rpm[0], kmin), xytext=(2, 2),
+                    textcoords="offset points", va="bottom", fontsize=7, color="C2")
     else:
         ax.text(0.5, 0.5, f"no boundary up to κ_max = {kappa_max:.3g} N/m at any speed:\n"
                 "stable in the whole range (raise lobes.kappa.max)", transform=ax.transAxes,
@@ -159,11 +202,13 @@ def plot_tube_lobes(result: dict) -> Figure:
     ax.set_ylabel("critical cutting stiffness κ (N/m)")
     ax.set_yscale("log")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.1, 1.0))  # outside: never over a curve
     kc = first["@attrs"].get("specific_force")
     if kc:
         b = ax.secondary_yaxis("right", functions=(lambda x: 1e3 * x / kc, lambda y: 1e-3 * y * kc))
         b.set_ylabel(f"limiting width of cut b_lim (mm), K_c = {kc / 1e6:.0f} N/mm²")
+        b.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        b.yaxis.set_major_formatter(FuncFormatter(lambda y, _: f"{y:g}"))  # plain mm, not 2×10⁻²
+        b.yaxis.set_minor_formatter(NullFormatter())
     rules = sorted({f"{lobes[v]['@attrs'].get('method', '')}: {lobes[v]['@attrs'].get('substeps_rule', '')}"
                     for v in variants})
     ax.set_title("stability lobes — " + "; ".join(rules), fontsize=8)
@@ -171,7 +216,6 @@ def plot_tube_lobes(result: dict) -> Figure:
     freq.set_xlabel("spindle speed (rpm)")
     freq.grid(True, alpha=0.3)
     freq.set_xlim(ax.get_xlim())
-    freq.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.1, 1.0), markerscale=3)
     if len(variants) >= 2:
         a, bb = (np.array(lobes[v]["kappa_crit"], dtype=float) for v in variants[:2])
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -186,7 +230,7 @@ def plot_tube_lobes(result: dict) -> Figure:
                 if isinstance(t.get(group), dict) and "speed_rpm" in t[group]:
                     keep = (t[group]["speed_rpm"] >= rpm[lo]) & (t[group]["speed_rpm"] <= rpm[hi - 1])
                     t[group] = {key: np.asarray(val)[keep] for key, val in t[group].items()}
-            _curve(zoom, t, marker="o", ms=3, **STYLE.get(v, {"label": v}))
+            _curve(zoom, t, floor, kappa_max, marker="o", ms=3, **STYLE.get(v, {"label": v}))
         names = [STYLE.get(v, {"label": v})["label"] for v in variants[:2]]
         zoom.set_title(f"zoom: where '{names[0]}' and '{names[1]}' differ most", fontsize=9)
     else:
@@ -194,9 +238,8 @@ def plot_tube_lobes(result: dict) -> Figure:
     zoom.set_xlabel("spindle speed (rpm)")
     zoom.set_ylabel("κ (N/m)")
     zoom.grid(True, alpha=0.3)
-    if zoom.get_visible():
-        zoom.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.1, 1.0))
-    fig.tight_layout()
+    legends = [(ax, dict(fontsize=7)), (freq, dict(fontsize=7, markerscale=3))]
+    legends_right(fig, legends + ([(zoom, dict(fontsize=7))] if zoom.get_visible() else []))
     return fig
 
 
@@ -227,8 +270,8 @@ def plot_sdof_exact(result: dict) -> Figure:
     for key in sorted(k for k in sd if k.startswith("lobe_")):
         ax.plot(sd[key]["speed_rpm"], sd[key]["kappa"], color="0.8", lw=0.8)
     if "sdof_exact" in lobes:
-        ax.plot(rpm, lobes["sdof_exact"]["kappa_crit"], "k-", label="closed form")
-    ax.plot(rpm, lobes["sdof_nyquist"]["kappa_crit"], "C3--", label="Nyquist")
+        ax.plot(rpm, _certified_kappa(lobes["sdof_exact"]), "k-", label="closed form")
+    ax.plot(rpm, _certified_kappa(lobes["sdof_nyquist"]), "C3--", label="Nyquist")
     ax.axhline(sd["@attrs"]["minimum_kappa"], color="C2", lw=0.8, ls=":", label="2kζ(1+ζ)")
     ax.set_xlim(rpm.min(), rpm.max())
     top = np.nanmax(np.where(np.isfinite(lobes["sdof_nyquist"]["kappa_crit"]), lobes["sdof_nyquist"]["kappa_crit"], np.nan))
@@ -250,11 +293,11 @@ def plot_sdof_convergence(result: dict) -> Figure:
     axes = fig.subplots(1, 2, sharey=True)
     for ax, prefix, title in ((axes[0], "sdof_sdm_k", "ch. 2 (κ in the exponent)"),
                               (axes[1], "sdof_isolated_k", "ch. 5 (κ-isolated, fig 5.7)")):
-        ax.plot(rpm, ref["kappa_crit"], "k-", lw=2, label="exact")
+        ax.plot(rpm, _certified_kappa(ref), "k-", lw=2, label="exact")
         keys = sorted((k for k in lobes if k.startswith(prefix)), key=lambda k: int(k[len(prefix):]))
         for j, key in enumerate(keys):
             t = lobes[key]
-            ax.plot(t["speed_rpm"], t["kappa_crit"], color=f"C{j}", lw=1, label=f"k = {key[len(prefix):]}")
+            ax.plot(t["speed_rpm"], _certified_kappa(t), color=f"C{j}", lw=1, label=f"k = {key[len(prefix):]}")
         ax.set_title(title, fontsize=9)
         ax.set_xlabel("spindle speed (rpm)")
         ax.legend(fontsize=7)
