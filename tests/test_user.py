@@ -205,3 +205,34 @@ def test_a_partial_sweep_is_drawn_summarised_and_exported_as_partial(small, tmp_
         x.get_text() for x in ax.texts)
     (csv_file,) = export_csv(path, tmp_path / "csv")
     assert "# INCOMPLETE: 2 of 5 speeds computed" in csv_file.read_text()
+
+
+def test_damaged_and_foreign_result_files_get_one_message_and_exit_2_and_nothing_is_created(small, tmp_path):
+    import h5py
+
+    good = tmp_path / "good.h5"
+    run_lobes(loaded(small, tmp_path), good)
+    bad = {"truncated": tmp_path / "truncated.h5", "foreign": tmp_path / "foreign.h5", "text": tmp_path / "text.h5"}
+    bad["truncated"].write_bytes(good.read_bytes()[: good.stat().st_size // 2])
+    with h5py.File(bad["foreign"], "w") as f:
+        f["x"] = [1.0, 2.0]
+    bad["text"].write_text("speed,kappa\n")
+    what = {"truncated": "found a damaged HDF5 file", "foreign": "an HDF5 file thinwall did not write",
+            "text": "a file that is not HDF5"}
+    for kind, path in bad.items():
+        for args in (("plot", path, "--out", tmp_path / f"png_{kind}"), ("export", path, "--csv", tmp_path / f"csv_{kind}")):
+            run = invoke(*args)
+            assert run.exit_code == 2, (args, run.output)
+            lines = [line for line in run.output.splitlines() if line.strip()]
+            assert len(lines) == 1 and lines[0].startswith(f"error: {path}: ") and what[kind] in lines[0], (args, lines)
+            assert not (tmp_path / f"png_{kind}").exists() and not (tmp_path / f"csv_{kind}").exists()
+    # a damaged file where a run would write: refused before computing, and left as it was
+    case = tmp_path / "c.yaml"
+    case.write_text(small)
+    out = tmp_path / "out"
+    out.mkdir()
+    target = out / f"{yaml.safe_load(small)['name']}.h5"
+    target.write_bytes(bad["truncated"].read_bytes())
+    run = invoke("lobes", case, "--out", out, "-q")
+    assert run.exit_code == 2 and "move it away" in run.output
+    assert target.read_bytes() == bad["truncated"].read_bytes() and sorted(p.name for p in out.iterdir()) == [target.name]

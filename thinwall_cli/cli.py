@@ -18,6 +18,7 @@ import click
 import numpy as np
 
 from .case import CaseError, LoadedCase, load_case
+from .store import ResultFileError
 
 
 INPUT_ERROR = 2
@@ -35,7 +36,7 @@ def input_errors(fn):
     def wrapper(*args, **kwargs):
         try:
             return fn(*args, **kwargs)
-        except CaseError as exc:
+        except (CaseError, ResultFileError) as exc:
             _fail(str(exc))
 
     return wrapper
@@ -59,7 +60,7 @@ def _result_path(loaded: LoadedCase, out: str | None) -> Path:
 def _writing(loaded: LoadedCase, out: str | None):
     """The result path, checked before any computation (its directory can be created and
     written, the result is not a directory) and locked against a second writer."""
-    from .store import ResultLocked, result_lock
+    from .store import ResultLocked, check_result, result_lock
 
     path = _result_path(loaded, out)
     where = f"--out {out}" if out else f"output directory {path.parent}"
@@ -72,6 +73,11 @@ def _writing(loaded: LoadedCase, out: str | None):
         _fail(f"{where}: expected a directory that can be created and written; found {exc.strerror or exc}")
     if path.exists() and not path.is_file():
         _fail(f"{path}: expected a result file; found a directory")
+    if path.exists():  # this run adds to it: it must be ours and readable
+        try:
+            check_result(path, hint="move it away to start a new one (nothing was computed)")
+        except ResultFileError as exc:
+            _fail(str(exc))
     try:
         with result_lock(path):
             yield path
@@ -121,10 +127,12 @@ def _write_plots(result_file: Path, out_dir: Path | None = None) -> list[Path]:
     from .store import read_result
 
     result = read_result(result_file)
+    figs = figures_for(result)
     out_dir = out_dir or result_file.parent
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if figs:
+        out_dir.mkdir(parents=True, exist_ok=True)
     written = []
-    for name, fig in figures_for(result).items():
+    for name, fig in figs.items():
         target = out_dir / f"{result_file.stem}_{name}.png"
         tmp = target.with_name(f".{target.name}.tmp.png")
         fig.savefig(tmp, dpi=130)
@@ -686,14 +694,10 @@ def plot(result, out):
 
     Example: thinwall plot results/table_3_2/table_3_2.h5
     """
-    import h5py
-
     try:
         paths = _write_plots(Path(result), Path(out) if out else None)
-    except (OSError, KeyError) as exc:
-        if isinstance(exc, OSError) and not h5py.is_hdf5(result):
-            _fail(f"{result}: expected a thinwall HDF5 result file; found something else")
-        raise
+    except ResultFileError as exc:
+        _fail(str(exc))
     if not paths:
         click.echo(f"{result}: nothing to plot", err=True)
     for p in paths:
@@ -710,15 +714,13 @@ def export(result, csv_dir):
 
     Example: thinwall export results/fig_4_1/fig_4_1.h5 --csv results/fig_4_1/csv
     """
-    import h5py
-
     from .export import export_csv
 
-    if not h5py.is_hdf5(result):
-        _fail(f"{result}: expected a thinwall HDF5 result file; found something else")
     target = Path(csv_dir) if csv_dir else Path(result).parent / "csv"
     try:
         paths = export_csv(result, target)
+    except ResultFileError as exc:
+        _fail(str(exc))
     except OSError as exc:
         _fail(f"--csv {target}: expected a directory that can be created and written; found {exc.strerror or exc}")
     if not paths:

@@ -92,6 +92,7 @@ def sweep_rows(group: dict) -> tuple[list[str], list[list]]:
 
 
 def _write(path: Path, names, rows, notes=()) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
     buf = io.StringIO()
     for line in notes:  # comment lines (pandas: read_csv(..., comment="#"))
         buf.write(f"# {line}\n")
@@ -131,7 +132,6 @@ def export_csv(result_file, out_dir) -> list[Path]:
     """
     res = read_result(result_file)
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     root = res.get("@attrs", {})
     for variant, table in sorted(res.get("lobes", {}).items()):

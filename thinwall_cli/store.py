@@ -151,6 +151,34 @@ def _read(obj):
     return out
 
 
+class ResultFileError(ValueError):
+    """A file that is not a readable thinwall result: not HDF5, damaged, or not ours."""
+
+
+def check_result(path, hint: str | None = None) -> None:
+    """Raise `ResultFileError` (one sentence naming the file, what is wrong and ``hint``)
+    unless ``path`` is an HDF5 file that opens and that thinwall wrote."""
+    path = Path(path)
+    if not path.is_file():
+        raise ResultFileError(f"{path}: expected a thinwall HDF5 result file; found no such file")
+    try:
+        is_hdf5 = h5py.is_hdf5(path)
+    except OSError as exc:
+        raise ResultFileError(f"{path}: expected a readable thinwall HDF5 result file; found {exc.strerror or exc}") from None
+    if not is_hdf5:
+        raise ResultFileError(f"{path}: expected a thinwall HDF5 result file; found a file that is not HDF5"
+                              + (f"; {hint}" if hint else ""))
+    try:
+        with h5py.File(path, "r") as f:
+            ours = "thinwall_version" in f.attrs and "case_sha256" in f.attrs
+    except OSError as exc:
+        raise ResultFileError(f"{path}: expected a thinwall HDF5 result file; found a damaged HDF5 file ({exc}); "
+                              f"{hint or 'rerun the command that wrote it'}") from None
+    if not ours:
+        raise ResultFileError(f"{path}: expected a thinwall HDF5 result file; found an HDF5 file thinwall did not "
+                              "write (no thinwall_version and case_sha256 attributes)" + (f"; {hint}" if hint else ""))
+
+
 def read_result(path, group: str | None = None) -> dict | None:
     """Read a result file.
 
@@ -167,7 +195,12 @@ def read_result(path, group: str | None = None) -> dict | None:
         Groups as dicts, datasets as arrays or scalars, attributes under ``"@attrs"``;
         None when ``group`` is absent.
     """
-    with h5py.File(path, "r") as f:
-        if group is None:
-            return _read(f)
-        return _read(f[group]) if group in f else None
+    check_result(path)
+    try:
+        with h5py.File(path, "r") as f:
+            if group is None:
+                return _read(f)
+            return _read(f[group]) if group in f else None
+    except (OSError, KeyError, RuntimeError) as exc:  # a damaged dataset inside a file that opens
+        raise ResultFileError(f"{path}: expected a thinwall HDF5 result file; found a damaged one ({exc}); "
+                              "rerun the command that wrote it") from None
