@@ -70,3 +70,36 @@ def test_write_keeps_other_groups_and_is_atomic(tmp_path, monkeypatch):
         write_result(path, {"a": {"x": np.zeros(3)}}, "case: 3", "c.yaml")
     assert np.array_equal(read_result(path)["a"]["x"], np.arange(3))  # old file untouched
     assert [p.name for p in tmp_path.iterdir()] == ["r.h5"]  # no temporary left behind
+
+
+def test_top_level_help_lists_every_command_with_a_whole_phrase():
+    from thinwall_cli.cli import SHORT_HELP
+
+    run = CliRunner().invoke(main, ["--help"])
+    text = " ".join(run.output.split())
+    assert sorted(SHORT_HELP) == sorted(main.commands)
+    for name, short in SHORT_HELP.items():
+        assert f"{name} {short}" in text, name
+
+
+def test_validate_refine_compares_the_kept_modes_with_a_finer_mesh(tmp_path):
+    """The paper's 4x18x1 hex8 mesh: every kept mode moves by far more than 2 % on an
+    8x36x2 mesh (the locking documented in docs/assumptions.md); the printed frequencies
+    are those of the same tube written with the finer mesh by hand."""
+    import re
+
+    import yaml
+
+    from thinwall_cli.case import load_case
+    from thinwall_cli.workpiece import kept_frequencies
+
+    run = CliRunner().invoke(main, ["validate", str(CONFIGS / "table_3_2.yaml"), "--refine"])
+    assert run.exit_code == 0, run.output
+    rows = [line.split() for line in run.output.splitlines() if re.match(r"^\s+\d+\s+[\d.]+\s+[\d.]+\s+-?[\d.]+%$", line)]
+    data = yaml.safe_load((CONFIGS / "table_3_2.yaml").read_text())
+    data["mesh"].update(axial=8, circumferential=36, radial=2)
+    (tmp_path / "fine.yaml").write_text(yaml.safe_dump(data))
+    fine = kept_frequencies(load_case(tmp_path / "fine.yaml").case)
+    assert len(rows) == len(fine) == data["modes"]["keep"]
+    assert np.allclose([float(r[2]) for r in rows], fine, rtol=1e-4)
+    assert "the mesh is not converged for the kept modes" in run.output and "hex27" in run.output

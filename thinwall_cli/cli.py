@@ -159,11 +159,14 @@ def main():
 
 @main.command()
 @CASE
+@click.option("--refine", is_flag=True,
+              help="Also compare the kept modes with a mesh twice as fine in every direction (computes modes).")
 @input_errors
-def validate(case):
-    """Check a case file without running anything.
+def validate(case, refine):
+    """Check a case file without running anything (with --refine: also whether the mesh is
+    converged for the modes the case keeps).
 
-    Example: thinwall validate configs/table_3_2.yaml
+    Example: thinwall validate configs/table_3_2.yaml --refine
     """
     from .fem.mesh import coarseness_warnings, size_warnings
     from .workpiece import build_mesh
@@ -185,6 +188,35 @@ def validate(case):
                f"{c.mesh.circumferential}x{c.mesh.radial} {c.mesh.element}, "
                f"{mesh.n_nodes} nodes ({fixed.size} clamped), "
                f"{3 * (mesh.n_nodes - fixed.size)} DOF.")
+    if refine:
+        _mesh_convergence(c)
+
+
+REFINE_TOLERANCE = 0.02  # a kept mode moving by more than 2 % on refinement is not converged
+
+
+def _mesh_convergence(c) -> None:
+    """`validate --refine`: the kept modes on the case's mesh against a twice finer one."""
+    from .workpiece import build_mesh, mesh_refinement, refined_case
+
+    m = refined_case(c).mesh
+    fine_mesh, fine_fixed = build_mesh(refined_case(c))
+    click.echo(f"mesh convergence: the {c.modes.keep} kept modes on {c.mesh.axial}x{c.mesh.circumferential}x"
+               f"{c.mesh.radial} and on {m.axial}x{m.circumferential}x{m.radial} {m.element} "
+               f"({3 * (fine_mesh.n_nodes - fine_fixed.size)} DOF) ...", err=True)
+    f, fine = mesh_refinement(c)
+    change = f / fine - 1.0
+    click.echo(f"{'mode':>6} {'f case (Hz)':>13} {'f refined (Hz)':>15} {'change':>9}")
+    for j, (a, b, d) in enumerate(zip(f, fine, change), 1):
+        click.echo(f"{j:>6} {a:>13.5g} {b:>15.5g} {100 * d:>8.2f}%")
+    worst = int(np.argmax(np.abs(change)))
+    if abs(change[worst]) > REFINE_TOLERANCE:
+        _warn([f"the mesh is not converged for the kept modes: mode {worst + 1} moves by {100 * change[worst]:+.1f} % "
+               f"on refinement (more than {100 * REFINE_TOLERANCE:g} %); lobes and controllers follow these "
+               "frequencies: refine mesh.axial / mesh.circumferential"
+               + (" or use element: hex27" if c.mesh.element == "hex8" else "")])
+    else:
+        click.echo(f"converged to {100 * abs(change[worst]):.2f} % (within {100 * REFINE_TOLERANCE:g} %)")
 
 
 # --- stages: each computes, writes its groups and prints a summary from what it computed ---
@@ -727,3 +759,22 @@ def export(result, csv_dir):
         click.echo(f"{result}: no lobe tables or tuning sweeps to export", err=True)
     for p in paths:
         click.echo(f"wrote {p}")
+
+
+# The command list of `thinwall --help`: whole phrases (click's default cuts a docstring at
+# its first ". ", which is mid-phrase at "ch. 4").
+SHORT_HELP = {
+    "validate": "Check a case file without running anything.",
+    "modes": "FEM modal model of the tube: mesh, modes, shape functions, checks.",
+    "calibrate": "Fit the tube length (and E) to the case's target eigenvalues.",
+    "lobes": "Stability lobes: critical cutting stiffness against spindle speed.",
+    "run": "Every stage the case asks for, then the figures.",
+    "pbh": "Stabilisability (PBH, ch. 4.1) of the lifted passive-arm model.",
+    "design": "LQG controllers (ch. 4) and the kappa range each keeps stable.",
+    "robust": "Robust mu-synthesis controllers (ch. 5) for kappa ranges.",
+    "tune": "Output-derivative LQR and Kalman tuning (ch. 6, 7).",
+    "plot": "Re-draw the figures of a result file (never recomputes).",
+    "export": "Lobe tables and tuning sweeps of a result file as CSV.",
+}
+for _name, _text in SHORT_HELP.items():
+    main.commands[_name].short_help = _text

@@ -66,6 +66,29 @@ def build_mesh(case: Case, geometry: TubeGeometry | None = None) -> tuple[TubeMe
     return mesh, fixed
 
 
+def kept_frequencies(case: Case) -> np.ndarray:
+    """Natural frequencies (Hz) of the modes the case keeps, on the case's own mesh."""
+    mesh, fixed = build_mesh(case)
+    structure = structural_model(mesh.skfem_mesh, mesh.element, material_of(case), fixed)
+    return np.sqrt(modal_model(structure, case.modes.compute, 0.0).omega2[:case.modes.keep]) / (2 * np.pi)
+
+
+def refined_case(case: Case, factor: int = 2) -> Case:
+    """The case on a mesh ``factor`` times finer axially and circumferentially, and through
+    the wall too for hex8 (linear bricks lock in bending; a quadratic hex27 already
+    represents the through-wall strain); same element, clamp and material."""
+    ms = case.mesh
+    div = {"axial": factor * ms.axial, "circumferential": factor * ms.circumferential,
+           "radial": factor * ms.radial if ms.element == "hex8" else ms.radial}
+    return case.model_copy(update={"mesh": ms.model_copy(update=div)})
+
+
+def mesh_refinement(case: Case, factor: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """The kept modes' frequencies (Hz) on the case's mesh and on `refined_case`: a mode
+    that moves by more than a few per cent is not converged."""
+    return kept_frequencies(case), kept_frequencies(refined_case(case, factor))
+
+
 def build_workpiece(case: Case, warn=None) -> Workpiece:
     """Mesh, assemble, solve the modes and place the contact positions.
 
