@@ -76,6 +76,11 @@ def test_design_cli_writes_controllers_and_controlled_ranges(tmp_path):
     run = CliRunner().invoke(main, ["design", str(case), "--out", str(tmp_path / "o"), "--no-plots"])
     assert run.exit_code == 0, run.output
     assert "design 2000 rpm" in run.output and "52 minimal" in run.output
+    # per speed: the uncontrolled limit first, then the ranges on the plants, the design model's last
+    start = next(line for line in run.output.splitlines() if "without control (passive arm, exact) kappa_crit" in line)
+    done = next(line for line in run.output.splitlines() if "controlled, stable for kappa in" in line)
+    assert run.output.index(start) < run.output.index(done)
+    assert done.index("converged plant") < done.index("10-mode plant") < done.index("design model")
     import h5py
 
     with h5py.File(tmp_path / "o" / "fig_4_1.h5") as f:
@@ -83,6 +88,9 @@ def test_design_cli_writes_controllers_and_controlled_ranges(tmp_path):
         assert g["A"].shape[0] == g["B"].shape[0] == g.attrs["controller_states"] and g.attrs["dt"] == pytest.approx(0.03)
         assert f["lobes/controlled/kappa_high_design"].shape == (1,)
         assert f["lobes/controlled/kappa_high_design"][0] > 7e4
+        free = g.attrs["uncontrolled_kappa_crit"]
+        assert f["lobes/controlled/uncontrolled_kappa_crit"][0] == free and 1e3 < free < 3e5
+        assert f"kappa_crit {free:.4g} N/m" in start
 
 
 def simulated_closed_loop_growth(plant, ctrl, kappa, rpm, per_segment=40, revolutions=120, skip=60):

@@ -413,6 +413,13 @@ def _stage_pbh(loaded: LoadedCase, path: Path, options: dict) -> None:
                f"outputs in {a['output_scale_m']:.3g} m")
 
 
+def _limit(kappa: float) -> str:
+    """An uncontrolled κ_crit as text."""
+    if np.isnan(kappa):
+        return "kappa_crit not certified"
+    return "stable to the section's kappa.max" if np.isinf(kappa) else f"kappa_crit {kappa:.4g} N/m"
+
+
 def _stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
     from .machining import design_tree
     from .store import write_result
@@ -420,14 +427,20 @@ def _stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
     d = loaded.case.design
 
     def report(rpm, done, total, ranges, seconds, surface):
+        if ranges is None:  # a speed starts: `seconds` is the uncontrolled limit
+            click.echo(f"design {rpm:g} rpm ({done}/{total}): without control (passive arm, exact) "
+                       f"{_limit(seconds)}; designing the LQG and its kappa ranges ...", err=True)
+            return
+
         def show(r):
             if np.isnan(r.low):
                 return "stable nowhere below the target"
             text = f"[{r.low:.4g}, {r.high:.4g}]"
             return text if r.stable_at_target else text + " (NOT stable at the target)"
-        click.echo(f"design {rpm:g} rpm ({done}/{total}, designed in {seconds:.2f} s): kappa range "
-                   f"design model {show(ranges['design'])}, {d.check_modes or loaded.case.modes.compute}-mode plant "
-                   f"{show(ranges['modes'])}, converged plant (m = {d.check_substeps}) {show(ranges['converged'])} N/m")
+        click.echo(f"design {rpm:g} rpm ({done}/{total}, designed in {seconds:.2f} s): controlled, stable for kappa in "
+                   f"{show(ranges['converged'])} on the converged plant (m = {d.check_substeps}), "
+                   f"{show(ranges['modes'])} on the {d.check_modes or loaded.case.modes.compute}-mode plant, "
+                   f"{show(ranges['design'])} on the design model N/m")
 
         def offset(key):
             s = surface[key]
@@ -474,7 +487,9 @@ def _stage_robust(loaded: LoadedCase, path: Path, options: dict) -> None:
         return text if r.stable_at_target else text + " (NOT stable at the centre)"
 
     def report(kind, *a):
-        if kind == "iteration":
+        if kind == "uncontrolled":
+            click.echo(f"robust {rb.speed:g} rpm: without control (passive arm, exact) {_limit(a[0])}")
+        elif kind == "iteration":
             i, it, n, gamma, mu = a
             click.echo(f"  range {i}: D-K iteration {it}/{n}: gamma {gamma:.4g}, mu upper bound {mu:.4g}")
         elif kind == "range":
@@ -483,18 +498,18 @@ def _stage_robust(loaded: LoadedCase, path: Path, options: dict) -> None:
             click.echo(f"robust {rb.speed:g} rpm, range [{lo:g}, {hi:g}] N/m: designed in {seconds:.1f} s, "
                        f"{dk.K.nstates} states (reduced {red.states_after}); mu {min(dk.mu):.4g} "
                        f"(uncertainty channel alone: complex {dk.mu_rs:.4g}, real {dk.mu_real_rs:.4g})")
-            for name, label in (("design", f"design model (kappa-isolated, {rb.design_substeps} step(s) per pass)"),
-                                ("converged", f"converged plant (m = {rb.check_substeps}, edges within an estimated "
+            for name, label in (("converged", f"converged plant (m = {rb.check_substeps}, edges within an estimated "
                                               f"{100 * err:.2g} %: Richardson on m/2 and m)"),
-                                ("reduced_design", "reduced controller, design model"),
-                                ("reduced_converged", "reduced controller, converged plant")):
+                                ("design", f"design model (kappa-isolated, {rb.design_substeps} step(s) per pass)"),
+                                ("reduced_converged", "reduced controller, converged plant"),
+                                ("reduced_design", "reduced controller, design model")):
                 r = iv[name]
                 click.echo(f"  {label}: stable for {show(r)} N/m: "
                            f"{'covers' if r.covers(lo, hi) else 'does NOT cover'} the range")
         else:
             target, r1, r2, states, seconds = a
             click.echo(f"LQG for {target:g} N/m at {rb.speed:g} rpm ({states} states, designed in {seconds:.2f} s): "
-                       f"design model {show(r1)}, converged plant {show(r2)} N/m")
+                       f"converged plant {show(r2)}, design model {show(r1)} N/m")
 
     click.echo(f"robust: mu-synthesis at {rb.speed:g} rpm for {len(rb.ranges)} kappa range(s)")
     tree = robust_tree(loaded.case, progress=report)

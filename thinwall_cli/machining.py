@@ -172,6 +172,18 @@ def pbh_tree(case: Case, work: Workpiece | None = None, progress=None) -> dict:
                                     "2: not stabilisable"}}}
 
 
+def uncontrolled_limit(plant, overlap: float, rpm: float, kappa) -> float:
+    """κ_crit of ``plant`` without control at ``rpm`` (N/m): the exact Floquet method's
+    certified first loss of stability over the section's κ range (``kappa``: its ``max``,
+    ``min``, ``scan_points``, ``rtol``); inf when stable up to ``max``, NaN when not
+    certified. What a controller's range is to be compared with."""
+    from .stability.lobes import speed_result
+
+    scan = KappaScan(kappa.max, kappa.min, kappa.scan_points, kappa.rtol, crossings="first")
+    r = speed_result(Exact(plant, overlap), rpm, scan)
+    return float(r.kappa_crit) if r.certified else float("nan")
+
+
 def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dict:
     """/design/<rpm>: the LQG controller of each design speed and its κ ranges (design/lqg.py),
     and /lobes/controlled: the ranges per speed, for the lobe figure."""
@@ -188,6 +200,9 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
     scan = KappaScan(d.kappa.max, d.kappa.min, d.kappa.scan_points, d.kappa.rtol)
     tree, rows = {}, []
     for i, rpm in enumerate(d.speeds):
+        free = uncontrolled_limit(plant, mu, rpm, d.kappa)
+        if progress:
+            progress(rpm, i + 1, len(d.speeds), None, free, None)  # started: the uncontrolled limit
         t0 = time.perf_counter()
         weights = Weights(**d.weights.model_dump())
         ctrl = design_lqg(plant, d.target_kappa, mu, rpm, weights)
@@ -217,11 +232,11 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
                             "minimal_states": cm.minimal_states, "minimal_response_error": cm.response_error,
                             "controller_states": ctrl.states, "converged_error_estimate": err,
                             "check_modes": d.check_modes or case.modes.compute, "check_substeps": d.check_substeps,
-                            "static_force_N": case.cutting.static_force}}
+                            "static_force_N": case.cutting.static_force, "uncontrolled_kappa_crit": free}}
         for name, r in ranges.items():
             group[f"range_{name}"] = r.group()
         tree[f"design/{rpm:g}"] = group
-        rows.append((rpm, ranges, design_time, err))
+        rows.append((rpm, ranges, design_time, err, free))
         if progress:
             progress(rpm, i + 1, len(d.speeds), ranges, design_time, surface)
     col = lambda name, attr: np.array([getattr(r[1][name], attr) for r in rows])  # noqa: E731
@@ -231,6 +246,7 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
         **{f"stable_at_target_{name}": col(name, "stable_at_target") for name in ("design", "modes", "converged")},
         "converged_error_estimate": np.array([r[3] for r in rows]),
         "design_time_s": np.array([r[2] for r in rows]),
+        "uncontrolled_kappa_crit": np.array([r[4] for r in rows]),
         "@attrs": {"target_kappa": d.target_kappa, "check_modes": d.check_modes or case.modes.compute,
                    "check_substeps": d.check_substeps}}
     if d.settling is not None:
@@ -292,7 +308,9 @@ def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
     plant = plant_variant(work, "passive_arm", arm_of(case))
     rpm, m = rb.speed, rb.check_substeps
     scan = KappaScan(rb.kappa.max, rb.kappa.min, rb.kappa.scan_points, rb.kappa.rtol)
-    group = {}
+    group = {"@attrs": {"uncontrolled_kappa_crit": uncontrolled_limit(plant, mu, rpm, rb.kappa)}}
+    if progress:
+        progress("uncontrolled", group["@attrs"]["uncontrolled_kappa_crit"])
 
     for i, (lo, hi) in enumerate(rb.ranges):
         t0 = time.perf_counter()
