@@ -204,13 +204,20 @@ def test_jobs_and_resume_give_identical_tables(smoke, tmp_path):
     assert_same(tables(one), tables(part))
 
 
-def test_dask_local_cluster_equals_local_run(smoke, tmp_path):
+def test_dask_local_cluster_equals_local_run_and_leaves_no_scratch(smoke, tmp_path, monkeypatch):
+    import tempfile
+
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
+    monkeypatch.setenv("TMPDIR", str(scratch))
+    monkeypatch.setattr(tempfile, "tempdir", None)  # gettempdir() reads TMPDIR again
     case = loaded(smoke, tmp_path)
     local = tmp_path / "local.h5"
     run_lobes(case, local, jobs=1)
     dask = tmp_path / "dask.h5"
     run_lobes(case, dask, jobs=2, backend="dask")
     assert_same(tables(local), tables(dask))
+    assert list(scratch.iterdir()) == []  # dask's scratch space went with its cluster
 
 
 def test_lobes_cli_on_sdof_case(tmp_path):

@@ -559,7 +559,11 @@ def _run_stages(loaded: LoadedCase, names, out, plots: bool, **options) -> None:
 
     running = [None]
     try:
-        with _stoppable(), _writing(loaded, out) as path:
+        with _stoppable(), _writing(loaded, out) as path, contextlib.ExitStack() as stack:
+            if options.get("backend") == "dask" and not options.get("scheduler"):
+                from .stability.sweep import local_dask  # one local cluster for the whole command
+
+                options = {**options, "scheduler": stack.enter_context(local_dask(options["jobs"]))}
             for stage in chosen:
                 running[0] = stage.name
                 stage.run(loaded, path, options)

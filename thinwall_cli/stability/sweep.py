@@ -12,8 +12,11 @@ tasks it held: the unfinished speeds are retried once on fresh workers, then `Wo
 """
 from __future__ import annotations
 
+import contextlib
 import os
+import shutil
 import signal
+import tempfile
 import threading
 from typing import Iterable, Iterator
 
@@ -154,14 +157,36 @@ def _parallel(fn, model, speeds, indices, scan, jobs, backend, scheduler):
         with parallel_config(backend="loky", inner_max_num_threads=1):
             yield from Parallel(n_jobs=jobs, return_as="generator_unordered")(tasks)
         return
-    from dask.distributed import Client, LocalCluster
+    from dask.distributed import Client
 
-    cluster = None if scheduler else LocalCluster(n_workers=jobs, threads_per_worker=1,
-                                                   processes=True, dashboard_address=None)
-    try:
-        with Client(scheduler or cluster) as client:
+    with contextlib.ExitStack() as stack:
+        address = scheduler or stack.enter_context(local_dask(jobs))
+        with Client(address) as client:
             with parallel_config(backend="dask", client=client):
                 yield from Parallel(n_jobs=-1, return_as="generator_unordered")(tasks)
-    finally:
-        if cluster is not None:
+
+
+@contextlib.contextmanager
+def local_dask(jobs: int):
+    """A dask LocalCluster of ``jobs`` single-threaded worker processes for one command
+    (the CLI starts one and passes its address to every table): no dashboard, its scratch
+    space in a temporary directory removed with the cluster. Yields the scheduler address."""
+    import logging
+
+    from dask.distributed import LocalCluster
+
+    scratch = tempfile.mkdtemp(prefix="thinwall-dask-")
+    # the cluster's start and close are logged at INFO/WARNING (ports, workers): not a result
+    logging.getLogger("distributed").setLevel(logging.ERROR)
+    import dask
+
+    try:
+        with dask.config.set({"temporary-directory": scratch}):  # the scheduler's and the nannies' scratch too
+            cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   local_directory=scratch)
+        try:
+            yield cluster.scheduler_address
+        finally:
             cluster.close()
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
