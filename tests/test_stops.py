@@ -126,3 +126,41 @@ def test_a_signal_stops_lobes_cleanly_and_the_rerun_resumes(tmp_path, sig):
     assert f"resuming lobes no_arm_sdm: {done} of 24 speeds done" in again.stderr
     with h5py.File(result) as f:
         assert f["lobes/no_arm_sdm"].attrs["complete"] and np.all(f["lobes/no_arm_sdm/status"][()] >= 0)
+
+
+def slow_steps(model, rpm, scan):
+    """A long "speed" that says what it is doing, as the searches do (`activity.report`)."""
+    from thinwall_cli import activity
+
+    for k in range(12):
+        activity.report(f"step {k} at {rpm:g}", force=True)
+        time.sleep(0.25)
+    return rpm
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_the_heartbeat_says_what_a_long_speed_is_doing(jobs):
+    """Inside one speed of 3 s the heartbeat (every 0.5 s) names the speed, how long it has
+    run and its last step; the progress printer turns that into one line per beat off a
+    terminal."""
+    import click
+
+    from thinwall_cli.cli import _Progress
+
+    beats = []
+    out = list(sweep(None, [500.0, 700.0], [0, 1], None, jobs, fn=slow_steps, heartbeat=beats.append, every=0.5))
+    assert sorted(b for _, b in out) == [500.0, 700.0]
+    seen = [item for beat in beats for item in beat]
+    assert any(label == "500 rpm" and seconds > 1.0 and text.startswith("step ") and text.endswith("at 500")
+               for label, seconds, text in seen), seen
+    lines = []
+    printer = _Progress(quiet=False, every=0.0)
+    printer.tty = False
+    original = click.echo
+    click.echo = lambda message, **kw: lines.append(message)  # noqa: E731
+    try:
+        printer("no_arm", 0, 2)
+        printer.busy("no_arm", [("500 rpm", 2.5, "step 9 at 500")])
+    finally:
+        click.echo = original
+    assert lines[-1] == "lobes no_arm: 0/2 speeds, 0.0 s; in flight: 500 rpm for 2 s: step 9 at 500"

@@ -301,6 +301,7 @@ class _Progress:
         self.start = {}
         self.every = every
         self.last = {}
+        self.line = {}
 
     def note(self, message: str) -> None:
         if not self.quiet:
@@ -319,11 +320,30 @@ class _Progress:
         if done > first and done < total:
             rate = (done - first) / elapsed
             line += f", {rate:.2f} {unit}/s, ETA {(total - done) / rate:.0f} s"
+        self.line[variant] = line
         if self.tty:
             click.echo("\r" + line + "   ", err=True, nl=done == total)
         elif done == total or now - self.last.get(variant, t0) >= self.every:
             self.last[variant] = now
             click.echo(line, err=True)
+
+    def busy(self, variant: str, items) -> None:
+        """Every few seconds from the sweep's heartbeat: what the workers are doing now,
+        after the last count line (the rewritten line on a terminal, a new line off one;
+        nothing when a count line was printed within ``every`` seconds)."""
+        import time
+
+        items = [it for it in items if it[1] >= 2.0]  # only the speeds that take long
+        if self.quiet or not items:
+            return
+        now = time.monotonic()
+        if not self.tty and now - self.last.get(variant, 0.0) < self.every:
+            return
+        self.last[variant] = now
+        shown = "; ".join(f"{label} for {seconds:.0f} s: {text}" for label, seconds, text in items[:2])
+        more = f" (+{len(items) - 2} more)" if len(items) > 2 else ""
+        line = f"{self.line.get(variant, f'{self.stage} {variant}')}; in flight: {shown}{more}"
+        click.echo(("\r" + line[:200] + "   ") if self.tty else line, err=True, nl=not self.tty)
 
 
 def _stage_lobes(loaded: LoadedCase, path: Path, options: dict) -> None:
@@ -331,7 +351,7 @@ def _stage_lobes(loaded: LoadedCase, path: Path, options: dict) -> None:
 
     progress = _Progress(options["quiet"])
     tables = run_lobes(loaded, path, options["jobs"], options["backend"], options["scheduler"],
-                       options["resume"], progress, warn=lambda m: _warn([m]), note=progress.note)
+                       options["resume"], progress, warn=lambda m: _warn([m]), note=progress.note, busy=progress.busy)
     kappa_max = loaded.case.lobes.kappa.max
     for variant, t in tables.items():
         for line in lobe_summary(variant, t, kappa_max):
@@ -575,7 +595,7 @@ def _run_stages(loaded: LoadedCase, names, out, plots: bool, **options) -> None:
     except Interrupted as exc:
         import shlex
 
-        command = shlex.join(["thinwall", *sys.argv[1:]])
+        command = shlex.join(["thinwall", *(a for a in sys.argv[1:] if a != "--no-resume")])  # the rerun resumes
         path = _result_path(loaded, out)
         if not path.exists():
             kept = "nothing was written; rerun: "

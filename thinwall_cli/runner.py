@@ -130,10 +130,11 @@ def _spread(indices: np.ndarray) -> list[int]:
 
 def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "loky",
               scheduler: str | None = None, resume: bool = True, progress=None,
-              flush_seconds: float = 2.0, warn=None, note=None) -> dict[str, dict]:
+              flush_seconds: float = 2.0, warn=None, note=None, busy=None) -> dict[str, dict]:
     """Compute every lobe table the case asks for; returns {variant: table}. ``progress``
     gets (variant, done, total) as speeds finish; ``note`` one-off messages: what is resumed
-    or why nothing can be, and the work estimate after the first speed."""
+    or why nothing can be, and the work estimate after the first speed; ``busy`` every 5 s
+    (variant, the tasks in flight: `activity.in_flight`), also inside one long speed."""
     case = loaded.case
     note = note or (lambda message: None)
     inputs = lobe_inputs(case)
@@ -186,8 +187,9 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
         last = start = time.monotonic()
         told = False
         try:
-            for count, (i, b) in enumerate(sweep(model, rpm, todo, scan, jobs, backend, scheduler, warn=warn),
-                                            start=1):
+            beat = (lambda items, v=variant: busy(v, items)) if busy else None
+            for count, (i, b) in enumerate(sweep(model, rpm, todo, scan, jobs, backend, scheduler, warn=warn,
+                                                 heartbeat=beat), start=1):
                 for name, attr, _ in COLUMNS:
                     cols[name][i] = getattr(b, attr)
                 cols["crossings"][i], cols["directions"][i] = b.crossings, b.directions
@@ -218,7 +220,8 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
                 flush(False)  # the grid is done; the table is complete once traced
                 cols["trace"] = trace_table(model, rpm, cols, scan, jobs, backend, scheduler,
                                             progress=(lambda d, t: progress(f"{variant} trace", d, t)) if progress else None,
-                                            warn=warn, mode=case.lobes.trace)
+                                            warn=warn, mode=case.lobes.trace,
+                                            heartbeat=(lambda items, v=variant: busy(f"{v} trace", items)) if busy else None)
         out[variant] = flush(True)
     return out
 

@@ -33,6 +33,7 @@ from ..plant.periodic import PeriodicPlant, cutting_segments, delay_system
 from ..sdm.isolated import isolated_monodromies, isolated_steps
 from ..sdm.monodromy import literal_monodromy, reduced_monodromies
 from ..sdm.steps import block_exponential
+from .. import activity
 from .sdof import Sdof, closed_form_boundary, nyquist_kappa
 from .search import Bracket, KappaScan, Monitor, SpeedResult, monitor_search
 
@@ -522,6 +523,8 @@ class _CountRefiner:
 
     def count(self, kappa: float):
         if kappa not in self.cache:
+            activity.report(f"exact count of unstable multipliers at kappa = {kappa:.4g} N/m "
+                            f"(count {len(self.cache) + 1})")
             self.cache[kappa] = self.problem.unstable_count(kappa)
         return self.cache[kappa]
 

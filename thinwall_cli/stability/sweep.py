@@ -22,6 +22,8 @@ from typing import Iterable, Iterator
 
 from threadpoolctl import threadpool_limits
 
+from .. import activity
+
 from .lobes import Boundary, KappaScan, SdofExact, boundary_at_speed, sdof_boundary
 
 BACKENDS = ("loky", "dask")
@@ -65,14 +67,18 @@ def _watch_parent(interval: float = 0.5) -> None:
 
 
 
-def _indexed(fn, model, index, rpm, scan):
+def _indexed(fn, model, index, rpm, scan, where=None):
     _watch_parent()
-    return index, fn(model, rpm, scan)
+    activity.begin(where, _label(rpm))
+    try:
+        return index, fn(model, rpm, scan)
+    finally:
+        activity.end()
 
 
 def sweep(model, speeds, indices: Iterable[int], scan: KappaScan, jobs: int = 1,
           backend: str = "loky", scheduler: str | None = None, fn=evaluate,
-          warn=None) -> Iterator[tuple[int, Boundary]]:
+          warn=None, heartbeat=None, every: float = 5.0) -> Iterator[tuple[int, Boundary]]:
     """The boundaries at ``speeds[index]`` for ``index`` in ``indices``, as they complete.
 
     Parameters
@@ -95,6 +101,9 @@ def sweep(model, speeds, indices: Iterable[int], scan: KappaScan, jobs: int = 1,
         ``fn(model, rpm, scan)`` per speed (`evaluate`; tests pass others).
     warn : callable, optional
         Gets the message when a dead worker's speeds are retried.
+    heartbeat : callable, optional
+        Called every ``every`` seconds (from a thread) with the tasks in flight, a list of
+        (speed label, seconds on it, what it is doing: `activity.in_flight`).
 
     Yields
     ------
@@ -110,9 +119,53 @@ def sweep(model, speeds, indices: Iterable[int], scan: KappaScan, jobs: int = 1,
     indices = list(indices)
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    with _heartbeat(heartbeat, every) as where:
+        yield from _sweep(model, speeds, indices, scan, jobs, backend, scheduler, fn, warn, where)
+
+
+@contextlib.contextmanager
+def _heartbeat(heartbeat, every: float):
+    """With a ``heartbeat`` callback: a directory the tasks report into (`activity`) and a
+    thread that hands ``heartbeat`` the tasks in flight every ``every`` seconds."""
+    if heartbeat is None:
+        yield None
+        return
+    where = tempfile.mkdtemp(prefix="thinwall-activity-")
+    stop = threading.Event()
+
+    def beat():
+        while not stop.wait(every):
+            try:
+                heartbeat(activity.in_flight(where))
+            except Exception:  # noqa: BLE001  a progress line never stops a sweep
+                pass
+
+    thread = threading.Thread(target=beat, name="thinwall-heartbeat", daemon=True)
+    thread.start()
+    try:
+        yield where
+    finally:
+        stop.set()
+        thread.join(timeout=every + 1)
+        shutil.rmtree(where, ignore_errors=True)
+
+
+def _label(rpm) -> str:
+    """A task's speed as the progress lines name it (a trace task is a grid interval)."""
+    if isinstance(rpm, tuple):
+        return f"{rpm[0]:g}-{rpm[1]:g} rpm"
+    return f"{float(rpm):g} rpm"
+
+
+def _sweep(model, speeds, indices, scan, jobs, backend, scheduler, fn, warn, where):
     if backend == "loky" and jobs == 1:
         for i in indices:
-            yield i, fn(model, speeds[i], scan)
+            activity.begin(where, _label(speeds[i]))
+            try:
+                b = fn(model, speeds[i], scan)
+            finally:
+                activity.end()
+            yield i, b
         return
     from joblib.externals.loky.process_executor import TerminatedWorkerError
 
@@ -120,7 +173,7 @@ def sweep(model, speeds, indices: Iterable[int], scan: KappaScan, jobs: int = 1,
     for attempt in (1, 2):
         todo = [i for i in indices if i not in done]
         try:
-            for i, b in _parallel(fn, model, speeds, todo, scan, jobs, backend, scheduler):
+            for i, b in _parallel(fn, model, speeds, todo, scan, jobs, backend, scheduler, where):
                 done.add(i)
                 yield i, b
             return
@@ -149,10 +202,10 @@ def _dask_died():
         return WorkerDied
 
 
-def _parallel(fn, model, speeds, indices, scan, jobs, backend, scheduler):
+def _parallel(fn, model, speeds, indices, scan, jobs, backend, scheduler, where=None):
     from joblib import Parallel, delayed, parallel_config
 
-    tasks = (delayed(_indexed)(fn, model, i, speeds[i], scan) for i in indices)
+    tasks = (delayed(_indexed)(fn, model, i, speeds[i], scan, where) for i in indices)
     if backend == "loky":
         with parallel_config(backend="loky", inner_max_num_threads=1):
             yield from Parallel(n_jobs=jobs, return_as="generator_unordered")(tasks)

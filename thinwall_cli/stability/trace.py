@@ -40,6 +40,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
+from .. import activity
 from ..floquet.exact import FloquetProblem, _revolution
 from ..sdm.steps import expm_batched
 from .search import KappaScan
@@ -298,6 +299,8 @@ def _trace(ch, rpm_a, rpm_b, start, scan, h0, h_min, max_steps, first_minimum) -
     out.add(ch, x, branch, True)
     while x[0] > a_end and out.steps < max_steps:
         out.steps += 1
+        activity.report(f"tracing the lobe at {ch.rpm(x[0]):.2f} rpm, kappa = {np.exp(x[1]):.4g} N/m "
+                        f"(step {out.steps})")
         h = min(h, THETA_STEP / max(abs(t[2]), 1e-12))
         accepted = None
         while h >= h_min:
@@ -431,7 +434,8 @@ def lobes_between(chatter_hz: float, rpm_a: float, rpm_b: float) -> float:
 
 
 def trace_table(model, rpm, cols: dict, scan: KappaScan, jobs: int = 1, backend: str = "loky",
-                scheduler: str | None = None, progress=None, warn=None, mode="auto", max_lobes: float = 2.0) -> dict:
+                scheduler: str | None = None, progress=None, warn=None, mode="auto", max_lobes: float = 2.0,
+                heartbeat=None) -> dict:
     """The traced lobe curve of an exact lobe table: every grid interval whose lower speed
     has a certified κ_crit, in parallel like the grid. Returns the groups ``branches``
     (speed_rpm, kappa, theta, interval, branch, certified: one row per traced point, in
@@ -459,7 +463,8 @@ def trace_table(model, rpm, cols: dict, scan: KappaScan, jobs: int = 1, backend:
     traces = {}
     if progress:
         progress(0, len(todo))
-    for j, tr in sweep(ch, items, range(len(todo)), scan, jobs, backend, scheduler, fn=_trace_task, warn=warn):
+    for j, tr in sweep(ch, items, range(len(todo)), scan, jobs, backend, scheduler, fn=_trace_task, warn=warn,
+                       heartbeat=heartbeat):
         traces[todo[j]] = tr
         if progress:
             progress(len(traces), len(todo))
