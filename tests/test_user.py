@@ -118,6 +118,7 @@ def test_progress_lines_on_a_pipe(small, tmp_path):
     assert run.exit_code == 0
     assert "lobes: 1 tables (no_arm_sdm) x 3 speeds" in run.stderr
     assert "lobes no_arm_sdm: 3/3 speeds" in run.stderr
+    assert "lobes no_arm_sdm (sdm): estimated " in run.stderr and "x a monitor batch of 8 kappa" in run.stderr
 
 
 def test_csv_round_trip_equals_the_hdf5_table_and_b_lim_is_kappa_over_kc(small, tmp_path):
