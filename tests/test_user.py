@@ -200,10 +200,9 @@ def test_a_partial_sweep_is_drawn_summarised_and_exported_as_partial(small, tmp_
             for p in c.get_paths():
                 x = p.vertices[:, 0]
                 assert not np.any((missing >= x.min()) & (missing <= x.max())), (missing, x.min(), x.max())
-    labels = [h.get_label() for h in ax.get_legend().legend_handles]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert any("not computed (3 speeds)" in lab for lab in labels)
-    assert "absolute limit" in " ".join(x.get_text() for x in ax.texts) and "over 2 of 5 speeds" in " ".join(
-        x.get_text() for x in ax.texts)
+    assert any("absolute limit" in lab and "over 2 of 5 speeds" in lab for lab in labels)
     (csv_file,) = export_csv(path, tmp_path / "csv")
     assert "# INCOMPLETE: 2 of 5 speeds computed" in csv_file.read_text()
 

@@ -14,6 +14,20 @@ STYLE = {"no_arm": dict(color="k", ls="-", label="no arm (exact)"),
          "passive_arm_isolated": dict(color="C4", ls="--", label="passive arm, κ-isolated (ch. 5)")}
 
 
+def method_words(attrs: dict) -> str:
+    """A table's method in plain words, for titles."""
+    method, rule = attrs.get("method", ""), attrs.get("substeps_rule", "")
+    if method == "exact":
+        return "exact (Floquet, no discretization)"
+    name = {"sdm": "semi-discretized (ch. 2)", "isolated": "κ-isolated semi-discretization (ch. 5)"}.get(method, method)
+    if rule.startswith("fixed: "):
+        m = rule.split()[1]
+        return f"{name}, {m} step{'s' if m != '1' else ''} per element pass" + (" (as published)" if m == "1" else "")
+    if rule.startswith("converged"):
+        return f"{name}, steps refined to convergence"
+    return name
+
+
 def legends_right(fig: Figure, legends: list, right: float = 0.66) -> None:
     """Lay the axes out in the left ``right`` of the figure, then give each (axes, legend
     options) a legend just right of everything that axes draws (its b_lim axis and labels
@@ -149,8 +163,14 @@ def plot_tube_lobes(result: dict) -> Figure:
     (the inset of fig 4.1)."""
     lobes = result["lobes"]
     variants = _tube_variants(lobes)
-    fig = Figure(figsize=(11, 9))
-    ax, freq, zoom = fig.subplots(3, 1, gridspec_kw={"height_ratios": [3, 1.5, 2]})
+    # the zoom needs two variants and enough speeds (on a few it would show one or two points)
+    zoomed = len(variants) >= 2 and len(lobes[variants[0]]["speed_rpm"]) >= 12
+    if zoomed:
+        fig = Figure(figsize=(11, 9))
+        ax, freq, zoom = fig.subplots(3, 1, gridspec_kw={"height_ratios": [3, 1.5, 2]})
+    else:
+        fig = Figure(figsize=(11, 6.5))
+        ax, freq = fig.subplots(2, 1, gridspec_kw={"height_ratios": [3, 1.5]})
     positive = np.concatenate([np.asarray(lobes[v]["kappa_crit"], dtype=float) for v in variants])
     positive = positive[np.isfinite(positive) & (positive > 0)]
     kappa_max = max(float(lobes[v]["@attrs"].get("kappa_max", 1.0)) for v in variants)
@@ -186,9 +206,7 @@ def plot_tube_lobes(result: dict) -> Figure:
             kmin, at = float(attrs["traced_absolute_limit_kappa"]), float(attrs["traced_absolute_limit_rpm"])
         n_known = int(known(first).sum())
         over = f" over {n_known} of {len(rpm)} speeds" if n_known < len(rpm) else ""
-        ax.axhline(kmin, color="C2", lw=0.8, ls="--")
-        ax.annotate(f"absolute limit {kmin:.4g} N/m at {at:.1f} rpm{over}", (rpm[0], kmin), xytext=(2, 2),
-                    textcoords="offset points", va="bottom", fontsize=7, color="C2")
+        ax.axhline(kmin, color="C2", lw=0.8, ls="--", label=f"absolute limit {kmin:.4g} N/m at {at:.1f} rpm{over}")
     else:
         ax.text(0.5, 0.5, f"no boundary up to κ_max = {kappa_max:.3g} N/m at any speed:\n"
                 "stable in the whole range (raise lobes.kappa.max)", transform=ax.transAxes,
@@ -209,14 +227,13 @@ def plot_tube_lobes(result: dict) -> Figure:
         b.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
         b.yaxis.set_major_formatter(FuncFormatter(lambda y, _: f"{y:g}"))  # plain mm, not 2×10⁻²
         b.yaxis.set_minor_formatter(NullFormatter())
-    rules = sorted({f"{lobes[v]['@attrs'].get('method', '')}: {lobes[v]['@attrs'].get('substeps_rule', '')}"
-                    for v in variants})
-    ax.set_title("stability lobes — " + "; ".join(rules), fontsize=8)
+    ax.set_title("stability lobes: " + "; ".join(sorted({method_words(lobes[v]["@attrs"]) for v in variants})), fontsize=8)
     freq.set_ylabel("chatter (Hz)")
     freq.set_xlabel("spindle speed (rpm)")
     freq.grid(True, alpha=0.3)
     freq.set_xlim(ax.get_xlim())
-    if len(variants) >= 2:
+    legends = []
+    if zoomed:
         a, bb = (np.array(lobes[v]["kappa_crit"], dtype=float) for v in variants[:2])
         with np.errstate(divide="ignore", invalid="ignore"):
             rel = np.abs(np.log(bb / a))
@@ -233,13 +250,11 @@ def plot_tube_lobes(result: dict) -> Figure:
             _curve(zoom, t, floor, kappa_max, marker="o", ms=3, **STYLE.get(v, {"label": v}))
         names = [STYLE.get(v, {"label": v})["label"] for v in variants[:2]]
         zoom.set_title(f"zoom: where '{names[0]}' and '{names[1]}' differ most", fontsize=9)
-    else:
-        zoom.set_visible(False)
-    zoom.set_xlabel("spindle speed (rpm)")
-    zoom.set_ylabel("κ (N/m)")
-    zoom.grid(True, alpha=0.3)
-    legends = [(ax, dict(fontsize=7)), (freq, dict(fontsize=7, markerscale=3))]
-    legends_right(fig, legends + ([(zoom, dict(fontsize=7))] if zoom.get_visible() else []))
+        zoom.set_xlabel("spindle speed (rpm)")
+        zoom.set_ylabel("κ (N/m)")
+        zoom.grid(True, alpha=0.3)
+        legends = [(zoom, dict(fontsize=7))]
+    legends_right(fig, [(ax, dict(fontsize=7)), (freq, dict(fontsize=7, markerscale=3))] + legends)
     return fig
 
 
@@ -310,56 +325,72 @@ def plot_sdof_convergence(result: dict) -> Figure:
 
 def plot_pbh(result: dict) -> Figure:
     """Ch. 4.1: where the lifted passive-arm model is stable, stabilisable through the
-    actuator, or not, over speed × κ; the PBH measure of the least reachable unstable
-    eigenspace as contours."""
+    actuator, or not, over speed × κ (a colour key below the map); the PBH measure of the
+    least reachable unstable eigenspace as coloured contours with their colour bar."""
     from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
 
     t = result["pbh"]["passive_arm"]
     rpm, kappa, st = t["speed_rpm"], t["kappa"], np.asarray(t["status"], dtype=float)
-    fig = Figure(figsize=(7.5, 4.8))
+    fig = Figure(figsize=(7.5, 5.2))
     ax = fig.subplots()
-    cmap = ListedColormap(["#d9f0d3", "#fee08b", "#d73027"])
-    ax.pcolormesh(rpm, kappa, st.T, cmap=cmap, vmin=-0.5, vmax=2.5, shading="nearest")
+    colours = ["#d9f0d3", "#fee08b", "#d73027"]
+    ax.pcolormesh(rpm, kappa, st.T, cmap=ListedColormap(colours), vmin=-0.5, vmax=2.5, shading="nearest")
     margin = np.where(np.isfinite(t["margin"]), t["margin"], np.nan)
     if np.isfinite(margin).sum() > 3 and len(rpm) > 1 and len(kappa) > 1:
-        cs = ax.contour(rpm, kappa, np.log10(margin).T, colors="k", linewidths=0.5)
-        ax.clabel(cs, fontsize=6, fmt=lambda v: f"1e{v:.0f}")
+        cs = ax.contour(rpm, kappa, np.log10(margin).T, cmap="viridis", linewidths=0.9)
+        fig.colorbar(cs, ax=ax, pad=0.02, label="log10 PBH measure σ_min(WᴴB)/‖B‖")
     ax.set_yscale("log")
     ax.set_xlabel("spindle speed (rpm)")
     ax.set_ylabel("cutting stiffness κ (N/m)")
     a = t["@attrs"]
     counts = [int(np.sum(st == s)) for s in (0, 1, 2)]
-    ax.set_title(f"PBH stabilisability through the actuator (k = {a['k']}): green stable ({counts[0]}), "
-                 f"yellow stabilisable ({counts[1]}), red not ({counts[2]});\ncontours: log10 of the PBH measure "
-                 f"σ_min(WᴴB)/‖B‖ (tolerance {a['tolerance']:g})", fontsize=8)
-    fig.tight_layout()
+    names = ("stable without control", "unstable, stabilisable through the actuator", "unstable, not stabilisable")
+    handles = [Patch(facecolor=c, edgecolor="0.5", label=f"{n} ({k} points)") for c, n, k in zip(colours, names, counts)]
+    fig.legend(handles=handles, loc="lower center", ncol=2, fontsize=7, frameon=False)
+    ax.set_title(f"Stabilisability of the lifted passive-arm model (k = {a['k']} samples per revolution, "
+                 f"PBH tolerance {a['tolerance']:g})", fontsize=8)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     return fig
 
 
 def plot_cut_surface(result: dict) -> Figure:
     """Fig 4.4: the steady offset of the cut surface at the element positions around the
-    tube, per design speed, without (○, solid) and with integral action (★, dashed), on the
-    design model; design speeds where the converged plant has no steady cut are named."""
+    tube, per design speed, without (○, solid) and with integral action (★, dashed): on the
+    design model (left) and on the converged plant (right), where a speed whose closed loop
+    is unstable has no steady cut and is named instead of drawn."""
+    from matplotlib.lines import Line2D
+
     design = result["design"]
-    fig = Figure(figsize=(7.5, 4.5))
-    ax = fig.subplots()
-    unsteady = []
-    for j, (rpm, g) in enumerate(sorted(design.items(), key=lambda kv: float(kv[0]))):
-        s0, s1 = 1e3 * np.asarray(g["surface_offset_m"]), 1e3 * np.asarray(g["surface_offset_integral_m"])
-        pos = np.arange(1, len(s0) + 1)
-        ax.plot(pos, s0, "o-", color=f"C{j % 10}", ms=4, lw=0.8, label=f"{float(rpm):g} rpm")
-        ax.plot(pos, s1, "*--", color=f"C{j % 10}", ms=6, lw=0.8)
-        if np.isnan(g["surface_offset_converged_m"]).any():
-            unsteady.append(f"{float(rpm):g}")
-    ax.axhline(0, color="k", lw=0.5)
     a = next(iter(design.values()))["@attrs"]
-    ax.set_xlabel("element position around the tube")
-    ax.set_ylabel("steady cut-surface offset (mm)")
-    note = f"; no steady cut on the converged plant at {', '.join(unsteady)} rpm" if unsteady else ""
-    ax.set_title(f"cut surface at κ = {a['target_kappa']:.3g} N/m, F_c0 = {a['static_force_N']:g} N (design model): "
-                 f"○ LQG, ★ with integral action{note}", fontsize=8)
-    ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
+    fig = Figure(figsize=(11, 4.5))
+    axes = fig.subplots(1, 2, sharey=True)
+    panels = (("", "design model (as designed)"), ("_converged", f"converged plant (m = {a['check_substeps']})"))
+    handles = []
+    for ax, (suffix, title) in zip(axes, panels):
+        unsteady = {"LQG": [], "with integral action": []}
+        for j, (rpm, g) in enumerate(sorted(design.items(), key=lambda kv: float(kv[0]))):
+            for name, key, style, ms in (("LQG", f"surface_offset{suffix}_m", "o-", 4),
+                                         ("with integral action", f"surface_offset_integral{suffix}_m", "*--", 6)):
+                y = 1e3 * np.asarray(g[key])
+                if np.isnan(y).any():  # unstable there: nothing to draw
+                    unsteady[name].append(f"{float(rpm):g}")
+                else:
+                    ax.plot(np.arange(1, len(y) + 1), y, style, color=f"C{j % 10}", ms=ms, lw=0.8)
+            if suffix == "":
+                handles.append(Line2D([], [], color=f"C{j % 10}", lw=2, label=f"{float(rpm):g} rpm"))
+        ax.axhline(0, color="k", lw=0.5)
+        ax.set_xlabel("element position around the tube")
+        ax.set_title(title, fontsize=9)
+        missing = [f"{name} at {', '.join(v)} rpm" for name, v in unsteady.items() if v]
+        if missing:
+            ax.text(0.02, 0.98, "no steady cut (closed loop unstable):\n" + "\n".join(missing),
+                    transform=ax.transAxes, va="top", fontsize=7)
+    axes[0].set_ylabel("steady cut-surface offset (mm)")
+    handles += [Line2D([], [], color="k", marker="o", ls="-", lw=0.8, label="LQG"),
+                Line2D([], [], color="k", marker="*", ls="--", lw=0.8, label="LQG with integral action")]
+    fig.suptitle(f"cut surface at κ = {a['target_kappa']:.3g} N/m under F_c0 = {a['static_force_N']:g} N", fontsize=9)
+    legends_right(fig, [(axes[1], dict(fontsize=7, handles=handles))], right=0.8)
     return fig
 
 

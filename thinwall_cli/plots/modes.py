@@ -31,7 +31,8 @@ def _nodal(phi_column, dof_node, dof_component, n_nodes):
 def plot_mode_shapes(result: dict, count: int | None = None) -> Figure:
     """Fig 3.3: the first ``count`` (default: kept) mode shapes.
 
-    Top row: the outer surface in 3-D (grey: undeformed; black dots: clamped nodes).
+    Top row: the outer surface in 3-D (grey: undeformed; black dots: clamped nodes; a note
+    at the bottom says how the shapes are scaled).
     Bottom row: the free-end outer ring seen along the axis, where the circumferential wave
     number is easiest to read.
     """
@@ -68,7 +69,10 @@ def plot_mode_shapes(result: dict, count: int | None = None) -> Figure:
     fig.suptitle(f"First {count} modes ({attrs['element']}, {attrs['axial']}×"
                  f"{attrs['circumferential']}×{attrs['radial']} mesh, L = {attrs['length']:.4g} m)",
                  fontsize=9)
-    fig.subplots_adjust(left=0.01, right=0.99, top=0.86, bottom=0.02, wspace=0.05, hspace=0.05)
+    fig.text(0.01, 0.01, f"grey: undeformed outer surface; blue: the mode shape, scaled so that its largest "
+             f"displacement is 25 % of the outer radius ({1e3 * ro:.4g} mm; shapes are mass-normalised, the "
+             f"amplitude has no physical size); black dots: clamped nodes (the jaws)", fontsize=7, va="bottom")
+    fig.subplots_adjust(left=0.01, right=0.99, top=0.86, bottom=0.07, wspace=0.05, hspace=0.05)
     return fig
 
 
