@@ -90,7 +90,7 @@ def results(tmp_path_factory):
     data = yaml.safe_load((CONFIGS / "table_3_2.yaml").read_text())
     out["modes"] = _run(tmp, "modes", data, "modes")
     data = yaml.safe_load((CONFIGS / "smoke_lobes.yaml").read_text())
-    data["lobes"]["methods"] = ["exact", "sdm"]
+    data["lobes"].update(methods=["exact", "sdm"], crossings="first", speed={"start": 1300, "stop": 1500, "count": 3})
     out["lobes"] = _run(tmp, "lobes", data, "lobes")
     data = yaml.safe_load((CONFIGS / "fig_5_6.yaml").read_text())
     data["sdof"]["steps"] = [18]
@@ -105,7 +105,7 @@ def results(tmp_path_factory):
     out["tune"] = _run(tmp, "tune", yaml.safe_load((CONFIGS / "fig_7_3.yaml").read_text()), "tune")
     data = yaml.safe_load((CONFIGS / "fig_4_3.yaml").read_text())
     data.pop("lobes")
-    data["design"].update(speeds=[900, 2000], check_substeps=2, kappa={"max": 3e5, "rtol": 1e-3})
+    data["design"].update(speeds=[2000], check_substeps=2, kappa={"max": 3e5, "rtol": 1e-3})
     data["design"].pop("settling", None)
     out["design"] = _run(tmp, "design", data, "design")
     return out

@@ -132,15 +132,15 @@ def slow_steps(model, rpm, scan):
     """A long "speed" that says what it is doing, as the searches do (`activity.report`)."""
     from thinwall_cli import activity
 
-    for k in range(12):
+    for k in range(8):
         activity.report(f"step {k} at {rpm:g}", force=True)
-        time.sleep(0.25)
+        time.sleep(0.2)
     return rpm
 
 
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_the_heartbeat_says_what_a_long_speed_is_doing(jobs):
-    """Inside one speed of 3 s the heartbeat (every 0.5 s) names the speed, how long it has
+    """Inside one speed of 1.6 s the heartbeat (every 0.3 s) names the speed, how long it has
     run and its last step; the progress printer turns that into one line per beat off a
     terminal."""
     import click
@@ -148,10 +148,10 @@ def test_the_heartbeat_says_what_a_long_speed_is_doing(jobs):
     from thinwall_cli.cli import _Progress
 
     beats = []
-    out = list(sweep(None, [500.0, 700.0], [0, 1], None, jobs, fn=slow_steps, heartbeat=beats.append, every=0.5))
+    out = list(sweep(None, [500.0, 700.0], [0, 1], None, jobs, fn=slow_steps, heartbeat=beats.append, every=0.3))
     assert sorted(b for _, b in out) == [500.0, 700.0]
     seen = [item for beat in beats for item in beat]
-    assert any(label == "500 rpm" and seconds > 1.0 and text.startswith("step ") and text.endswith("at 500")
+    assert any(label == "500 rpm" and seconds > 0.8 and text.startswith("step ") and text.endswith("at 500")
                for label, seconds, text in seen), seen
     lines = []
     printer = _Progress(quiet=False, every=0.0)
