@@ -358,6 +358,10 @@ def _stage_lobes(loaded: LoadedCase, path: Path, options: dict) -> None:
             click.echo(line)
 
 
+def _count(n: int, one: str, many: str) -> str:
+    return f"{n} {one if n == 1 else many}"
+
+
 def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list[str]:
     """What a user reads off a lobe table: the absolute limit (lowest κ_crit, with b_lim and
     the chatter frequency there), the best speeds (the highest lobe peaks), the counts of
@@ -401,7 +405,8 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
         lines.append(f"  traced lobes: absolute limit {kt:.4g} N/m" + (f" (b_lim {1e3 * kt / kc:.3g} mm)" if kc else "")
                      + f" at {rt:.1f} rpm" + (f" (the grid's is {100 * (k[i] / kt - 1):.1f} % higher)" if k[i] > 0 and kt > 0 else "")
                      + "; "
-                     f"{len(t['minima']['kappa'])} lobe minima, {len(t['cusps']['kappa'])} cusps"
+                     f"{_count(len(t['minima']['kappa']), 'lobe minimum', 'lobe minima')}, "
+                     f"{_count(len(t['cusps']['kappa']), 'cusp', 'cusps')}"
                      + (f", {gaps} spans not traced" if gaps else ""))
 
     def peak(j):

@@ -454,8 +454,9 @@ def trace_table(model, rpm, cols: dict, scan: KappaScan, jobs: int = 1, backend:
             for i in todo]
     items = [(float(rpm[i]), float(rpm[i + 1]), float(kc[i]), float(th[i]), m, e) for i, m, e in zip(todo, many, ends)]
     if any(many) and warn:
-        wide = [float(rpm[i]) for i, m in zip(todo, many) if m]
-        warn(f"trace: at {min(wide):g}-{max(wide):g} rpm ({len(wide)} grid intervals) the lobes are narrower "
+        wide = [i for i, m in zip(todo, many) if m]
+        warn(f"trace: at {float(rpm[min(wide)]):g}-{float(rpm[max(wide) + 1]):g} rpm ({len(wide)} grid "
+             f"interval{'s' if len(wide) > 1 else ''}) the lobes are narrower "
              f"than the speed grid (more than {max_lobes:g} lobes per interval): each of those intervals is "
              f"traced to its first lobe minimum only (the absolute limit comes from those minima); "
              f"lobes.trace: all traces them whole (slower), a finer speed grid draws them")
