@@ -5,7 +5,6 @@ import pytest
 import yaml
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-from thinwall_cli.case import load_case
 from thinwall_cli.plots import figures_for
 from thinwall_cli.store import read_result
 

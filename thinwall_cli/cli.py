@@ -160,7 +160,8 @@ def main():
 @main.command()
 @CASE
 @click.option("--refine", is_flag=True,
-              help="Also compare the kept modes with a mesh twice as fine in every direction (computes modes).")
+              help="Also compare the kept modes with a mesh twice as fine axially and circumferentially "
+                   "(and through the wall for hex8); computes modes.")
 @input_errors
 def validate(case, refine):
     """Check a case file without running anything (with --refine: also whether the mesh is
@@ -197,14 +198,15 @@ REFINE_TOLERANCE = 0.02  # a kept mode moving by more than 2 % on refinement is 
 
 def _mesh_convergence(c) -> None:
     """`validate --refine`: the kept modes on the case's mesh against a twice finer one."""
-    from .workpiece import build_mesh, mesh_refinement, refined_case
+    from .workpiece import build_mesh, kept_frequencies, refined_case
 
-    m = refined_case(c).mesh
-    fine_mesh, fine_fixed = build_mesh(refined_case(c))
+    finer = refined_case(c)
+    m = finer.mesh
+    fine_mesh, fine_fixed = build_mesh(finer)
     click.echo(f"mesh convergence: the {c.modes.keep} kept modes on {c.mesh.axial}x{c.mesh.circumferential}x"
                f"{c.mesh.radial} and on {m.axial}x{m.circumferential}x{m.radial} {m.element} "
                f"({3 * (fine_mesh.n_nodes - fine_fixed.size)} DOF) ...", err=True)
-    f, fine = mesh_refinement(c)
+    f, fine = kept_frequencies(c), kept_frequencies(finer)
     change = f / fine - 1.0
     click.echo(f"{'mode':>6} {'f case (Hz)':>13} {'f refined (Hz)':>15} {'change':>9}")
     for j, (a, b, d) in enumerate(zip(f, fine, change), 1):
@@ -366,9 +368,8 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
     """What a user reads off a lobe table: the absolute limit (lowest κ_crit, with b_lim and
     the chatter frequency there), the best speeds (the highest lobe peaks), the counts of
     speeds unstable at κ = 0 or not certified, and a hint when nothing was found."""
-    from .runner import lobe_highlights
-
     from .plots.lobes import known
+    from .runner import lobe_highlights
 
     rpm, done, ok = t["speed_rpm"], np.asarray(t["status"]) >= 0, known(t)
     k = np.where(ok, np.asarray(t["kappa_crit"], dtype=float), np.nan)  # only what was computed and certified

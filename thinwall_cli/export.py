@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import os
 from pathlib import Path
 
@@ -39,8 +40,6 @@ def _header(name: str) -> str:
 def lobe_notes(variant: str, table: dict, root: dict) -> list[str]:
     """The ``#`` lines above a lobe table's header: where it came from, whether it is
     complete, what the status codes mean, and what b_lim was computed with."""
-    import json
-
     a = table.get("@attrs", {})
     status = np.asarray(table["status"])
     done = int(np.sum(status >= 0))

@@ -178,8 +178,8 @@ def work_estimate(model, rpm: np.ndarray, scan, jobs: int) -> tuple[float, str] 
     frac = (np.log(rpm) - np.log(r_lo)) / max(np.log(r_hi) - np.log(r_lo), 1e-12)
     total = float(np.sum(c_lo + (c_hi - c_lo) * frac) / max(jobs, 1))
     slowest = max(cost)
-    return total, f"at {slowest[1]:g} rpm about {slowest[0]:.2g} s per speed: {per:.0f} x an {what}" \
-        if what.startswith("exact") else f"at {slowest[1]:g} rpm about {slowest[0]:.2g} s per speed: {per:.0f} x a {what}"
+    article = "an" if what.startswith("exact") else "a"
+    return total, f"at {slowest[1]:g} rpm about {slowest[0]:.2g} s per speed: {per:.0f} x {article} {what}"
 
 
 def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "loky",

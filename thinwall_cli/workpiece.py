@@ -83,11 +83,6 @@ def refined_case(case: Case, factor: int = 2) -> Case:
     return case.model_copy(update={"mesh": ms.model_copy(update=div)})
 
 
-def mesh_refinement(case: Case, factor: int = 2) -> tuple[np.ndarray, np.ndarray]:
-    """The kept modes' frequencies (Hz) on the case's mesh and on `refined_case`: a mode
-    that moves by more than a few per cent is not converged."""
-    return kept_frequencies(case), kept_frequencies(refined_case(case, factor))
-
 
 def build_workpiece(case: Case, warn=None) -> Workpiece:
     """Mesh, assemble, solve the modes and place the contact positions.

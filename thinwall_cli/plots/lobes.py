@@ -87,7 +87,8 @@ def _curve(ax, table, floor=0.0, kappa_max=np.inf, **style):
     k = grid_curve(table, kappa_max)
     traced = traced_curve(table)
     if traced is None:
-        ax.plot(rpm, np.where(np.isfinite(_certified_kappa(table)), k, np.nan), **style)
+        line = _certified_kappa(table)
+        ax.plot(rpm, np.where(np.isfinite(line), line, np.nan), **style)  # breaks where not known or stable to κ_max
         if not ok.all():  # isolated computed speeds have no line to either side
             ax.plot(rpm[ok], k[ok], ".", ms=3, color=style.get("color"))
     else:

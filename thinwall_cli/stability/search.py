@@ -195,8 +195,8 @@ def monitor_search(model: MonitoredSpeed, scan: KappaScan, max_rounds: int = 60,
     def evaluate(ts):
         ts = np.asarray(ts, dtype=float)
         k = scan.kappa(ts)
-        activity.report(f"{model.method if hasattr(model, 'method') else 'monitor'} multipliers at {len(ts)} kappa "
-                        f"in [{k.min():.4g}, {k.max():.4g}] N/m ({len(mon.kappas)} evaluated so far)")
+        activity.report(f"monitor multipliers at {len(ts)} kappa in [{k.min():.4g}, {k.max():.4g}] N/m "
+                        f"({len(mon.kappas)} evaluated so far)")
         dt = eta * np.maximum(1.0, ts)
         kp = scan.kappa(ts + dt)
         zs = model.multipliers(np.concatenate([k, kp]))
