@@ -18,6 +18,28 @@ def test_closed_form_matches_nyquist_construction():
         assert nyquist_kappa(SD, T) == pytest.approx(closed_form_kappa(SD, T), rel=1e-8)
 
 
+def test_closed_form_stops_at_the_last_lobe_that_can_be_lowest():
+    """The closed form stops at the first lobe whose chatter frequency is past
+    ω_n √(1 + 2ζ); the lowest of 200 lobes found one by one is the same κ, for light and
+    heavy damping and speeds from 100 to 6000 rpm."""
+    from thinwall_cli.stability.sdof import _lobe_phase, closed_form_boundary
+
+    for zeta in (0.005, 0.02, 0.1):
+        sd = Sdof(1.0, 1e5, zeta)
+        wn = sd.omega_n
+        for rpm in np.linspace(100, 6000, 25):
+            T = 60.0 / rpm
+            every = []
+            for j in range(int(np.floor(wn * T / (2 * np.pi))), 200):
+                h = lambda w: w * T - 2 * np.pi * j - _lobe_phase(sd, w)  # noqa: E731
+                if h(wn * (1 + 1e-12)) < 0:
+                    hi = 2 * wn
+                    while h(hi) < 0:
+                        hi *= 2
+                    every.append(-1.0 / (2 * np.real(sd.frf(brentq(h, wn * (1 + 1e-12), hi, xtol=1e-14 * wn)))))
+            assert closed_form_boundary(sd, T)[0] == pytest.approx(min(every), rel=1e-12), (zeta, rpm)
+
+
 def test_minimum_of_the_lobes_is_2k_zeta_1_plus_zeta():
     kappas = [closed_form_kappa(SD, 60 / rpm) for rpm in np.linspace(1600, 1950, 400)]
     assert min(kappas) == pytest.approx(SD.minimum_kappa(), rel=1e-4)

@@ -49,8 +49,15 @@ def _lobe_phase(sd: Sdof, omega):
 
 def closed_form_boundary(sd: Sdof, period: float, lobes: int = 200) -> tuple[float, float]:
     """(critical κ, chatter frequency ω in rad/s) at spindle period T (μ = 1): the lowest
-    lobe through this speed."""
+    lobe through this speed.
+
+    The chatter frequency ω_j of lobe j grows with j (ωT − phase(ω) = 2πj, the left side
+    increasing in ω), and κ(ω) = −1/(2 Re G(ω)) grows with ω above ω* = ω_n √(1 + 2ζ), where
+    −Re G peaks (with u = r² − 1: −Re G ∝ u / (u² + 4ζ²(1 + u)), maximal at u = 2ζ). So the
+    first lobe with ω_j ≥ ω* is the last that can be the lowest: the search stops there
+    (``lobes`` only bounds it)."""
     wn = sd.omega_n
+    w_star = wn * np.sqrt(1 + 2 * sd.damping_ratio)
     j0 = int(np.floor(wn * period / (2 * np.pi)))
     best, best_w = np.inf, np.nan
     for j in range(j0, j0 + lobes):
@@ -65,6 +72,8 @@ def closed_form_boundary(sd: Sdof, period: float, lobes: int = 200) -> tuple[flo
         kappa = -1.0 / (2 * np.real(sd.frf(w)))
         if kappa < best:
             best, best_w = kappa, w
+        if w >= w_star:  # every later lobe has a higher ω, so a higher κ
+            break
     return float(best), float(best_w)
 
 
