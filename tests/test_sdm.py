@@ -64,6 +64,29 @@ def test_assembled_reduced_monodromy_equals_the_product_of_its_steps(tube_plants
         assert np.allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())
 
 
+def test_compact_monodromy_has_the_reduced_ones_nonzero_spectrum(tube_plants):
+    """Fewer history slots where b_j = a_j (inside an element pass; everywhere for the 1-DOF
+    model): the same non-zero eigenvalues as the reduced form, on the tube at m = 1 (no slot
+    saved) and m = 3, and on the 1-DOF at k = 72."""
+    from thinwall_cli.plant.periodic import sdof_plant
+    from thinwall_cli.sdm.monodromy import compact_monodromies, reduced_monodromies
+    from thinwall_cli.sdm.steps import step_maps
+
+    cases = [(delay_system(tube_plants["passive_arm"], 4e4, 1.0, 60 / 900, m), 18 + 18 * m + 17)
+             for m in (1, 3)]
+    cases.append((delay_system(sdof_plant(1.0, 1e5, 0.02), 2e4, 1.0, 60 / 700, 36), 2 + 72))
+    for s, dim in cases:
+        maps = step_maps(s)
+        full = reduced_monodromies(maps.P[None], maps.VE[None], s.F, 0.5, 0.5)[0]
+        small = compact_monodromies(maps.P[None], maps.VE[None], s.F, 0.5, 0.5)[0]
+        assert small.shape == (dim, dim)
+        za, zb = np.linalg.eigvals(full), np.linalg.eigvals(small)
+        big = np.abs(za).max()
+        za, zb = za[np.abs(za) > 1e-8 * big], zb[np.abs(zb) > 1e-8 * big]
+        assert len(za) == len(zb)
+        assert np.abs(zb[:, None] - za[None, :]).min(axis=1).max() < 1e-9 * big
+
+
 def test_block_exponential_matches_closed_form_and_survives_singular_A():
     rng = np.random.default_rng(1)
     A = rng.normal(size=(4, 4))

@@ -121,6 +121,45 @@ def reduced_monodromies(P: np.ndarray, VE: np.ndarray, F: np.ndarray, wa: float 
     return out
 
 
+def compact_monodromies(P: np.ndarray, VE: np.ndarray, F: np.ndarray, wa: float = 0.5,
+                        wb: float = 0.5) -> np.ndarray:
+    """The reduced-history monodromies with fewer history slots: the same non-zero
+    spectrum, for eigenvalues only (`reduced_monodromies` keeps the layout of
+    `reduced_layout`, which the lifted models use).
+
+    b_j = F_{j−1}ᵀX_j equals a_j = F_jᵀX_j wherever F_{j−1} = F_j: inside an element pass of
+    m sub-steps, and everywhere for a single-segment model (the 1-DOF reference). Only the
+    b_j at the other steps j ∈ J are kept, so D = n + (k + |J|)r instead of n + (2k − 1)r
+    (the 1-DOF at k = 144: 146 instead of 289; the tube at m = 4: 107 instead of 161); a
+    read of b_{j−k} for j ∉ J reads a_{j−k}. The same projection argument as for the
+    reduced form gives the same non-zero eigenvalues (tests/test_sdm.py)."""
+    K, k, n, _ = P.shape
+    r = F.shape[2]
+    slot = {j: t for t, j in enumerate(j for j in range(1, k) if not np.array_equal(F[j - 1], F[j]))}
+    D = n + (k + len(slot)) * r
+    a0, b0 = n, n + k * r
+    X = np.zeros((K, n, D))
+    X[:, :, :n] = np.eye(n)
+    out = np.empty((K, D, D))
+    b_last = F[k - 1].T @ X[0]  # b_0 = F_{k−1}ᵀ X_0, read by the last step
+    for i in range(k):
+        sa = a0 + (k - 1 - i) * r  # a_i of the result; a_{i−k} read by step i
+        out[:, sa:sa + r] = np.einsum("nr,knd->krd", F[i], X)
+        if i in slot:
+            sb = b0 + slot[i] * r
+            out[:, sb:sb + r] = np.einsum("nr,knd->krd", F[i - 1], X)
+        X = P[:, i] @ X
+        X[:, :, sa:sa + r] += wa * VE[:, i]
+        if i < k - 1:  # b_{j−k}, j = i + 1: its own slot, or a_{j−k}
+            j = i + 1
+            cb = b0 + slot[j] * r if j in slot else a0 + (k - 1 - j) * r
+            X[:, :, cb:cb + r] += wb * VE[:, i]
+        else:
+            X += wb * VE[:, i] @ b_last
+    out[:, :n] = X
+    return out
+
+
 def reduced_monodromy_stepwise(system: PeriodicDelaySystem, wa: float = 0.5, wb: float = 0.5) -> np.ndarray:
     """The same monodromy as the plain product of the `reduced_step` maps (for tests)."""
     maps = step_maps(system)

@@ -31,7 +31,7 @@ from scipy.optimize import brentq
 from ..floquet.exact import Crossing, FloquetProblem
 from ..plant.periodic import PeriodicPlant, cutting_segments, delay_system
 from ..sdm.isolated import isolated_monodromies, isolated_steps
-from ..sdm.monodromy import literal_monodromy, reduced_monodromies
+from ..sdm.monodromy import compact_monodromies, literal_monodromy
 from ..sdm.steps import block_exponential
 from .. import activity
 from .sdof import Sdof, closed_form_boundary, nyquist_kappa
@@ -189,7 +189,7 @@ class _SdmSpeed(_OwnMonitor):
                                                         wa, wb)) for k in kappas]
         owner = np.repeat(np.arange(p.positions), m)
         F = np.repeat(p.f[:, :, None], m, axis=0)
-        D = p.n + 2 * len(owner) - 1
+        D = p.n + 2 * len(owner) - 1  # at most (compact_monodromies keeps fewer slots)
         chunk = max(1, int(self.max_elements // (D * D)))
         out = []
         for s in range(0, len(kappas), chunk):
@@ -197,7 +197,7 @@ class _SdmSpeed(_OwnMonitor):
             Pk, VE = self._step_maps(kk)
             Pk = Pk[:, owner]
             VE = VE[:, owner]
-            out.extend(np.linalg.eigvals(reduced_monodromies(Pk, VE, F, wa, wb)))
+            out.extend(np.linalg.eigvals(compact_monodromies(Pk, VE, F, wa, wb)))
         return out
 
 
