@@ -111,7 +111,8 @@ def test_resume_survives_a_comment_and_is_refused_after_a_damping_change(small, 
     assert any("inputs changed" in n and "damping" in n for n in notes)
 
 
-def test_progress_lines_on_a_pipe(small, tmp_path):
+def test_progress_lines_on_a_pipe(small, tmp_path, monkeypatch):
+    monkeypatch.setattr("thinwall_cli.runner.ESTIMATE_FROM", 3)  # the estimate, on this small table too
     case = tmp_path / "c.yaml"
     case.write_text(small)
     run = invoke("lobes", case, "--out", tmp_path / "o", "--no-plots")

@@ -133,6 +133,7 @@ def _spread(indices: np.ndarray) -> list[int]:
 COUNTS_PER_SPEED = {"first": 25, "edges": 60, "all": 90}
 MONITOR_PER_SPEED = {"first": 160, "edges": 320, "all": 400}
 SLOW = 180.0  # s: a table expected to take longer gets a warning with what makes it cheaper
+ESTIMATE_FROM = 20  # speeds to compute: a smaller table gets no estimate (its probes would cost more than it tells)
 
 
 def work_estimate(model, rpm: np.ndarray, scan, jobs: int) -> tuple[float, str] | None:
@@ -236,7 +237,7 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
             write_result(path, {f"lobes/{variant}": table}, loaded.text, str(loaded.path))
             return table
 
-        if len(todo) > 2 * max(jobs, 1):
+        if len(todo) >= max(ESTIMATE_FROM, 2 * jobs + 1):
             est = work_estimate(model, rpm[todo], scan, jobs)
             if est is not None:
                 seconds, how = est
