@@ -110,7 +110,7 @@ def test_refined_and_quadratic_meshes_converge():
         return natural_modes(structural_model(mesh.skfem_mesh, element, MAT, fixed), 2)[0][0]
 
     hex8 = [first("hex8", 4 * s, 18 * s) for s in (1, 2, 4)]
-    hex27 = [first("hex27", 4 * s, 18 * s) for s in (1, 2, 4)]
+    hex27 = [first("hex27", 4 * s, 18 * s) for s in (1, 2, 3)]  # 16 x 72 hex27 (40k DOF) took 80 s of the suite
     for seq in (hex8, hex27):
         d = np.abs(np.diff(seq))
         assert d[1] < d[0]  # successive differences shrink
