@@ -1,7 +1,8 @@
 """What a worker is doing inside one long speed, for the progress lines.
 
 A sweep (stability/sweep.py) gives each task a directory; while the task runs, the search
-code calls `report` with a short text ("counting at κ = 1.2e5 N/m: 4 unstable"), which is
+code calls `report` with a short text ("exact count of unstable multipliers at kappa =
+6.457e+05 N/m (count 45)"), which is
 written (at most once a second, atomically) to ``<dir>/<pid>.txt`` with the speed and the
 time the speed started. The parent's heartbeat reads the files (`in_flight`) every few
 seconds. Where no directory was given (a remote dask worker, a library call) `report`

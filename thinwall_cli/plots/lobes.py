@@ -65,16 +65,16 @@ def known(table) -> np.ndarray:
     return (np.asarray(table["status"]) >= 0) & np.asarray(table["certified"], dtype=bool)
 
 
-def grid_curve(table, kappa_max: float) -> np.ndarray:
-    """κ_crit per grid speed for drawing: κ_max where stable over the whole range, NaN where
-    not computed or not certified (the polyline and the shading break there)."""
-    k = np.asarray(table["kappa_crit"], dtype=float)
-    return np.where(known(table), np.where(np.isfinite(k), k, kappa_max), np.nan)
-
-
 def _certified_kappa(table) -> np.ndarray:
     """κ_crit where computed and certified, else NaN (a line breaks there)."""
     return np.where(known(table), np.asarray(table["kappa_crit"], dtype=float), np.nan)
+
+
+def grid_curve(table, kappa_max: float) -> np.ndarray:
+    """`_certified_kappa` with κ_max where stable over the whole range: what is drawn and
+    shaded per grid speed (NaN where not computed or not certified)."""
+    k = _certified_kappa(table)
+    return np.where(np.isposinf(k), kappa_max, k)
 
 
 def _curve(ax, table, floor=0.0, kappa_max=np.inf, **style):
