@@ -112,14 +112,15 @@ def test_resume_survives_a_comment_and_is_refused_after_a_damping_change(small, 
 
 
 def test_progress_lines_on_a_pipe(small, tmp_path, monkeypatch):
-    monkeypatch.setattr("thinwall_cli.runner.ESTIMATE_FROM", 3)  # the estimate, on this small table too
+    monkeypatch.setattr("thinwall_cli.runner.SLOW", -1.0)  # the slow-table warning, on this small table too
     case = tmp_path / "c.yaml"
     case.write_text(small)
     run = invoke("lobes", case, "--out", tmp_path / "o", "--no-plots")
     assert run.exit_code == 0
     assert "lobes: 1 tables (no_arm_sdm) x 3 speeds" in run.stderr
     assert "lobes no_arm_sdm: 3/3 speeds" in run.stderr
-    assert "lobes no_arm_sdm (sdm): estimated " in run.stderr and "x a monitor batch of 8 kappa" in run.stderr
+    # measured after 2 of 3 speeds (2 per worker), never before a speed is done
+    assert "lobes no_arm_sdm: about " in run.stderr and "to go; cheaper: the exact method" in run.stderr
 
 
 def test_csv_round_trip_equals_the_hdf5_table_and_b_lim_is_kappa_over_kc(small, tmp_path):

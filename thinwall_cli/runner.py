@@ -128,59 +128,7 @@ def _spread(indices: np.ndarray) -> list[int]:
     return [int(indices[k]) for k in np.argsort(rev, kind="stable")]
 
 
-# evaluations per speed of the search (measured on the shipped cases, rounded up): exact
-# counts, or κ values of a semi-discretized monitor (each with its perturbed copy)
-COUNTS_PER_SPEED = {"first": 25, "edges": 60, "all": 90}
-MONITOR_PER_SPEED = {"first": 160, "edges": 320, "all": 400}
 SLOW = 180.0  # s: a table expected to take longer gets a warning with what makes it cheaper
-ESTIMATE_FROM = 20  # speeds to compute: a smaller table gets no estimate (its probes would cost more than it tells)
-
-
-def work_estimate(model, rpm: np.ndarray, scan, jobs: int) -> tuple[float, str] | None:
-    """A cost estimate of a table before its sweep: (seconds, how it was made), from one
-    timed probe at the slowest and the fastest speed (an exact count at κ_max / 2 on a fresh
-    problem, patches included; or one batch of the semi-discretized monitor), interpolated
-    in speed and times the evaluations a speed's search needs (``COUNTS_PER_SPEED``,
-    ``MONITOR_PER_SPEED``). A rough figure (within 2-3x), for "minutes or hours"; None
-    for the closed-form and Nyquist references."""
-    from threadpoolctl import threadpool_limits
-
-    from .floquet.exact import FloquetProblem
-
-    method = getattr(model, "method", "")
-    if method not in ("exact", "sdm", "isolated"):
-        return None
-    k = 0.5 * scan.kappa_max
-    ends = (float(np.min(rpm)), float(np.max(rpm)))
-    cost = []
-    with threadpool_limits(limits=1):  # as in the workers
-        for r in ends:
-            if method == "exact":  # the first count of a speed builds its Taylor patches; the others reuse them
-                fp = FloquetProblem.from_plant(model.plant, 60.0 / r, model.overlap)
-                times = []
-                for kk in (k, 0.7 * k):
-                    t0 = time.perf_counter()
-                    try:
-                        fp.unstable_count(kk)
-                    except ArithmeticError:
-                        pass
-                    times.append(time.perf_counter() - t0)
-                per, what = COUNTS_PER_SPEED[scan.crossings], "exact count"
-                cost.append((times[0] + (per - 1) * times[1], r))
-            else:
-                speed = model.at_speed(r)
-                t0 = time.perf_counter()
-                speed.multipliers(np.full(8, k))
-                per, what = MONITOR_PER_SPEED[scan.crossings] / 8, "monitor batch of 8 kappa"
-                if isinstance(model.substeps, Converged):
-                    per *= 9  # at least the starting m and its double (8x the work)
-                cost.append((per * (time.perf_counter() - t0), r))
-    (c_lo, r_lo), (c_hi, r_hi) = cost
-    frac = (np.log(rpm) - np.log(r_lo)) / max(np.log(r_hi) - np.log(r_lo), 1e-12)
-    total = float(np.sum(c_lo + (c_hi - c_lo) * frac) / max(jobs, 1))
-    slowest = max(cost)
-    article = "an" if what.startswith("exact") else "a"
-    return total, f"at {slowest[1]:g} rpm about {slowest[0]:.2g} s per speed: {per:.0f} x {article} {what}"
 
 
 def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "loky",
@@ -237,18 +185,6 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
             write_result(path, {f"lobes/{variant}": table}, loaded.text, str(loaded.path))
             return table
 
-        if len(todo) >= max(ESTIMATE_FROM, 2 * jobs + 1):
-            est = work_estimate(model, rpm[todo], scan, jobs)
-            if est is not None:
-                seconds, how = est
-                note(f"lobes {variant} ({model.method}): estimated {_duration(seconds)} for {len(todo)} speeds on "
-                     f"{jobs} worker(s) ({how})")
-                if seconds > SLOW and warn:
-                    warn(f"lobes {variant}: this table is estimated at {_duration(seconds)}; cheaper: "
-                         + ("the exact method (lobes.methods: [exact]), whose cost does not grow with the part's "
-                            "frequencies; " if model.method != "exact" else "")
-                         + ("lobes.crossings: first (only the lobe); " if scan.crossings != "first" else "")
-                         + "fewer speeds, a lower lobes.kappa.max, or more --jobs")
         if progress:
             progress(variant, n - len(todo), n)
         last = start = time.monotonic()
@@ -267,14 +203,23 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
                     warm = elapsed  # every worker started and finished one speed
                 # the work estimate once 5 % of the speeds (and two per worker) are done: the
                 # first speed alone also pays for starting the workers and over-predicted 4-6x,
-                # so the rate is taken after each worker's first speed;
-                # the speeds are taken spread over the range (`_spread`), so 5 % is a fair sample
+                # so the rate is taken after each worker's first speed; the speeds are computed
+                # spread over the range (`_spread`), so 5 % is a fair sample. (Timed probes before
+                # the sweep over-predicted 10-15x on a stiff part: a probe's kappa is not the
+                # search's.)
                 if not told and count >= max(2 * jobs, 0.05 * len(todo)) and count < len(todo):
                     told = True
                     left = (elapsed - warm) * (len(todo) - count) / (count - jobs)
                     if left >= 10:
                         note(f"lobes {variant} ({model.method}): {count} of {len(todo)} speeds in {elapsed:.0f} s "
-                             f"on {jobs} worker(s); about {left:.0f} s to go")
+                             f"on {jobs} worker(s); about {_duration(left)} to go")
+                    if left > SLOW and warn:
+                        warn(f"lobes {variant}: about {_duration(left)} to go; cheaper: "
+                             + ("the exact method (lobes.methods: [exact]), whose cost does not grow with the "
+                                "part's frequencies; " if model.method != "exact" else "")
+                             + ("lobes.crossings: first (only the lobe); " if scan.crossings != "first" else "")
+                             + "fewer speeds, a lower lobes.kappa.max, or more --jobs (stopped now, a rerun "
+                               "resumes the finished speeds)")
                 if time.monotonic() - last > flush_seconds:
                     flush(False)
                     last = time.monotonic()
