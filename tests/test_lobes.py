@@ -101,6 +101,83 @@ def test_stable_window_half_a_percent_wide_above_kappa_crit_is_found():
     assert res.kappa_crit == pytest.approx(a[0], rel=scan.rtol)
 
 
+class SyntheticFloquet:
+    """The exact path's problem interface (`count_search`) on designed multipliers: complex
+    pairs r_i(κ) e^{±iθ_i} and 0.1. Counts, ∂ log h/∂κ and the near angles come from
+    h(w) = Π (1 − w z) on |w| = ρ, as the argument principle sees it; Newton on
+    log r_i(κ) = 0 stands for `FloquetProblem.crossing`."""
+
+    def __init__(self, *pairs):
+        self.pairs = pairs  # (r(κ), θ)
+
+    def zs(self, kappa):
+        r = np.array([f(kappa) for f, _ in self.pairs])
+        th = np.array([t for _, t in self.pairs])
+        return np.concatenate([r * np.exp(1j * th), r * np.exp(-1j * th), [0.1]])
+
+    def unstable_count(self, kappa, radius=1.0, **_):
+        from thinwall_cli.floquet.exact import Count
+
+        z, dk = self.zs(kappa), 1e-7 * max(kappa, 1e-3)
+        dz = (self.zs(kappa + dk) - self.zs(max(kappa - dk, 0.0))) / (kappa + dk - max(kappa - dk, 0.0))
+        phi = np.linspace(0.0, np.pi, 4001)
+        w = radius * np.exp(-1j * phi)[:, None]
+        rate = np.max(np.abs(np.sum(-w * dz / (1 - w * z), axis=1)))
+        gap = np.min(np.abs(1 - w * z), axis=1)
+        minima = [i for i in range(1, len(phi) - 1) if gap[i] <= gap[i - 1] and gap[i] <= gap[i + 1] and gap[i] < 0.5]
+        near = tuple(phi[i] for i in sorted(minima, key=lambda i: gap[i])[:3])
+        i = int(np.argmin(gap))
+        return Count(int(np.sum(np.abs(z) > 1 / radius)), len(phi), float(gap[i]), float(phi[i]), near, float(rate))
+
+    def multiplier(self, kappa, guess, **_):
+        z = self.zs(kappa)
+        return complex(z[np.argmin(np.abs(z - guess))])
+
+    def _slope(self, f, k):
+        return (np.log(f(k * (1 + 1e-7))) - np.log(f(k * (1 - 1e-7)))) / (2e-7 * k)
+
+    def crossing(self, kappa, theta, within=None, classify=True, **_):
+        from thinwall_cli.floquet.exact import Crossing
+
+        f, th = min(self.pairs, key=lambda p: abs(p[1] - abs(theta)))
+        k = kappa
+        for _ in range(60):
+            step = np.log(f(k)) / self._slope(f, k)
+            k = k - step
+            if not (k > 0 and np.isfinite(k)):
+                return None
+            if abs(step) < 1e-14 * k:
+                break
+        else:
+            return None
+        if within is not None and not within[0] / 1.25 <= k <= 1.25 * within[1]:
+            return None
+        return Crossing(k, th, int(np.sign(self._slope(f, k))) if classify else 0, 2)
+
+    def classify(self, c):
+        from thinwall_cli.floquet.exact import Crossing
+
+        f, th = min(self.pairs, key=lambda p: abs(p[1] - abs(c.theta)))
+        return Crossing(c.kappa, th, int(np.sign(self._slope(f, c.kappa))), 2)
+
+
+def test_exact_search_finds_a_stable_window_half_a_percent_wide_above_kappa_crit():
+    """The same window as above on the exact path (`count_search`, counts and Newton, no
+    semi-discretized monitor): the stable set's default search must not take the two
+    unstable intervals around the window for one."""
+    from thinwall_cli.stability.lobes import count_search
+
+    scan = KappaScan(100.0, 1.0, 24)
+    bump = dip(30.0, 1.3, 5.0, 0.5)
+    a = roots(bump, 20, 40)
+    kb = a[1] * 1.005
+    res = count_search(SyntheticFloquet((bump, 1.0), (lambda k: 0.5 + 0.5 * k / kb, 2.0)), scan)
+    assert res.certified and res.count_at_zero == 0
+    assert res.crossings == pytest.approx(a + [kb], rel=scan.rtol)
+    assert list(res.directions) == [1, -1, 1] and list(res.counts_after) == [2, 0, 2]
+    assert res.kappa_crit == pytest.approx(a[0], rel=scan.rtol)
+
+
 def test_fig_4_1_window_below_400_rpm_is_found(fig41_passive):
     """Set 1 passive arm, k = 18, 370 rpm: the old 80-point scan's first unstable point was
     2.26e5 N/m, 31 % above the boundary; the certified search agrees with a 3000-point scan."""
