@@ -143,14 +143,55 @@ def test_dk_on_the_1dof_model_covers_a_range_the_lqg_does_not_and_the_sweep_conf
     assert r.stable_at_target and r.high < 4e4
 
 
-def test_rk4_closed_loop_confirms_the_robust_controllers_converged_edge():
-    """Fig 5.9's [0, 4e4] N/m at 1450 rpm (arm set 1), one D-K step: in an RK4 simulation of
-    the DDE (tests/test_tube_dde.py), sampled as on the machine, the response decays 3 %
-    inside the converged plant's upper edge (m = 8) and grows 3 % outside it."""
+@pytest.fixture(scope="module")
+def robust_run(tmp_path_factory):
+    """`thinwall robust` on fig 5.9's [0, 4e4] N/m at 1450 rpm, one D-K iteration, design
+    model at k = 18, converged plant at m = 2: (the CLI result, the result file)."""
+    import yaml
+    from click.testing import CliRunner
+
+    from thinwall_cli.cli import main
+
+    from .conftest import CONFIGS
+
+    tmp = tmp_path_factory.mktemp("robust")
+    data = yaml.safe_load((CONFIGS / "fig_5_9.yaml").read_text())
+    data.pop("lobes")
+    data["robust"].update({"ranges": [[0.0, 4.0e4]], "iterations": 1, "check_substeps": 2, "design_substeps": 1,
+                           "kappa": {"max": 2.0e5, "rtol": 1.0e-3}})
+    case = tmp / "r.yaml"
+    case.write_text(yaml.safe_dump(data))
+    run = CliRunner().invoke(main, ["robust", str(case), "--out", str(tmp / "o"), "--no-plots"])
+    return run, tmp / "o" / "fig_5_9.h5"
+
+
+def test_robust_cli_writes_the_controller_mu_history_and_certified_intervals(robust_run):
+    import h5py
+
+    run, path = robust_run
+    assert run.exit_code == 0, run.output
+    assert "range [0, 40000] N/m" in run.output and "covers the range" in run.output
+    with h5py.File(path) as f:
+        g = f["robust/1450/range_0"]
+        assert g["mu"].shape == (1,) and g["A"].shape[0] == g.attrs["controller_states"]
+        assert g["interval_design"]["low"][()] == 0.0 and g["interval_design"]["high"][()] > 4e4
+        assert g["interval_design"].attrs["covers_range"]
+        assert np.isfinite(g.attrs["converged_error_estimate"])
+        assert "lqg" in f["robust/1450"]
+
+
+def test_rk4_closed_loop_confirms_the_robust_controllers_converged_edge(robust_run):
+    """Fig 5.9's [0, 4e4] N/m at 1450 rpm (arm set 1), the controller `thinwall robust`
+    stored after one D-K step: in an RK4 simulation of the DDE (tests/test_tube_dde.py),
+    sampled as on the machine, the response decays 3 % inside the converged plant's upper
+    edge (m = 8) and grows 3 % outside it."""
+    import control
+    import h5py
+
     from thinwall_cli.case import load_case
     from thinwall_cli.design.lifted import control_model
     from thinwall_cli.design.lqg import Controller
-    from thinwall_cli.design.robust import certified_interval, dk_iteration
+    from thinwall_cli.design.robust import certified_interval
     from thinwall_cli.machining import arm_of, plant_variant
     from thinwall_cli.stability.search import KappaScan
     from thinwall_cli.workpiece import build_workpiece
@@ -160,38 +201,13 @@ def test_rk4_closed_loop_confirms_the_robust_controllers_converged_edge():
 
     case = load_case(CONFIGS / "fig_5_9.yaml").case
     plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
-    gp = generalized_plant(plant, 1450, 0.0, 4e4)
-    K = dk_iteration(gp, 1).K
-    r = certified_interval(plant, 1450, K, gp.kappa0, KappaScan(3e5, 1e2, 40, 1e-3), substeps=8)
+    with h5py.File(robust_run[1]) as f:
+        g = f["robust/1450/range_0"]
+        K = control.ss(g["A"][()], g["B"][()], g["C"][()], g["D"][()], g.attrs["dt"])
+        kappa0 = float(g.attrs["kappa0"])
+    r = certified_interval(plant, 1450, K, kappa0, KappaScan(3e5, 1e2, 40, 1e-3), substeps=8)
     assert r.stable_at_target and r.low == 0.0 and r.high > 4e4
     ctrl = Controller(np.asarray(K.A), np.asarray(K.B), np.asarray(K.C), np.asarray(K.D), K.dt, np.zeros((0, 0)),
-                      np.zeros((0, 0)), np.nan, np.nan, control_model(plant, gp.kappa0, 1.0, 1450))
+                      np.zeros((0, 0)), np.nan, np.nan, control_model(plant, kappa0, 1.0, 1450))
     inside, outside = (simulated_closed_loop_growth(plant, ctrl, f * r.high, 1450) for f in (0.97, 1.03))
     assert inside < 1 < outside, (r.high, inside, outside)
-
-
-def test_robust_cli_writes_the_controller_mu_history_and_certified_intervals(tmp_path):
-    import h5py
-    import yaml
-    from click.testing import CliRunner
-
-    from thinwall_cli.cli import main
-
-    from .conftest import CONFIGS
-
-    data = yaml.safe_load((CONFIGS / "fig_5_9.yaml").read_text())
-    data.pop("lobes")
-    data["robust"].update({"ranges": [[0.0, 4.0e4]], "iterations": 1, "check_substeps": 2, "design_substeps": 1,
-                           "kappa": {"max": 2.0e5, "rtol": 1.0e-3}})
-    case = tmp_path / "r.yaml"
-    case.write_text(yaml.safe_dump(data))
-    run = CliRunner().invoke(main, ["robust", str(case), "--out", str(tmp_path / "o"), "--no-plots"])
-    assert run.exit_code == 0, run.output
-    assert "range [0, 40000] N/m" in run.output and "covers the range" in run.output
-    with h5py.File(tmp_path / "o" / "fig_5_9.h5") as f:
-        g = f["robust/1450/range_0"]
-        assert g["mu"].shape == (1,) and g["A"].shape[0] == g.attrs["controller_states"]
-        assert g["interval_design"]["low"][()] == 0.0 and g["interval_design"]["high"][()] > 4e4
-        assert g["interval_design"].attrs["covers_range"]
-        assert np.isfinite(g.attrs["converged_error_estimate"])
-        assert "lqg" in f["robust/1450"]
