@@ -300,7 +300,7 @@ class _Evaluation:
 
 
 def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 60, bracket_width: float = 0.05,
-                 max_evaluations: int = 600, hints: tuple = ()) -> SpeedResult:
+                 max_evaluations: int = 600) -> SpeedResult:
     """The certified search of the exact problem at one speed, monitored by exact counts.
 
     The search walks t = asinh(κ/κ_min) over [0, κ_max] like `search.monitor_search`, but
@@ -339,10 +339,7 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 60, brac
         return evals[t]
 
     t_max = float(scan.parameter(scan.kappa_max))
-    grid = np.linspace(0.0, t_max, max(scan.points, 2))
-    extra = [float(scan.parameter(k * (1 + s * bracket_width / 2))) for k in hints for s in (-1, 1)]
-    grid = np.unique(np.concatenate([grid, [t for t in extra if 0 < t < t_max]]))
-    for t in grid:  # ascending; nothing above a failed count
+    for t in np.linspace(0.0, t_max, max(scan.points, 2)):  # ascending; nothing above a failed count
         e = evaluate(float(t))
         if e.count is None or (scan.first_only and e.count.count != evals[0.0].count.count):
             break  # (first: the first bracket is known)
