@@ -25,9 +25,10 @@ demo: $(STAMP)
 	$(TW) validate configs/fig_4_1.yaml
 	$(TW) run configs/fig_4_1.yaml --jobs 2
 
-## test: the test suite (a few minutes on 2 cores)
+## test: the test suite (about 8 minutes on 2 cores): one test file per core (pytest-xdist),
+## BLAS on one thread in each (two BLAS pools on two cores spin against each other: 2.8x slower)
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 $(BIN)/python -m pytest -q -n auto --dist loadfile
 
 ## smoke: every shipped case validates; the CLI runs on the small cases
 smoke: $(STAMP)

@@ -1,0 +1,87 @@
+"""The exact closed loop of the plant and a sampled lifted controller (floquet/closed_loop.py)."""
+
+import numpy as np
+import pytest
+
+from thinwall_cli.design.lifted import control_model
+from thinwall_cli.design.lqg import Controller, _ClosedLoopSpeed, design_lqg, kappa_range, stable_interval
+from thinwall_cli.floquet.closed_loop import ClosedLoopProblem, ExactClosedLoopSpeed
+from thinwall_cli.floquet.exact import FloquetProblem
+from thinwall_cli.plant.periodic import PeriodicPlant
+from thinwall_cli.stability.search import KappaScan
+
+
+@pytest.fixture(scope="module")
+def sdof():
+    """The 1-DOF model of ch. 5.2 (1 kg, 1e5 N/m, ζ = 0.02) with the actuator on the mass,
+    six passes per revolution (as tests/test_robust.py)."""
+    m, k, zeta, P = 1.0, 1e5, 0.02, 6
+    A0 = np.array([[0.0, 1.0], [-k / m, -2 * zeta * np.sqrt(k * m) / m]])
+    e, f = np.array([0.0, 1 / m]), np.array([1.0, 0.0])
+    return PeriodicPlant(np.stack([A0] * P), np.stack([e] * P), np.stack([f] * P), e.copy(), np.zeros((P, 2)))
+
+
+def _controller(plant, rpm, A, B, C, D, kappa=1e4):
+    return Controller(np.atleast_2d(A), np.atleast_2d(B), np.atleast_2d(C), np.atleast_2d(D), 60.0 / rpm,
+                      np.zeros((0, 0)), np.zeros((0, 0)), np.nan, np.nan, control_model(plant, kappa, 1.0, rpm))
+
+
+def _sd_count(plant, ctrl, rpm, kappa, m):
+    """Unstable multipliers of the sampled closed loop with the plant semi-discretized m times
+    finer per pass (design/lqg.py, the check plant of today)."""
+    z = _ClosedLoopSpeed(plant, ctrl, 1.0, rpm, m).multipliers([kappa])[0]
+    return int(np.sum(np.abs(z) > 1.0))
+
+
+def test_a_zero_controller_gives_the_open_loop_exact_characteristic(paper_work):
+    """h(w) = det H(w) of a zero controller equals the open-loop det(I − wΨ̃(w)) on and
+    inside the circle, and the counts agree (the passive-arm tube at 1500 rpm)."""
+    from thinwall_cli.machining import plant_variant
+
+    from .test_lobes import SET2
+
+    plant = plant_variant(paper_work, "passive_arm", SET2)
+    T, P = 60.0 / 1500, plant.positions
+    zero = _controller(plant, 1500, np.zeros((3, 3)), np.zeros((3, P)), np.zeros((P, 3)), np.zeros((P, P)))
+    cl, fp = ClosedLoopProblem.from_plant(plant, T, 1.0, zero), FloquetProblem.from_plant(plant, T, 1.0)
+    w = np.concatenate([np.exp(1j * np.linspace(0.1, 3.0, 4)), 0.7 * np.exp(1j * np.array([0.5, 2.0]))])
+    for kappa in (1e4, 6e4):
+        h = np.exp(cl.log_h(kappa, w))
+        ref = np.linalg.det(np.eye(fp.n) - w[:, None, None] * fp.psi(np.full(len(w), kappa), 1 / w))
+        assert np.max(np.abs(h - ref) / np.abs(ref)) < 1e-10
+        assert cl.unstable_count(kappa).count == fp.unstable_count(kappa).count
+
+
+def test_a_controller_with_an_unstable_state_is_counted_right(sdof):
+    """A_c with the eigenvalue 1.3, weakly coupled to the plant (B_c, C_c small, D_c = 0): the
+    exact count includes the controller's own unstable multiplier and equals the count of the
+    sampled closed loop on a fine plant (m = 32) at κ below and above the lobe."""
+    rpm, P = 400, sdof.positions
+    rng = np.random.default_rng(3)
+    A = np.diag([1.3, 0.5])
+    ctrl = _controller(sdof, rpm, A, 0.05 * rng.standard_normal((2, P)), 0.05 * rng.standard_normal((P, 2)),
+                       np.zeros((P, P)))
+    cl = ClosedLoopProblem.from_plant(sdof, 60.0 / rpm, 1.0, ctrl)
+    counts = []
+    for kappa in (2e3, 1e4, 6e4, 2e5):
+        exact = cl.unstable_count(kappa).count
+        assert exact == _sd_count(sdof, ctrl, rpm, kappa, 32), kappa
+        counts.append(exact)
+    assert counts[0] >= 1 and max(counts) > counts[0]  # the controller's multiplier, then the lobe's
+
+
+def test_exact_closed_loop_edges_are_the_limit_of_the_sampled_plant(sdof):
+    """An LQG controller (ch. 4) for 3e4 N/m at 2000 rpm on the 1-DOF model: its exact stable
+    range [0, 47257] N/m equals the Richardson limit of the closed loop on plants m = 8, 16
+    times finer (the sampled plant converges as m⁻² here: 49817, 47863, 47407 at m = 4, 8,
+    16) to 1e-4, and the m = 4 plant is further off than m = 16. (At 400 rpm the same design
+    holds 2e4 on the m = 1 and 4 plants and only [0, 7554] on the exact one.)"""
+    rpm, target = 2000, 3e4
+    ctrl = design_lqg(sdof, target, 1.0, rpm)
+    scan = KappaScan(2e5, 1e2, 24, 1e-7)
+    ex = stable_interval(ExactClosedLoopSpeed(ClosedLoopProblem.from_plant(sdof, 60.0 / rpm, 1.0, ctrl)), target, scan)
+    assert ex.stable_at_target and ex.certified and np.isfinite(ex.high)
+    sd = {m: kappa_range(sdof, ctrl, target, 1.0, rpm, scan, m) for m in (4, 8, 16)}
+    limit = sd[16].high + (sd[16].high - sd[8].high) / 3
+    assert ex.high == pytest.approx(limit, rel=1e-4)
+    assert abs(sd[4].high / ex.high - 1) > abs(sd[16].high / ex.high - 1)
