@@ -464,7 +464,9 @@ def _stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
             text = f"[{r.low:.4g}, {r.high:.4g}]"
             return text if r.stable_at_target else text + " (NOT stable at the target)"
         click.echo(f"design {rpm:g} rpm ({done}/{total}, designed in {seconds:.2f} s): controlled, stable for kappa in "
-                   f"{show(ranges['converged'])} on the converged plant (m = {d.check_substeps}), "
+                   + (f"{show(ranges['plant'])} on the plant (exact closed loop; with integral action "
+                      f"{show(ranges['plant_integral'])}), " if "plant" in ranges else "")
+                   + f"{show(ranges['converged'])} on the converged plant (m = {d.check_substeps}), "
                    f"{show(ranges['modes'])} on the {d.check_modes or loaded.case.modes.compute}-mode plant, "
                    f"{show(ranges['design'])} on the design model N/m")
 
@@ -495,7 +497,10 @@ def _stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
                    f"{s['slowest_time_constant_s']:.3g} s; settles (within {100 * s['band']:g} % of the peak) in "
                    f"{settle('')} on the design model, {settle('_converged')} on the converged plant "
                    f"(m = {s['check_substeps']}); the integral-action LQG: {settle('_lqg_integral')} and "
-                   f"{settle('_lqg_integral_converged')}; kappa range design model "
+                   f"{settle('_lqg_integral_converged')}; kappa range "
+                   + (f"on the plant (exact closed loop) [{g['range_plant']['low']:.4g}, "
+                      f"{g['range_plant']['high']:.4g}], " if "range_plant" in g else "")
+                   + "design model "
                    f"[{g['range_design']['low']:.4g}, {g['range_design']['high']:.4g}], converged plant "
                    f"[{g['range_converged']['low']:.4g}, {g['range_converged']['high']:.4g}] N/m")
 
@@ -524,18 +529,23 @@ def _stage_robust(loaded: LoadedCase, path: Path, options: dict) -> None:
             click.echo(f"robust {rb.speed:g} rpm, range [{lo:g}, {hi:g}] N/m: designed in {seconds:.1f} s, "
                        f"{dk.K.nstates} states (reduced {red.states_after}); mu {min(dk.mu):.4g} "
                        f"(uncertainty channel alone: complex {dk.mu_rs:.4g}, real {dk.mu_real_rs:.4g})")
-            for name, label in (("converged", f"converged plant (m = {rb.check_substeps}, edges within an estimated "
+            for name, label in ((("plant", "plant (exact closed loop)"),) if "plant" in iv else ()) + (
+                                ("converged", f"converged plant (m = {rb.check_substeps}, edges within an estimated "
                                               f"{100 * err:.2g} %: Richardson on m/2 and m)"),
                                 ("design", f"design model (kappa-isolated, {rb.design_substeps} step(s) per pass)"),
+                                ("reduced_plant", "reduced controller, plant (exact closed loop)"),
                                 ("reduced_converged", "reduced controller, converged plant"),
                                 ("reduced_design", "reduced controller, design model")):
+                if name not in iv:
+                    continue
                 r = iv[name]
                 click.echo(f"  {label}: stable for {show(r)} N/m: "
                            f"{'covers' if r.covers(lo, hi) else 'does NOT cover'} the range")
         else:
-            target, r1, r2, states, seconds = a
+            target, r0, r1, r2, states, seconds = a
             click.echo(f"LQG for {target:g} N/m at {rb.speed:g} rpm ({states} states, designed in {seconds:.2f} s): "
-                       f"converged plant {show(r2)}, design model {show(r1)} N/m")
+                       + (f"plant (exact closed loop) {show(r0)}, " if r0 else "")
+                       + f"converged plant {show(r2)}, design model {show(r1)} N/m")
 
     click.echo(f"robust: mu-synthesis at {rb.speed:g} rpm for {len(rb.ranges)} kappa range(s)")
     tree = robust_tree(loaded.case, progress=report)

@@ -190,7 +190,7 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
     import dataclasses
     import time
 
-    from .design.lqg import Weights, cut_surface, design_lqg, kappa_range
+    from .design.lqg import Weights, cut_surface, design_lqg, kappa_range, plant_range
 
     d = case.design
     work = work or build_workpiece(case)
@@ -216,7 +216,9 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
                 except ArithmeticError:  # unstable there: no steady cut
                     s = np.full(plant.positions, np.nan)
                 surface[f"surface_offset{name}{plant_name}_m"] = s
-        ranges = {"design": kappa_range(plant, ctrl, d.target_kappa, mu, rpm, scan),
+        ranges = {"plant": plant_range(plant, ctrl, d.target_kappa, mu, rpm, scan),
+                  "plant_integral": plant_range(plant, integ, d.target_kappa, mu, rpm, scan)} if d.exact_plant else {}
+        ranges |= {"design": kappa_range(plant, ctrl, d.target_kappa, mu, rpm, scan),
                   "modes": kappa_range(check, ctrl, d.target_kappa, mu, rpm, scan),
                   "converged": kappa_range(plant, ctrl, d.target_kappa, mu, rpm, scan, d.check_substeps)}
         half = d.check_substeps // 2  # the design model itself when check_substeps is 2 or 3
@@ -242,8 +244,10 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
     col = lambda name, attr: np.array([getattr(r[1][name], attr) for r in rows])  # noqa: E731
     tree["lobes/controlled"] = {
         "speed_rpm": np.array([r[0] for r in rows]),
-        **{f"kappa_{side}_{name}": col(name, side) for name in ("design", "modes", "converged") for side in ("low", "high")},
-        **{f"stable_at_target_{name}": col(name, "stable_at_target") for name in ("design", "modes", "converged")},
+        **{f"kappa_{side}_{name}": col(name, side) for name in rows[0][1] if name not in ("half", "plant_integral")
+           for side in ("low", "high")},
+        **{f"stable_at_target_{name}": col(name, "stable_at_target") for name in rows[0][1]
+           if name not in ("half", "plant_integral")},
         "converged_error_estimate": np.array([r[3] for r in rows]),
         "design_time_s": np.array([r[2] for r in rows]),
         "uncontrolled_kappa_crit": np.array([r[4] for r in rows]),
@@ -260,7 +264,8 @@ def settling_tree(case: Case, plant, scan: KappaScan) -> dict:
     integral-action LQG of the design section, and its κ ranges (fig 4.5)."""
     import time
 
-    from .design.lqg import SettlingWeights, Weights, design_lqg, design_settling, kappa_range, response, settling_time
+    from .design.lqg import (SettlingWeights, Weights, design_lqg, design_settling, kappa_range, plant_range, response,
+                             settling_time)
 
     d, st, mu = case.design, case.design.settling, case.cutting.overlap
     rpm, kappa = st.speed, st.kappa or case.design.target_kappa
@@ -286,6 +291,8 @@ def settling_tree(case: Case, plant, scan: KappaScan) -> dict:
             group[f"sensor{name}{plant_name}_m"] = y
             group[f"force{name}{plant_name}_N"] = u
             attrs[f"settling_time{name}{plant_name}_s"] = settling_time(time_s, y, st.band)
+    if d.exact_plant:
+        group["range_plant"] = plant_range(plant, ctrl, kappa, mu, rpm, scan).group()
     for name, m in (("design", 1), ("converged", d.check_substeps)):
         group[f"range_{name}"] = kappa_range(plant, ctrl, kappa, mu, rpm, scan, m).group()
     group["@attrs"] = attrs
@@ -300,7 +307,7 @@ def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
     import dataclasses
     import time
 
-    from .design.lqg import Weights, design_lqg, kappa_range
+    from .design.lqg import Weights, design_lqg, kappa_range, plant_range
     from .design.robust import RobustWeights, certified_interval, dk_iteration, generalized_plant, reduce
 
     rb, mu = case.robust, case.cutting.overlap
@@ -321,7 +328,10 @@ def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
         design_time = time.perf_counter() - t0
         ctrl_red = reduce(dk.K, rb.reduce_tol)
         ds = rb.design_substeps
-        iv = {"design": certified_interval(plant, rpm, dk.K, gp.kappa0, scan, mu, design_substeps=ds),
+        iv = {"plant": certified_interval(plant, rpm, dk.K, gp.kappa0, scan, mu, "exact"),
+              "reduced_plant": certified_interval(plant, rpm, ctrl_red.G, gp.kappa0, scan, mu, "exact")} \
+            if rb.exact_plant else {}
+        iv |= {"design": certified_interval(plant, rpm, dk.K, gp.kappa0, scan, mu, design_substeps=ds),
               "converged": certified_interval(plant, rpm, dk.K, gp.kappa0, scan, mu, m),
               "converged_half": certified_interval(plant, rpm, dk.K, gp.kappa0, scan, mu, m // 2),
               "reduced_design": certified_interval(plant, rpm, ctrl_red.G, gp.kappa0, scan, mu, design_substeps=ds),
@@ -355,11 +365,14 @@ def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
         t0 = time.perf_counter()
         ctrl = design_lqg(plant, target, mu, rpm, weights)
         design_time = time.perf_counter() - t0
+        r0 = plant_range(plant, ctrl, target, mu, rpm, scan) if rb.exact_plant else None
         r1 = kappa_range(plant, ctrl, target, mu, rpm, scan)
         r2 = kappa_range(plant, ctrl, target, mu, rpm, scan, m)
-        group["lqg"] = {"interval_design": r1.group(covers_range=r1.covers(target, target)),
+        group["lqg"] = {"A": ctrl.A, "B": ctrl.B, "C": ctrl.C, "D": ctrl.D,
+                        **({"interval_plant": r0.group(covers_range=r0.covers(target, target))} if r0 else {}),
+                        "interval_design": r1.group(covers_range=r1.covers(target, target)),
                         "interval_converged": r2.group(covers_range=r2.covers(target, target)),
                         "@attrs": {"target_kappa": target, "controller_states": ctrl.states, "design_time_s": design_time}}
         if progress:
-            progress("lqg", target, r1, r2, ctrl.states, design_time)
+            progress("lqg", target, r0, r1, r2, ctrl.states, design_time)
     return {f"robust/{rpm:g}": group}

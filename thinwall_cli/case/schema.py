@@ -321,6 +321,9 @@ class DesignSection(Section):
     kappa: KappaGrid = KappaGrid(max=2e6, rtol=1e-3)
     check_modes: PositiveInt | None = None
     check_substeps: Annotated[int, Field(ge=2)] = 4
+    # the ranges also on the exact closed loop of the plant (floquet/closed_loop.py): no
+    # discretization of the plant, but 0.5-5 min per controller and speed on the tube today
+    exact_plant: bool = False
     settling: SettlingSection | None = None
 
 
@@ -355,6 +358,7 @@ class RobustSection(Section):
     check_substeps: Annotated[int, Field(ge=2)] = 4
     reduce_tol: Annotated[float, Field(gt=0, lt=1)] = 1e-6
     lqg_target: PositiveFloat | None = None
+    exact_plant: bool = False  # the intervals also on the exact closed loop (as design.exact_plant)
 
     @field_validator("ranges")
     @classmethod

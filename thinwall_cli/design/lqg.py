@@ -243,6 +243,32 @@ def kappa_range(plant: PeriodicPlant, ctrl: Controller, target: float, overlap: 
     return stable_interval(_ClosedLoopSpeed(plant, ctrl, overlap, rpm, substeps), target, scan)
 
 
+def plant_range(plant: PeriodicPlant, ctrl, target: float, overlap: float, rpm: float,
+                scan: KappaScan) -> KappaRange:
+    """The stable κ interval of the fixed controller on the plant itself: the exact closed
+    loop of the DDE and the sampled lifted controller (floquet/closed_loop.py: no
+    discretization of the plant; the readings at the start of each pass and the forces held
+    over it, as in the design model), by the exact method's certified count search.
+    ``ctrl`` has A, B, C, D in scaled signals and ``model`` (or y_scale, force_scale)."""
+    from ..floquet.closed_loop import ClosedLoopProblem, ExactClosedLoopSpeed
+
+    speed = ExactClosedLoopSpeed(ClosedLoopProblem.from_plant(plant, 60.0 / rpm, overlap, ctrl))
+    if scan.crossings == "first" or not 0 < target < scan.kappa_max:
+        return stable_interval(speed, target, scan)
+    # A count here is ~20x an open-loop one, so the search covers only what the range needs:
+    # stable from 0 to a first loss of stability above the target (the common case: the
+    # first-crossing search certifies it); else the stable set up to the target, which fixes
+    # the range when the loop is unstable at the target (the highest stable interval below
+    # it); only a loop stable at the target but not from 0 needs the search above it.
+    first = stable_interval(speed, target, replace(scan, crossings="first"))
+    if first.stable_at_target and first.low == 0.0:
+        return first
+    below = stable_interval(speed, target, replace(scan, kappa_max=target))
+    if not below.stable_at_target and not (below.high >= target):  # unstable at the target
+        return below
+    return stable_interval(speed, target, scan)
+
+
 def stable_interval(speed, target: float, scan: KappaScan) -> KappaRange:
     """`KappaRange` around ``target`` from the certified search on any closed loop offering
     `search.SpeedModel` with its own monitor (`stability.lobes._OwnMonitor`, which

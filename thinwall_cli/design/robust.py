@@ -416,12 +416,13 @@ def _isolated_speed(plant: PeriodicPlant, rpm: float, K: control.StateSpace, ove
 
 
 def certified_interval(plant: PeriodicPlant, rpm: float, K: control.StateSpace, target: float, scan,
-                       overlap: float = 1.0, substeps: int | None = None, design_substeps: int = 1):
+                       overlap: float = 1.0, substeps: int | str | None = None, design_substeps: int = 1):
     """The stable κ interval around ``target`` of the closed loop with controller K, by the
     certified search (design/lqg.stable_interval): on the κ-isolated design model with
-    ``design_substeps`` (``substeps`` None), or on the ch. 2 lift semi-discretized ``substeps`` times finer with
-    the same 18 samples (the converged plant: design/lqg.kappa_range)."""
-    from .lqg import Controller, kappa_range, stable_interval
+    ``design_substeps`` (``substeps`` None), on the ch. 2 lift semi-discretized ``substeps`` times finer with
+    the same 18 samples (the converged plant: design/lqg.kappa_range), or, with ``substeps="exact"``, on
+    the exact closed loop of the plant (design/lqg.plant_range)."""
+    from .lqg import Controller, kappa_range, plant_range, stable_interval
     from .lifted import control_model
 
     if substeps is None:
@@ -429,6 +430,8 @@ def certified_interval(plant: PeriodicPlant, rpm: float, K: control.StateSpace, 
     ctrl = Controller(np.asarray(K.A), np.asarray(K.B), np.asarray(K.C), np.asarray(K.D), K.dt,
                       np.zeros((0, 0)), np.zeros((0, 0)), np.nan, np.nan,
                       control_model(plant, max(target, 1.0), overlap, rpm))
+    if substeps == "exact":
+        return plant_range(plant, ctrl, target, overlap, rpm, scan)
     return kappa_range(plant, ctrl, target, overlap, rpm, scan, substeps)
 
 

@@ -142,22 +142,21 @@ class ClosedLoopProblem:
         X, dX = self.passes(kappa, w)
         K, P, n = X.shape[0], X.shape[1], self.n
         E, g, dE, dg = X[:, :, :n, :n], X[:, :, :n, n], dX[:, :, :n, :n], dX[:, :, :n, n]
-        S = np.broadcast_to(np.eye(n, dtype=complex), (K, n, n)).copy()
-        G = np.zeros((K, n, P), dtype=complex)
-        dS, dG = np.zeros_like(S), np.zeros_like(G)
-        CY, DY = np.empty((K, P, n), dtype=complex), np.empty((K, P, P), dtype=complex)
-        dCY, dDY = np.empty_like(CY), np.empty_like(DY)
-        for j in range(P):  # X_j = S_j X_0 + G_j u; the reading at the start of pass j is f_jᵀ X_j
-            f = self.f[j]
-            CY[:, j], DY[:, j] = f @ S, f @ G
+        # [S_j | G_j]: X_j = S_j X_0 + G_j u; the reading at the start of pass j is f_jᵀ X_j
+        SG = np.zeros((K, n, n + P), dtype=complex)
+        SG[:, :, :n] = np.eye(n)
+        dSG = np.zeros_like(SG)
+        R, dR = np.empty((K, P, n + P), dtype=complex), np.empty((K, P, n + P), dtype=complex)
+        for j in range(P):
+            R[:, j] = self.f[j] @ SG
             if derivatives:
-                dCY[:, j], dDY[:, j] = f @ dS, f @ dG
-                dS = dE[:, j] @ S + E[:, j] @ dS
-                dG = dE[:, j] @ G + E[:, j] @ dG
-                dG[:, :, j] += dg[:, j]
-            S = E[:, j] @ S
-            G = E[:, j] @ G
-            G[:, :, j] += g[:, j]
+                dR[:, j] = self.f[j] @ dSG
+                dSG = dE[:, j] @ SG + E[:, j] @ dSG
+                dSG[:, :, n + j] += dg[:, j]
+            SG = E[:, j] @ SG
+            SG[:, :, n + j] += g[:, j]
+        S, G, CY, DY = SG[:, :, :n], SG[:, :, n:], R[:, :, :n], R[:, :, n:]
+        dS, dG, dCY, dDY = dSG[:, :, :n], dSG[:, :, n:], dR[:, :, :n], dR[:, :, n:]
         W = w[:, None, None]
         one = np.ones_like(W)
         s = self._balance
@@ -225,11 +224,10 @@ class ClosedLoopProblem:
             raise ArithmeticError(f"the closed-loop characteristic is not finite at kappa = {float(np.max(kappa)):g}")
         sign, logabs = np.linalg.slogdet(H)
         try:
-            Y = np.linalg.solve(H, np.concatenate([Hw, Hk], axis=2))
+            Hi = np.linalg.inv(H)  # tr(H⁻¹ dH) = Σ_ij (H⁻¹)_ij dH_ji: N² per derivative after one inverse
         except np.linalg.LinAlgError:
             raise ArithmeticError(f"a closed-loop multiplier on the circle at kappa = {float(np.max(kappa)):g}") from None
-        N = H.shape[1]
-        return sign, logabs, np.trace(Y[:, :, :N], axis1=1, axis2=2), np.trace(Y[:, :, N:], axis1=1, axis2=2)
+        return sign, logabs, np.einsum("kij,kji->k", Hi, Hw), np.einsum("kij,kji->k", Hi, Hk)
 
     # -- counting ------------------------------------------------------------------------
 
