@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 TW     := $(BIN)/thinwall
 OUT    := results
 
-.PHONY: venv demo test smoke figures bench bench-sweep bench-stiff pbh clean fig-3.3 table-3.2 table-3.3 modes-converged \
+.PHONY: venv demo test smoke figures bench bench-sweep bench-stiff bench-control pbh clean fig-3.3 table-3.2 table-3.3 modes-converged \
         fig-4.1 fig-4.2 fig-4.3 fig-4.4 fig-4.5 fig-5.5 fig-5.6 fig-5.8 fig-5.9 \
         fig-7.3 fig-7.4 fig-7.5 fig-7.6 fig-7.7 fig-7.8 \
         fig-7.10 fig-7.11 fig-7.12 fig-7.13 fig-7.14 fig-7.15 fig-7.16 fig-7.17 fig-7.18
@@ -56,6 +56,10 @@ bench: $(STAMP)
 ## bench-sweep: the traced lobe curve against independent speeds for fig 4.1's absolute limit (prints "traced speedup: <ratio>" last)
 bench-sweep: $(STAMP)
 	$(BIN)/python bench/sweep.py
+
+## bench-control: one controller's range on the exact closed loop against the m = 4 + m = 2 sampled plants (prints "speedup: <ratio>" last)
+bench-control: $(STAMP)
+	$(BIN)/python bench/control.py
 
 ## bench-stiff: the exact search on the soft tube and on the aluminium tube (prints "stiffness cost ratio: <ratio>" last)
 bench-stiff: $(STAMP)

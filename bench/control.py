@@ -1,0 +1,64 @@
+"""Benchmark: one controller's certified κ range on the plant, exact against today's check.
+
+The LQG of configs/fig_4_3.yaml (arm set 1, 7e4 N/m) at each speed; its stable range on
+the exact closed loop of the plant (floquet/closed_loop.py, `design.lqg.plant_range`)
+against the check `thinwall design` runs by default: the sampled loop on the plant with
+m = 4 sub-steps per pass plus m = 2 for its Richardson error estimate (`kappa_range`), the
+same certified search settings, BLAS on one thread, warm-up excluded. Printed per speed:
+the edges, the m = 4 edge's error against the exact one, and the times.
+
+The last line is ``speedup: <reference / exact>`` (total seconds; > 1: the exact check is
+faster).
+
+Run:  .venv/bin/python bench/control.py [--rpm 900 1500 2100]
+"""
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from threadpoolctl import threadpool_limits
+
+from thinwall_cli.case import load_case
+from thinwall_cli.design.lqg import design_lqg, kappa_range, plant_range
+from thinwall_cli.machining import arm_of, plant_variant
+from thinwall_cli.stability.search import KappaScan
+from thinwall_cli.workpiece import build_workpiece
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--rpm", type=float, nargs="+", default=[900, 1500, 2100])
+    args = ap.parse_args()
+    pin = threadpool_limits(limits=1)
+    case = load_case(ROOT / "configs" / "fig_4_3.yaml").case
+    d = case.design
+    plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
+    scan = KappaScan(d.kappa.max, d.kappa.min, d.kappa.scan_points, d.kappa.rtol)
+    target, mu = d.target_kappa, case.cutting.overlap
+    warm = design_lqg(plant, target, mu, 1200)
+    plant_range(plant, warm, target, mu, 1200, scan)
+    kappa_range(plant, warm, target, mu, 1200, scan, 2)
+    t_exact = t_ref = 0.0
+    for rpm in args.rpm:
+        ctrl = design_lqg(plant, target, mu, rpm)
+        t0 = time.perf_counter()
+        ex = plant_range(plant, ctrl, target, mu, rpm, scan)
+        t1 = time.perf_counter()
+        r4 = kappa_range(plant, ctrl, target, mu, rpm, scan, 4)
+        r2 = kappa_range(plant, ctrl, target, mu, rpm, scan, 2)
+        t2 = time.perf_counter()
+        t_exact, t_ref = t_exact + (t1 - t0), t_ref + (t2 - t1)
+        print(f"{rpm:6.0f} rpm  exact [{ex.low:.6g}, {ex.high:.6g}] at target {ex.stable_at_target!s:5s} "
+              f"{t1 - t0:7.1f} s   m = 4 [{r4.low:.6g}, {r4.high:.6g}] (upper edge {100 * (r4.high / ex.high - 1):+.2f} %), "
+              f"m = 2 [{r2.low:.6g}, {r2.high:.6g}]  {t2 - t1:7.1f} s", flush=True)
+    pin.unregister()
+    print(f"\ntotal: exact {t_exact:.1f} s, m = 4 + m = 2 {t_ref:.1f} s over {len(args.rpm)} speeds")
+    print(f"speedup: {t_ref / t_exact:.2f}")
+
+
+if __name__ == "__main__":
+    main()
