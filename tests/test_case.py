@@ -50,6 +50,8 @@ BAD = {
     "keep > compute": (edited(_set(("modes", "keep"), 12)), "modes.keep", "12"),
     "damping list length": (edited(_set(("damping", "ratio"), [0.02, 0.03])), "damping.ratio", "2 values"),
     "static position": (edited(_set(("checks", "static", "position"), 19)), "checks.static.position", "19"),
+    "design not finer": (edited(_set(("design",), {"target_kappa": 7e4, "speeds": [900], "design_substeps": 4})),
+                         "design", "check_substeps 4, design_substeps 4"),
     "malformed yaml": ("tube: [inner_radius: 0.1\nmaterial: {", "line", "syntax error"),
     "not a mapping": ("- 1\n- 2\n", "top level", "[1, 2]"),
 }

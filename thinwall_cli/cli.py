@@ -468,7 +468,8 @@ def _stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
                       f"{show(ranges['plant_integral'])}), " if "plant" in ranges else "")
                    + f"{show(ranges['converged'])} on the converged plant (m = {d.check_substeps}), "
                    f"{show(ranges['modes'])} on the {d.check_modes or loaded.case.modes.compute}-mode plant, "
-                   f"{show(ranges['design'])} on the design model N/m")
+                   f"{show(ranges['design'])} on the design model"
+                   + (f" ({d.design_substeps} steps per pass)" if d.design_substeps > 1 else "") + " N/m")
 
         def offset(key):
             s = surface[key]

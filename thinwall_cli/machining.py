@@ -205,12 +205,13 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
             progress(rpm, i + 1, len(d.speeds), None, free, None)  # started: the uncontrolled limit
         t0 = time.perf_counter()
         weights = Weights(**d.weights.model_dump())
-        ctrl = design_lqg(plant, d.target_kappa, mu, rpm, weights)
+        ds = d.design_substeps
+        ctrl = design_lqg(plant, d.target_kappa, mu, rpm, weights, substeps=ds)
         design_time = time.perf_counter() - t0
-        integ = design_lqg(plant, d.target_kappa, mu, rpm, weights, integral=True)
+        integ = design_lqg(plant, d.target_kappa, mu, rpm, weights, substeps=ds, integral=True)
         surface = {}
         for name, c in (("", ctrl), ("_integral", integ)):
-            for plant_name, m in (("", 1), ("_converged", d.check_substeps)):
+            for plant_name, m in (("", ds), ("_converged", d.check_substeps)):
                 try:
                     s = cut_surface(plant, c, d.target_kappa, mu, rpm, case.cutting.static_force, m)
                 except ArithmeticError:  # unstable there: no steady cut
@@ -218,11 +219,11 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
                 surface[f"surface_offset{name}{plant_name}_m"] = s
         ranges = {"plant": plant_range(plant, ctrl, d.target_kappa, mu, rpm, scan),
                   "plant_integral": plant_range(plant, integ, d.target_kappa, mu, rpm, scan)} if d.exact_plant else {}
-        ranges |= {"design": kappa_range(plant, ctrl, d.target_kappa, mu, rpm, scan),
-                  "modes": kappa_range(check, ctrl, d.target_kappa, mu, rpm, scan),
+        ranges |= {"design": kappa_range(plant, ctrl, d.target_kappa, mu, rpm, scan, ds),
+                  "modes": kappa_range(check, ctrl, d.target_kappa, mu, rpm, scan, ds),
                   "converged": kappa_range(plant, ctrl, d.target_kappa, mu, rpm, scan, d.check_substeps)}
-        half = d.check_substeps // 2  # the design model itself when check_substeps is 2 or 3
-        ranges["half"] = ranges["design"] if half == 1 else kappa_range(plant, ctrl, d.target_kappa, mu, rpm, scan, half)
+        half = d.check_substeps // 2  # the design model itself when that is its resolution
+        ranges["half"] = ranges["design"] if half == ds else kappa_range(plant, ctrl, d.target_kappa, mu, rpm, scan, half)
         err = abs(ranges["converged"].high - ranges["half"].high) / 3 / ranges["converged"].high \
             if np.isfinite(ranges["converged"].high) and np.isfinite(ranges["half"].high) else np.nan
         cm = ctrl.model
@@ -234,7 +235,7 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
                             "minimal_states": cm.minimal_states, "minimal_response_error": cm.response_error,
                             "controller_states": ctrl.states, "converged_error_estimate": err,
                             "check_modes": d.check_modes or case.modes.compute, "check_substeps": d.check_substeps,
-                            "static_force_N": case.cutting.static_force, "uncontrolled_kappa_crit": free}}
+                            "design_substeps": ds, "static_force_N": case.cutting.static_force, "uncontrolled_kappa_crit": free}}
         for name, r in ranges.items():
             group[f"range_{name}"] = r.group()
         tree[f"design/{rpm:g}"] = group

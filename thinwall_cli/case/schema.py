@@ -321,10 +321,20 @@ class DesignSection(Section):
     kappa: KappaGrid = KappaGrid(max=2e6, rtol=1e-3)
     check_modes: PositiveInt | None = None
     check_substeps: Annotated[int, Field(ge=2)] = 4
+    # the LQG design model resolved this many steps per pass (the controller's 18 samples
+    # unchanged); 1 is the dissertation's k = 18 ("as published")
+    design_substeps: Annotated[int, Field(ge=1, le=8)] = 1
     # the ranges also on the exact closed loop of the plant (floquet/closed_loop.py): no
     # discretization of the plant, but 0.5-5 min per controller and speed on the tube today
     exact_plant: bool = False
     settling: SettlingSection | None = None
+
+    @model_validator(mode="after")
+    def _finer_check(self):
+        if not self.check_substeps > self.design_substeps:
+            raise ValueError(f"check_substeps > design_substeps: the converged plant must be finer than the design "
+                             f"model (found check_substeps {self.check_substeps}, design_substeps {self.design_substeps})")
+        return self
 
 
 class RobustWeightsSection(Section):
