@@ -26,11 +26,13 @@ h(0) = 1, real coefficients; its zeros in |w| < 1 are the closed-loop multiplier
 |z| > 1, an unstable A_c eigenvalue included (with no coupling h = det(I − wΦ) det(I − wA_c)).
 A zero controller gives h = det(I − wΦ), the open-loop exact characteristic.
 
-The count is the argument principle on |w| = ρ as in floquet/exact.py; here each sample is a
-product of P matrix exponentials (no Taylor patches yet), and d log h/dφ and ∂ log h/∂κ come
-from differences (relative 1e-7), so a count costs about 3 × the samples × P exponentials.
-The object offers the interface `stability.lobes.count_search` needs (unstable_count,
-multiplier, crossing, classify), so the closed loop gets the same certified search.
+The count is the argument principle on |w| = ρ as in floquet/exact.py. The pass
+exponentials come from Taylor series in c (about κ_b, the power of 4 above κ, as the open
+loop's segments), d log h/dw and ∂ log h/∂κ from tr(H⁻¹ dH) with dH from the series'
+derivative, and H is balanced by one diagonal similarity (`_balance`). A count costs about
+20 open-loop counts on the tube (H is n + n_c + P = 88 wide for a 52-state LQG). The object
+offers the interface `stability.lobes.count_search` needs (unstable_count, multiplier,
+crossing, classify), so the closed loop gets the same certified search.
 """
 from __future__ import annotations
 
