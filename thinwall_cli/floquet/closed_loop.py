@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..sdm.steps import expm_batched
-from .exact import Count, Crossing, FloquetProblem, _finite, _polyval, taylor
+from .exact import Count, Crossing, FloquetProblem, _finite, _polyval, taylor, winding_samples
 
 
 @dataclass(frozen=True)
@@ -245,21 +245,8 @@ class ClosedLoopProblem:
         """Closed-loop multipliers with |z| > 1/radius, by the argument principle on
         |w| = radius (adaptive as `FloquetProblem.unstable_count`); ArithmeticError where
         double precision cannot resolve it."""
-        phi = np.linspace(0.0, np.pi, initial + 1)
-        sign, logabs, rate, krate = self._circle(kappa, phi, radius)
-        split = np.zeros(1, dtype=bool)
-        for _ in range(max_depth):
-            step = np.angle(sign[1:] / sign[:-1])
-            split = (np.abs(step) > np.pi / 4) | (np.diff(phi) * np.maximum(np.abs(rate[:-1]), np.abs(rate[1:])) > 1.0)
-            if not split.any() or len(phi) > max_samples:
-                break
-            mid = 0.5 * (phi[:-1] + phi[1:])[split]
-            order = np.argsort(np.concatenate([phi, mid]), kind="stable")
-            phi = np.concatenate([phi, mid])[order]
-            new = self._circle(kappa, mid, radius)
-            sign, logabs, rate, krate = (np.concatenate([a, b])[order] for a, b in zip((sign, logabs, rate, krate), new))
-        if split.any():
-            raise ArithmeticError(f"argument principle did not resolve the closed loop at kappa = {kappa:g}")
+        phi, sign, logabs, rate, krate = winding_samples(lambda p: self._circle(kappa, p, radius), initial,
+                                                         max_depth, max_samples, kappa)
         total = float(np.sum(np.angle(sign[1:] / sign[:-1])))
         # the nearest zeros: local minima of |h|, the one with the steepest phase first (distance ≈ 1/|rate|)
         pad = np.concatenate([[np.inf], logabs, [np.inf]])

@@ -212,23 +212,8 @@ class FloquetProblem:
         if kappa == 0.0:
             lam = self.multipliers_at_zero()
             return Count(int(np.sum(np.abs(lam) > 1.0)), 1, float(np.min(np.abs(1 - np.abs(lam)))))
-        phi = np.linspace(0.0, np.pi, initial + 1)
-        sign, logabs, rate, krate = self._circle(kappa, phi, radius)
-        for _ in range(max_depth):
-            step = np.angle(sign[1:] / sign[:-1])
-            # first order: log h moves by less than 1 across every interval, seen from either end
-            split = (np.abs(step) > np.pi / 4) | (np.diff(phi) * np.maximum(np.abs(rate[:-1]), np.abs(rate[1:])) > 1.0)
-            if not split.any() or len(phi) > max_samples:
-                break
-            mid = 0.5 * (phi[:-1] + phi[1:])[split]
-            order = np.argsort(np.concatenate([phi, mid]), kind="stable")
-            phi = np.concatenate([phi, mid])[order]
-            new = self._circle(kappa, mid, radius)
-            sign, logabs, rate, krate = (np.concatenate([x, y])[order]
-                                         for x, y in zip((sign, logabs, rate, krate), new))
-        if split.any():
-            raise ArithmeticError(f"argument principle did not resolve at kappa = {kappa:g} "
-                                  "(a multiplier on the unit circle?)")
+        phi, sign, logabs, rate, krate = winding_samples(lambda p: self._circle(kappa, p, radius), initial,
+                                                         max_depth, max_samples, kappa)
         total = float(np.sum(np.angle(sign[1:] / sign[:-1])))
         # where a zero of h is near the circle: local minima of |h|, nearest zero first
         # (distance ≈ 1/|d log h/dφ|); their eigenvalues give the distance of μ_k to 1
@@ -430,6 +415,30 @@ class FloquetProblem:
         power = np.sum(np.abs(c) ** 2, axis=1)
         l = np.fft.fftfreq(len(c), 1.0 / len(c))[np.argmax(power)]
         return float(abs(theta + 2 * np.pi * l) / (2 * np.pi * T))
+
+
+def winding_samples(circle, initial: int, max_depth: int, max_samples: int, kappa: float):
+    """The adaptive samples of φ ∈ [0, π] for the argument principle: ``circle(φ)`` gives
+    h's phase factor, log|h|, d log h/dφ and ∂ log h/∂κ; an interval is halved while its
+    phase step exceeds π/4 or, to first order from either end, log h moves by more than 1
+    across it. Returns (φ, sign, log|h|, rate, κ-rate); ArithmeticError if unresolved."""
+    phi = np.linspace(0.0, np.pi, initial + 1)
+    sign, logabs, rate, krate = circle(phi)
+    split = np.zeros(1, dtype=bool)
+    for _ in range(max_depth):
+        step = np.angle(sign[1:] / sign[:-1])
+        split = (np.abs(step) > np.pi / 4) | (np.diff(phi) * np.maximum(np.abs(rate[:-1]), np.abs(rate[1:])) > 1.0)
+        if not split.any() or len(phi) > max_samples:
+            break
+        mid = 0.5 * (phi[:-1] + phi[1:])[split]
+        order = np.argsort(np.concatenate([phi, mid]), kind="stable")
+        phi = np.concatenate([phi, mid])[order]
+        sign, logabs, rate, krate = (np.concatenate([x, y])[order]
+                                     for x, y in zip((sign, logabs, rate, krate), circle(mid)))
+    if split.any():
+        raise ArithmeticError(f"argument principle did not resolve at kappa = {kappa:g} "
+                              "(a multiplier on the unit circle?)")
+    return phi, sign, logabs, rate, krate
 
 
 def taylor(f, tol: float = 1e-14, start: int = 32, max_terms: int = 4096) -> np.ndarray:
