@@ -245,16 +245,11 @@ class ClosedLoopProblem:
         """Closed-loop multipliers with |z| > 1/radius, by the argument principle on
         |w| = radius (adaptive as `FloquetProblem.unstable_count`); ArithmeticError where
         double precision cannot resolve it."""
-        phi, sign, logabs, rate, krate = winding_samples(lambda p: self._circle(kappa, p, radius), initial,
-                                                         max_depth, max_samples, kappa)
-        total = float(np.sum(np.angle(sign[1:] / sign[:-1])))
-        # the nearest zeros: local minima of |h|, the one with the steepest phase first (distance ≈ 1/|rate|)
-        pad = np.concatenate([[np.inf], logabs, [np.inf]])
-        minima = np.flatnonzero((logabs <= pad[:-2]) & (logabs <= pad[2:]))
-        minima = minima[np.argsort(-np.abs(rate[minima]))][:3]
-        dist = 1.0 / np.maximum(np.abs(rate[minima]), 1e-300)
+        phi, count, minima, rate, krate = winding_samples(lambda p: self._circle(kappa, p, radius), initial,
+                                                          max_depth, max_samples, kappa)
+        dist = 1.0 / np.maximum(np.abs(rate[minima]), 1e-300)  # the nearest zeros' distance, ≈ 1/|rate|
         near = tuple(float(phi[i]) for i, d in zip(minima, dist) if d < 0.5)
-        return Count(int(round(total / np.pi)), len(phi), float(dist.min()), float(phi[minima[np.argmin(dist)]]),
+        return Count(count, len(phi), float(dist.min()), float(phi[minima[np.argmin(dist)]]),
                      near, float(np.abs(krate).max()))
 
     # -- multipliers and crossings -------------------------------------------------------

@@ -212,19 +212,14 @@ class FloquetProblem:
         if kappa == 0.0:
             lam = self.multipliers_at_zero()
             return Count(int(np.sum(np.abs(lam) > 1.0)), 1, float(np.min(np.abs(1 - np.abs(lam)))))
-        phi, sign, logabs, rate, krate = winding_samples(lambda p: self._circle(kappa, p, radius), initial,
-                                                         max_depth, max_samples, kappa)
-        total = float(np.sum(np.angle(sign[1:] / sign[:-1])))
-        # where a zero of h is near the circle: local minima of |h|, nearest zero first
-        # (distance ≈ 1/|d log h/dφ|); their eigenvalues give the distance of μ_k to 1
-        pad = np.concatenate([[np.inf], logabs, [np.inf]])
-        minima = np.flatnonzero((logabs <= pad[:-2]) & (logabs <= pad[2:]))
-        minima = minima[np.argsort(-np.abs(rate[minima]))][:3]
+        phi, count, minima, _, krate = winding_samples(lambda p: self._circle(kappa, p, radius), initial,
+                                                       max_depth, max_samples, kappa)
+        # the eigenvalues at the local minima of |h| give the distance of μ_k to 1
         w = radius * np.exp(1j * phi[minima])
         mu = np.linalg.eigvals(w[:, None, None] * self.psi_series(kappa, 1.0 / w))
         dist = np.abs(1 - mu).min(axis=1)
         near = tuple(float(phi[i]) for i, d in sorted(zip(minima, dist), key=lambda x: x[1]) if d < 0.5)
-        return Count(int(round(total / np.pi)), len(phi), float(dist.min()), float(phi[minima[np.argmin(dist)]]), near,
+        return Count(count, len(phi), float(dist.min()), float(phi[minima[np.argmin(dist)]]), near,
                      float(np.abs(krate).max()))
 
     def _ladder(self, kappa: float) -> tuple[float, np.ndarray] | None:
@@ -421,7 +416,10 @@ def winding_samples(circle, initial: int, max_depth: int, max_samples: int, kapp
     """The adaptive samples of φ ∈ [0, π] for the argument principle: ``circle(φ)`` gives
     h's phase factor, log|h|, d log h/dφ and ∂ log h/∂κ; an interval is halved while its
     phase step exceeds π/4 or, to first order from either end, log h moves by more than 1
-    across it. Returns (φ, sign, log|h|, rate, κ-rate); ArithmeticError if unresolved."""
+    across it. Returns φ, the winding number over the whole circle (h(w̄) = conj h(w)), the
+    indices of the (at most 3) local minima of |h|, nearest zero first (distance ≈
+    1/|d log h/dφ|): where multipliers pass near the circle, and ∂ log h/∂κ at the samples.
+    ArithmeticError if unresolved."""
     phi = np.linspace(0.0, np.pi, initial + 1)
     sign, logabs, rate, krate = circle(phi)
     split = np.zeros(1, dtype=bool)
@@ -438,7 +436,10 @@ def winding_samples(circle, initial: int, max_depth: int, max_samples: int, kapp
     if split.any():
         raise ArithmeticError(f"argument principle did not resolve at kappa = {kappa:g} "
                               "(a multiplier on the unit circle?)")
-    return phi, sign, logabs, rate, krate
+    count = int(round(float(np.sum(np.angle(sign[1:] / sign[:-1]))) / np.pi))
+    pad = np.concatenate([[np.inf], logabs, [np.inf]])
+    minima = np.flatnonzero((logabs <= pad[:-2]) & (logabs <= pad[2:]))
+    return phi, count, minima[np.argsort(-np.abs(rate[minima]))][:3], rate, krate
 
 
 def taylor(f, tol: float = 1e-14, start: int = 32, max_terms: int = 4096) -> np.ndarray:
