@@ -59,7 +59,7 @@ bench-sweep: $(STAMP)
 
 ## bench-control: one controller's range on the exact closed loop against the m = 4 + m = 2 sampled plants (prints "speedup: <ratio>" last)
 bench-control: $(STAMP)
-	$(BIN)/python bench/control.py
+	$(BIN)/python bench/controllers.py
 
 ## bench-stiff: the exact search on the soft tube and on the aluminium tube (prints "stiffness cost ratio: <ratio>" last)
 bench-stiff: $(STAMP)

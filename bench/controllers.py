@@ -1,4 +1,5 @@
-"""Benchmark: one controller's certified κ range on the plant, exact against today's check.
+"""Benchmark (not named control.py: the script's folder comes first on sys.path and would
+shadow python-control): one controller's certified κ range on the plant, exact against today's check.
 
 The LQG of configs/fig_4_3.yaml (arm set 1, 7e4 N/m) at each speed; its stable range on
 the exact closed loop of the plant (floquet/closed_loop.py, `design.lqg.plant_range`)
@@ -10,7 +11,7 @@ the edges, the m = 4 edge's error against the exact one, and the times.
 The last line is ``speedup: <reference / exact>`` (total seconds; > 1: the exact check is
 faster).
 
-Run:  .venv/bin/python bench/control.py [--rpm 900 1500 2100]
+Run:  .venv/bin/python bench/controllers.py [--rpm 900 1500 2100]
 """
 from __future__ import annotations
 
