@@ -121,16 +121,21 @@ def simulated_closed_loop(plant, ctrl, kappa, rpm, static_force=0.0, per_segment
     return growth(norms, skip), y * ys
 
 
-def test_rk4_closed_loop_confirms_the_converged_range_not_the_design_models(set1):
+def test_rk4_closed_loop_confirms_the_exact_plant_range_not_the_design_models(set1):
     """1500 rpm, arm set 1, designed for 7e4 N/m: on the k = 18 design model the loop is
-    stable to 8.1e4, on the converged plant (m = 4) to 7.2e4. The RK4 simulation of the DDE
-    with the sampled controller decays 3 % inside the converged edge and grows 3 % outside
-    it — so it grows well inside the design model's range."""
+    stable to 8.1e4, on the converged plant (m = 4) to 7.16e4, on the exact closed loop of
+    the plant (floquet/closed_loop.py) to 7.089e4. The RK4 simulation of the DDE with the
+    sampled controller decays 1 % inside the exact edge and grows 1 % outside it (measured:
+    0.9942 and 1.0016 per revolution) — so it grows well inside the design model's range,
+    and the m = 4 check errs on the unsafe side."""
+    from thinwall_cli.design.lqg import plant_range
+
     ctrl = design_lqg(set1, 7e4, 1.0, 1500)
-    edge = kappa_range(set1, ctrl, 7e4, 1.0, 1500, SCAN, substeps=4).high
+    edge = plant_range(set1, ctrl, 7e4, 1.0, 1500, SCAN).high
     design_edge = kappa_range(set1, ctrl, 7e4, 1.0, 1500, SCAN).high
     assert edge < 0.95 * design_edge
-    inside, outside = (simulated_closed_loop_growth(set1, ctrl, f * edge, 1500) for f in (0.97, 1.03))
+    assert kappa_range(set1, ctrl, 7e4, 1.0, 1500, SCAN, substeps=4).high > edge
+    inside, outside = (simulated_closed_loop_growth(set1, ctrl, f * edge, 1500) for f in (0.99, 1.01))
     assert inside < 1 < outside, (edge, inside, outside)
 
 
