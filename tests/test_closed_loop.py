@@ -5,9 +5,10 @@ import pytest
 
 from thinwall_cli.design.lifted import control_model
 from thinwall_cli.design.lqg import Controller, _ClosedLoopSpeed, design_lqg, kappa_range, stable_interval
-from thinwall_cli.floquet.closed_loop import ClosedLoopProblem, ExactClosedLoopSpeed
+from thinwall_cli.floquet.closed_loop import ClosedLoopProblem
 from thinwall_cli.floquet.exact import FloquetProblem
 from thinwall_cli.plant.periodic import PeriodicPlant
+from thinwall_cli.stability.lobes import _ExactSpeed
 from thinwall_cli.stability.search import KappaScan
 
 
@@ -79,7 +80,7 @@ def test_exact_closed_loop_edges_are_the_limit_of_the_sampled_plant(sdof):
     rpm, target = 2000, 3e4
     ctrl = design_lqg(sdof, target, 1.0, rpm)
     scan = KappaScan(2e5, 1e2, 24, 1e-7)
-    ex = stable_interval(ExactClosedLoopSpeed(ClosedLoopProblem.from_plant(sdof, 60.0 / rpm, 1.0, ctrl)), target, scan)
+    ex = stable_interval(_ExactSpeed(ClosedLoopProblem.from_plant(sdof, 60.0 / rpm, 1.0, ctrl)), target, scan)
     assert ex.stable_at_target and ex.certified and np.isfinite(ex.high)
     sd = {m: kappa_range(sdof, ctrl, target, 1.0, rpm, scan, m) for m in (4, 8, 16)}
     limit = sd[16].high + (sd[16].high - sd[8].high) / 3

@@ -530,7 +530,7 @@ def _stage_robust(loaded: LoadedCase, path: Path, options: dict) -> None:
             click.echo(f"robust {rb.speed:g} rpm, range [{lo:g}, {hi:g}] N/m: designed in {seconds:.1f} s, "
                        f"{dk.K.nstates} states (reduced {red.states_after}); mu {min(dk.mu):.4g} "
                        f"(uncertainty channel alone: complex {dk.mu_rs:.4g}, real {dk.mu_real_rs:.4g})")
-            for name, label in ((("plant", "plant (exact closed loop)"),) if "plant" in iv else ()) + (
+            for name, label in (("plant", "plant (exact closed loop)"),
                                 ("converged", f"converged plant (m = {rb.check_substeps}, edges within an estimated "
                                               f"{100 * err:.2g} %: Richardson on m/2 and m)"),
                                 ("design", f"design model (kappa-isolated, {rb.design_substeps} step(s) per pass)"),

@@ -28,7 +28,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..plant.periodic import PeriodicPlant
-from ..stability.lobes import _OwnMonitor
+from ..stability.lobes import _ExactSpeed, _OwnMonitor
 from ..stability.search import KappaScan
 from .lifted import ControlModel, control_model, lifted_control_model
 
@@ -250,9 +250,9 @@ def plant_range(plant: PeriodicPlant, ctrl, target: float, overlap: float, rpm: 
     discretization of the plant; the readings at the start of each pass and the forces held
     over it, as in the design model), by the exact method's certified count search.
     ``ctrl`` has A, B, C, D in scaled signals and ``model`` (or y_scale, force_scale)."""
-    from ..floquet.closed_loop import ClosedLoopProblem, ExactClosedLoopSpeed
+    from ..floquet.closed_loop import ClosedLoopProblem
 
-    speed = ExactClosedLoopSpeed(ClosedLoopProblem.from_plant(plant, 60.0 / rpm, overlap, ctrl))
+    speed = _ExactSpeed(ClosedLoopProblem.from_plant(plant, 60.0 / rpm, overlap, ctrl))  # the exact lobes' count search
     if scan.crossings == "first" or not 0 < target < scan.kappa_max:
         return stable_interval(speed, target, scan)
     # A count here is ~20x an open-loop one, so the search covers only what the range needs:

@@ -32,7 +32,7 @@ loop's segments), d log h/dw and ∂ log h/∂κ from tr(H⁻¹ dH) with dH from
 derivative, and H is balanced by one diagonal similarity (`_balance`). A count costs about
 20 open-loop counts on the tube (H is n + n_c + P = 88 wide for a 52-state LQG). The object
 offers the interface `stability.lobes.count_search` needs (unstable_count, multiplier,
-crossing, classify), so the closed loop gets the same certified search.
+crossing, classify), so the closed loop gets the same certified search (`_ExactSpeed`).
 """
 from __future__ import annotations
 
@@ -311,15 +311,3 @@ class ClosedLoopProblem:
         up, down = (abs(self.multiplier(c.kappa * (1 + s * 1e-6), z0)) for s in (1, -1))
         return Crossing(c.kappa, theta, 1 if up > down else -1, 1 if real else 2)
 
-
-@dataclass(frozen=True)
-class ExactClosedLoopSpeed:
-    """The exact closed loop at one speed as a model for `design.lqg.stable_interval`: the
-    certified count search of the exact method (`stability.lobes.count_search`)."""
-
-    problem: ClosedLoopProblem
-
-    def search(self, scan):
-        from ..stability.lobes import count_search
-
-        return count_search(self.problem, scan)

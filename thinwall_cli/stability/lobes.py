@@ -276,7 +276,9 @@ class Isolated(_Discretized):
 @dataclass(frozen=True)
 class _ExactSpeed:
     """The exact method at one speed: its monitor is the exact count itself (`count_search`);
-    nothing in it grows with the part's frequencies."""
+    nothing in it grows with the part's frequencies. ``problem``: a `FloquetProblem`, or the
+    exact closed loop with a controller (floquet/closed_loop.ClosedLoopProblem: the same
+    interface)."""
 
     problem: FloquetProblem
 
