@@ -86,3 +86,31 @@ def test_exact_closed_loop_edges_are_the_limit_of_the_sampled_plant(sdof):
     limit = sd[16].high + (sd[16].high - sd[8].high) / 3
     assert ex.high == pytest.approx(limit, rel=1e-4)
     assert abs(sd[4].high / ex.high - 1) > abs(sd[16].high / ex.high - 1)
+
+
+def test_the_controller_eliminated_form_equals_the_full_characteristic(sdof):
+    """ξ eliminated through (I − wA_c)⁻¹ (H_r, n + P wide) times det(I − wA_c) gives the same
+    log h, d log h/dw and ∂ log h/∂κ as the full H (n + n_c + P wide) wherever it is used, for
+    the integral-action LQG, whose integrators put eigenvalues of A_c at w = 1 (there the full
+    H is used: h is finite and its count right)."""
+    rpm = 2000
+    ctrl = design_lqg(sdof, 3e4, 1.0, rpm, integral=True)
+    cl = ClosedLoopProblem.from_plant(sdof, 60.0 / rpm, 1.0, ctrl)
+    assert np.sum(np.isclose(np.linalg.eigvals(cl.Ac), 1.0)) == sdof.positions
+    w = np.concatenate([np.exp(1j * np.linspace(0.0, np.pi, 9)), 0.6 * np.exp(1j * np.array([0.3, 2.5]))])
+    far = cl._far(w)
+    assert not far[0] and far[1:].all()  # w = 1 only by the full H
+    for kappa in (5e3, 4e4):
+        k = np.full(len(w), kappa)
+        H, Hw, Hk = cl.matrix(k, w, derivatives=True)
+        sign, logabs = np.linalg.slogdet(H)
+        Hi = np.linalg.inv(H)
+        full = (sign, logabs, np.einsum("kij,kji->k", Hi, Hw), np.einsum("kij,kji->k", Hi, Hk))
+        mixed = cl._log_h_and_rates(k, w)
+        assert np.allclose(mixed[0], full[0], atol=1e-9) and np.allclose(mixed[1], full[1], atol=1e-9)
+        for a, b in zip(mixed[2:], full[2:]):
+            assert np.allclose(a, b, rtol=1e-8, atol=1e-8 * np.abs(b).max())
+        lh = cl.log_h(k, w)
+        assert np.allclose(np.exp(1j * lh.imag), full[0], atol=1e-9) and np.allclose(lh.real, full[1], atol=1e-9)
+    assert cl.unstable_count(4e4).count == _sd_count(sdof, ctrl, rpm, 4e4, 32)
+

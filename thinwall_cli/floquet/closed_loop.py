@@ -29,8 +29,11 @@ A zero controller gives h = det(I − wΦ), the open-loop exact characteristic.
 The count is the argument principle on |w| = ρ as in floquet/exact.py. The pass
 exponentials come from Taylor series in c (about κ_b, the power of 4 above κ, as the open
 loop's segments), d log h/dw and ∂ log h/∂κ from tr(H⁻¹ dH) with dH from the series'
-derivative, and H is balanced by one diagonal similarity (`_balance`). A count costs about
-20 open-loop counts on the tube (H is n + n_c + P = 88 wide for a 52-state LQG). The object
+derivative, and H is balanced by one diagonal similarity (`_balance`). Away from
+w = 1/λ(A_c) the controller's state is eliminated (the Schur complement H_r, n + P wide,
+times det(I − wA_c), `_controller_factor`), so a count costs about 4 open-loop counts on
+the tube (0.065 s against 0.016 s, fig 4.3's LQG at 1500 rpm; ~20 with the full H,
+n + n_c + P = 88 wide for a 52-state LQG). The object
 offers the interface `stability.lobes.count_search` needs (unstable_count, multiplier,
 crossing, classify), so the closed loop gets the same certified search (`_ExactSpeed`).
 """
@@ -110,7 +113,7 @@ class ClosedLoopProblem:
         """The pass exponentials [[E_j, g_j], [0, 1]] and their derivative in c, each
         (K, P, n + 1, n + 1), at arrays κ, w of length K. They depend on κ and w through
         c = κ(1 − μw) only: from the Taylor series about κ_b (the power of 4 above the
-        largest κ) where every point lies in its disk |v| ≤ 1, else by matrix exponentials
+        largest κ) where every point lies in its disk |v| ≤ 1 (or just outside), else by matrix exponentials
         (the derivative by a central difference)."""
         kappa, w = np.broadcast_arrays(np.atleast_1d(np.asarray(kappa, dtype=float)),
                                        np.atleast_1d(np.asarray(w, dtype=complex)))
@@ -119,12 +122,15 @@ class ClosedLoopProblem:
         if top > 0 and np.all(np.isfinite(c)):
             kb = 4.0 ** int(np.ceil(np.log(top * 1.001) / np.log(4.0) - 1e-9))
             v = 1.0 - c / kb
-            if np.abs(v).max() <= 1.0:
-                try:
-                    X, dX = np.moveaxis(_polyval(self._series(kb), v), 1, 0)
+            try:
+                C = self._series(kb)
+                # just outside |v| = 1 (a Newton iterate with |z| slightly < 1) the dropped
+                # terms, below 1e-14 of the largest, grow at most 10-fold
+                if np.abs(v).max() <= 10.0 ** (1.0 / len(C)):
+                    X, dX = np.moveaxis(_polyval(C, v), 1, 0)
                     return X, -dX / kb
-                except ArithmeticError:
-                    pass
+            except ArithmeticError:
+                pass
         d = 1e-6 * max(top, 1.0)
         X, up, down = (self._exponentials(c + s) for s in (0.0, d, -d))
         return X, (up - down) / (2 * d)
@@ -136,11 +142,9 @@ class ClosedLoopProblem:
         with np.errstate(over="ignore", invalid="ignore"):
             return expm_batched(M)
 
-    def matrix(self, kappa, w, derivatives: bool = False):
-        """H(w) (module docstring) at arrays κ, w of length K → (K, N, N); with
-        ``derivatives`` also dH/dw along c = κ(1 − μw) (dc/dw = −κμ) and ∂H/∂κ at fixed w."""
-        kappa, w = np.broadcast_arrays(np.atleast_1d(np.asarray(kappa, dtype=float)),
-                                       np.atleast_1d(np.asarray(w, dtype=complex)))
+    def _propagate(self, kappa, w, derivatives: bool):
+        """The plant over one revolution at arrays κ, w of length K: X_P = S X_0 + G u and the
+        readings Y = C_Y X_0 + D_Y u (with ``derivatives`` also their derivatives in c)."""
         X, dX = self.passes(kappa, w)
         K, P, n = X.shape[0], X.shape[1], self.n
         E, g, dE, dg = X[:, :, :n, :n], X[:, :, :n, n], dX[:, :, :n, :n], dX[:, :, :n, n]
@@ -157,34 +161,67 @@ class ClosedLoopProblem:
                 dSG[:, :, n + j] += dg[:, j]
             SG = E[:, j] @ SG
             SG[:, :, n + j] += g[:, j]
-        S, G, CY, DY = SG[:, :, :n], SG[:, :, n:], R[:, :, :n], R[:, :, n:]
-        dS, dG, dCY, dDY = dSG[:, :, :n], dSG[:, :, n:], dR[:, :, :n], dR[:, :, n:]
+        split = lambda A, B: (A[:, :, :n], A[:, :, n:], B[:, :, :n], B[:, :, n:])  # noqa: E731
+        return split(SG, R), (split(dSG, dR) if derivatives else None)
+
+    def matrix(self, kappa, w, derivatives: bool = False, reduced: bool = False):
+        """H(w) (module docstring) at arrays κ, w of length K → (K, N, N), balanced; with
+        ``derivatives`` also dH/dw along c = κ(1 − μw) (dc/dw = −κμ) and ∂H/∂κ at fixed w.
+        ``reduced``: instead the Schur complement H_r of the block I − wA_c (ξ eliminated;
+        n + P wide), h = det(I − wA_c) det H_r (`_controller_factor`)."""
+        kappa, w = np.broadcast_arrays(np.atleast_1d(np.asarray(kappa, dtype=float)),
+                                       np.atleast_1d(np.asarray(w, dtype=complex)))
+        with np.errstate(over="ignore", invalid="ignore"):  # (a non-finite H: ArithmeticError where used)
+            return self._matrix(kappa, w, derivatives, reduced)
+
+    def _matrix(self, kappa, w, derivatives, reduced):
+        plant, dplant = self._propagate(kappa, w, derivatives)
         W = w[:, None, None]
-        one = np.ones_like(W)
-        s = self._balance
-        H = self._assemble(S, G, CY, DY, one, W, W ** 2, W, True) * s
-        if not derivatives:
-            return H
-        zero = np.zeros_like(W)
-        Hw = self._assemble(S, G, CY, DY, zero, one, 2 * W, one, False)  # the explicit w
-        Hc = self._assemble(dS, dG, dCY, dDY, zero, W, W ** 2, zero, False)  # through c (A_c, C_c: not)
+        if reduced:
+            s = self._balance_reduced
+            Kw, dKw = self._feedback(w)
+            H = self._assemble_reduced(*plant, W, Kw, True) * s
+            if not derivatives:
+                return H
+            Hw = self._assemble_reduced(*plant, np.ones_like(W), dKw, False, explicit=True)
+            Hc = self._assemble_reduced(*dplant, W, Kw, False)
+        else:
+            s = self._balance
+            one = np.ones_like(W)
+            H = self._assemble(*plant, one, W, W ** 2, W, True) * s
+            if not derivatives:
+                return H
+            zero = np.zeros_like(W)
+            Hw = self._assemble(*plant, zero, one, 2 * W, one, False)  # the explicit w
+            Hc = self._assemble(*dplant, zero, W, W ** 2, zero, False)  # through c (A_c, C_c: not)
         return H, (Hw - (kappa * self.overlap)[:, None, None] * Hc) * s, (1.0 - self.overlap * W) * Hc * s
 
-    @property
-    def _balance(self) -> np.ndarray:
+    def _balancing(self, reduced: bool) -> np.ndarray:
         """A diagonal similarity D⁻¹HD (entries × d_j/d_i), which leaves det H and its
         derivatives' traces unchanged: the plant's modal states, the controller's and the
         scaled forces differ by many decades in size, and the LU of the unbalanced H loses
         up to 1e-4 of d log h (measured on an LQG loop). From scipy's balancing of H at
-        κ = 0, w = 1, once per problem."""
-        if "_bal" not in self.__dict__:
-            from scipy.linalg import matrix_balance
+        κ = 0 and w = −1 (or another point on the circle where ξ is eliminated; w = 1 is a pole
+        of H_r under integral action), once per problem and form."""
+        from scipy.linalg import matrix_balance
 
-            object.__setattr__(self, "_bal", np.ones(self.size))  # the assembly below is unscaled
-            H0 = np.abs(self.matrix(np.zeros(1), np.ones(1))[0])
-            _, (d, _) = matrix_balance(H0, permute=False, separate=True)
-            object.__setattr__(self, "_bal", d[None, :] / d[:, None])
-        return self.__dict__["_bal"]
+        key = "_bal_r" if reduced else "_bal"
+        N = self.n + len(self.durations) if reduced else self.size
+        object.__setattr__(self, key, np.ones(N))  # the assembly below is unscaled
+        at = np.exp(1j * np.array([np.pi, 2.0, 1.0, 0.5]))
+        at = at[self._far(at)][:1] if reduced else at[:1]
+        H0 = np.abs(self.matrix(np.zeros(1), at if len(at) else 0.5 * np.ones(1), reduced=reduced)[0])
+        _, (d, _) = matrix_balance(H0, permute=False, separate=True)
+        object.__setattr__(self, key, d[None, :] / d[:, None])
+        return self.__dict__[key]
+
+    @property
+    def _balance(self) -> np.ndarray:
+        return self.__dict__["_bal"] if "_bal" in self.__dict__ else self._balancing(False)
+
+    @property
+    def _balance_reduced(self) -> np.ndarray:
+        return self.__dict__["_bal_r"] if "_bal_r" in self.__dict__ else self._balancing(True)
 
     def _assemble(self, S, G, CY, DY, w0, w1, w2, wa, identity: bool) -> np.ndarray:
         """The blocks of H with w⁰, w¹, w² replaced by ``w0``, ``w1``, ``w2`` and the w of
@@ -207,29 +244,116 @@ class ClosedLoopProblem:
             H += np.eye(N)
         return H
 
+    # -- the controller eliminated ---------------------------------------------------------
+
+    @property
+    def _eigenvalues(self) -> np.ndarray:
+        if "_lam" not in self.__dict__:
+            object.__setattr__(self, "_lam", np.linalg.eigvals(self.Ac) if self.Ac.size else np.zeros(0))
+        return self.__dict__["_lam"]
+
+    def _far(self, w: np.ndarray) -> np.ndarray:
+        """Where ξ is eliminated: every |1 − wλ_i(A_c)| ≥ 1e-3 (else the full H: the
+        integrators of integral action put 18 eigenvalues at w = 1). Measured on fig 4.3's
+        integral-action LQGs: h and d log h/dw of both forms agree to 5e-14 at |1 − w| = 1e-3
+        and to 9e-13 at 1e-4."""
+        lam = self._eigenvalues
+        return np.ones(len(w), dtype=bool) if not lam.size else np.abs(1.0 - w[:, None] * lam).min(axis=1) >= 1e-3
+
+    def _controller_factor(self, w: np.ndarray):
+        """log det(I − wA_c) = Σ log(1 − wλ_i) and its w-derivative −Σ λ_i/(1 − wλ_i)."""
+        t = 1.0 - w[:, None] * self._eigenvalues
+        return np.log(t).sum(axis=1), -(self._eigenvalues / t).sum(axis=1)
+
+    @property
+    def _modal(self):
+        """A_c = V diag(λ) V⁻¹ as (C_c V, V⁻¹ B_c) when V is well conditioned (cond < 1e6:
+        K(w) then costs P² n_c per point, against n_c³ for (I − wA_c)⁻¹), else None."""
+        if "_mod" not in self.__dict__:
+            lam, V = np.linalg.eig(self.Ac) if self.Ac.size else (np.zeros(0), np.eye(0))
+            ok = self.Ac.size and np.linalg.cond(V) < 1e6
+            object.__setattr__(self, "_mod", (self.Cc @ V, np.linalg.solve(V, self.Bc), lam) if ok else None)
+        return self.__dict__["_mod"]
+
+    def _feedback(self, w: np.ndarray):
+        """The controller as a transfer from this revolution's readings to its forces, in
+        physical units, and its w-derivative: K(w) = (w D_c + w² C_c (I − wA_c)⁻¹ B_c)/s_y
+        (u = C_c ξ + D_c ỹ with ỹ = wY, ξ = w (I − wA_c)⁻¹ B_c ỹ), K' = (D_c + w C_c (R + R²)
+        B_c)/s_y with R = (I − wA_c)⁻¹ (from d(w²R)/dw = 2wR + w²RA_cR and wA_cR = R − I);
+        R from the eigenvectors of A_c (`_modal`) or by inverses."""
+        W = w[:, None, None]
+        if self._modal is not None:
+            CV, VB, lam = self._modal
+            r = 1.0 / (1.0 - w[:, None] * lam)
+            CRB, CR2B = ((CV * x[:, None, :]) @ VB for x in (r, r * r + r))
+        else:
+            R = np.linalg.inv(np.eye(self.Ac.shape[0]) - W * self.Ac)
+            RB = R @ self.Bc
+            CRB, CR2B = self.Cc @ RB, self.Cc @ (RB + R @ RB)
+        return (W * self.Dc + W ** 2 * CRB) / self.y_scale, (self.Dc + W * CR2B) / self.y_scale
+
+    def _assemble_reduced(self, S, G, CY, DY, W, Kw, identity: bool, explicit: bool = False) -> np.ndarray:
+        """H_r = [[I − wS, −w s_u G], [−K C_Y, I − s_u K D_Y]] (``identity``), its terms through
+        c with (S, G, C_Y, D_Y) their c-derivatives, or (``explicit``, W = 1, Kw = K') its
+        explicit w-derivative."""
+        n, P = self.n, DY.shape[1]
+        su = self.force_scale
+        H = np.empty((S.shape[0], n + P, n + P), dtype=complex)
+        H[:, :n, :n] = -W * S
+        H[:, :n, n:] = -W * G * su
+        H[:, n:, :n] = -(Kw @ CY)
+        H[:, n:, n:] = -(Kw @ DY) * su
+        if identity:
+            H += np.eye(n + P)
+        return H
+
+    def _groups(self, w: np.ndarray):
+        """The samples split as (mask, reduced) for the reduced and the full form."""
+        far = self._far(w)
+        return [(m, r) for m, r in ((far, True), (~far, False)) if m.any()]
+
     def log_h(self, kappa, w) -> np.ndarray:
         """log det H(w) (complex: log|h| + i arg h) at arrays κ, w; −inf + 0j where h = 0,
         NaN where H is not finite."""
-        H = self.matrix(kappa, w)
-        out = np.full(H.shape[0], np.nan + 0j)
-        ok = np.all(np.isfinite(H), axis=(1, 2))
-        if ok.any():
-            sign, logabs = np.linalg.slogdet(H[ok])
-            with np.errstate(divide="ignore"):
-                out[ok] = logabs + np.log(np.where(sign == 0, 1.0, sign))
+        kappa, w = np.broadcast_arrays(np.atleast_1d(np.asarray(kappa, dtype=float)),
+                                       np.atleast_1d(np.asarray(w, dtype=complex)))
+        out = np.full(len(w), np.nan + 0j)
+        for mask, reduced in self._groups(w):
+            H = self.matrix(kappa[mask], w[mask], reduced=reduced)
+            part = np.full(len(H), np.nan + 0j)
+            ok = np.all(np.isfinite(H), axis=(1, 2))
+            if ok.any():
+                sign, logabs = np.linalg.slogdet(H[ok])
+                with np.errstate(divide="ignore"):
+                    part[ok] = logabs + np.log(np.where(sign == 0, 1.0, sign))
+            if reduced:
+                part += self._controller_factor(w[mask])[0]
+            out[mask] = part
         return out
 
     def _log_h_and_rates(self, kappa, w):
-        """log h, d log h/dw and ∂ log h/∂κ at arrays κ, w (one LU each: tr(H⁻¹ dH))."""
-        H, Hw, Hk = self.matrix(kappa, w, derivatives=True)
-        if not np.all(np.isfinite(H)) or not np.all(np.isfinite(Hw)) or not np.all(np.isfinite(Hk)):
-            raise ArithmeticError(f"the closed-loop characteristic is not finite at kappa = {float(np.max(kappa)):g}")
-        sign, logabs = np.linalg.slogdet(H)
-        try:
-            Hi = np.linalg.inv(H)  # tr(H⁻¹ dH) = Σ_ij (H⁻¹)_ij dH_ji: N² per derivative after one inverse
-        except np.linalg.LinAlgError:
-            raise ArithmeticError(f"a closed-loop multiplier on the circle at kappa = {float(np.max(kappa)):g}") from None
-        return sign, logabs, np.einsum("kij,kji->k", Hi, Hw), np.einsum("kij,kji->k", Hi, Hk)
+        """h's phase factor, log|h|, d log h/dw and ∂ log h/∂κ at arrays κ, w (one LU each:
+        tr(H⁻¹ dH))."""
+        kappa, w = np.broadcast_arrays(np.atleast_1d(np.asarray(kappa, dtype=float)),
+                                       np.atleast_1d(np.asarray(w, dtype=complex)))
+        out = [np.empty(len(w), dtype=complex), np.empty(len(w)), np.empty(len(w), dtype=complex),
+               np.empty(len(w), dtype=complex)]
+        for mask, reduced in self._groups(w):
+            H, Hw, Hk = self.matrix(kappa[mask], w[mask], derivatives=True, reduced=reduced)
+            if not np.all(np.isfinite(H)) or not np.all(np.isfinite(Hw)) or not np.all(np.isfinite(Hk)):
+                raise ArithmeticError(f"the closed-loop characteristic is not finite at kappa = {float(np.max(kappa)):g}")
+            sign, logabs = np.linalg.slogdet(H)
+            try:
+                Hi = np.linalg.inv(H)  # tr(H⁻¹ dH) = Σ_ij (H⁻¹)_ij dH_ji: N² per derivative after one inverse
+            except np.linalg.LinAlgError:
+                raise ArithmeticError(f"a closed-loop multiplier on the circle at kappa = {float(np.max(kappa)):g}") from None
+            dw, dk = np.einsum("kij,kji->k", Hi, Hw), np.einsum("kij,kji->k", Hi, Hk)
+            if reduced:
+                lc, dlc = self._controller_factor(w[mask])
+                sign, logabs, dw = sign * np.exp(1j * lc.imag), logabs + lc.real, dw + dlc
+            for o, v in zip(out, (sign, logabs, dw, dk)):
+                o[mask] = v
+        return tuple(out)
 
     # -- counting ------------------------------------------------------------------------
 
@@ -254,52 +378,64 @@ class ClosedLoopProblem:
 
     # -- multipliers and crossings -------------------------------------------------------
 
-    def _h(self, kappa, w) -> np.ndarray:
-        return np.exp(self.log_h(kappa, w))
-
-    def multiplier(self, kappa: float, guess: complex, tol: float = 1e-10, maxiter: int = 60) -> complex:
-        """The closed-loop multiplier nearest ``guess``: Newton on h(w) = 0 from w = 1/guess
-        (h/h' = 1/tr(H⁻¹ dH/dw)); NaN if it does not converge."""
+    def multiplier(self, kappa: float, guess: complex, tol: float = 1e-10, maxiter: int = 40) -> complex:
+        """The closed-loop multiplier nearest ``guess``: Newton on H(w)v = 0, v_i = 1 (the
+        nonlinear eigenproblem; inverse iteration v ← H⁻¹H'v), from w = 1/guess and v the
+        smallest singular vector of H there, on the full H (entire in w). It converges to the
+        zero near the guess, where Newton on det H is pulled by all of them; NaN if it does
+        not converge."""
         w = 1.0 / complex(guess)
+        v = i = None
         for _ in range(maxiter):
-            try:
-                _, _, dw, _ = self._log_h_and_rates(np.array([kappa]), np.array([w]))
-            except ArithmeticError:  # H singular: w is a zero of h
-                return complex(1.0 / w)
-            if dw[0] == 0 or not np.isfinite(dw[0]):
+            H, Hw, _ = (x[0] for x in self.matrix(np.array([kappa]), np.array([w]), derivatives=True))
+            if not (np.all(np.isfinite(H)) and np.all(np.isfinite(Hw))):
                 return complex(np.nan)
-            step = 1.0 / dw[0]
-            w = w - step
+            if v is None:
+                v = np.linalg.svd(H)[2][-1].conj()
+                i = int(np.argmax(np.abs(v)))
+                v = v / v[i]
+            try:
+                x = np.linalg.solve(H, Hw @ v)
+            except np.linalg.LinAlgError:  # H singular: w is a zero of h
+                return complex(1.0 / w)
+            if x[i] == 0 or not np.isfinite(x[i]):
+                return complex(np.nan)
+            step = 1.0 / x[i]
+            w, v = w - step, x / x[i]
+            if not (np.isfinite(w) and 1e-6 < abs(w) < 1e6):
+                return complex(np.nan)
             if abs(step) <= tol * abs(w):
                 return complex(1.0 / w)
         return complex(np.nan)
 
     def crossing(self, kappa: float, theta: float, tol: float = 1e-11, maxiter: int = 30, classify: bool = True,
                  within: tuple[float, float] | None = None, exact: bool = True) -> Crossing | None:
-        """Newton on (log κ, θ) for h(κ, e^{−iθ}) = 0 (a multiplier e^{iθ} on the circle);
+        """Newton on (log κ, θ) for h(κ, e^{−iθ}) = 0 (a multiplier e^{iθ} on the circle), its
+        Jacobian from the analytic rates of log h (one evaluation per step, no overflow of h);
         None if it does not converge or leaves ``within`` by more than a factor 1.25."""
         u, th = np.log(max(kappa, 1e-300)), float(theta)
         lo, hi = (-np.inf, 60.0) if within is None else (np.log(max(within[0], 1e-300) / 1.25), np.log(1.25 * within[1]))
-        d = 1e-7
+        du = dth = np.inf
         for _ in range(maxiter):
-            ks = np.exp(np.array([u, u + d, u]))
-            ws = np.exp(-1j * np.array([th, th, th + d]))
-            h = self._h(ks, ws)
-            if not np.all(np.isfinite(h)):
-                return None
-            J = np.array([[(h[1] - h[0]).real / d, (h[2] - h[0]).real / d],
-                          [(h[1] - h[0]).imag / d, (h[2] - h[0]).imag / d]])
             try:
-                du, dth = np.linalg.solve(J, -np.array([h[0].real, h[0].imag]))
-            except np.linalg.LinAlgError:
+                w = np.exp(-1j * th)
+                _, _, dw, dk = self._log_h_and_rates(np.array([np.exp(u)]), np.array([w]))
+                a, b = np.exp(u) * dk[0], -1j * w * dw[0]  # d log h/d log κ, d log h/dθ
+                # Newton for h = 0: h (a δu + b δθ) = −h, two real unknowns
+                du, dth = np.linalg.solve(np.array([[a.real, b.real], [a.imag, b.imag]]), np.array([-1.0, 0.0]))
+            except (ArithmeticError, np.linalg.LinAlgError):  # H singular: on the crossing, if converging
+                if max(abs(du), abs(dth)) < 1e-6:
+                    break
                 return None
             u, th = u + du, th + dth
-            if not lo <= u <= hi:
+            if not (lo <= u <= hi and np.isfinite(u) and np.isfinite(th)):
                 return None
             if abs(du) < tol and abs(dth) < tol:
-                c = Crossing(float(np.exp(u)), float(abs(np.angle(np.exp(1j * th)))), 0, 0)
-                return self.classify(c) if classify else c
-        return None
+                break
+        else:
+            return None
+        c = Crossing(float(np.exp(u)), float(abs(np.angle(np.exp(1j * th)))), 0, 0)
+        return self.classify(c) if classify else c
 
     def classify(self, c: Crossing) -> Crossing:
         """Direction and multiplicity of a crossing (the multiplier at κ(1 ± 1e-6))."""
