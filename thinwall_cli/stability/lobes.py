@@ -506,8 +506,10 @@ class _CountRefiner:
     `FloquetProblem.classify`). Then:
 
     * the interval starts stable at κ = 0 (it holds the first loss of stability), or holds
-      one crossing c that does not explain its count change: the counts at c(1 ± 10 rtol)
-      give c's direction and multiplicity, and both sides are refined alike;
+      one crossing c that does not explain its count change: the counts at c(1 ± rtol)
+      give c's direction and multiplicity, and both sides are refined alike (at ± 10 rtol a
+      second crossing 0.6 % below c, on an LQG loop at 1000 rpm, was taken into c's
+      multiplicity and the first loss of stability reported at c);
     * the crossings explain the interval's count change (count at its lower end plus their
       directions times multiplicities): accepted;
     * several that do not: the counts at the geometric midpoints between them split the
@@ -602,7 +604,7 @@ class _CountRefiner:
             cands = self.near_circle(lo, hi)
         explained = cands and nlo + sum(c.direction * c.multiplicity for c in cands) == nhi
         if cands and (lo == 0.0 and nlo == 0 or len(cands) == 1 and not explained):
-            c, d = cands[0], 10 * self.scan.rtol
+            c, d = cands[0], self.scan.rtol
             a, b = max(lo, c.kappa * (1 - d)), min(hi, c.kappa * (1 + d))
             below = nlo if a == lo else self.count(a).count
             above = nhi if b == hi else self.count(b).count
