@@ -57,15 +57,18 @@ def _expected(msg: str) -> str:
 
 
 def _relevant(errors: list[dict]) -> list[dict]:
-    """One error per key path; for a union (number or list) keep the most specific member."""
+    """One error per key path; for a union (number or list) keep the most specific member,
+    and where the members fail at the same depth (a number or "max") name every one."""
     paths = [_key_path(e) for e in errors]
-    keep, seen = [], set()
+    keep = {}
     for e, p in zip(errors, paths):
-        deeper = any(len(q) > len(p) and q[: len(p)] == p for q in paths)
-        if p not in seen and not deeper:
-            keep.append(e)
-            seen.add(p)
-    return keep
+        if any(len(q) > len(p) and q[: len(p)] == p for q in paths):
+            continue
+        if p in keep:
+            keep[p]["alternatives"].append(e)
+        else:
+            keep[p] = {**e, "alternatives": [e]}
+    return list(keep.values())
 
 
 def _format_error(file: str, root, err: dict) -> str:
@@ -78,4 +81,5 @@ def _format_error(file: str, root, err: dict) -> str:
         return f"{where}: expected a value, found nothing (key missing)"
     if kind == "extra_forbidden":
         return f"{where}: expected no such key (unknown key), found {_describe(err['input'])}"
-    return f"{where}: expected {_expected(err['msg'])}; found {_describe(err['input'])}"
+    expected = " or ".join(dict.fromkeys(_expected(a["msg"]) for a in err.get("alternatives", [err])))
+    return f"{where}: expected {expected}; found {_describe(err['input'])}"
