@@ -7,7 +7,7 @@ TW     := $(BIN)/thinwall
 OUT    := results
 
 .PHONY: venv demo test smoke figures bench bench-sweep bench-stiff bench-control pbh clean fig-3.3 table-3.2 table-3.3 modes-converged \
-        fig-4.1 fig-4.2 fig-4.3 fig-4.4 fig-4.5 fig-5.5 fig-5.6 fig-5.8 fig-5.9 \
+        fig-4.1 fig-4.2 fig-4.3 fig-4.3-limit fig-4.4 fig-4.5 fig-5.5 fig-5.6 fig-5.8 fig-5.9 \
         fig-7.3 fig-7.4 fig-7.5 fig-7.6 fig-7.7 fig-7.8 \
         fig-7.10 fig-7.11 fig-7.12 fig-7.13 fig-7.14 fig-7.15 fig-7.16 fig-7.17 fig-7.18
 
@@ -79,6 +79,11 @@ JOBS ?= 2
 
 fig-4.1 fig-4.2 fig-4.3 fig-4.5 fig-5.9: $(STAMP)
 	$(TW) run configs/$(subst .,_,$(subst -,_,$@)).yaml --jobs $(JOBS)
+
+# fig 4.3 also as the controlled lobe diagram (about an hour on 2 cores; docs/methods.md)
+fig-4.3: fig-4.3-limit
+fig-4.3-limit: $(STAMP)
+	$(TW) run configs/fig_4_3_limit.yaml --jobs $(JOBS)
 
 # figs 5.5, 5.6 and 5.8 all come from the 1-DOF case
 fig-5.5 fig-5.6 fig-5.8: $(STAMP)

@@ -8,8 +8,11 @@ m = 4 sub-steps per pass plus m = 2 for its Richardson error estimate (`kappa_ra
 same certified search settings, BLAS on one thread, warm-up excluded. Printed per speed:
 the edges, the m = 4 edge's error against the exact one, and the times.
 
-The last line is ``speedup: <reference / exact>`` (total seconds; > 1: the exact check is
-faster).
+The m = 4 check is 1-2 % high (the unsafe side), so it is not a reference at equal
+accuracy. That is the sampled loop at m = 8 and m = 16 with their Richardson limit (order
+2; 1e-6 to 1e-4 from the exact edge), timed too. The last line is ``speedup: <equal-accuracy
+reference / exact>`` (total seconds; > 1: the exact check is faster); the line before it
+the ratio against today's m = 4 + m = 2 check.
 
 Run:  .venv/bin/python bench/controllers.py [--rpm 900 1500 2100]
 """
@@ -43,7 +46,7 @@ def main():
     warm = design_lqg(plant, target, mu, 1200)
     plant_range(plant, warm, target, mu, 1200, scan)
     kappa_range(plant, warm, target, mu, 1200, scan, 2)
-    t_exact = t_ref = 0.0
+    t_exact = t_ref = t_eq = 0.0
     for rpm in args.rpm:
         ctrl = design_lqg(plant, target, mu, rpm)
         t0 = time.perf_counter()
@@ -52,13 +55,20 @@ def main():
         r4 = kappa_range(plant, ctrl, target, mu, rpm, scan, 4)
         r2 = kappa_range(plant, ctrl, target, mu, rpm, scan, 2)
         t2 = time.perf_counter()
-        t_exact, t_ref = t_exact + (t1 - t0), t_ref + (t2 - t1)
+        r8 = kappa_range(plant, ctrl, target, mu, rpm, scan, 8)
+        r16 = kappa_range(plant, ctrl, target, mu, rpm, scan, 16)
+        t3 = time.perf_counter()
+        rich = r16.high + (r16.high - r8.high) / 3
+        t_exact, t_ref, t_eq = t_exact + (t1 - t0), t_ref + (t2 - t1), t_eq + (t3 - t2)
         print(f"{rpm:6.0f} rpm  exact [{ex.low:.6g}, {ex.high:.6g}] at target {ex.stable_at_target!s:5s} "
               f"{t1 - t0:7.1f} s   m = 4 [{r4.low:.6g}, {r4.high:.6g}] (upper edge {100 * (r4.high / ex.high - 1):+.2f} %), "
-              f"m = 2 [{r2.low:.6g}, {r2.high:.6g}]  {t2 - t1:7.1f} s", flush=True)
+              f"m = 2 [{r2.low:.6g}, {r2.high:.6g}]  {t2 - t1:7.1f} s   m = 8, 16 Richardson {rich:.6g} "
+              f"({rich / ex.high - 1:+.1e})  {t3 - t2:7.1f} s", flush=True)
     pin.unregister()
-    print(f"\ntotal: exact {t_exact:.1f} s, m = 4 + m = 2 {t_ref:.1f} s over {len(args.rpm)} speeds")
-    print(f"speedup: {t_ref / t_exact:.2f}")
+    print(f"\ntotal over {len(args.rpm)} speeds: exact {t_exact:.1f} s, m = 4 + m = 2 {t_ref:.1f} s, "
+          f"m = 8 + m = 16 {t_eq:.1f} s")
+    print(f"against today's m = 4 + m = 2 check (1-2 % high): {t_ref / t_exact:.2f}")
+    print(f"speedup: {t_eq / t_exact:.2f}")
 
 
 if __name__ == "__main__":

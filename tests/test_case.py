@@ -52,6 +52,10 @@ BAD = {
     "static position": (edited(_set(("checks", "static", "position"), 19)), "checks.static.position", "19"),
     "design not finer": (edited(_set(("design",), {"target_kappa": 7e4, "speeds": [900], "design_substeps": 4})),
                          "design", "check_substeps 4, design_substeps 4"),
+    "design without speeds": (edited(_set(("design",), {"target_kappa": 7e4})), "design",
+                              "speeds: a list of design speeds"),
+    "target neither number nor max": (edited(_set(("design",), {"target_kappa": "most", "speeds": [900]})),
+                                      "design.target_kappa", "a valid number or 'max'; found 'most'"),
     "malformed yaml": ("tube: [inner_radius: 0.1\nmaterial: {", "line", "syntax error"),
     "not a mapping": ("- 1\n- 2\n", "top level", "[1, 2]"),
 }
@@ -119,3 +123,17 @@ def test_exponent_without_a_dot_is_a_number():
     from thinwall_cli.case import _CaseLoader
 
     assert yaml.load("a: 1e5\nb: '1e5'\n", Loader=_CaseLoader) == {"a": 1e5, "b": "1e5"}
+
+
+def test_a_max_target_needs_explicit_targets_where_it_was_the_default(tmp_path):
+    """design.target_kappa: max leaves settling.kappa and robust.lqg_target (whose default is
+    the design target) without a value: exit 2 naming the key, nothing written."""
+    data = yaml.safe_load((CONFIGS / "fig_4_5.yaml").read_text())
+    data["design"]["target_kappa"] = "max"
+    data["design"]["settling"].pop("kappa", None)
+    case = tmp_path / "max.yaml"
+    case.write_text(yaml.safe_dump(data, sort_keys=False))
+    result = CliRunner().invoke(main, ["design", str(case), "--out", str(tmp_path / "out")])
+    assert result.exit_code == 2, result.output
+    assert "design.settling.kappa" in result.output and '"max"' in result.output
+    assert not (tmp_path / "out").exists()

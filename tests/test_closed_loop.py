@@ -114,3 +114,35 @@ def test_the_controller_eliminated_form_equals_the_full_characteristic(sdof):
         assert np.allclose(np.exp(1j * lh.imag), full[0], atol=1e-9) and np.allclose(lh.real, full[1], atol=1e-9)
     assert cl.unstable_count(4e4).count == _sd_count(sdof, ctrl, rpm, 4e4, 32)
 
+
+def test_the_controlled_limit_is_certified_and_its_edge_is_real(sdof):
+    """`controlled_limit` (design.target_kappa: max) on the 1-DOF model at 3 speeds: its best
+    controller is stable on all of [0, κ_lim) and unstable just above κ_lim by an independent
+    check (the sampled closed loop on a plant 32 times finer), the designs at the ends of
+    the final target bracket are unstable below 1.01 κ_lim (same check; on this model the
+    upper end's controller is unstable at κ = 0 already: E(κ_t) rises to a cliff, beyond
+    which the design destabilises the arm in free air), and somewhere the controller more
+    than doubles the uncontrolled exact κ_crit."""
+    from types import SimpleNamespace
+
+    from thinwall_cli.design.lqg import Weights, controlled_limit
+    from thinwall_cli.machining import uncontrolled_limit
+
+    scan = KappaScan(1e7, 1e1, 40, 1e-4)
+    section = SimpleNamespace(max=scan.kappa_max, min=scan.kappa_min, scan_points=40, rtol=1e-4)
+    ratios = []
+    for rpm in (1500, 2000, 3000):
+        free = uncontrolled_limit(sdof, 1.0, rpm, section)
+        L = controlled_limit(sdof, 1.0, rpm, scan, free, Weights(), 1, rtol=0.01)
+        a, c = L.bracket
+        assert a < L.target < c <= 1.0101 * a and L.range.stable[0] == (0.0, L.kappa)
+        assert all(_sd_count(sdof, L.controller, rpm, k, 32) == 0 for k in np.linspace(0.0, 0.999 * L.kappa, 12))
+        assert _sd_count(sdof, L.controller, rpm, 1.005 * L.kappa, 32) > 0
+        edges = dict(L.tried)
+        for end in (a, c):
+            if end in edges:  # (a bracket end is a tried target)
+                e, ctrl = edges[end], design_lqg(sdof, end, 1.0, rpm)
+                # lower, or (E = 0, the cliff the best target sits at here) unstable in free air
+                assert e <= L.kappa and _sd_count(sdof, ctrl, rpm, 1.005 * e, 32) > 0
+        ratios.append(L.kappa / free)
+    assert max(ratios) > 2, ratios

@@ -446,11 +446,63 @@ def _limit(kappa: float) -> str:
     return "stable to the section's kappa.max" if np.isinf(kappa) else f"kappa_crit {kappa:.4g} N/m"
 
 
+def _stage_limit(loaded: LoadedCase, path: Path, options: dict) -> None:
+    """``design.target_kappa: max``: the controlled lobe diagram (machining.limit_tree)."""
+    from .machining import limit_tree
+    from .store import write_result
+
+    d = loaded.case.design
+    rs = [d.weights.r, *d.limit_r]
+
+    def report(rpm, done, total, res):
+        def curve(r, c):
+            if np.isnan(c["kappa"]):
+                return f"r = {r:g}: no design tried is stable near kappa = 0"
+            return (f"r = {r:g}: {c['kappa']:.4g} N/m ({c['kappa'] / res['free']:.2f}x, the LQG designed for "
+                    f"{c['target']:.4g} N/m, {len(c['tried'])} designs tried)")
+
+        click.echo(f"controlled limit {rpm:g} rpm ({done}/{total}): without control {_limit(res['free'])}; with "
+                   f"the LQG switched on before the cut, stable from 0 on the plant (exact closed loop) up to "
+                   + "; ".join(curve(r, c) for r, c in zip(rs, res["curves"])), err=True)
+
+    n = len(d.speeds) if d.speeds is not None else loaded.case.lobes.speed.count
+    click.echo(f"design: the controlled limit (target_kappa: max) at {n} speeds, LQR control weight r = "
+               + ", ".join(f"{r:g}" for r in rs) + f", bracket {100 * d.limit_rtol:g} %")
+    tree = limit_tree(loaded.case, progress=report, jobs=options.get("jobs", 1),
+                      backend=options.get("backend", "loky"), scheduler=options.get("scheduler"))
+    if d.settling is not None:
+        from .machining import build_workpiece, plant_variant, arm_of, settling_tree
+        from .stability.search import KappaScan
+
+        plant = plant_variant(build_workpiece(loaded.case), "passive_arm", arm_of(loaded.case))
+        tree.update(settling_tree(loaded.case, plant, KappaScan(d.kappa.max, d.kappa.min, d.kappa.scan_points,
+                                                                d.kappa.rtol)))
+    write_result(path, tree, loaded.text, str(loaded.path))
+    t = tree["lobes/controlled_limit"]
+    free, rpm = t["uncontrolled_kappa_crit"], t["speed_rpm"]
+    i0 = int(np.nanargmin(np.where(np.isfinite(free), free, np.nan)))
+    click.echo(f"absolute limit without control: {free[i0]:.4g} N/m at {rpm[i0]:g} rpm")
+    for j, r in enumerate(rs):
+        k = t["kappa_limit"][j]
+        if np.isnan(k).all():
+            click.echo(f"with control (r = {r:g}): no target holds at any speed")
+            continue
+        i1, g = int(np.nanargmin(k)), int(np.nanargmax(t["ratio"][j]))
+        click.echo(f"with control (r = {r:g}): absolute limit {k[i1]:.4g} N/m at {rpm[i1]:g} rpm; control gains "
+                   f"most at {rpm[g]:g} rpm ({t['ratio'][j][g]:.2f}x: {free[g]:.4g} -> {k[g]:.4g} N/m)")
+    if len(rs) > 1:
+        e = t["envelope_kappa"]
+        click.echo(f"envelope over r = {', '.join(f'{r:g}' for r in rs)}: absolute limit {np.nanmin(e):.4g} N/m "
+                   f"at {rpm[int(np.nanargmin(e))]:g} rpm")
+
+
 def _stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
     from .machining import design_tree
     from .store import write_result
 
     d = loaded.case.design
+    if d.limit:
+        return _stage_limit(loaded, path, options)
 
     def report(rpm, done, total, ranges, seconds, surface):
         if ranges is None:  # a speed starts: `seconds` is the uncontrolled limit
@@ -727,17 +779,22 @@ def pbh(case, out, plots, quiet):
 @CASE
 @OUT
 @PLOTS
+@JOBS
 @input_errors
-def design(case, out, plots):
+def design(case, out, plots, jobs):
     """LQG controllers (ch. 4) for the case's design section: per design speed an LQR on a
     Kalman filter for the target kappa on the lifted passive-arm model, and the kappa
     range each keeps stable on the design model, on a plant with more modes and on the
     converged plant (the same 18 samples per revolution); writes /design/<rpm> and
     /lobes/controlled, and the lobe figure gains the controlled ranges.
 
+    With target_kappa: max, the controlled lobe diagram instead: per speed the highest
+    target whose LQG holds [0, target] on the exact closed loop (/lobes/controlled_limit,
+    /design/limit/<rpm>); its speeds run on --jobs workers.
+
     Example: thinwall design configs/fig_4_3.yaml
     """
-    _run_stages(load_case(case), ["design"], out, plots)
+    _run_stages(load_case(case), ["design"], out, plots, jobs=jobs)
 
 
 @main.command()

@@ -1,6 +1,8 @@
 """The machining stage: case → plant variants → stability evaluators (pure)."""
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .case import Case
@@ -256,6 +258,99 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
                    "check_substeps": d.check_substeps}}
     if d.settling is not None:
         tree.update(settling_tree(case, plant, scan))
+    return tree
+
+
+@dataclass(frozen=True)
+class LimitTask:
+    """What every speed of the controlled lobe diagram needs (picklable, for the sweep's
+    workers): the passive-arm plant, the overlap, the κ range of the uncontrolled limit,
+    the LQR weights of each curve, the design model's steps per pass and the bracket."""
+
+    plant: object
+    overlap: float
+    free_kappa: object
+    weights: tuple
+    substeps: int
+    rtol: float
+
+
+def limit_at_speed(task: LimitTask, rpm: float, scan: KappaScan) -> dict:
+    """One speed of `limit_tree` (a worker's task; BLAS on one thread): the uncontrolled
+    exact κ_crit and, per weight set, `design.lqg.controlled_limit` from it, as plain arrays."""
+    from threadpoolctl import threadpool_limits
+
+    from .design.lqg import controlled_limit
+
+    with threadpool_limits(limits=1):
+        free = uncontrolled_limit(task.plant, task.overlap, rpm, task.free_kappa)
+        out = []
+        for j, w in enumerate(task.weights):  # the whole stable set for the case's weights only
+            L = controlled_limit(task.plant, task.overlap, rpm, scan, free, w, task.substeps, task.rtol, whole=j == 0)
+            c = L.controller
+            out.append({"kappa": L.kappa, "target": L.target, "tried": np.array(L.tried, dtype=float).reshape(-1, 2),
+                        "range": L.range, "matrices": None if c is None else
+                        {"A": c.A, "B": c.B, "C": c.C, "D": c.D, "@attrs": {
+                            "dt": c.dt, "force_scale_N": c.model.force_scale, "output_scale_m": c.model.output_scale,
+                            "controller_states": c.states, "design_rho": c.design_rho}}})
+    return {"free": free, "curves": out}
+
+
+def limit_tree(case: Case, work: Workpiece | None = None, progress=None, jobs: int = 1, backend: str = "loky",
+               scheduler: str | None = None) -> dict:
+    """The controlled lobe diagram (``design.target_kappa: max``, issue 18): at every design
+    speed (default: the lobe grid) the highest target κ_t whose LQG (the case's weights, and
+    each of ``design.limit_r`` as the control weight r) is stable on all of [0, κ_t] on the
+    exact closed loop of the plant (`design.lqg.controlled_limit`), beside the uncontrolled
+    exact κ_crit of the passive arm. /lobes/controlled_limit holds the columns (rows: weight
+    sets, the case's first), /design/limit/<rpm> the case's controller at its limit with its
+    whole stable set on the plant and every target tried. Speeds run in parallel (`sweep`)."""
+    import dataclasses
+
+    from .design.lqg import Weights
+    from .stability.sweep import sweep
+
+    d = case.design
+    work = work or build_workpiece(case)
+    plant = plant_variant(work, "passive_arm", arm_of(case))
+    base = Weights(**d.weights.model_dump())
+    weights = (base, *(dataclasses.replace(base, r=r) for r in d.limit_r))
+    task = LimitTask(plant, case.cutting.overlap, d.kappa, weights, d.design_substeps, d.limit_rtol)
+    rpm = np.asarray(d.speeds if d.speeds is not None else speeds(case), dtype=float)
+    scan = KappaScan(d.kappa.max, d.kappa.min, d.kappa.scan_points, d.kappa.rtol)
+    rows = [None] * len(rpm)
+    for i, res in sweep(task, rpm, range(len(rpm)), scan, jobs, backend, scheduler, fn=limit_at_speed):
+        rows[i] = res
+        if progress:
+            progress(rpm[i], sum(r is not None for r in rows), len(rpm), res)
+    W = len(weights)
+    col = lambda key: np.array([[r["curves"][j][key] for r in rows] for j in range(W)], dtype=float)  # noqa: E731
+    kappa, free = col("kappa"), np.array([r["free"] for r in rows], dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        table = {"speed_rpm": rpm, "kappa_limit": kappa, "design_target_kappa": col("target"),
+                 "uncontrolled_kappa_crit": free, "ratio": kappa / free,
+                 "envelope_kappa": np.where(np.isnan(kappa).all(axis=0), np.nan,
+                                            np.nanmax(np.where(np.isnan(kappa), -np.inf, kappa), axis=0)),
+                 "@attrs": {"r_weights": np.array([w.r for w in weights]), "rtol": d.limit_rtol,
+                            "design_substeps": d.design_substeps, "speeds_from": "design.speeds" if d.speeds
+                            else "lobes.speed"}}
+    kc = specific_force_of(case)
+    if kc:
+        table["b_lim_mm"] = 1e3 * kappa / kc
+        table["uncontrolled_b_lim_mm"] = 1e3 * free / kc
+        table["@attrs"]["specific_force_N_m2"] = kc
+    tree = {"lobes/controlled_limit": table}
+    for r, res in zip(rpm, rows):
+        first = res["curves"][0]
+        group = dict(first["matrices"] or {})
+        group.setdefault("@attrs", {})
+        group["@attrs"] |= {"kappa_limit": first["kappa"], "target_kappa": first["target"],
+                            "uncontrolled_kappa_crit": res["free"], "r_weight": weights[0].r}
+        group["tried"] = first["tried"]
+        for j, c in enumerate(res["curves"]):
+            if c["range"] is not None:
+                group["range_plant" + (f"_r{j}" if j else "")] = c["range"].group(target_kappa=c["kappa"])
+        tree[f"design/limit/{r:g}"] = group
     return tree
 
 

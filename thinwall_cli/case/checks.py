@@ -53,6 +53,16 @@ def _cross_checks(case: Case):
         return
     if case.design is not None and case.arm is None:
         yield (("design",), "an `arm` section (the actuator is the robot arm's)", "no arm section")
+    if case.design is not None and case.design.limit:
+        if case.design.speeds is None and case.lobes is None:
+            yield (("design", "speeds"), "design speeds, or a lobes section whose grid they default to "
+                   "(target_kappa: max)", "neither")
+        if case.design.settling is not None and case.design.settling.kappa is None:
+            yield (("design", "settling", "kappa"), "a value (its default, design.target_kappa, is \"max\")",
+                   "nothing (key missing)")
+        if case.robust is not None and case.robust.lqg_target is None:
+            yield (("robust", "lqg_target"), "a value (its default, design.target_kappa, is \"max\")",
+                   "nothing (key missing)")
     if case.robust is not None and case.arm is None:
         yield (("robust",), "an `arm` section (the actuator is the robot arm's)", "no arm section")
     if case.design is not None and case.design.check_modes is not None and case.design.check_modes > case.modes.compute:

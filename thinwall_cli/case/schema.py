@@ -315,8 +315,15 @@ class DesignSection(Section):
     Also the steady cut-surface offset at the target under ``cutting.static_force``, without
     and with integral action in the lifted domain (fig 4.4)."""
 
-    target_kappa: PositiveFloat
-    speeds: Annotated[list[PositiveFloat], Field(min_length=1)]
+    # N/m; "max": the controlled lobe diagram (`thinwall design`'s /lobes/controlled_limit):
+    # per speed the highest target whose LQG holds [0, target] on the exact closed loop
+    target_kappa: PositiveFloat | Literal["max"]
+    # rpm; with target_kappa "max" the default is the lobe grid (lobes.speed)
+    speeds: Annotated[list[PositiveFloat], Field(min_length=1)] | None = None
+    # with target_kappa "max": the limit also for these LQR control weights r (the envelope)
+    limit_r: list[PositiveFloat] = []
+    # with target_kappa "max": the bracket on the target is narrowed to this ratio
+    limit_rtol: Annotated[float, Field(gt=0, le=0.5)] = 0.01
     weights: LqgWeights = LqgWeights()
     kappa: KappaGrid = KappaGrid(max=2e6, rtol=1e-3)
     check_modes: PositiveInt | None = None
@@ -324,13 +331,21 @@ class DesignSection(Section):
     # the LQG design model resolved this many steps per pass (the controller's 18 samples
     # unchanged); 1 is the dissertation's k = 18 ("as published")
     design_substeps: Annotated[int, Field(ge=1, le=8)] = 1
-    # the ranges also on the exact closed loop of the plant (floquet/closed_loop.py): no
-    # discretization of the plant, but 0.5-5 min per controller and speed on the tube today
-    exact_plant: bool = False
+    # the ranges also on the exact closed loop of the plant (floquet/closed_loop.py; no
+    # discretization of the plant): the range a user can trust. false skips it (the m-sub-step
+    # plant with its error estimate is then the only check; it is on the unsafe side by 1-12 %)
+    exact_plant: bool = True
     settling: SettlingSection | None = None
+
+    @property
+    def limit(self) -> bool:
+        return self.target_kappa == "max"
 
     @model_validator(mode="after")
     def _finer_check(self):
+        if self.speeds is None and not self.limit:
+            raise ValueError("speeds: a list of design speeds (rpm) for a numeric target_kappa "
+                             "(only target_kappa: max defaults to the lobe grid)")
         if not self.check_substeps > self.design_substeps:
             raise ValueError(f"check_substeps > design_substeps: the converged plant must be finer than the design "
                              f"model (found check_substeps {self.check_substeps}, design_substeps {self.design_substeps})")
@@ -368,7 +383,7 @@ class RobustSection(Section):
     check_substeps: Annotated[int, Field(ge=2)] = 4
     reduce_tol: Annotated[float, Field(gt=0, lt=1)] = 1e-6
     lqg_target: PositiveFloat | None = None
-    exact_plant: bool = False  # the intervals also on the exact closed loop (as design.exact_plant)
+    exact_plant: bool = True  # the intervals also on the exact closed loop (as design.exact_plant)
 
     @field_validator("ranges")
     @classmethod

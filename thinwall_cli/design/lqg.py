@@ -225,6 +225,7 @@ class KappaRange:
     crossings: np.ndarray
     directions: np.ndarray
     certified: bool = True
+    stable: tuple = ()  # the whole stable set on [0, κ_max] searched: (low, high) intervals
 
     def covers(self, lo: float, hi: float) -> bool:
         """Stable at the target and over all of [lo, hi] (N/m)."""
@@ -233,7 +234,7 @@ class KappaRange:
     def group(self, **attrs) -> dict:
         """The result-file group of the range (docs/file-format.md)."""
         return {"low": self.low, "high": self.high, "crossings": self.crossings, "directions": self.directions,
-                "@attrs": {"stable_at_target": self.stable_at_target, "certified": self.certified, **attrs}}
+                "stable_set": np.array(self.stable, dtype=float).reshape(-1, 2), "@attrs": {"stable_at_target": self.stable_at_target, "certified": self.certified, **attrs}}
 
 
 def kappa_range(plant: PeriodicPlant, ctrl: Controller, target: float, overlap: float, rpm: float,
@@ -255,7 +256,7 @@ def plant_range(plant: PeriodicPlant, ctrl, target: float, overlap: float, rpm: 
     speed = _ExactSpeed(ClosedLoopProblem.from_plant(plant, 60.0 / rpm, overlap, ctrl))  # the exact lobes' count search
     if scan.crossings == "first" or not 0 < target < scan.kappa_max:
         return stable_interval(speed, target, scan)
-    # A count here is ~20x an open-loop one, so the search covers only what the range needs:
+    # A count here is ~4x an open-loop one (floquet/closed_loop.py), so the search covers only what the range needs:
     # stable from 0 to a first loss of stability above the target (the common case: the
     # first-crossing search certifies it); else the stable set up to the target, which fixes
     # the range when the loop is unstable at the target (the highest stable interval below
@@ -282,7 +283,7 @@ def stable_interval(speed, target: float, scan: KappaScan) -> KappaRange:
     below = [iv for iv in stable if iv[1] <= target]
     low, high = hit[0] if hit else (below[-1] if below else (np.nan, np.nan))
     return KappaRange(float(low), float(high), bool(hit), ks, np.asarray(res.directions, dtype=int),
-                      bool(res.certified))
+                      bool(res.certified), tuple((float(a), float(b)) for a, b in stable))
 
 
 def _forced_loop(plant, ctrl, kappa, overlap, rpm, static_force, substeps):
@@ -337,3 +338,90 @@ def settling_time(t: np.ndarray, y: np.ndarray, band: float = 0.02) -> float:
     if i + 1 == len(t):
         return float("inf")
     return float(t[i] + (dev[i] - limit) / (dev[i] - dev[i + 1]) * (t[i + 1] - t[i]))
+
+
+@dataclass(frozen=True)
+class ControlledLimit:
+    """`controlled_limit`'s answer at one speed: ``kappa`` the deepest cut (N/m) found, i.e.
+    the highest E such that an LQG of the family is stable on all of [0, E] on the exact
+    closed loop (inf: stable to the scan's κ_max; NaN: no design tried is stable near 0);
+    ``target`` the κ_t that controller was designed for; ``bracket`` the targets either side
+    of it at which the search stopped (their edges are lower); ``controller`` and ``range``
+    (its whole stable set on the plant, windows above included) of the best design;
+    ``tried`` every (κ_t, E) in the order evaluated."""
+
+    kappa: float
+    target: float
+    bracket: tuple
+    controller: Controller | None
+    range: KappaRange | None
+    tried: tuple
+
+
+def controlled_limit(plant: PeriodicPlant, overlap: float, rpm: float, scan: KappaScan, start: float,
+                     weights: Weights = Weights(), substeps: int = 1, rtol: float = 0.01,
+                     factor: float = 1.5, whole: bool = True) -> ControlledLimit:
+    """The controlled lobe at one speed (issue 18): how deep the LQG family (``weights``,
+    design model ``substeps`` steps per pass, one controller per target κ_t) lets a user cut
+    with the controller switched on before the tool touches the part. Each target tried
+    gives E(κ_t), the first loss of stability from κ = 0 of its controller on the exact
+    closed loop of the plant (`stable_interval`'s certified first-crossing search; 0 when
+    unstable near 0 or not certified); the answer is the largest E found.
+
+    E is not monotone in κ_t, and "E(κ_t) ≥ κ_t" (a design that holds its own target) is a
+    knife edge: on the tube at 2400 rpm E(κ_t) ≈ 0.99-0.997 κ_t from 6.3e4 to 9.4e4 N/m,
+    with holding targets at 6.24e4 and 8.32e4 and none between. So E itself is maximised:
+    from ``start`` (the uncontrolled κ_crit) a ladder of targets ×``factor`` upward while E
+    improves (downward when the first step up does not), then golden-section search in log
+    κ_t between the ladder neighbours of the best target until they are within 1 + rtol. A
+    local maximum of the targets tried: a lower bound of what the family can do, each value
+    certified, not a proof that no other target does better."""
+    from ..floquet.closed_loop import ClosedLoopProblem
+    from ..stability.lobes import _ExactSpeed
+
+    tried, designs = {}, {}
+    first = replace(scan, crossings="first")
+
+    def edge(kt: float) -> float:
+        if kt not in tried:
+            try:
+                ctrl = design_lqg(plant, kt, overlap, rpm, weights, substeps)
+            except (ArithmeticError, np.linalg.LinAlgError, ValueError):  # no stabilising design at κ_t
+                tried[kt] = 0.0
+                return 0.0
+            speed = _ExactSpeed(ClosedLoopProblem.from_plant(plant, 60.0 / rpm, overlap, ctrl))
+            r = stable_interval(speed, 0.0, first)
+            tried[kt] = float(r.high) if r.certified and r.low == 0.0 and r.stable_at_target else 0.0
+            designs[kt] = (ctrl, speed)
+        return tried[kt]
+
+    lo_k, hi_k = scan.kappa_min, scan.kappa_max
+    b = float(np.clip(start, lo_k, hi_k)) if np.isfinite(start) and start > 0 else hi_k
+    ends = {}  # the ladder rung above (1) / below (-1) the best at which E stopped improving
+    for side, step in ((1, factor), (-1, 1.0 / factor)):  # up while E improves; down if not up
+        while np.isfinite(edge(b)):
+            nxt = float(np.clip(b * step, lo_k, hi_k))
+            if nxt == b:
+                break
+            if edge(nxt) <= edge(b) and (side > 0 or edge(b) > 0):  # (down: on while none holds near 0)
+                ends[side] = nxt
+                break
+            b = nxt
+        if len(tried) > 2 or not np.isfinite(edge(b)):
+            break
+    a, c = ends.get(-1, max(b / factor, lo_k)), ends.get(1, min(b * factor, hi_k))
+    g = (np.sqrt(5.0) - 1.0) / 2.0
+    la, lb, lc = np.log(a), np.log(b), np.log(c)
+    while np.isfinite(edge(b)) and lc - la > np.log1p(rtol) and edge(b) > 0:
+        # golden section on log κ_t: probe the larger side of b
+        x = lb + (1 - g) * (lc - lb) if lc - lb > lb - la else lb - (1 - g) * (lb - la)
+        if edge(float(np.exp(x))) > edge(b):
+            la, lc = (lb, lc) if x > lb else (la, lb)
+            lb, b = x, float(np.exp(x))
+        else:
+            la, lc = (la, x) if x > lb else (x, lc)
+    if edge(b) <= 0.0:
+        return ControlledLimit(float("nan"), float("nan"), (a, c), None, None, tuple(tried.items()))
+    ctrl, speed = designs[b]
+    stable = stable_interval(speed, 0.0, replace(scan, crossings="edges")) if whole else None
+    return ControlledLimit(edge(b), b, (float(np.exp(la)), float(np.exp(lc))), ctrl, stable, tuple(tried.items()))

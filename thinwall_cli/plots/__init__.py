@@ -6,7 +6,7 @@ package does not change the backend.
 """
 from __future__ import annotations
 
-from .lobes import plot_cut_surface, plot_nyquist, plot_pbh, plot_settling, plot_sdof_convergence, plot_sdof_exact, plot_tube_lobes
+from .lobes import fixed_designs, plot_cut_surface, plot_nyquist, plot_pbh, plot_settling, plot_sdof_convergence, plot_sdof_exact, plot_tube_lobes
 from .modes import plot_calibration, plot_eigenvalues, plot_mode_shapes, plot_static_check
 from .tuning import tuning_figures
 
@@ -27,7 +27,7 @@ def figures_for(result: dict) -> dict:
     if "calibration" in result:
         figs["calibration"] = plot_calibration(result)
     lobes = result.get("lobes", {})
-    if any(not v.startswith("sdof") and v != "controlled" for v in lobes):
+    if any(not v.startswith("sdof") and v not in ("controlled", "controlled_limit") for v in lobes):
         figs["lobes"] = plot_tube_lobes(result)
     if "sdof" in result:
         figs["fig_5_5_nyquist"] = plot_nyquist(result)
@@ -35,7 +35,7 @@ def figures_for(result: dict) -> dict:
             figs["fig_5_6_exact_lobes"] = plot_sdof_exact(result)
         if any(v.startswith(("sdof_sdm", "sdof_isolated")) for v in lobes):
             figs["fig_5_8_convergence"] = plot_sdof_convergence(result)
-    if "design" in result:
+    if fixed_designs(result):
         figs["fig_4_4_surface"] = plot_cut_surface(result)
     for key in result.get("settling", {}):
         figs[f"fig_4_5_settling_{key}rpm"] = plot_settling(result, key)

@@ -112,7 +112,7 @@ def _curve(ax, table, floor=0.0, kappa_max=np.inf, **style):
 
 
 def _tube_variants(lobes):
-    return [v for v in lobes if not v.startswith("sdof") and v != "controlled"]
+    return [v for v in lobes if not v.startswith("sdof") and v not in ("controlled", "controlled_limit")]
 
 
 def _controlled_markers(ax, ctl):
@@ -131,6 +131,24 @@ def _controlled_markers(ax, ctl):
     show = np.isfinite(low) & (low > 0)
     if show.any():
         ax.plot(rpm[show], low[show], "^", color="m", ms=5, label="controlled, design model: lowest κ")
+
+
+def _controlled_limit(ax, lim):
+    """The controlled lobe diagram (``design.target_kappa: max``): per speed the highest
+    target whose LQG holds [0, κ_t] on the exact closed loop — a solid line with dots for
+    the case's weights, the envelope over every control weight r dashed — and the absolute
+    limit with control."""
+    rpm, k = lim["speed_rpm"], np.asarray(lim["kappa_limit"], dtype=float)
+    rs = np.atleast_1d(lim["@attrs"]["r_weights"])
+    ax.plot(rpm, k[0], "-o", color="C1", ms=3, lw=1.4,
+            label=f"with the LQG (r = {rs[0]:g}): highest κ_t held on [0, κ_t], exact closed loop")
+    if len(rs) > 1:
+        ax.plot(rpm, lim["envelope_kappa"], "--", color="C1", lw=1.0,
+                label="envelope over r = " + ", ".join(f"{r:g}" for r in rs))
+    if np.isfinite(k[0]).any():
+        i = int(np.nanargmin(k[0]))
+        ax.axhline(k[0][i], color="C1", lw=0.8, ls=":", label=f"absolute limit with control {k[0][i]:.4g} N/m "
+                   f"at {rpm[i]:g} rpm")
 
 
 def _robust_markers(ax, robust: dict, floor: float):
@@ -215,6 +233,8 @@ def plot_tube_lobes(result: dict) -> Figure:
         ax.set_ylim(floor, 2 * kappa_max)
     if "controlled" in lobes:
         _controlled_markers(ax, lobes["controlled"])
+    if "controlled_limit" in lobes:
+        _controlled_limit(ax, lobes["controlled_limit"])
     if "robust" in result:
         _robust_markers(ax, result["robust"], floor)
     ax.set_xlabel("spindle speed (rpm)")
@@ -355,6 +375,11 @@ def plot_pbh(result: dict) -> Figure:
     return fig
 
 
+def fixed_designs(result: dict) -> dict:
+    """The /design/<rpm> groups of a fixed target (not the controlled limit's /design/limit)."""
+    return {k: v for k, v in result.get("design", {}).items() if k != "limit"}
+
+
 def plot_cut_surface(result: dict) -> Figure:
     """Fig 4.4: the steady offset of the cut surface at the element positions around the
     tube, per design speed, without (○, solid) and with integral action (★, dashed): on the
@@ -362,7 +387,7 @@ def plot_cut_surface(result: dict) -> Figure:
     is unstable has no steady cut and is named instead of drawn."""
     from matplotlib.lines import Line2D
 
-    design = result["design"]
+    design = fixed_designs(result)
     a = next(iter(design.values()))["@attrs"]
     fig = Figure(figsize=(11, 4.5))
     axes = fig.subplots(1, 2, sharey=True)
