@@ -74,8 +74,24 @@ def _dare(A, B, Q, R):
     Q, R = 0.5 * (Q + Q.T), 0.5 * (R + R.T)  # exactly symmetric
     P = sla.solve_discrete_are(A, B, Q, R)
     K = np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    res = _dare_residual(A, B, Q, P, K)
+    for _ in range(3):  # Newton (Hewer) steps where the Schur solve is inaccurate (fine design models)
+        if res <= 1e-10:
+            break
+        Ak = A - B @ K
+        P1 = sla.solve_discrete_lyapunov(Ak.T, Q + K.T @ R @ K)
+        P1 = 0.5 * (P1 + P1.T)
+        K1 = np.linalg.solve(R + B.T @ P1 @ B, B.T @ P1 @ A)
+        r1 = _dare_residual(A, B, Q, P1, K1)
+        if not r1 < res:
+            break
+        P, K, res = P1, K1, r1
+    return P, K, res
+
+
+def _dare_residual(A, B, Q, P, K) -> float:
     res = A.T @ P @ A - P - A.T @ P @ B @ K + Q
-    return P, K, float(np.abs(res).max() / max(np.abs(P).max(), 1e-300))
+    return float(np.abs(res).max() / max(np.abs(P).max(), 1e-300))
 
 
 def design_lqg(plant: PeriodicPlant, kappa: float, overlap: float, rpm: float,
@@ -284,6 +300,70 @@ def stable_interval(speed, target: float, scan: KappaScan) -> KappaRange:
     low, high = hit[0] if hit else (below[-1] if below else (np.nan, np.nan))
     return KappaRange(float(low), float(high), bool(hit), ks, np.asarray(res.directions, dtype=int),
                       bool(res.certified), tuple((float(a), float(b)) for a, b in stable))
+
+
+def edge_disagreement(model: KappaRange, exact: KappaRange, target: float) -> float:
+    """How far a controller's range on its design model is from its range on the exact
+    closed loop: the larger difference of the two edges nearest the target (low, high),
+    relative to the exact upper edge (the target where the loop is stable nowhere). 0 when
+    both are stable nowhere; inf when one is and the other is not."""
+    a, b = np.array([model.low, model.high]), np.array([exact.low, exact.high])
+    if np.isnan(a).all() and np.isnan(b).all():
+        return 0.0
+    if np.isnan(a).any() or np.isnan(b).any():
+        return float("inf")
+    scale = b[1] if np.isfinite(b[1]) and b[1] > 0 else target
+    return float(np.where(a == b, 0.0, np.abs(a - b)).max() / scale)
+
+
+@dataclass(frozen=True)
+class ResolvedDesign:
+    """`resolved_design`'s answer: the design model's steps per pass chosen, its controller,
+    the controller's range on that design model and on the exact closed loop, whether they
+    agreed to the tolerance, and every resolution tried as rows (m, design-model low, high,
+    exact low, high, disagreement; NaN and inf where the design failed)."""
+
+    substeps: int
+    controller: Controller
+    design_range: KappaRange
+    plant_range: KappaRange
+    agreed: bool
+    trials: np.ndarray
+
+
+def resolved_design(plant: PeriodicPlant, target: float, overlap: float, rpm: float, scan: KappaScan,
+                    weights: Weights = Weights(), tol: float = 0.01, ladder=(1, 2, 4, 8),
+                    known: dict | None = None) -> ResolvedDesign:
+    """``design_substeps: auto``: the LQG designed on the lifted model resolved m = 1, 2, 4, 8
+    steps per pass (the controller's 18 samples unchanged), the smallest m whose controller's
+    range on its own design model agrees with its range on the exact closed loop of the
+    plant to ``tol`` at the edges nearest the target (`edge_disagreement`): the design model
+    then predicts the loop it was designed for, so the design is the plant's answer, not
+    the discretization's. A design that fails (ρ ≥ 1, Riccati) is skipped; when none agrees
+    the closest is returned with ``agreed`` False. ``known`` maps m to an already computed
+    (controller, design-model range, exact range) (the published m = 1 of `thinwall design`)."""
+    known, rows, best = known or {}, [], None
+    for m in ladder:
+        if m in known:
+            ctrl, model, exact = known[m]
+        else:
+            try:
+                ctrl = design_lqg(plant, target, overlap, rpm, weights, substeps=m)
+            except ArithmeticError:
+                rows.append((m, np.nan, np.nan, np.nan, np.nan, np.inf))
+                continue
+            model = kappa_range(plant, ctrl, target, overlap, rpm, scan, m)
+            exact = plant_range(plant, ctrl, target, overlap, rpm, scan)
+        dis = edge_disagreement(model, exact, target)
+        rows.append((m, model.low, model.high, exact.low, exact.high, dis))
+        if best is None or dis < best[0]:
+            best = (dis, m, ctrl, model, exact)
+        if dis <= tol:
+            break
+    if best is None:
+        raise ArithmeticError(f"LQG design at {rpm:g} rpm, kappa = {target:g}: no resolution {list(ladder)} gives a design")
+    dis, m, ctrl, model, exact = best
+    return ResolvedDesign(m, ctrl, model, exact, bool(dis <= tol), np.array(rows, dtype=float))
 
 
 def _forced_loop(plant, ctrl, kappa, overlap, rpm, static_force, substeps):
