@@ -56,6 +56,8 @@ BAD = {
                               "speeds: a list of design speeds"),
     "target neither number nor max": (edited(_set(("design",), {"target_kappa": "most", "speeds": [900]})),
                                       "design.target_kappa", "a valid number or 'max'; found 'most'"),
+    "auto without the exact plant": (edited(_set(("design",), {"target_kappa": 7e4, "speeds": [900], "exact_plant": False})),
+                                     "design", "it needs exact_plant true"),
     "malformed yaml": ("tube: [inner_radius: 0.1\nmaterial: {", "line", "syntax error"),
     "not a mapping": ("- 1\n- 2\n", "top level", "[1, 2]"),
 }

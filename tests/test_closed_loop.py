@@ -146,3 +146,25 @@ def test_the_controlled_limit_is_certified_and_its_edge_is_real(sdof):
                 assert e <= L.kappa and _sd_count(sdof, ctrl, rpm, 1.005 * e, 32) > 0
         ratios.append(L.kappa / free)
     assert max(ratios) > 2, ratios
+
+
+def test_the_resolved_design_is_the_first_whose_design_model_predicts_its_loop(sdof):
+    """`resolved_design` (design_substeps: auto) on the 1-DOF model at 3000 rpm, LQG for
+    5e4 N/m: the m = 1 design model's range is far from its controller's exact range
+    (1.16e5 against 8.07e4, the dissertation's k = 18); the chosen m is the first of 1, 2, 4,
+    8 whose design-model and exact edges agree to 1 % (every earlier one does not; measured
+    44, 8.9, 2.1, 0.53 %), its stored ranges are recomputed independently, and its exact
+    upper edge is where the sampled loop on a plant 32 times finer loses stability."""
+    from thinwall_cli.design.lqg import edge_disagreement, plant_range, resolved_design
+
+    rpm, target = 3000, 5e4
+    scan = KappaScan(1e6, 1e1, 40, 1e-4)
+    res = resolved_design(sdof, target, 1.0, rpm, scan)
+    m, rows = res.substeps, res.trials
+    assert res.agreed and m > 1 and rows[-1, 0] == m and rows[-1, 5] <= 0.01
+    assert (rows[:-1, 5] > 0.01).all()
+    ctrl = design_lqg(sdof, target, 1.0, rpm, substeps=m)
+    model, exact = kappa_range(sdof, ctrl, target, 1.0, rpm, scan, m), plant_range(sdof, ctrl, target, 1.0, rpm, scan)
+    assert (model.low, model.high, exact.low, exact.high) == tuple(rows[-1, 1:5])
+    assert edge_disagreement(model, exact, target) == rows[-1, 5]
+    assert _sd_count(sdof, ctrl, rpm, 0.995 * exact.high, 32) == 0 < _sd_count(sdof, ctrl, rpm, 1.005 * exact.high, 32)

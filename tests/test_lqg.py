@@ -83,14 +83,37 @@ def test_design_cli_writes_controllers_and_controlled_ranges(tmp_path):
     assert done.index("converged plant") < done.index("10-mode plant") < done.index("design model")
     import h5py
 
+    # design_substeps auto (the default): the published design and the resolved one, both on the exact plant
+    resolved = next(line for line in run.output.splitlines() if "resolved design (design model" in line)
+    assert "on the plant (exact closed loop)" in resolved and "holds the target 70000 N/m on the plant" in run.output
     with h5py.File(tmp_path / "o" / "fig_4_1.h5") as f:
         g = f["design/2000"]
+        r = g["resolved"]
+        m = r.attrs["design_substeps"]
+        assert r["A"].shape[0] == r.attrs["controller_states"] and m in (1, 2, 4, 8)
+        assert f["lobes/controlled/design_substeps"][0] == m and g.attrs["design_substeps"] == 1
+        assert f["lobes/controlled/kappa_high_resolved_plant"][0] == r["range_plant/high"][()]
+        assert r["trials"][-1, 0] == m or not r.attrs["agreed"]
         assert g["A"].shape[0] == g["B"].shape[0] == g.attrs["controller_states"] and g.attrs["dt"] == pytest.approx(0.03)
         assert f["lobes/controlled/kappa_high_design"].shape == (1,)
         assert f["lobes/controlled/kappa_high_design"][0] > 7e4
         free = g.attrs["uncontrolled_kappa_crit"]
         assert f["lobes/controlled/uncontrolled_kappa_crit"][0] == free and 1e3 < free < 3e5
         assert f"kappa_crit {free:.4g} N/m" in start
+
+
+def test_a_fine_design_model_gets_an_accurate_riccati_solution(set1):
+    """The lifted model resolved 8 steps per pass (177 states): the Schur-method DARE alone
+    left a Kalman residual of 5.5e-5 at 900 rpm (the design was refused); the Newton (Hewer)
+    steps bring both residuals below 1e-10, and the LQR gain still equals python-control's
+    dlqr where that is accurate."""
+    ctrl = design_lqg(set1, 7e4, 1.0, 900, substeps=8)
+    assert ctrl.riccati_residual < 1e-10 and ctrl.design_rho < 1
+    w = Weights()
+    M = ctrl.model.minimal
+    A, B, C = (np.asarray(x) for x in (M.A, M.B, M.C))
+    K, _, _ = control.dlqr(A, B, w.q_y * C.T @ C + w.q_x * np.eye(A.shape[0]), w.r * np.eye(B.shape[1]))
+    assert np.allclose(ctrl.K, K, rtol=1e-6, atol=1e-8 * np.abs(K).max())
 
 
 def simulated_closed_loop_growth(plant, ctrl, kappa, rpm, per_segment=40, revolutions=120, skip=60):

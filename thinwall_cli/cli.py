@@ -504,7 +504,7 @@ def _stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
     if d.limit:
         return _stage_limit(loaded, path, options)
 
-    def report(rpm, done, total, ranges, seconds, surface):
+    def report(rpm, done, total, ranges, seconds, surface, resolved=None):
         if ranges is None:  # a speed starts: `seconds` is the uncontrolled limit
             click.echo(f"design {rpm:g} rpm ({done}/{total}): without control (passive arm, exact) "
                        f"{_limit(seconds)}; designing the LQG and its kappa ranges ...", err=True)
@@ -515,13 +515,22 @@ def _stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
                 return "stable nowhere below the target"
             text = f"[{r.low:.4g}, {r.high:.4g}]"
             return text if r.stable_at_target else text + " (NOT stable at the target)"
-        click.echo(f"design {rpm:g} rpm ({done}/{total}, designed in {seconds:.2f} s): controlled, stable for kappa in "
+        published = " as published (k = 18)" if d.design_substeps == "auto" else ""
+        click.echo(f"design {rpm:g} rpm ({done}/{total}, designed in {seconds:.2f} s):{published} controlled, stable for kappa in "
                    + (f"{show(ranges['plant'])} on the plant (exact closed loop; with integral action "
                       f"{show(ranges['plant_integral'])}), " if "plant" in ranges else "")
                    + f"{show(ranges['converged'])} on the converged plant (m = {d.check_substeps}), "
                    f"{show(ranges['modes'])} on the {d.check_modes or loaded.case.modes.compute}-mode plant, "
                    f"{show(ranges['design'])} on the design model"
-                   + (f" ({d.design_substeps} steps per pass)" if d.design_substeps > 1 else "") + " N/m")
+                   + (f" ({d.published_substeps} steps per pass)" if d.published_substeps > 1 else "") + " N/m")
+        if resolved is not None:
+            a = resolved["@attrs"]
+            why = (f"its design model and the plant agree to {100 * a['disagreement']:.2g} %" if a["agreed"] else
+                   f"WARNING: no m of 1, 2, 4, 8 agrees to {100 * a['tolerance']:g} %; the closest, "
+                   f"{100 * a['disagreement']:.2g} %")
+            click.echo(f"  resolved design (design model {a['design_substeps']} steps per pass; {why}): stable for "
+                       f"kappa in {show(ranges['resolved_plant'])} on the plant (exact closed loop), "
+                       f"{show(ranges['resolved_design'])} on its design model N/m")
 
         def offset(key):
             s = surface[key]
@@ -534,6 +543,13 @@ def _stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
     click.echo(f"design: LQG for kappa = {d.target_kappa:g} N/m at {len(d.speeds)} speeds")
     tree = design_tree(loaded.case, progress=report)
     write_result(path, tree, loaded.text, str(loaded.path))
+    ctl = tree["lobes/controlled"]
+    held = [(name, int(np.sum(ctl[f"stable_at_target_{key}"]))) for key, name in
+            (("plant", "as published (k = 18)" if d.design_substeps == "auto" else "the design"),
+             ("resolved_plant", "resolved")) if f"stable_at_target_{key}" in ctl]
+    if held:
+        click.echo(f"  holds the target {d.target_kappa:g} N/m on the plant (exact closed loop) at: "
+                   + ", ".join(f"{name} {n}/{len(d.speeds)} speeds" for name, n in held))
     a = tree[f"design/{d.speeds[0]:g}"]["@attrs"]
     click.echo(f"  lifted model {a['literal_states']} states literal (3.5), {a['reduced_states']} reduced, "
                f"{a['minimal_states']} minimal; controller {a['controller_states']} states, inputs in "

@@ -192,7 +192,7 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
     import dataclasses
     import time
 
-    from .design.lqg import Weights, cut_surface, design_lqg, kappa_range, plant_range
+    from .design.lqg import Weights, cut_surface, design_lqg, kappa_range, plant_range, resolved_design
 
     d = case.design
     work = work or build_workpiece(case)
@@ -207,7 +207,7 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
             progress(rpm, i + 1, len(d.speeds), None, free, None)  # started: the uncontrolled limit
         t0 = time.perf_counter()
         weights = Weights(**d.weights.model_dump())
-        ds = d.design_substeps
+        ds = d.published_substeps
         ctrl = design_lqg(plant, d.target_kappa, mu, rpm, weights, substeps=ds)
         design_time = time.perf_counter() - t0
         integ = design_lqg(plant, d.target_kappa, mu, rpm, weights, substeps=ds, integral=True)
@@ -240,10 +240,15 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
                             "design_substeps": ds, "static_force_N": case.cutting.static_force, "uncontrolled_kappa_crit": free}}
         for name, r in ranges.items():
             group[f"range_{name}"] = r.group()
+        if d.design_substeps == "auto":
+            res = resolved_design(plant, d.target_kappa, mu, rpm, scan, weights,
+                                  known={1: (ctrl, ranges["design"], ranges["plant"])})
+            group["resolved"] = _resolved_group(res)
+            ranges |= {"resolved_plant": res.plant_range, "resolved_design": res.design_range}
         tree[f"design/{rpm:g}"] = group
-        rows.append((rpm, ranges, design_time, err, free))
+        rows.append((rpm, ranges, design_time, err, free, res.substeps if d.design_substeps == "auto" else ds))
         if progress:
-            progress(rpm, i + 1, len(d.speeds), ranges, design_time, surface)
+            progress(rpm, i + 1, len(d.speeds), ranges, design_time, surface, group.get("resolved"))
     col = lambda name, attr: np.array([getattr(r[1][name], attr) for r in rows])  # noqa: E731
     tree["lobes/controlled"] = {
         "speed_rpm": np.array([r[0] for r in rows]),
@@ -254,11 +259,27 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
         "converged_error_estimate": np.array([r[3] for r in rows]),
         "design_time_s": np.array([r[2] for r in rows]),
         "uncontrolled_kappa_crit": np.array([r[4] for r in rows]),
+        "design_substeps": np.array([r[5] for r in rows]),
         "@attrs": {"target_kappa": d.target_kappa, "check_modes": d.check_modes or case.modes.compute,
-                   "check_substeps": d.check_substeps}}
+                   "check_substeps": d.check_substeps, "published_substeps": d.published_substeps}}
     if d.settling is not None:
         tree.update(settling_tree(case, plant, scan))
     return tree
+
+
+def _resolved_group(res) -> dict:
+    """/design/<rpm>/resolved: the controller of `design.lqg.resolved_design`, its ranges on
+    its design model and on the exact closed loop, and the resolutions tried."""
+    c = res.controller
+    return {"A": c.A, "B": c.B, "C": c.C, "D": c.D, "K": c.K, "M": c.M,
+            "range_plant": res.plant_range.group(), "range_design": res.design_range.group(),
+            "trials": res.trials,
+            "@attrs": {"design_substeps": res.substeps, "agreed": res.agreed, "tolerance": 0.01,
+                       "disagreement": float(res.trials[res.trials[:, 0] == res.substeps, 5][0]),
+                       "trials_columns": "substeps, design low, design high, plant low, plant high, disagreement",
+                       "dt": c.dt, "design_rho": c.design_rho, "riccati_residual": c.riccati_residual,
+                       "force_scale_N": c.model.force_scale, "output_scale_m": c.model.output_scale,
+                       "controller_states": c.states}}
 
 
 @dataclass(frozen=True)
@@ -315,7 +336,7 @@ def limit_tree(case: Case, work: Workpiece | None = None, progress=None, jobs: i
     plant = plant_variant(work, "passive_arm", arm_of(case))
     base = Weights(**d.weights.model_dump())
     weights = (base, *(dataclasses.replace(base, r=r) for r in d.limit_r))
-    task = LimitTask(plant, case.cutting.overlap, d.kappa, weights, d.design_substeps, d.limit_rtol)
+    task = LimitTask(plant, case.cutting.overlap, d.kappa, weights, d.published_substeps, d.limit_rtol)
     rpm = np.asarray(d.speeds if d.speeds is not None else speeds(case), dtype=float)
     scan = KappaScan(d.kappa.max, d.kappa.min, d.kappa.scan_points, d.kappa.rtol)
     rows = [None] * len(rpm)
@@ -332,7 +353,7 @@ def limit_tree(case: Case, work: Workpiece | None = None, progress=None, jobs: i
                  "envelope_kappa": np.where(np.isnan(kappa).all(axis=0), np.nan,
                                             np.nanmax(np.where(np.isnan(kappa), -np.inf, kappa), axis=0)),
                  "@attrs": {"r_weights": np.array([w.r for w in weights]), "rtol": d.limit_rtol,
-                            "design_substeps": d.design_substeps, "speeds_from": "design.speeds" if d.speeds
+                            "design_substeps": d.published_substeps, "speeds_from": "design.speeds" if d.speeds
                             else "lobes.speed"}}
     kc = specific_force_of(case)
     if kc:

@@ -329,8 +329,11 @@ class DesignSection(Section):
     check_modes: PositiveInt | None = None
     check_substeps: Annotated[int, Field(ge=2)] = 4
     # the LQG design model resolved this many steps per pass (the controller's 18 samples
-    # unchanged); 1 is the dissertation's k = 18 ("as published")
-    design_substeps: Annotated[int, Field(ge=1, le=8)] = 1
+    # unchanged); 1 is the dissertation's k = 18 ("as published"). auto: the published design
+    # and beside it the resolved one, the smallest m of 1, 2, 4, 8 whose controller's range on
+    # its design model agrees with its range on the exact closed loop to 1 % (design/lqg.py
+    # resolved_design; needs exact_plant). The settling design and target_kappa max use 1 then
+    design_substeps: Annotated[int, Field(ge=1, le=8)] | Literal["auto"] = "auto"
     # the ranges also on the exact closed loop of the plant (floquet/closed_loop.py; no
     # discretization of the plant): the range a user can trust. false skips it (the m-sub-step
     # plant with its error estimate is then the only check; it is on the unsafe side by 1-12 %)
@@ -341,14 +344,22 @@ class DesignSection(Section):
     def limit(self) -> bool:
         return self.target_kappa == "max"
 
+    @property
+    def published_substeps(self) -> int:
+        """The design model's steps per pass of the (first) design: 1 under auto."""
+        return 1 if self.design_substeps == "auto" else self.design_substeps
+
     @model_validator(mode="after")
     def _finer_check(self):
         if self.speeds is None and not self.limit:
             raise ValueError("speeds: a list of design speeds (rpm) for a numeric target_kappa "
                              "(only target_kappa: max defaults to the lobe grid)")
-        if not self.check_substeps > self.design_substeps:
+        if not self.check_substeps > self.published_substeps:
             raise ValueError(f"check_substeps > design_substeps: the converged plant must be finer than the design "
                              f"model (found check_substeps {self.check_substeps}, design_substeps {self.design_substeps})")
+        if self.design_substeps == "auto" and not self.exact_plant and not self.limit:
+            raise ValueError("design_substeps auto compares the design model with the exact closed loop: it needs "
+                             "exact_plant true (found exact_plant false; or give design_substeps a number, 1: as published)")
         return self
 
 

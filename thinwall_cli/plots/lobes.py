@@ -117,7 +117,8 @@ def _tube_variants(lobes):
 
 def _controlled_markers(ax, ctl):
     """Figs 4.2, 4.3: per design speed the κ range of the LQG controller — × highest κ on
-    the design model, ○ on the plant with more modes, ■ on the converged plant, ▲ lowest κ
+    the design model, ○ on the plant with more modes, ■ on the converged plant, ◆ on the
+    exact closed loop (and ★ for the resolved design, ``design_substeps: auto``), ▲ lowest κ
     (design model) — and the target as a dash-dot line."""
     rpm = ctl["speed_rpm"]
     ax.axhline(ctl["@attrs"]["target_kappa"], color="C4", ls="-.", lw=0.8, label="design target κ")
@@ -127,6 +128,11 @@ def _controlled_markers(ax, ctl):
                                        f"controlled, converged plant (m = {ctl['@attrs']['check_substeps']})")):
         high = np.where(np.isfinite(ctl[f"kappa_high_{key}"]), ctl[f"kappa_high_{key}"], np.nan)
         ax.plot(rpm, high, marker, color=color, ms=6, mfc="none" if marker != "x" else None, label=label)
+    for key, marker, color, label in (("plant", "D", "C2", "controlled (k = 18 design), plant: exact closed loop"),
+                                      ("resolved_plant", "*", "C1", "resolved design, plant: exact closed loop")):
+        if f"kappa_high_{key}" in ctl:
+            high = np.asarray(ctl[f"kappa_high_{key}"], dtype=float)
+            ax.plot(rpm, np.where(np.isfinite(high), high, np.nan), marker, color=color, ms=7, label=label)
     low = np.asarray(ctl["kappa_low_design"], dtype=float)
     show = np.isfinite(low) & (low > 0)
     if show.any():
