@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 TW     := $(BIN)/thinwall
 OUT    := results
 
-.PHONY: venv demo test smoke figures bench bench-sweep bench-stiff bench-control pbh clean fig-3.3 table-3.2 table-3.3 modes-converged \
+.PHONY: venv demo test smoke figures bench bench-sweep bench-stiff bench-control bench-edges pbh clean fig-3.3 table-3.2 table-3.3 modes-converged \
         fig-4.1 fig-4.2 fig-4.3 fig-4.3-limit fig-4.4 fig-4.5 fig-5.5 fig-5.6 fig-5.8 fig-5.9 \
         fig-7.3 fig-7.4 fig-7.5 fig-7.6 fig-7.7 fig-7.8 \
         fig-7.10 fig-7.11 fig-7.12 fig-7.13 fig-7.14 fig-7.15 fig-7.16 fig-7.17 fig-7.18
@@ -57,9 +57,13 @@ bench: $(STAMP)
 bench-sweep: $(STAMP)
 	$(BIN)/python bench/sweep.py
 
-## bench-control: one controller's range on the exact closed loop against the m = 4 + m = 2 sampled plants (prints "speedup: <ratio>" last)
+## bench-control: one controller's range on the exact closed loop against the m = 8/16 Richardson reference of equal accuracy and today's m = 4 + m = 2 check (prints "speedup: <ratio>" last)
 bench-control: $(STAMP)
 	$(BIN)/python bench/controllers.py
+
+## bench-edges: exact closed-loop edges of 7 shipped controllers against the m = 8/16 Richardson limit (prints "max relative gap" last)
+bench-edges: $(STAMP)
+	$(BIN)/python bench/closed_loop_edges.py
 
 ## bench-stiff: the exact search on the soft tube and on the aluminium tube (prints "stiffness cost ratio: <ratio>" last)
 bench-stiff: $(STAMP)
