@@ -428,7 +428,9 @@ class ControlledLimit:
     ``target`` the κ_t that controller was designed for; ``bracket`` the targets either side
     of it at which the search stopped (their edges are lower); ``controller`` and ``range``
     (its whole stable set on the plant, windows above included) of the best design;
-    ``tried`` every (κ_t, E) in the order evaluated."""
+    ``tried`` every (κ_t, E) in the order evaluated; ``bounded`` the targets whose E was
+    shown below the best so far by one certified count (unstable at that best): their E in
+    ``tried`` is that best, an upper bound."""
 
     kappa: float
     target: float
@@ -436,6 +438,7 @@ class ControlledLimit:
     controller: Controller | None
     range: KappaRange | None
     tried: tuple
+    bounded: tuple = ()
 
 
 def controlled_limit(plant: PeriodicPlant, overlap: float, rpm: float, scan: KappaScan, start: float,
@@ -459,8 +462,14 @@ def controlled_limit(plant: PeriodicPlant, overlap: float, rpm: float, scan: Kap
     from ..floquet.closed_loop import ClosedLoopProblem
     from ..stability.lobes import _ExactSpeed
 
-    tried, designs = {}, {}
+    tried, designs, bounded = {}, {}, []
     first = replace(scan, crossings="first")
+
+    def unstable_at(problem, kappa: float) -> bool:
+        try:
+            return problem.unstable_count(kappa).count > 0
+        except ArithmeticError:  # unresolved: decide by the search
+            return False
 
     def edge(kt: float) -> float:
         if kt not in tried:
@@ -469,7 +478,18 @@ def controlled_limit(plant: PeriodicPlant, overlap: float, rpm: float, scan: Kap
             except (ArithmeticError, np.linalg.LinAlgError, ValueError):  # no stabilising design at κ_t
                 tried[kt] = 0.0
                 return 0.0
-            speed = _ExactSpeed(ClosedLoopProblem.from_plant(plant, 60.0 / rpm, overlap, ctrl))
+            problem = ClosedLoopProblem.from_plant(plant, 60.0 / rpm, overlap, ctrl)
+            best = max(tried.values(), default=0.0)
+            if best > 0.0 and unstable_at(problem, best):
+                # E(κ_t) < best: one count decides every comparison the search makes (a target
+                # is kept only when its E beats the best), so the first crossing is not needed
+                tried[kt] = best
+                bounded.append(kt)
+                return best
+            if unstable_at(problem, 0.0):  # unstable in free air: no cut is safe to start
+                tried[kt] = 0.0
+                return 0.0
+            speed = _ExactSpeed(problem)
             r = stable_interval(speed, 0.0, first)
             tried[kt] = float(r.high) if r.certified and r.low == 0.0 and r.stable_at_target else 0.0
             designs[kt] = (ctrl, speed)
@@ -501,7 +521,8 @@ def controlled_limit(plant: PeriodicPlant, overlap: float, rpm: float, scan: Kap
         else:
             la, lc = (la, x) if x > lb else (x, lc)
     if edge(b) <= 0.0:
-        return ControlledLimit(float("nan"), float("nan"), (a, c), None, None, tuple(tried.items()))
+        return ControlledLimit(float("nan"), float("nan"), (a, c), None, None, tuple(tried.items()), tuple(bounded))
     ctrl, speed = designs[b]
     stable = stable_interval(speed, 0.0, replace(scan, crossings="edges")) if whole else None
-    return ControlledLimit(edge(b), b, (float(np.exp(la)), float(np.exp(lc))), ctrl, stable, tuple(tried.items()))
+    return ControlledLimit(edge(b), b, (float(np.exp(la)), float(np.exp(lc))), ctrl, stable, tuple(tried.items()),
+                           tuple(bounded))
