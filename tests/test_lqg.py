@@ -182,6 +182,23 @@ def test_integral_action_removes_the_steady_cut_surface_offset_and_rk4_agrees(se
     assert np.allclose(readings, cut_surface(set1, plain, 4e4, 1.0, 900, 49.0), rtol=5e-2)
 
 
+def test_the_plant_response_is_resolved_until_it_stops_changing_and_rk4_agrees(set1):
+    """`plant_response` (fig 4.5's responses on the plant): the LQG for 7e4 at 900 rpm
+    under F_c0 = 49 N at κ = 4e4 from rest, resolved from m = 4 sub-steps per pass until the
+    readings change by < 1 %; after 100 revolutions they equal the RK4 simulation of the
+    DDE with the sampled controller (no semi-discretization) to 0.5 %. At the fig's own
+    κ = 7e4 the loop is unstable on the plant: the response never stops changing."""
+    from thinwall_cli.design.lqg import plant_response
+
+    plain = design_lqg(set1, 7e4, 1.0, 900)
+    y, u, m, change = plant_response(set1, plain, 4e4, 1.0, 900, 49.0, 100)
+    assert change < 0.01 and m in (8, 16) and y.shape == (101, 18) and u.shape == (100, 18)
+    _, readings = simulated_closed_loop(set1, plain, 4e4, 900, static_force=49.0, revolutions=100)
+    assert np.allclose(y[-1], readings, rtol=5e-3)
+    _, _, m, change = plant_response(set1, plain, 7e4, 1.0, 900, 49.0, 100)
+    assert m == 16 and change > 0.1  # measured 0.37
+
+
 @pytest.fixture(scope="module")
 def settling(set1):
     from thinwall_cli.design.lqg import design_settling

@@ -583,6 +583,16 @@ def _stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
                    f"[{g['range_design']['low']:.4g}, {g['range_design']['high']:.4g}], converged plant "
                    f"[{g['range_converged']['low']:.4g}, {g['range_converged']['high']:.4g}] N/m")
 
+        def on_plant(name):
+            m, change = s[f"plant_substeps{name}"], s[f"plant_response_change{name}"]
+            resolved = (f"resolved at m = {m}, {100 * change:.2g} % change" if change < 0.01 else
+                        f"NOT resolved: still {100 * change:.2g} % change at m = {m}, "
+                        + ("it diverges: unstable on the plant" if np.abs(g[f"sensor{name}_plant_m"][-1]).max()
+                           > np.abs(g[f"sensor{name}_plant_m"]).max() * 0.5 else "see the stored response"))
+            return f"{settle(name + '_plant')} ({resolved})"
+        click.echo(f"  on the plant (the response resolved until it changes < 1 %): settles in {on_plant('')}; "
+                   f"the integral-action LQG {on_plant('_lqg_integral')}")
+
 
 def _stage_robust(loaded: LoadedCase, path: Path, options: dict) -> None:
     from .machining import robust_tree

@@ -309,7 +309,8 @@ def limit_at_speed(task: LimitTask, rpm: float, scan: KappaScan) -> dict:
         for j, w in enumerate(task.weights):  # the whole stable set for the case's weights only
             L = controlled_limit(task.plant, task.overlap, rpm, scan, free, w, task.substeps, task.rtol, whole=j == 0)
             c = L.controller
-            out.append({"kappa": L.kappa, "target": L.target, "tried": np.array(L.tried, dtype=float).reshape(-1, 2),
+            tried = np.array(L.tried, dtype=float).reshape(-1, 2)
+            out.append({"kappa": L.kappa, "target": L.target, "tried": tried, "bounded": np.isin(tried[:, 0], L.bounded),
                         "range": L.range, "matrices": None if c is None else
                         {"A": c.A, "B": c.B, "C": c.C, "D": c.D, "@attrs": {
                             "dt": c.dt, "force_scale_N": c.model.force_scale, "output_scale_m": c.model.output_scale,
@@ -367,10 +368,9 @@ def limit_tree(case: Case, work: Workpiece | None = None, progress=None, jobs: i
         group.setdefault("@attrs", {})
         group["@attrs"] |= {"kappa_limit": first["kappa"], "target_kappa": first["target"],
                             "uncontrolled_kappa_crit": res["free"], "r_weight": weights[0].r}
-        group["tried"] = first["tried"]
-        for j, c in enumerate(res["curves"]):
-            if c["range"] is not None:
-                group["range_plant" + (f"_r{j}" if j else "")] = c["range"].group(target_kappa=c["kappa"])
+        group["tried"], group["tried_bounded"] = first["tried"], first["bounded"]
+        if first["range"] is not None:  # (the whole stable set for the case's weights only)
+            group["range_plant"] = first["range"].group(target_kappa=first["kappa"])
         tree[f"design/limit/{r:g}"] = group
     return tree
 
@@ -381,8 +381,8 @@ def settling_tree(case: Case, plant, scan: KappaScan) -> dict:
     integral-action LQG of the design section, and its κ ranges (fig 4.5)."""
     import time
 
-    from .design.lqg import (SettlingWeights, Weights, design_lqg, design_settling, kappa_range, plant_range, response,
-                             settling_time)
+    from .design.lqg import (SettlingWeights, Weights, design_lqg, design_settling, kappa_range, plant_range,
+                             plant_response, response, settling_time)
 
     d, st, mu = case.design, case.design.settling, case.cutting.overlap
     rpm, kappa = st.speed, st.kappa or case.design.target_kappa
@@ -408,6 +408,12 @@ def settling_tree(case: Case, plant, scan: KappaScan) -> dict:
             group[f"sensor{name}{plant_name}_m"] = y
             group[f"force{name}{plant_name}_N"] = u
             attrs[f"settling_time{name}{plant_name}_s"] = settling_time(time_s, y, st.band)
+        # the plant: resolved until the response changes < 1 % (the settling time a user sees)
+        y, u, m, change = plant_response(plant, c, kappa, mu, rpm, case.cutting.static_force, revs, d.check_substeps)
+        group[f"sensor{name}_plant_m"], group[f"force{name}_plant_N"] = y, u
+        with np.errstate(over="ignore", invalid="ignore"):
+            attrs |= {f"settling_time{name}_plant_s": settling_time(time_s, y, st.band),
+                      f"plant_substeps{name}": m, f"plant_response_change{name}": change}
     if d.exact_plant:
         group["range_plant"] = plant_range(plant, ctrl, kappa, mu, rpm, scan).group()
     for name, m in (("design", 1), ("converged", d.check_substeps)):

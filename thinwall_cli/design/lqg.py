@@ -406,6 +406,27 @@ def response(plant: PeriodicPlant, ctrl: Controller, kappa: float, overlap: floa
     return np.array(ys) * ctrl.model.output_scale, np.array(us) * ctrl.model.force_scale
 
 
+def plant_response(plant: PeriodicPlant, ctrl: Controller, kappa: float, overlap: float, rpm: float,
+                   static_force: float, revolutions: int, start: int = 4, tol: float = 0.01,
+                   max_substeps: int = 16) -> tuple[np.ndarray, np.ndarray, int, float]:
+    """`response` on the plant resolved until it stops changing: m = ``start``, 2 ``start``, …
+    sub-steps per pass (the controller's samples unchanged) until the readings change by less
+    than ``tol`` × their largest value from m/2 to m, or ``max_substeps``. Returns y, u, the m
+    used and the last relative change (≥ ``tol`` where it never stopped changing, as a
+    diverging response does; inf where it overflows)."""
+    y, u = response(plant, ctrl, kappa, overlap, rpm, static_force, revolutions, start)
+    m, change = start, float("inf")
+    while m < max_substeps:
+        y2, u2 = response(plant, ctrl, kappa, overlap, rpm, static_force, revolutions, 2 * m)
+        with np.errstate(over="ignore", invalid="ignore"):
+            peak = np.abs(y2).max()
+            change = float(np.abs(y2 - y).max() / peak) if np.isfinite(peak) and peak > 0 else float("inf")
+        y, u, m = y2, u2, 2 * m
+        if change < tol:
+            break
+    return y, u, m, change
+
+
 def settling_time(t: np.ndarray, y: np.ndarray, band: float = 0.02) -> float:
     """The last time (interpolated) any of the signals y (len(t), …) is farther from zero
     than ``band`` × its largest value over the record; inf if the record ends outside."""

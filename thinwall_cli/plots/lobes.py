@@ -462,6 +462,8 @@ def plot_settling(result: dict, key: str) -> Figure:
                   f"settles in {settle('')} (LQG with integral action {settle('_lqg_integral')});\n"
                   f"W1 {a['weight_W1']:g}, W2 {a['weight_W2']:g}, W3 {a['weight_W3']:g}, R {a['weight_R']:g}, "
                   f"R_d {a['weight_R_d']:g}, q_i {a['weight_q_i']:g}; slowest time constant "
-                  f"{a['slowest_time_constant_s']:.3g} s; converged plant: {settle('_converged')}", fontsize=8)
+                  f"{a['slowest_time_constant_s']:.3g} s; converged plant: {settle('_converged')}"
+                  + (f"; plant (resolved, m = {a['plant_substeps']}): {settle('_plant')}" if "plant_substeps" in a else ""),
+                  fontsize=8)
     fig.tight_layout()
     return fig
