@@ -250,7 +250,8 @@ class KappaRange:
     def group(self, **attrs) -> dict:
         """The result-file group of the range (docs/file-format.md)."""
         return {"low": self.low, "high": self.high, "crossings": self.crossings, "directions": self.directions,
-                "stable_set": np.array(self.stable, dtype=float).reshape(-1, 2), "@attrs": {"stable_at_target": self.stable_at_target, "certified": self.certified, **attrs}}
+                "stable_set": np.array(self.stable, dtype=float).reshape(-1, 2),
+                "@attrs": {"stable_at_target": self.stable_at_target, "certified": self.certified, **attrs}}
 
 
 def kappa_range(plant: PeriodicPlant, ctrl: Controller, target: float, overlap: float, rpm: float,
