@@ -168,3 +168,23 @@ def test_the_resolved_design_is_the_first_whose_design_model_predicts_its_loop(s
     assert (model.low, model.high, exact.low, exact.high) == tuple(rows[-1, 1:5])
     assert edge_disagreement(model, exact, target) == rows[-1, 5]
     assert _sd_count(sdof, ctrl, rpm, 0.995 * exact.high, 32) == 0 < _sd_count(sdof, ctrl, rpm, 1.005 * exact.high, 32)
+
+
+def test_two_crossings_close_together_are_not_taken_for_one():
+    """The LQG for 9e4 N/m at 1000 rpm (arm set 1): on the exact closed loop the count goes
+    0 → 2 at 44 882.6 and 2 → 4 at 45 154.6, 0.6 % apart. The count refiner used to probe a
+    lone crossing at c(1 ± 10 rtol), took both into one crossing of multiplicity 4 and
+    reported the first loss of stability at 45 154.6 (unsafe side); the first-crossing
+    search must report the lower one, and direct counts either side of it confirm it."""
+    from thinwall_cli.case import load_case
+    from thinwall_cli.machining import arm_of, plant_variant
+    from thinwall_cli.workpiece import build_workpiece
+
+    from .conftest import CONFIGS
+
+    case = load_case(CONFIGS / "fig_4_1.yaml").case
+    plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
+    cl = ClosedLoopProblem.from_plant(plant, 0.06, 1.0, design_lqg(plant, 9e4, 1.0, 1000))
+    r = stable_interval(_ExactSpeed(cl), 0.0, KappaScan(2e6, 1e2, 40, 1e-3, crossings="first"))
+    assert r.certified and r.low == 0.0 and r.high == pytest.approx(44882.6, rel=1e-5)
+    assert [cl.unstable_count(k).count for k in (0.999 * r.high, 1.001 * r.high, 45300.0)] == [0, 2, 4]
