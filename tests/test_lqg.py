@@ -304,3 +304,34 @@ def test_rk4_closed_loop_confirms_a_lower_edge_of_the_range():
     assert r.stable_at_target and 3e4 < r.low < 5e4
     above, below = (simulated_closed_loop_growth(set2, ctrl, f * r.low, 1800) for f in (1.03, 0.97))
     assert above < 1 < below, (r.low, above, below)
+
+
+def test_the_controlled_limit_flushes_and_resumes_its_finished_speeds(tmp_path):
+    """`thinwall design` with target_kappa: max stores a status per speed; a rerun keeps the
+    speeds stored from the same inputs and computes only the rest (here: one speed marked
+    unfinished in the file, as an interrupted run leaves it), with the same numbers."""
+    import h5py
+
+    data = yaml.safe_load((CONFIGS / "fig_4_3_limit.yaml").read_text())
+    data.pop("lobes")
+    data["design"].update(speeds=[1500, 2400], limit_r=[], limit_rtol=0.2)
+    case = tmp_path / "lim.yaml"
+    case.write_text(yaml.safe_dump(data, sort_keys=False))
+    args = ["design", str(case), "--out", str(tmp_path / "o"), "--no-plots"]
+    first = CliRunner().invoke(main, args)
+    assert first.exit_code == 0, first.output
+    out = tmp_path / "o" / "fig_4_3_limit.h5"
+    with h5py.File(out, "a") as f:
+        t = f["lobes/controlled_limit"]
+        assert list(t["status"][()]) == [1, 1] and t.attrs["complete"]
+        kappa = t["kappa_limit"][()].copy()
+        tried = f["design/limit/1500/tried"][()].copy()
+        t["status"][1] = -1  # as a run stopped before 2400 rpm finished leaves it
+        del f["design/limit/2400"]
+    again = CliRunner().invoke(main, args)
+    assert again.exit_code == 0, again.output
+    assert "resuming the controlled limit: 1 of 2 speeds done" in again.output
+    assert "controlled limit 2400 rpm" in again.output and "controlled limit 1500 rpm" not in again.output
+    with h5py.File(out) as f:
+        assert np.array_equal(f["lobes/controlled_limit/kappa_limit"][()], kappa)
+        assert np.array_equal(f["design/limit/1500/tried"][()], tried) and "design/limit/2400/A" in f

@@ -477,8 +477,13 @@ def _stage_limit(loaded: LoadedCase, path: Path, options: dict) -> None:
     n = len(d.speeds) if d.speeds is not None else loaded.case.lobes.speed.count
     click.echo(f"design: the controlled limit (target_kappa: max) at {n} speeds, LQR control weight r = "
                + ", ".join(f"{r:g}" for r in rs) + f", bracket {100 * d.limit_rtol:g} %")
+    from .store import read_result
+
+    stored = read_result(path) if options.get("resume", True) and path.exists() else None
     tree = limit_tree(loaded.case, progress=report, jobs=options.get("jobs", 1),
-                      backend=options.get("backend", "loky"), scheduler=options.get("scheduler"))
+                      backend=options.get("backend", "loky"), scheduler=options.get("scheduler"), stored=stored,
+                      flush=lambda t: write_result(path, t, loaded.text, str(loaded.path)),
+                      note=lambda m: click.echo(m, err=True))
     if d.settling is not None:
         from .machining import build_workpiece, plant_variant, arm_of, settling_tree
         from .stability.search import KappaScan
@@ -705,7 +710,7 @@ def _run_stages(loaded: LoadedCase, names, out, plots: bool, **options) -> None:
         path = _result_path(loaded, out)
         if not path.exists():
             kept = "nothing was written; rerun: "
-        elif running[0] == "lobes":
+        elif running[0] == "lobes" or running[0] == "design" and loaded.case.design.limit:
             kept = f"the speeds finished so far are in {path}; rerun the same command to resume: "
         else:
             kept = f"the stages before it are in {path}; rerun: "

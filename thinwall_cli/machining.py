@@ -318,18 +318,40 @@ def limit_at_speed(task: LimitTask, rpm: float, scan: KappaScan) -> dict:
     return {"free": free, "curves": out}
 
 
+def limit_inputs(case: Case) -> dict:
+    """What the controlled lobe diagram depends on (for resuming a stored one): the whole
+    case but its name, description and the lobe-only settings."""
+    data = case.model_dump(mode="json")
+    for key in ("name", "description"):
+        data.pop(key, None)
+    lobes = data.get("lobes") or {}
+    data["lobes"] = {"speed": lobes.get("speed")}  # the default speed grid; methods, trace … do not matter
+    if data.get("design"):
+        data["design"].pop("settling", None)
+    return data
+
+
 def limit_tree(case: Case, work: Workpiece | None = None, progress=None, jobs: int = 1, backend: str = "loky",
-               scheduler: str | None = None) -> dict:
+               scheduler: str | None = None, stored: dict | None = None, flush=None, flush_seconds: float = 10.0,
+               note=None) -> dict:
     """The controlled lobe diagram (``design.target_kappa: max``, issue 18): at every design
     speed (default: the lobe grid) the highest target κ_t whose LQG (the case's weights, and
     each of ``design.limit_r`` as the control weight r) is stable on all of [0, κ_t] on the
     exact closed loop of the plant (`design.lqg.controlled_limit`), beside the uncontrolled
     exact κ_crit of the passive arm. /lobes/controlled_limit holds the columns (rows: weight
-    sets, the case's first), /design/limit/<rpm> the case's controller at its limit with its
-    whole stable set on the plant and every target tried. Speeds run in parallel (`sweep`)."""
+    sets, the case's first; ``status`` 1 where a speed is done, −1 not yet), /design/limit/<rpm>
+    the case's controller at its limit with its whole stable set on the plant and every target
+    tried. Speeds run in parallel (`sweep`).
+
+    ``stored``: the result file read back (`store.read_result`); its finished speeds are kept
+    when computed from the same inputs (`limit_inputs`). ``flush(tree)`` receives the partial
+    tree every ``flush_seconds`` and when the sweep is stopped (a signal, an error), so a
+    rerun resumes."""
     import dataclasses
+    import time
 
     from .design.lqg import Weights
+    from .runner import _digest
     from .stability.sweep import sweep
 
     d = case.design
@@ -340,39 +362,71 @@ def limit_tree(case: Case, work: Workpiece | None = None, progress=None, jobs: i
     task = LimitTask(plant, case.cutting.overlap, d.kappa, weights, d.published_substeps, d.limit_rtol)
     rpm = np.asarray(d.speeds if d.speeds is not None else speeds(case), dtype=float)
     scan = KappaScan(d.kappa.max, d.kappa.min, d.kappa.scan_points, d.kappa.rtol)
+    inputs = limit_inputs(case)
+    digest = _digest(inputs)
     rows = [None] * len(rpm)
-    for i, res in sweep(task, rpm, range(len(rpm)), scan, jobs, backend, scheduler, fn=limit_at_speed):
-        rows[i] = res
-        if progress:
-            progress(rpm[i], sum(r is not None for r in rows), len(rpm), res)
-    W = len(weights)
-    col = lambda key: np.array([[r["curves"][j][key] for r in rows] for j in range(W)], dtype=float)  # noqa: E731
-    kappa, free = col("kappa"), np.array([r["free"] for r in rows], dtype=float)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        table = {"speed_rpm": rpm, "kappa_limit": kappa, "design_target_kappa": col("target"),
-                 "uncontrolled_kappa_crit": free, "ratio": kappa / free,
-                 "envelope_kappa": np.where(np.isnan(kappa).all(axis=0), np.nan,
-                                            np.nanmax(np.where(np.isnan(kappa), -np.inf, kappa), axis=0)),
-                 "@attrs": {"r_weights": np.array([w.r for w in weights]), "rtol": d.limit_rtol,
-                            "design_substeps": d.published_substeps, "speeds_from": "design.speeds" if d.speeds
-                            else "lobes.speed"}}
+    old = ((stored or {}).get("lobes") or {}).get("controlled_limit")
+    if old is not None and (old["@attrs"].get("inputs_sha256") == digest and np.array_equal(old["speed_rpm"], rpm)
+                            and "status" in old):
+        groups = ((stored.get("design") or {}).get("limit") or {})
+        for i in np.flatnonzero(np.asarray(old["status"]) == 1):
+            rows[i] = {"free": float(old["uncontrolled_kappa_crit"][i]), "kappa": old["kappa_limit"][:, i],
+                       "target": old["design_target_kappa"][:, i], "group": groups[f"{rpm[i]:g}"]}
+        if note and any(r is not None for r in rows):
+            note(f"resuming the controlled limit: {sum(r is not None for r in rows)} of {len(rpm)} speeds done")
+    elif old is not None and note:
+        note(f"the stored controlled limit is from other inputs or speeds; computing all {len(rpm)} speeds")
     kc = specific_force_of(case)
-    if kc:
-        table["b_lim_mm"] = 1e3 * kappa / kc
-        table["uncontrolled_b_lim_mm"] = 1e3 * free / kc
-        table["@attrs"]["specific_force_N_m2"] = kc
-    tree = {"lobes/controlled_limit": table}
-    for r, res in zip(rpm, rows):
-        first = res["curves"][0]
-        group = dict(first["matrices"] or {})
-        group.setdefault("@attrs", {})
-        group["@attrs"] |= {"kappa_limit": first["kappa"], "target_kappa": first["target"],
-                            "uncontrolled_kappa_crit": res["free"], "r_weight": weights[0].r}
-        group["tried"], group["tried_bounded"] = first["tried"], first["bounded"]
-        if first["range"] is not None:  # (the whole stable set for the case's weights only)
-            group["range_plant"] = first["range"].group(target_kappa=first["kappa"])
-        tree[f"design/limit/{r:g}"] = group
-    return tree
+
+    def tree() -> dict:
+        W, nan = len(weights), np.full(len(weights), np.nan)
+        col = lambda key: np.array([r[key] if r is not None else nan for r in rows], dtype=float).T.reshape(W, -1)  # noqa: E731
+        kappa = col("kappa")
+        free = np.array([r["free"] if r is not None else np.nan for r in rows], dtype=float)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            table = {"speed_rpm": rpm, "kappa_limit": kappa, "design_target_kappa": col("target"),
+                     "uncontrolled_kappa_crit": free, "ratio": kappa / free,
+                     "status": np.array([1 if r is not None else -1 for r in rows], dtype=np.int8),
+                     "envelope_kappa": np.where(np.isnan(kappa).all(axis=0), np.nan,
+                                                np.nanmax(np.where(np.isnan(kappa), -np.inf, kappa), axis=0)),
+                     "@attrs": {"r_weights": np.array([w.r for w in weights]), "rtol": d.limit_rtol,
+                                "design_substeps": d.published_substeps, "speeds_from": "design.speeds" if d.speeds
+                                else "lobes.speed", "inputs_sha256": digest, "complete": all(r is not None for r in rows)}}
+        if kc:
+            table["b_lim_mm"] = 1e3 * kappa / kc
+            table["uncontrolled_b_lim_mm"] = 1e3 * free / kc
+            table["@attrs"]["specific_force_N_m2"] = kc
+        return {"lobes/controlled_limit": table,
+                **{f"design/limit/{r:g}": row["group"] for r, row in zip(rpm, rows) if row is not None}}
+
+    todo = [i for i, r in enumerate(rows) if r is None]
+    last = time.monotonic()
+    try:
+        for i, res in sweep(task, rpm, todo, scan, jobs, backend, scheduler, fn=limit_at_speed):
+            rows[i] = _limit_row(res, weights[0].r)
+            if progress:
+                progress(rpm[i], sum(r is not None for r in rows), len(rpm), res)
+            if flush and time.monotonic() - last > flush_seconds:
+                flush(tree())
+                last = time.monotonic()
+    except BaseException:  # a signal, a dead worker, an error: keep the finished speeds
+        if flush and any(r is not None for r in rows):
+            flush(tree())
+        raise
+    return tree()
+
+
+def _limit_row(res: dict, r_weight: float) -> dict:
+    """One finished speed of `limit_tree`: its columns and its /design/limit/<rpm> group."""
+    first = res["curves"][0]
+    group = dict(first["matrices"] or {})
+    group["@attrs"] = {**group.get("@attrs", {}), "kappa_limit": first["kappa"], "target_kappa": first["target"],
+                       "uncontrolled_kappa_crit": res["free"], "r_weight": r_weight}
+    group["tried"], group["tried_bounded"] = first["tried"], first["bounded"]
+    if first["range"] is not None:  # (the whole stable set for the case's weights only)
+        group["range_plant"] = first["range"].group(target_kappa=first["kappa"])
+    return {"free": res["free"], "kappa": np.array([c["kappa"] for c in res["curves"]], dtype=float),
+            "target": np.array([c["target"] for c in res["curves"]], dtype=float), "group": group}
 
 
 def settling_tree(case: Case, plant, scan: KappaScan) -> dict:
