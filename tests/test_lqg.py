@@ -335,3 +335,21 @@ def test_the_controlled_limit_flushes_and_resumes_its_finished_speeds(tmp_path):
     with h5py.File(out) as f:
         assert np.array_equal(f["lobes/controlled_limit/kappa_limit"][()], kappa)
         assert np.array_equal(f["design/limit/1500/tried"][()], tried) and "design/limit/2400/A" in f
+
+
+def test_settling_is_tuned_until_the_plant_settles_in_time(set1):
+    """`tune_settling` (settling.target_s) at fig 4.5's 900 rpm and 7e4 N/m on the design
+    model resolved 4 steps per pass (table 4.1's weights do not settle in 40 s there): the
+    knobs are tried in the order R, R_d, W1-W3 and it stops once the plant settles within
+    15 s; the returned weights, designed again and simulated on a plant resolved to < 1 %
+    change (m up to 16, not the tuning's m = 8), settle within 15 s too."""
+    from thinwall_cli.design.lqg import SettlingWeights, design_settling, plant_response, settling_time, tune_settling
+
+    revs = 600  # 40 s at 900 rpm
+    res = tune_settling(set1, 7e4, 1.0, 900, SettlingWeights(), Weights(), 15.0, 49.0, revs, 0.02, substeps=4)
+    assert res.met and res.settling_s <= 15.0
+    knobs = res.trials[:, 0]
+    assert np.all(np.diff(knobs) >= 0) and np.isfinite(res.trials[-1, 2]) and res.trials[-1, 2] == res.settling_s
+    c = design_settling(set1, 7e4, 1.0, 900, res.weights, Weights(), substeps=4)
+    y, _, m, change = plant_response(set1, c, 7e4, 1.0, 900, 49.0, revs)
+    assert change < 0.01 and settling_time(np.arange(revs + 1) * 60 / 900, y, 0.02) <= 15.0

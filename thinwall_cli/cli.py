@@ -597,6 +597,20 @@ def _stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
             return f"{settle(name + '_plant')} ({resolved})"
         click.echo(f"  on the plant (the response resolved until it changes < 1 %): settles in {on_plant('')}; "
                    f"the integral-action LQG {on_plant('_lqg_integral')}")
+        for sub, what in (("resolved", "resolved settling design"), ("tuned", "tuned to settling.target_s")):
+            if sub not in g:
+                continue
+            a, r = g[sub]["@attrs"], g[sub]["range_plant"]
+            v = a["settling_time_plant_s"]
+            extra = (f"; target {a['target_s']:g} s {'met' if a['met'] else 'NOT met (the best reached)'}, "
+                     + ", ".join(f"{k} {a['weight_' + k]:.3g}" for k in ("R", "R_d", "W1", "W2", "W3"))
+                     + f", {len(g[sub]['trials'])} designs tried" if sub == "tuned" else
+                     f"; design model and plant agree to {100 * a['disagreement']:.2g} %"
+                     + ("" if a["agreed"] else " (no m of 1, 2, 4, 8 agrees to 1 %)"))
+            click.echo(f"  {what} (design model {a['design_substeps']} steps per pass{extra}): on the plant "
+                       f"settles in {f'{v:.3g} s' if np.isfinite(v) else 'not within ' + format(g['time_s'][-1], '.3g') + ' s'} "
+                       f"(m = {a['plant_substeps']}, {100 * a['plant_response_change']:.2g} % change), kappa range "
+                       f"[{r['low']:.4g}, {r['high']:.4g}] N/m on the plant")
 
 
 def _stage_robust(loaded: LoadedCase, path: Path, options: dict) -> None:

@@ -436,7 +436,7 @@ def settling_tree(case: Case, plant, scan: KappaScan) -> dict:
     import time
 
     from .design.lqg import (SettlingWeights, Weights, design_lqg, design_settling, kappa_range, plant_range,
-                             plant_response, response, settling_time)
+                             plant_response, resolved_design, response, settling_time, tune_settling)
 
     d, st, mu = case.design, case.design.settling, case.cutting.overlap
     rpm, kappa = st.speed, st.kappa or case.design.target_kappa
@@ -468,10 +468,42 @@ def settling_tree(case: Case, plant, scan: KappaScan) -> dict:
         with np.errstate(over="ignore", invalid="ignore"):
             attrs |= {f"settling_time{name}_plant_s": settling_time(time_s, y, st.band),
                       f"plant_substeps{name}": m, f"plant_response_change{name}": change}
-    if d.exact_plant:
-        group["range_plant"] = plant_range(plant, ctrl, kappa, mu, rpm, scan).group()
-    for name, m in (("design", 1), ("converged", d.check_substeps)):
-        group[f"range_{name}"] = kappa_range(plant, ctrl, kappa, mu, rpm, scan, m).group()
+    ranges = {"plant": plant_range(plant, ctrl, kappa, mu, rpm, scan)} if d.exact_plant else {}
+    ranges |= {name: kappa_range(plant, ctrl, kappa, mu, rpm, scan, m) for name, m in
+               (("design", 1), ("converged", d.check_substeps))}
+    for name, r in ranges.items():
+        group[f"range_{name}"] = r.group()
+    tuning = SettlingWeights(st.W1, st.W2, st.W3, st.R, st.R_d, st.q_i)
+    fs, m_design = case.cutting.static_force, 1
+
+    def on_plant(c) -> dict:  # a controller's response on the resolved plant and its settling time
+        y, u, m, change = plant_response(plant, c, kappa, mu, rpm, fs, revs, d.check_substeps)
+        with np.errstate(over="ignore", invalid="ignore"):
+            return {"sensor_plant_m": y, "force_plant_N": u,
+                    "@attrs": {"settling_time_plant_s": settling_time(time_s, y, st.band), "plant_substeps": m,
+                               "plant_response_change": change}}
+
+    def controller(c) -> dict:
+        return {"A": c.A, "B": c.B, "C": c.C, "D": c.D, "K": c.K, "M": c.M}
+
+    if d.design_substeps == "auto":  # the settling design on the resolved model (as the LQG's)
+        res = resolved_design(plant, kappa, mu, rpm, scan, weights, known={1: (ctrl, ranges["design"], ranges["plant"])} if "plant" in ranges else None,
+                              design=lambda m: design_settling(plant, kappa, mu, rpm, tuning, weights, substeps=m))
+        m_design = res.substeps
+        sub = _resolved_group(res)
+        p = on_plant(res.controller)
+        sub["@attrs"] |= p.pop("@attrs")
+        group["resolved"] = sub | p
+    if st.target_s is not None:
+        tuned = tune_settling(plant, kappa, mu, rpm, tuning, weights, st.target_s, fs, revs, st.band, m_design)
+        c = design_settling(plant, kappa, mu, rpm, tuned.weights, weights, substeps=m_design)
+        p = on_plant(c)
+        group["tuned"] = {**controller(c), **{k: v for k, v in p.items() if k != "@attrs"}, "trials": tuned.trials,
+                          "range_plant": plant_range(plant, c, kappa, mu, rpm, scan).group(),
+                          "@attrs": {**p["@attrs"], "target_s": st.target_s, "met": tuned.met,
+                                     "tuning_settling_s": tuned.settling_s, "design_substeps": m_design,
+                                     "trials_columns": "knob (0 R, 1 R_d, 2 W1, 3 W2, 4 W3), value, settling time (s)",
+                                     **{f"weight_{k}": getattr(tuned.weights, k) for k in ("W1", "W2", "W3", "R", "R_d", "q_i")}}}
     group["@attrs"] = attrs
     return {f"settling/{rpm:g}": group}
 

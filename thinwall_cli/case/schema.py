@@ -304,6 +304,9 @@ class SettlingSection(Section):
     q_i: PositiveFloat = 2.1e9
     duration: PositiveFloat = 40.0
     band: Annotated[float, Field(gt=0, lt=1)] = 0.02
+    # s: also tune R, R_d, W1-W3 (in that order) until the settling time on the plant meets
+    # it (design/lqg.tune_settling), starting from the weights above; none: no tuning
+    target_s: PositiveFloat | None = None
 
 
 class DesignSection(Section):

@@ -334,7 +334,7 @@ class ResolvedDesign:
 
 def resolved_design(plant: PeriodicPlant, target: float, overlap: float, rpm: float, scan: KappaScan,
                     weights: Weights = Weights(), tol: float = 0.01, ladder=(1, 2, 4, 8),
-                    known: dict | None = None) -> ResolvedDesign:
+                    known: dict | None = None, design=None) -> ResolvedDesign:
     """``design_substeps: auto``: the LQG designed on the lifted model resolved m = 1, 2, 4, 8
     steps per pass (the controller's 18 samples unchanged), the smallest m whose controller's
     range on its own design model agrees with its range on the exact closed loop of the
@@ -342,14 +342,16 @@ def resolved_design(plant: PeriodicPlant, target: float, overlap: float, rpm: fl
     then predicts the loop it was designed for, so the design is the plant's answer, not
     the discretization's. A design that fails (ρ ≥ 1, Riccati) is skipped; when none agrees
     the closest is returned with ``agreed`` False. ``known`` maps m to an already computed
-    (controller, design-model range, exact range) (the published m = 1 of `thinwall design`)."""
+    (controller, design-model range, exact range) (the published m = 1 of `thinwall design`);
+    ``design(m)`` designs at m steps per pass (default: `design_lqg` with ``weights``; the
+    settling design passes its own)."""
     known, rows, best = known or {}, [], None
     for m in ladder:
         if m in known:
             ctrl, model, exact = known[m]
         else:
             try:
-                ctrl = design_lqg(plant, target, overlap, rpm, weights, substeps=m)
+                ctrl = (design or (lambda k: design_lqg(plant, target, overlap, rpm, weights, substeps=k)))(m)
             except ArithmeticError:
                 rows.append((m, np.nan, np.nan, np.nan, np.nan, np.inf))
                 continue
@@ -426,6 +428,58 @@ def plant_response(plant: PeriodicPlant, ctrl: Controller, kappa: float, overlap
         if change < tol:
             break
     return y, u, m, change
+
+
+@dataclass(frozen=True)
+class SettlingTuning:
+    """`tune_settling`'s answer: the weights reached, their settling time on the plant (s),
+    whether it meets the target, and every trial as (knob index into ``KNOBS``, value, settling
+    time; inf where it does not settle or the design fails)."""
+
+    weights: SettlingWeights
+    settling_s: float
+    met: bool
+    trials: np.ndarray
+
+    KNOBS = ("R", "R_d", "W1", "W2", "W3")
+
+
+def tune_settling(plant: PeriodicPlant, kappa: float, overlap: float, rpm: float, start: SettlingWeights,
+                  weights: Weights, target_s: float, static_force: float, revolutions: int, band: float,
+                  substeps: int = 1, plant_substeps: int = 8,
+                  factors=(0.1, 0.01, 1e-3, 1e-4, 10.0, 100.0)) -> SettlingTuning:
+    """``settling.target_s``: the ch. 6 output-derivative knobs tuned until the settling time
+    on the plant (the response on the plant with ``plant_substeps`` sub-steps per pass, the
+    controller designed on ``substeps``) meets ``target_s``. One knob at a time in the order
+    R, R_d, W1, W2, W3 (cheaper force first: on our arm the slow mode is the force building up,
+    docs/methods.md), each tried at ``factors`` × its current value and set to the best;
+    stops as soon as the target is met, else returns the best reached."""
+    T = 60.0 / rpm
+    t = np.arange(revolutions + 1) * T
+
+    def settle(w: SettlingWeights) -> float:
+        try:
+            c = design_settling(plant, kappa, overlap, rpm, w, weights, substeps)
+        except (ArithmeticError, np.linalg.LinAlgError, ValueError):
+            return float("inf")
+        y, _ = response(plant, c, kappa, overlap, rpm, static_force, revolutions, plant_substeps)
+        with np.errstate(over="ignore", invalid="ignore"):
+            return settling_time(t, y, band) if np.isfinite(y).all() else float("inf")
+
+    best, best_s, rows = start, settle(start), []
+    for knob, name in enumerate(SettlingTuning.KNOBS):
+        if best_s <= target_s:
+            break
+        base = getattr(best, name)
+        for f in factors:
+            w = replace(best, **{name: base * f})
+            s = settle(w)
+            rows.append((knob, base * f, s))
+            if s < best_s:
+                best, best_s = w, s
+            if best_s <= target_s:
+                break
+    return SettlingTuning(best, best_s, bool(best_s <= target_s), np.array(rows, dtype=float).reshape(-1, 3))
 
 
 def settling_time(t: np.ndarray, y: np.ndarray, band: float = 0.02) -> float:
