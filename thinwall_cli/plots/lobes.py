@@ -449,6 +449,13 @@ def plot_settling(result: dict, key: str) -> Figure:
 
     bottom.plot(*trace(g["sensor_lqg_integral_m"]), color="0.6", lw=0.7, label="LQG with integral action")
     bottom.plot(*trace(g["sensor_m"]), color="C0", lw=0.7, label="output-derivative tuning (4.6)")
+    if "tuned" in g and np.isfinite(g["tuned"]["sensor_plant_m"]).all():
+        ta = g["tuned"]["@attrs"]
+        bottom.plot(*trace(g["tuned"]["sensor_plant_m"]), color="C2", lw=0.7,
+                    label=f"tuned to {ta['target_s']:g} s (R {ta['weight_R']:.2g}, R_d {ta['weight_R_d']:.2g}; "
+                          f"design model {ta['design_substeps']} steps per pass), on the plant: "
+                          + (f"settles in {ta['settling_time_plant_s']:.3g} s" if np.isfinite(ta['settling_time_plant_s'])
+                             else "does not settle"))
     bottom.set_xlabel("time after F_c0 is applied (s)")
     bottom.set_ylabel("tool sensor (mm)")
     bottom.legend(fontsize=7)
@@ -461,7 +468,7 @@ def plot_settling(result: dict, key: str) -> Figure:
     top.set_title(f"{a['speed_rpm']:g} rpm, κ = {a['kappa']:.3g} N/m, F_c0 = {a['static_force_N']:g} N (design model): "
                   f"settles in {settle('')} (LQG with integral action {settle('_lqg_integral')});\n"
                   f"W1 {a['weight_W1']:g}, W2 {a['weight_W2']:g}, W3 {a['weight_W3']:g}, R {a['weight_R']:g}, "
-                  f"R_d {a['weight_R_d']:g}, q_i {a['weight_q_i']:g}; slowest time constant "
+                  f"R_d {a['weight_R_d']:g}, q_i {a['weight_q_i']:g};\nslowest time constant "
                   f"{a['slowest_time_constant_s']:.3g} s; converged plant: {settle('_converged')}"
                   + (f"; plant (resolved, m = {a['plant_substeps']}): {settle('_plant')}" if "plant_substeps" in a else ""),
                   fontsize=8)
