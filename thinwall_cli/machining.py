@@ -443,14 +443,24 @@ def settling_tree(case: Case, plant, scan: KappaScan) -> dict:
     T = 60.0 / rpm
     revs = int(np.ceil(st.duration / T))
     weights = Weights(**d.weights.model_dump())
+    tuning, fs = SettlingWeights(st.W1, st.W2, st.W3, st.R, st.R_d, st.q_i), case.cutting.static_force
     t0 = time.perf_counter()
-    ctrl = design_settling(plant, kappa, mu, rpm,
-                           SettlingWeights(st.W1, st.W2, st.W3, st.R, st.R_d, st.q_i), weights)
+    ctrl = design_settling(plant, kappa, mu, rpm, tuning, weights)
     design_time = time.perf_counter() - t0
     lqg = design_lqg(plant, kappa, mu, rpm, weights, integral=True)
     time_s = np.arange(revs + 1) * T
+
+    def on_plant(c, name=""):
+        """A controller's response on the plant resolved until it changes < 1 % (the settling
+        time a user sees): its datasets and attributes."""
+        y, u, m, change = plant_response(plant, c, kappa, mu, rpm, fs, revs, d.check_substeps)
+        with np.errstate(over="ignore", invalid="ignore"):
+            return ({f"sensor{name}_plant_m": y, f"force{name}_plant_N": u},
+                    {f"settling_time{name}_plant_s": settling_time(time_s, y, st.band), f"plant_substeps{name}": m,
+                     f"plant_response_change{name}": change})
+
     group = {"time_s": time_s, "A": ctrl.A, "B": ctrl.B, "C": ctrl.C, "D": ctrl.D, "K": ctrl.K, "M": ctrl.M}
-    attrs = {"speed_rpm": rpm, "kappa": kappa, "dt": ctrl.dt, "static_force_N": case.cutting.static_force,
+    attrs = {"speed_rpm": rpm, "kappa": kappa, "dt": ctrl.dt, "static_force_N": fs,
              "band": st.band, "design_time_s": design_time, "design_rho": ctrl.design_rho,
              "slowest_time_constant_s": -T / np.log(ctrl.design_rho), "lqg_integral_design_rho": lqg.design_rho,
              "riccati_residual": ctrl.riccati_residual, "controller_states": ctrl.states,
@@ -458,52 +468,38 @@ def settling_tree(case: Case, plant, scan: KappaScan) -> dict:
              **{f"weight_{k}": getattr(st, k) for k in ("W1", "W2", "W3", "R", "R_d", "q_i")}}
     for name, c in (("", ctrl), ("_lqg_integral", lqg)):
         for plant_name, m in (("", 1), ("_converged", d.check_substeps)):
-            y, u = response(plant, c, kappa, mu, rpm, case.cutting.static_force, revs, m)
+            y, u = response(plant, c, kappa, mu, rpm, fs, revs, m)
             group[f"sensor{name}{plant_name}_m"] = y
             group[f"force{name}{plant_name}_N"] = u
             attrs[f"settling_time{name}{plant_name}_s"] = settling_time(time_s, y, st.band)
-        # the plant: resolved until the response changes < 1 % (the settling time a user sees)
-        y, u, m, change = plant_response(plant, c, kappa, mu, rpm, case.cutting.static_force, revs, d.check_substeps)
-        group[f"sensor{name}_plant_m"], group[f"force{name}_plant_N"] = y, u
-        with np.errstate(over="ignore", invalid="ignore"):
-            attrs |= {f"settling_time{name}_plant_s": settling_time(time_s, y, st.band),
-                      f"plant_substeps{name}": m, f"plant_response_change{name}": change}
+        data, a = on_plant(c, name)
+        group |= data
+        attrs |= a
     ranges = {"plant": plant_range(plant, ctrl, kappa, mu, rpm, scan)} if d.exact_plant else {}
     ranges |= {name: kappa_range(plant, ctrl, kappa, mu, rpm, scan, m) for name, m in
                (("design", 1), ("converged", d.check_substeps))}
     for name, r in ranges.items():
         group[f"range_{name}"] = r.group()
-    tuning = SettlingWeights(st.W1, st.W2, st.W3, st.R, st.R_d, st.q_i)
-    fs, m_design = case.cutting.static_force, 1
-
-    def on_plant(c) -> dict:  # a controller's response on the resolved plant and its settling time
-        y, u, m, change = plant_response(plant, c, kappa, mu, rpm, fs, revs, d.check_substeps)
-        with np.errstate(over="ignore", invalid="ignore"):
-            return {"sensor_plant_m": y, "force_plant_N": u,
-                    "@attrs": {"settling_time_plant_s": settling_time(time_s, y, st.band), "plant_substeps": m,
-                               "plant_response_change": change}}
-
-    def controller(c) -> dict:
-        return {"A": c.A, "B": c.B, "C": c.C, "D": c.D, "K": c.K, "M": c.M}
-
+    m_design = 1
     if d.design_substeps == "auto":  # the settling design on the resolved model (as the LQG's)
-        res = resolved_design(plant, kappa, mu, rpm, scan, weights, known={1: (ctrl, ranges["design"], ranges["plant"])} if "plant" in ranges else None,
+        res = resolved_design(plant, kappa, mu, rpm, scan, weights,
+                              known={1: (ctrl, ranges["design"], ranges["plant"])} if "plant" in ranges else None,
                               design=lambda m: design_settling(plant, kappa, mu, rpm, tuning, weights, substeps=m))
         m_design = res.substeps
-        sub = _resolved_group(res)
-        p = on_plant(res.controller)
-        sub["@attrs"] |= p.pop("@attrs")
-        group["resolved"] = sub | p
+        data, a = on_plant(res.controller)
+        group["resolved"] = _resolved_group(res) | data
+        group["resolved"]["@attrs"] |= a
     if st.target_s is not None:
         tuned = tune_settling(plant, kappa, mu, rpm, tuning, weights, st.target_s, fs, revs, st.band, m_design)
         c = design_settling(plant, kappa, mu, rpm, tuned.weights, weights, substeps=m_design)
-        p = on_plant(c)
-        group["tuned"] = {**controller(c), **{k: v for k, v in p.items() if k != "@attrs"}, "trials": tuned.trials,
+        data, a = on_plant(c)
+        group["tuned"] = {"A": c.A, "B": c.B, "C": c.C, "D": c.D, "K": c.K, "M": c.M, **data, "trials": tuned.trials,
                           "range_plant": plant_range(plant, c, kappa, mu, rpm, scan).group(),
-                          "@attrs": {**p["@attrs"], "target_s": st.target_s, "met": tuned.met,
+                          "@attrs": {**a, "target_s": st.target_s, "met": tuned.met,
                                      "tuning_settling_s": tuned.settling_s, "design_substeps": m_design,
                                      "trials_columns": "knob (0 R, 1 R_d, 2 W1, 3 W2, 4 W3), value, settling time (s)",
-                                     **{f"weight_{k}": getattr(tuned.weights, k) for k in ("W1", "W2", "W3", "R", "R_d", "q_i")}}}
+                                     **{f"weight_{k}": getattr(tuned.weights, k)
+                                        for k in ("W1", "W2", "W3", "R", "R_d", "q_i")}}}
     group["@attrs"] = attrs
     return {f"settling/{rpm:g}": group}
 
