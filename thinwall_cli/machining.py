@@ -328,6 +328,9 @@ def limit_inputs(case: Case) -> dict:
     data["lobes"] = {"speed": lobes.get("speed")}  # the default speed grid; methods, trace … do not matter
     if data.get("design"):
         data["design"].pop("settling", None)
+    from .runner import SEARCH_VERSION
+
+    data["search"] = SEARCH_VERSION  # a search that can report other edges recomputes, not resumes
     return data
 
 

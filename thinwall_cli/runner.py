@@ -61,7 +61,9 @@ def lobe_highlights(kappa_crit, best: int = 5) -> tuple[int, list[int]]:
 # stored by an earlier version is recomputed, not resumed. 2: gaps between crossings checked
 # by counts (an earlier exact search could miss a loss and a gain of stability that cancel).
 # 3: the exact method monitored by exact counts (no SDM predictor); the stable set (edges) by default.
-SEARCH_VERSION = 3
+# 4: a lone crossing classified by counts at c(1 ± rtol), not ± 10 rtol (two crossings 0.6 % apart
+# were merged and the first loss of stability reported at the second).
+SEARCH_VERSION = 4
 
 
 def lobe_inputs(case) -> dict:
