@@ -247,10 +247,15 @@ class ClosedLoopProblem:
     # -- the controller eliminated ---------------------------------------------------------
 
     @property
+    def _eig(self):
+        """A_c = V diag(λ) V⁻¹, once per problem: (λ, V)."""
+        if "_ev" not in self.__dict__:
+            object.__setattr__(self, "_ev", np.linalg.eig(self.Ac) if self.Ac.size else (np.zeros(0), np.eye(0)))
+        return self.__dict__["_ev"]
+
+    @property
     def _eigenvalues(self) -> np.ndarray:
-        if "_lam" not in self.__dict__:
-            object.__setattr__(self, "_lam", np.linalg.eigvals(self.Ac) if self.Ac.size else np.zeros(0))
-        return self.__dict__["_lam"]
+        return self._eig[0]
 
     def _far(self, w: np.ndarray) -> np.ndarray:
         """Where ξ is eliminated: every |1 − wλ_i(A_c)| ≥ 1e-3 (else the full H: the
@@ -270,7 +275,7 @@ class ClosedLoopProblem:
         """A_c = V diag(λ) V⁻¹ as (C_c V, V⁻¹ B_c) when V is well conditioned (cond < 1e6:
         K(w) then costs P² n_c per point, against n_c³ for (I − wA_c)⁻¹), else None."""
         if "_mod" not in self.__dict__:
-            lam, V = np.linalg.eig(self.Ac) if self.Ac.size else (np.zeros(0), np.eye(0))
+            lam, V = self._eig
             ok = self.Ac.size and np.linalg.cond(V) < 1e6
             object.__setattr__(self, "_mod", (self.Cc @ V, np.linalg.solve(V, self.Bc), lam) if ok else None)
         return self.__dict__["_mod"]
