@@ -439,15 +439,6 @@ def _stage_pbh(loaded: LoadedCase, path: Path, options: dict) -> None:
                f"outputs in {a['output_scale_m']:.3g} m")
 
 
-def _one_blas_thread():
-    """BLAS on one thread for a sequential stage: its controllers and ranges are then the
-    same whatever thread count the machine's BLAS would pick (its matrices are at most a few
-    hundred wide, so threads gained little)."""
-    from threadpoolctl import threadpool_limits
-
-    return threadpool_limits(limits=1)
-
-
 def _limit(kappa: float) -> str:
     """An uncontrolled κ_crit as text."""
     if np.isnan(kappa):
@@ -484,13 +475,6 @@ def _stage_limit(loaded: LoadedCase, path: Path, options: dict) -> None:
                       backend=options.get("backend", "loky"), scheduler=options.get("scheduler"), stored=stored,
                       flush=lambda t: write_result(path, t, loaded.text, str(loaded.path)),
                       note=lambda m: click.echo(m, err=True))
-    if d.settling is not None:
-        from .machining import build_workpiece, plant_variant, arm_of, settling_tree
-        from .stability.search import KappaScan
-
-        plant = plant_variant(build_workpiece(loaded.case), "passive_arm", arm_of(loaded.case))
-        tree.update(settling_tree(loaded.case, plant, KappaScan(d.kappa.max, d.kappa.min, d.kappa.scan_points,
-                                                                d.kappa.rtol)))
     write_result(path, tree, loaded.text, str(loaded.path))
     t = tree["lobes/controlled_limit"]
     free, rpm = t["uncontrolled_kappa_crit"], t["speed_rpm"]
@@ -555,8 +539,7 @@ def _stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
                    f"{offset('surface_offset_integral_converged_m')}")
 
     click.echo(f"design: LQG for kappa = {d.target_kappa:g} N/m at {len(d.speeds)} speeds")
-    with _one_blas_thread():  # same controller and ranges on any BLAS thread count (issue 18)
-        tree = design_tree(loaded.case, progress=report)
+    tree = design_tree(loaded.case, progress=report)
     write_result(path, tree, loaded.text, str(loaded.path))
     ctl = tree["lobes/controlled"]
     held = [(name, int(np.sum(ctl[f"stable_at_target_{key}"]))) for key, name in
@@ -656,8 +639,7 @@ def _stage_robust(loaded: LoadedCase, path: Path, options: dict) -> None:
                        + f"converged plant {show(r2)}, design model {show(r1)} N/m")
 
     click.echo(f"robust: mu-synthesis at {rb.speed:g} rpm for {len(rb.ranges)} kappa range(s)")
-    with _one_blas_thread():  # the D-K iteration amplifies last-bit differences of threaded BLAS
-        tree = robust_tree(loaded.case, progress=report)
+    tree = robust_tree(loaded.case, progress=report)
     write_result(path, tree, loaded.text, str(loaded.path))
 
 

@@ -1,6 +1,7 @@
 """The machining stage: case → plant variants → stability evaluators (pure)."""
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -186,6 +187,21 @@ def uncontrolled_limit(plant, overlap: float, rpm: float, kappa) -> float:
     return float(r.kappa_crit) if r.certified else float("nan")
 
 
+def _one_blas_thread(stage):
+    """BLAS on one thread for a sequential stage: its controllers and ranges are then the
+    same whatever thread count the machine's BLAS would pick (threaded BLAS changed the D-K
+    controllers in their last digits and an edge by 3 %; the matrices are at most a few
+    hundred wide, so threads gained little)."""
+    @functools.wraps(stage)
+    def pinned(*args, **kwargs):
+        from threadpoolctl import threadpool_limits
+
+        with threadpool_limits(limits=1):
+            return stage(*args, **kwargs)
+    return pinned
+
+
+@_one_blas_thread
 def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dict:
     """/design/<rpm>: the LQG controller of each design speed and its κ ranges (design/lqg.py),
     and /lobes/controlled: the ranges per speed, for the lobe figure."""
@@ -344,7 +360,8 @@ def limit_tree(case: Case, work: Workpiece | None = None, progress=None, jobs: i
     exact κ_crit of the passive arm. /lobes/controlled_limit holds the columns (rows: weight
     sets, the case's first; ``status`` 1 where a speed is done, −1 not yet), /design/limit/<rpm>
     the case's controller at its limit with its whole stable set on the plant and every target
-    tried. Speeds run in parallel (`sweep`).
+    tried. Speeds run in parallel (`sweep`). With ``design.settling`` also /settling/<rpm>
+    (`settling_tree`).
 
     ``stored``: the result file read back (`store.read_result`); its finished speeds are kept
     when computed from the same inputs (`limit_inputs`). ``flush(tree)`` receives the partial
@@ -352,6 +369,8 @@ def limit_tree(case: Case, work: Workpiece | None = None, progress=None, jobs: i
     rerun resumes."""
     import dataclasses
     import time
+
+    from threadpoolctl import threadpool_limits
 
     from .design.lqg import Weights
     from .runner import _digest
@@ -416,7 +435,11 @@ def limit_tree(case: Case, work: Workpiece | None = None, progress=None, jobs: i
         if flush and any(r is not None for r in rows):
             flush(tree())
         raise
-    return tree()
+    out = tree()
+    if d.settling is not None:
+        with threadpool_limits(limits=1):
+            out.update(settling_tree(case, plant, scan))
+    return out
 
 
 def _limit_row(res: dict, r_weight: float) -> dict:
@@ -507,6 +530,7 @@ def settling_tree(case: Case, plant, scan: KappaScan) -> dict:
     return {f"settling/{rpm:g}": group}
 
 
+@_one_blas_thread
 def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dict:
     """/robust/<rpm>/range_<i>: the μ-synthesis controller of each κ range (design/robust.py),
     its μ history, and the κ intervals it stabilises, certified by the κ sweep on the
