@@ -32,10 +32,11 @@ def test_modes_writes_documented_layout(modes_run):
         assert f["modes"].attrs["keep"] == 7
         assert f["checks/static/fem_y"].shape == (18,)
         assert f["contacts/gamma_tool"].shape == (18, 3, 468)
+        assert f["checks/frf/receptance_real"].shape == f["checks/frf/frequency_hz"].shape
         assert "case_text" in f.attrs and "numpy_version" in f.attrs and "thinwall_version" in f.attrs
         assert f["modes"].attrs["case_sha256"] == f.attrs["case_sha256"]
     assert "wrote" in run.output
-    for stem in ("fig_3_3_modes", "table_3_2_eigenvalues", "table_3_3_static"):
+    for stem in ("fig_3_3_modes", "table_3_2_eigenvalues", "table_3_3_static", "tool_frf"):
         assert (path.parent / f"table_3_2_{stem}.png").stat().st_size > 10_000
 
 
@@ -43,7 +44,7 @@ def test_plot_rereads_the_file(modes_run, tmp_path):
     path, _ = modes_run
     result = CliRunner().invoke(main, ["plot", str(path), "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
-    assert len(list(tmp_path.glob("*.png"))) == 3
+    assert len(list(tmp_path.glob("*.png"))) == 4
 
 
 def test_plot_rejects_non_hdf5(tmp_path):

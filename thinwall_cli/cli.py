@@ -45,8 +45,8 @@ def input_errors(fn):
 def _tube_case(path) -> LoadedCase:
     """Load a case that must describe a tube (modes, calibrate)."""
     loaded = load_case(path)
-    if not loaded.case.has_tube:
-        _fail(f"{path}: tube: expected tube, material and damping sections; found a "
+    if not loaded.case.has_part:
+        _fail(f"{path}: tube: expected tube, material and damping sections (or a workpiece source); found a "
               f"{'1-DOF' if loaded.case.sdof else 'tuning'} case")
     return loaded
 
@@ -174,7 +174,19 @@ def validate(case, refine):
 
     loaded = load_case(case)
     c = loaded.case
-    if not c.has_tube:
+    if c.has_part and not c.generated:
+        from .workpiece import build_workpiece
+
+        part = build_workpiece(c).part
+        f = part.omega / (2 * np.pi)
+        click.echo(f"{case}: valid. {part.source}: {part.n_modes} modes ({f[0]:.5g}-{f[-1]:.5g} Hz, "
+                   f"{c.modes.keep} kept), {part.positions} contact positions, "
+                   f"{'tool and arm' if part.arm is not None else 'tool only (no arm)'}.")
+        if refine:
+            _warn(["--refine: a modal file's part has no mesh of ours to refine; check its convergence in the "
+                   "FE code that made it"])
+        return
+    if not c.has_part:
         if c.sdof is not None:
             click.echo(f"{case}: valid. 1-DOF case: m = {c.sdof.mass:g} kg, k = {c.sdof.stiffness:g} N/m, "
                        f"zeta = {c.sdof.damping_ratio:g}.")
@@ -253,7 +265,9 @@ def _print_modes_summary(res: dict) -> None:
         if ev is not None and i < len(ev["target_omega2"]):
             line += f" {ev['target_omega2'][i]:12.6g} {100 * ev['relative_error'][i]:7.2f}%"
         click.echo(line)
-    orth = checks["orthonormality"]
+    orth = checks.get("orthonormality")
+    if orth is None:
+        return
     click.echo(f"max |phi'M phi - 1| = {np.abs(orth['mass_diagonal_error']).max():.2e}, "
                f"max |phi'K phi / w2 - 1| = {np.abs(orth['stiffness_diagonal_error']).max():.2e}")
     st = checks.get("static")
@@ -659,8 +673,8 @@ def _stage_tune(loaded: LoadedCase, path: Path, options: dict) -> None:
 
 
 STAGES = (
-    Stage("modes", lambda c: c.has_tube, _stage_modes),
-    Stage("calibration", lambda c: c.has_tube and c.calibration is not None, _stage_calibration),
+    Stage("modes", lambda c: c.has_part, _stage_modes),
+    Stage("calibration", lambda c: c.generated and c.calibration is not None, _stage_calibration),
     Stage("lobes", lambda c: c.lobes is not None, _stage_lobes),
     Stage("pbh", lambda c: c.pbh is not None, _stage_pbh),
     Stage("design", lambda c: c.design is not None, _stage_design),
@@ -891,14 +905,29 @@ def plot(result, out):
 @click.argument("result", type=click.Path(exists=True, dir_okay=False))
 @click.option("--csv", "csv_dir", type=click.Path(file_okay=False),
               help="Directory for the CSV files (default: <result dir>/csv).")
-def export(result, csv_dir):
+@click.option("--modal", "modal_file", type=click.Path(dir_okay=False),
+              help="Instead: write the part's modal model as a modal file (.npz, .h5, .csv) for "
+                   "workpiece.source: modal.")
+def export(result, csv_dir, modal_file):
     """Every lobe table (one row per speed) and tuning sweep (one row per value) as CSV,
-    units in the header, for a spreadsheet.
+    units in the header, for a spreadsheet; with --modal, the part's modes at the contacts
+    as a modal file that another case reads (workpiece.source: modal).
 
-    Example: thinwall export results/fig_4_1/fig_4_1.h5 --csv results/fig_4_1/csv
+    Examples: thinwall export results/fig_4_1/fig_4_1.h5 --csv results/fig_4_1/csv;
+    thinwall export results/fig_4_1/fig_4_1.h5 --modal tube_modes.npz
     """
-    from .export import export_csv
+    from .export import export_csv, export_modal
 
+    if modal_file:
+        from .workpiece.modal_file import ModalFileError
+
+        try:
+            click.echo(f"wrote {export_modal(result, modal_file)}")
+        except (ResultFileError, ModalFileError) as exc:
+            _fail(str(exc))
+        except OSError as exc:
+            _fail(f"--modal {modal_file}: expected a file that can be written; found {exc.strerror or exc}")
+        return
     target = Path(csv_dir) if csv_dir else Path(result).parent / "csv"
     try:
         paths = export_csv(result, target)
@@ -925,7 +954,7 @@ SHORT_HELP = {
     "robust": "Robust mu-synthesis controllers (ch. 5) for kappa ranges.",
     "tune": "Output-derivative LQR and Kalman tuning (ch. 6, 7).",
     "plot": "Re-draw the figures of a result file (never recomputes).",
-    "export": "Lobe tables and tuning sweeps of a result file as CSV.",
+    "export": "Lobe tables and tuning sweeps as CSV; the part as a modal file.",
 }
 for _name, _text in SHORT_HELP.items():
     main.commands[_name].short_help = _text

@@ -1,4 +1,5 @@
-"""CSV export of a result file's tables (`thinwall export`), for spreadsheets.
+"""Export of a result file (`thinwall export`): its tables as CSV for spreadsheets, and its
+part's modal model as a modal file (`export_modal`) that a `workpiece.source: modal` case reads.
 
 One CSV per lobe table (`lobes_<variant>.csv`: one row per speed, the per-speed columns of
 docs/file-format.md with the crossings spread over numbered columns), per traced lobe table
@@ -19,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .store import read_result
+from .store import ResultFileError, read_result
 
 UNITS = {"speed_rpm": "rpm", "kappa_crit": "N/m", "b_lim_mm": "mm", "chatter_frequency_hz": "Hz",
          "certified": "bool", "error_estimate": "relative", "crossings_checked_to": "N/m",
@@ -144,3 +145,28 @@ def export_csv(result_file, out_dir) -> list[Path]:
             if isinstance(group, dict) and "values" in group:
                 written.append(_write(out_dir / f"tune_{kind}_{name}.csv", *sweep_rows(group)))
     return written
+
+
+def export_modal(result_file, target) -> Path:
+    """The part of a `thinwall modes` result as a modal file (docs/file-format.md, "Modal
+    file"): every computed mode, its damping ratio and the tool and arm radial rows.
+
+    Parameters
+    ----------
+    result_file : path
+        A thinwall HDF5 result with /modes and /contacts.
+    target : path
+        ``.npz``, ``.h5``/``.hdf5`` or ``.csv``; written atomically.
+    """
+    from .workpiece.modal_file import write_modal_file
+    from .workpiece.part import PartModes
+
+    modes, contacts = read_result(result_file, "modes"), read_result(result_file, "contacts")
+    if modes is None or contacts is None:
+        raise ResultFileError(f"{result_file}: expected /modes and /contacts (a `thinwall modes` or `run` result of a "
+                              "case with a part); found none")
+    arm = contacts.get("arm_radial_modal")
+    part = PartModes(np.asarray(modes["omega2"]), np.asarray(modes["damping_ratio"]),
+                     np.asarray(contacts["tool_radial_modal"]), None if arm is None else np.asarray(arm),
+                     np.asarray(contacts["angle_deg"]), f"thinwall result {Path(result_file).name}")
+    return write_modal_file(target, part)

@@ -11,7 +11,7 @@ from .plant.arm import ArmParameters
 from .plant.periodic import PeriodicPlant, sdof_plant, tube_plant
 from .stability.lobes import Converged, Exact, Fixed, Isolated, KappaScan, SdofExact, SemiDiscretized, steps_for
 from .stability.sdof import Sdof, closed_form_lobes, nyquist_curve, nyquist_kappa
-from .workpiece import Workpiece, build_workpiece
+from .workpiece import Workpiece, build_workpiece, workpiece_inputs
 
 
 def arm_of(case: Case) -> ArmParameters | None:
@@ -37,9 +37,7 @@ def plant_variant(work: Workpiece, variant: str, arm: ArmParameters | None) -> P
         the tool displacement row f (m per state unit).
     """
     km = work.kept_modes
-    tool = np.array([c.tool_row() @ km.phi for c in work.contacts])
-    arm_rows = np.array([c.arm_row() @ km.phi for c in work.contacts])
-    return tube_plant(km, tool, arm_rows, arm if variant == "passive_arm" else None)
+    return tube_plant(km, km.tool, km.arm, arm if variant == "passive_arm" else None)
 
 
 def kappa_scan(case: Case) -> KappaScan:
@@ -214,7 +212,7 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
     work = work or build_workpiece(case)
     arm, mu = arm_of(case), case.cutting.overlap
     plant = plant_variant(work, "passive_arm", arm)
-    check = plant_variant(dataclasses.replace(work, keep=d.check_modes or case.modes.compute), "passive_arm", arm)
+    check = plant_variant(dataclasses.replace(work, keep=d.check_modes or work.part.n_modes), "passive_arm", arm)
     scan = KappaScan(d.kappa.max, d.kappa.min, d.kappa.scan_points, d.kappa.rtol)
     tree, rows = {}, []
     for i, rpm in enumerate(d.speeds):
@@ -340,6 +338,7 @@ def limit_inputs(case: Case) -> dict:
     data = case.model_dump(mode="json")
     for key in ("name", "description"):
         data.pop(key, None)
+    data["workpiece"] = workpiece_inputs(case)  # a modal file's content, not its path
     lobes = data.get("lobes") or {}
     data["lobes"] = {"speed": lobes.get("speed")}  # the default speed grid; methods, trace … do not matter
     if data.get("design"):

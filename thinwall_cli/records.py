@@ -17,7 +17,10 @@ DOF_ORDER = ("free DOFs of the mesh, ascending node index, components x, y, z pe
 
 
 def modes_tree(work: Workpiece, case: Case) -> dict:
-    """/mesh, /modes, /contacts and /checks for `thinwall modes`."""
+    """/mesh, /modes, /contacts and /checks for `thinwall modes` (a modal-file part: /modes,
+    /contacts and /checks/frf; it has no mesh)."""
+    if work.mesh is None:
+        return _part_tree(work, case)
     mesh, g, mat = work.mesh, work.mesh.geometry, work.material
     modes = work.modes
     contacts = work.contacts
@@ -63,7 +66,7 @@ def modes_tree(work: Workpiece, case: Case) -> dict:
             "tool_radial_modal": np.array([c.tool_row() @ phi for c in contacts]),
             "arm_radial_modal": np.array([c.arm_row() @ phi for c in contacts]),
         },
-        "checks": {"orthonormality": orthonormality_check(work)},
+        "checks": {"orthonormality": orthonormality_check(work), "frf": frf_check(work, case)},
     }
     static = static_check(work, case)
     if static is not None:
@@ -83,6 +86,28 @@ def modes_tree(work: Workpiece, case: Case) -> dict:
             "relative_error": modes.omega2[:n] / target - 1.0,
         }
     return tree
+
+
+def _part_tree(work: Workpiece, case: Case) -> dict:
+    part = work.part
+    return {
+        "modes": {"omega2": part.omega2, "frequency_hz": part.omega / (2 * np.pi),
+                  "damping_ratio": part.damping_ratio,
+                  ATTRS: {"keep": work.keep, "count": part.n_modes, "source": part.source}},
+        "contacts": {"angle_deg": part.angle_deg, "tool_radial_modal": part.tool,
+                     **({} if part.arm is None else {"arm_radial_modal": part.arm})},
+        "checks": {"frf": frf_check(work, case)},
+    }
+
+
+def frf_check(work: Workpiece, case: Case, points: int = 2000) -> dict:
+    """/checks/frf: the kept modes' radial receptance at the tool of position 1, to twice
+    the highest kept mode (the chatter frequencies of the lobes lie near the kept modes)."""
+    part = work.kept_modes
+    f = np.linspace(0.0, 2.0 * part.omega[-1] / (2 * np.pi), points)
+    G = part.tool_receptance(f)
+    return {"frequency_hz": f, "receptance_real": G.real, "receptance_imag": G.imag,
+            ATTRS: {"position": 1, "modes": work.keep, "source": part.source}}
 
 
 def calibration_tree(result: CalibrationResult, case: Case) -> dict:

@@ -75,6 +75,10 @@ def lobe_inputs(case) -> dict:
     out["crossings"] = case.lobes.crossings
     out["trace"] = case.lobes.trace
     out["search"] = SEARCH_VERSION
+    if not case.generated:  # the modal file's content, not its path
+        from .workpiece import workpiece_inputs
+
+        out["workpiece"] = workpiece_inputs(case)
     return out
 
 

@@ -10,16 +10,16 @@ from pathlib import Path
 import yaml
 from pydantic import ValidationError
 
-from .checks import _cross_checks
+from .checks import _cross_checks, modal_file_checks
 from .errors import CaseError, _describe, _format_error, _line_of, _relevant
 from .schema import (Arm, Calibration, Case, Checks, Clamp, Contact, Cutting, Damping, DesignSection, EstimatorSection,
                      EstimatorSweep, KappaGrid, KappaValues, Lobes, LqgWeights, LqrSweep, MaterialSection, MeshSection, Modes, PbhSection, Sdm,
-                     SdofSection, Section, SpeedGrid, StaticCheck, Tube, Tune, TuneModel, TuneWeights)
+                     SdofSection, Section, SpeedGrid, StaticCheck, Tube, Tune, TuneModel, TuneWeights, WorkpieceSection)
 
 __all__ = ["Case", "CaseError", "LoadedCase", "load_case", "parse_case", "Arm", "Calibration", "Checks", "Clamp",
            "Contact", "Cutting", "Damping", "DesignSection", "LqgWeights", "EstimatorSection", "EstimatorSweep", "KappaGrid", "KappaValues", "PbhSection", "Lobes", "LqrSweep",
            "MaterialSection", "MeshSection", "Modes", "Sdm", "SdofSection", "Section", "SpeedGrid", "StaticCheck",
-           "Tube", "Tune", "TuneModel", "TuneWeights"]
+           "Tube", "Tune", "TuneModel", "TuneWeights", "WorkpieceSection"]
 
 
 _NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
@@ -68,8 +68,10 @@ _CaseLoader.add_constructor("tag:yaml.org,2002:bool", _CaseLoader.construct_yaml
 _CaseLoader.add_constructor("tag:yaml.org,2002:str", _CaseLoader.construct_yaml_str)
 
 
-def parse_case(text: str, file: str = "<case>") -> "Case":
-    """Validate case text; raise `CaseError` with every problem found."""
+def parse_case(text: str, file: str = "<case>", base: Path | None = None) -> "Case":
+    """Validate case text; raise `CaseError` with every problem found. A modal file's path
+    is taken relative to ``base`` (the case file's folder; default the working directory)
+    and stored absolute; the file is read and checked against the case."""
     tab = next((i for i, line in enumerate(text.splitlines()) if line[:len(line) - len(line.lstrip())].count("\t")), None)
     if tab is not None:
         raise CaseError(f"{file} (line {tab + 1}): expected spaces for indentation; found a tab")
@@ -90,14 +92,33 @@ def parse_case(text: str, file: str = "<case>") -> "Case":
     except ValidationError as exc:
         lines = [_format_error(file, root, e) for e in _relevant(exc.errors())]
         raise CaseError("\n".join(lines)) from None
-    problems = []
-    for path, expected, found in _cross_checks(case):
-        line = _line_of(root, path)
-        where = f"{file}: {'.'.join(str(p) for p in path)}" + (f" (line {line})" if line else "")
-        problems.append(f"{where}: expected {expected}; found {found}")
+    problems = [f"{_where(root, file, path)}: expected {expected}; found {found}"
+                for path, expected, found in _cross_checks(case)]
+    if not problems and not case.generated:
+        case, problems = _with_modal_file(case, root, file, base)
     if problems:
         raise CaseError("\n".join(problems))
     return case
+
+
+def _where(root, file, path) -> str:
+    line = _line_of(root, path)
+    return f"{file}: {'.'.join(str(p) for p in path)}" + (f" (line {line})" if line else "")
+
+
+def _with_modal_file(case: Case, root, file: str, base: Path | None):
+    """The case with its modal file's absolute path, and the problems between the two."""
+    from ..workpiece.modal_file import ModalFileError, read_modal_file
+
+    wp = case.workpiece
+    target = (Path(base) if base is not None else Path.cwd()) / wp.file
+    case = case.model_copy(update={"workpiece": wp.model_copy(update={"file": str(target.resolve())})})
+    try:
+        part = read_modal_file(target, None if case.damping is None else case.damping.ratio)
+    except ModalFileError as exc:
+        return case, [f"{_where(root, file, ('workpiece', 'file'))}: {exc}"]
+    return case, [f"{_where(root, file, path)}: expected {expected}; found {found}"
+                  for path, expected, found in modal_file_checks(case, part)]
 
 
 class LoadedCase:
@@ -137,4 +158,4 @@ def load_case(path) -> LoadedCase:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise CaseError(f"{path}: expected a readable case file; found {exc.strerror}") from None
-    return LoadedCase(parse_case(text, str(path)), path, text)
+    return LoadedCase(parse_case(text, str(path), path.parent), path, text)

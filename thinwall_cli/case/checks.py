@@ -44,12 +44,14 @@ def _cross_checks(case: Case):
     """Constraints between sections: yields (key path, expected, found)."""
     if case.tune is not None:
         yield from _tune_checks(case.tune)
-    missing = [key for key in ("tube", "material", "damping") if getattr(case, key) is None]
+    if not case.generated:
+        yield from _modal_source_checks(case)
+    missing = [key for key in ("tube", "material", "damping") if getattr(case, key) is None] if case.generated else []
     if case.sdof is None and case.tune is None:
         for key in missing:
-            yield ((key,), "a value (required unless the case is a 1-DOF `sdof` case)",
-                   "nothing (key missing)")
-    if missing:
+            yield ((key,), "a value (required unless the case is a 1-DOF `sdof` case or has a "
+                   "workpiece.source other than generated)", "nothing (key missing)")
+    if missing or not case.has_part:
         return
     if case.design is not None and case.arm is None:
         yield (("design",), "an `arm` section (the actuator is the robot arm's)", "no arm section")
@@ -65,16 +67,17 @@ def _cross_checks(case: Case):
                    "nothing (key missing)")
     if case.robust is not None and case.arm is None:
         yield (("robust",), "an `arm` section (the actuator is the robot arm's)", "no arm section")
-    if case.design is not None and case.design.check_modes is not None and case.design.check_modes > case.modes.compute:
+    if case.design is not None and case.design.check_modes is not None and case.generated \
+            and case.design.check_modes > case.modes.compute:
         yield (("design", "check_modes"), f"at most modes.compute = {case.modes.compute}", str(case.design.check_modes))
     if case.pbh is not None and case.arm is None:
         yield (("pbh",), "an `arm` section (the actuator is the robot arm's)", "no arm section")
     if case.lobes is not None and "passive_arm" in case.lobes.variants and case.arm is None:
         yield (("lobes", "variants"), "an `arm` section for the passive_arm variant", "no arm section")
-    if case.modes.keep > case.modes.compute:
+    if case.modes.keep > case.modes.compute and (case.generated or "compute" in case.modes.model_fields_set):
         yield (("modes", "keep"), f"at most modes.compute = {case.modes.compute}", str(case.modes.keep))
-    r = case.damping.ratio
-    if isinstance(r, list) and len(r) != case.modes.compute:
+    r = None if case.damping is None else case.damping.ratio
+    if case.generated and isinstance(r, list) and len(r) != case.modes.compute:
         yield (("damping", "ratio"), f"one value per computed mode ({case.modes.compute})",
                f"{len(r)} values")
     sc = case.checks.static
@@ -88,3 +91,43 @@ def _cross_checks(case: Case):
             if ref is not None and len(ref) != n:
                 yield (("checks", "static", key), f"one value per contact position ({n})",
                        f"{len(ref)} values")
+
+
+# the sections (and keys) that describe the generated tube; a modal file replaces them all
+_GENERATED_ONLY = {"tube": None, "material": None, "mesh": None, "clamp": None, "calibration": None,
+                   "contact": ("first_deg", "distance_from_free_end")}
+
+
+def _modal_source_checks(case: Case):
+    """A case whose part comes from a file must not also describe a generated tube: a tube,
+    mesh or clamp section would be ignored silently."""
+    for key, sub in _GENERATED_ONLY.items():
+        if key not in case.model_fields_set:
+            continue
+        given = getattr(case, key)
+        keys = [k for k in (sub or ()) if k in given.model_fields_set] if sub else [key]
+        for k in keys:
+            path = (key,) if sub is None else (key, k)
+            yield (path, f"nothing: workpiece.source {case.workpiece.source} takes the structure and the contact "
+                         "path from its file", "a value (it would be ignored)")
+    if case.checks.static is not None:
+        yield (("checks", "static"), "nothing: the static check needs the FE model of a generated tube",
+               "a static check")
+
+
+def modal_file_checks(case: Case, part):
+    """Constraints between the case and the `PartModes` its modal file holds."""
+    n, P = part.n_modes, part.positions
+    compute = case.modes.compute if "compute" in case.modes.model_fields_set else n
+    if compute > n:
+        yield (("modes", "compute"), f"at most the {n} modes of the modal file", str(compute))
+    elif case.modes.keep > compute:
+        yield (("modes", "keep"), f"at most the {compute} modes used of the modal file", str(case.modes.keep))
+    if "positions" in case.contact.model_fields_set and case.contact.positions != P:
+        yield (("contact", "positions"), f"the modal file's {P} positions (or no value)", str(case.contact.positions))
+    if case.arm is not None and part.arm is None:
+        yield (("workpiece", "file"), "arm_radial rows in the modal file (the case has an arm section)",
+               "tool_radial only")
+    d = case.design
+    if d is not None and d.check_modes is not None and d.check_modes > compute:
+        yield (("design", "check_modes"), f"at most the {compute} modes used of the modal file", str(d.check_modes))

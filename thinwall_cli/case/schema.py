@@ -9,6 +9,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 __all__ = [
     "Section",
+    "WorkpieceSection",
     "Tube",
     "MaterialSection",
     "MeshSection",
@@ -47,6 +48,23 @@ PositiveInt = Annotated[int, Field(ge=1)]
 
 class Section(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=False)
+
+
+class WorkpieceSection(Section):
+    """Where the part's modal model comes from: ``generated`` (the tube of the tube, material,
+    mesh, clamp and contact sections) or ``modal`` (a modal file from any FE code,
+    docs/file-format.md "Modal file"; its path is relative to the case file's folder)."""
+
+    source: Literal["generated", "modal"] = "generated"
+    file: str | None = None
+
+    @model_validator(mode="after")
+    def _file_for_modal(self):
+        if self.source == "modal" and not self.file:
+            raise ValueError("source: modal needs a file (the modal file's path)")
+        if self.source == "generated" and self.file:
+            raise ValueError("a file belongs to source: modal (the generated tube reads none)")
+        return self
 
 
 class Tube(Section):
@@ -514,6 +532,7 @@ class Case(Section):
 
     name: str | None = None
     description: str | None = None
+    workpiece: WorkpieceSection = WorkpieceSection()
     tube: Tube | None = None
     material: MaterialSection | None = None
     mesh: MeshSection = MeshSection()
@@ -534,5 +553,11 @@ class Case(Section):
     tune: Tune | None = None
 
     @property
-    def has_tube(self) -> bool:
-        return self.tube is not None
+    def has_part(self) -> bool:
+        """A part with contacts (a generated tube or a modal file), not a 1-DOF or tuning case."""
+        return self.tube is not None or self.workpiece.source != "generated"
+
+    @property
+    def generated(self) -> bool:
+        """The part is the tube thinwall meshes itself (FE checks, calibration, mode shapes)."""
+        return self.workpiece.source == "generated"

@@ -87,12 +87,13 @@ def cutting_segments(A0: np.ndarray, e: np.ndarray, f: np.ndarray, kappa, overla
     return A, E, f[:, :, None]
 
 
-def tube_plant(modes: ModalModel, tool_rows: np.ndarray, arm_rows: np.ndarray,
+def tube_plant(modes: ModalModel, tool_rows: np.ndarray, arm_rows: np.ndarray | None,
                arm: ArmParameters | None) -> PeriodicPlant:
     """Assemble (2.18) from the kept modes and the radial modal rows of the contacts.
 
-    ``tool_rows``, ``arm_rows`` (P, m): (R_i e_y)ᵀ γ_i φ at the tool and arm points.
-    ``arm=None`` gives the ``no_arm`` variant.
+    ``modes``: the kept modes (``omega2``, ``modal_damping``, ``n_modes``: a `ModalModel`
+    or a workpiece's `PartModes`). ``tool_rows``, ``arm_rows`` (P, m): (R_i e_y)ᵀ γ_i φ at
+    the tool and arm points. ``arm=None`` gives the ``no_arm`` variant (``arm_rows`` unused).
     """
     m = modes.n_modes
     P = tool_rows.shape[0]

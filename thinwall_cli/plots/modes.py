@@ -1,4 +1,5 @@
-"""Workpiece figures: mode shapes (fig 3.3), eigenvalues (table 3.2), static check (table 3.3)."""
+"""Workpiece figures: mode shapes (fig 3.3), eigenvalues (table 3.2), static check (table 3.3),
+the modal model's receptance at the tool (every workpiece source)."""
 from __future__ import annotations
 
 import numpy as np
@@ -140,5 +141,28 @@ def plot_calibration(result: dict) -> Figure:
     ax2.set_xlabel("mode")
     ax2.set_ylabel("error (%)")
     ax2.set_xticks(idx)
+    fig.tight_layout()
+    return fig
+
+
+def plot_tool_frf(result: dict) -> Figure:
+    """The kept modes' radial driving-point receptance at the tool (position 1): magnitude
+    and phase, with the natural frequencies marked, over the band of /checks/frf."""
+    g = result["checks"]["frf"]
+    a = g["@attrs"]
+    G = g["receptance_real"] + 1j * g["receptance_imag"]
+    f = g["frequency_hz"]
+    fig = Figure(figsize=(7, 5))
+    ax, ax2 = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+    ax.semilogy(f, np.abs(G), color="C0")
+    for fn in result["modes"]["frequency_hz"][: int(a["modes"])]:
+        ax.axvline(fn, color="0.7", lw=0.6, zorder=0)
+    ax.set_ylabel("|G| (m/N)")
+    ax.set_title(f"radial receptance at the tool, position {a['position']}: {a['modes']} kept modes ({a['source']})",
+                 fontsize=9)
+    ax2.plot(f, np.rad2deg(np.angle(G)), color="C0")
+    ax2.set_ylabel("phase (deg)")
+    ax2.set_xlabel("frequency (Hz)")
+    ax2.set_yticks([-180, -90, 0])
     fig.tight_layout()
     return fig

@@ -9,10 +9,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.sparse as sp
 
-from .case import Case
-from .fem.calibrate import CalibrationResult, calibrate_length
-from .fem.mesh import TubeGeometry, TubeMesh, clamped_nodes, coarseness_warnings, size_warnings, tube_mesh
-from .fem.modal import (
+from ..case import Case
+from ..fem.calibrate import CalibrationResult, calibrate_length
+from ..fem.mesh import TubeGeometry, TubeMesh, clamped_nodes, coarseness_warnings, size_warnings, tube_mesh
+from ..fem.modal import (
     Material,
     ModalModel,
     StructuralModel,
@@ -22,25 +22,29 @@ from .fem.modal import (
     static_modal,
     structural_model,
 )
-from .fem.shape import Contact, contact_positions, mapped_point, shape_matrix
+from ..fem.shape import Contact, contact_positions, mapped_point, shape_matrix
+from .modal_file import read_modal_file
+from .part import PartModes
 
 
 @dataclass(frozen=True)
 class Workpiece:
-    """Everything the plant needs from the FEM, for one case."""
+    """Everything the plant needs of the part, for one case: its modes at the contacts
+    (``part``, every source) and, for a generated tube, the FE model behind them."""
 
-    mesh: TubeMesh
-    material: Material
-    fixed_nodes: np.ndarray
-    structure: StructuralModel
-    modes: ModalModel
+    part: PartModes
     keep: int
-    contacts: tuple[Contact, ...]
-    warnings: tuple[str, ...]
+    warnings: tuple[str, ...] = ()
+    mesh: TubeMesh | None = None
+    material: Material | None = None
+    fixed_nodes: np.ndarray | None = None
+    structure: StructuralModel | None = None
+    modes: ModalModel | None = None
+    contacts: tuple[Contact, ...] = ()
 
     @property
-    def kept_modes(self) -> ModalModel:
-        return self.modes.truncate(self.keep)
+    def kept_modes(self) -> PartModes:
+        return self.part.truncate(self.keep)
 
 
 def geometry_of(case: Case) -> TubeGeometry:
@@ -90,7 +94,8 @@ def build_workpiece(case: Case, warn=None) -> Workpiece:
     Parameters
     ----------
     case : Case
-        A validated tube case (SI units: m, kg/m³, Pa).
+        A validated case with a part (SI units: m, kg/m³, Pa): a generated tube, or a
+        modal file (`modal_workpiece`; no mesh, structure or contacts then).
     warn : callable, optional
         Receives the mesh-size warning before assembly; without it the warning is kept in
         ``Workpiece.warnings`` with the coarseness warnings.
@@ -98,9 +103,12 @@ def build_workpiece(case: Case, warn=None) -> Workpiece:
     Returns
     -------
     Workpiece
-        Mesh, material, clamped nodes, K and M, mass-normalised modes (ω² in rad²/s²), the
-        number kept, and the contact positions with their shape functions.
+        The modes at the contacts and the number kept; for a generated tube also the mesh,
+        material, clamped nodes, K and M, mass-normalised modes (ω² in rad²/s²) and the
+        contact positions with their shape functions.
     """
+    if not case.generated:
+        return modal_workpiece(case)
     mesh, fixed = build_mesh(case)
     early = size_warnings(mesh)
     for w in early if warn else ():
@@ -109,13 +117,35 @@ def build_workpiece(case: Case, warn=None) -> Workpiece:
     structure = structural_model(mesh.skfem_mesh, mesh.element, material, fixed)
     modes = modal_model(structure, case.modes.compute, case.damping.ratio)
     ct = case.contact
-    contacts = contact_positions(
+    contacts = tuple(contact_positions(
         mesh, structure, ct.positions, np.deg2rad(ct.first_deg), ct.distance_from_free_end
-    )
-    return Workpiece(
-        mesh, material, fixed, structure, modes, case.modes.keep, tuple(contacts),
-        tuple(coarseness_warnings(mesh)) + (() if warn else tuple(early)),
-    )
+    ))
+    part = PartModes(modes.omega2, modes.damping_ratio, np.array([c.tool_row() @ modes.phi for c in contacts]),
+                     np.array([c.arm_row() @ modes.phi for c in contacts]),
+                     np.rad2deg([c.angle for c in contacts]), "generated")
+    return Workpiece(part, case.modes.keep, tuple(coarseness_warnings(mesh)) + (() if warn else tuple(early)),
+                     mesh, material, fixed, structure, modes, contacts)
+
+
+def modal_workpiece(case: Case) -> Workpiece:
+    """The part of a ``workpiece.source: modal`` case: its modal file (checked when the case
+    was loaded), the first ``modes.compute`` modes (default: all of the file)."""
+    part = read_modal_file(case.workpiece.file, None if case.damping is None else case.damping.ratio)
+    if "compute" in case.modes.model_fields_set:
+        part = part.truncate(case.modes.compute)
+    return Workpiece(part, case.modes.keep)
+
+
+def workpiece_inputs(case: Case) -> dict:
+    """What a result computed from the case's part depends on beyond the case text: the
+    modal file's content (its SHA-256), not its path."""
+    if case.generated:
+        return {"source": "generated"}
+    import hashlib
+    from pathlib import Path
+
+    return {"source": case.workpiece.source,
+            "sha256": hashlib.sha256(Path(case.workpiece.file).read_bytes()).hexdigest()}
 
 
 def orthonormality_check(work: Workpiece) -> dict[str, np.ndarray]:
