@@ -1,5 +1,8 @@
 """Workpiece sources (issue 19): a modal file round trip gives the generated tube's numbers
-exactly; bad modal files and cases that mix a modal file with a tube are clear errors."""
+exactly; bad modal files and cases that mix a modal file with a tube are clear errors; a
+flexible tool in series with the wall gives the 1-DOF closed form where it must."""
+import dataclasses
+
 import numpy as np
 import pytest
 import yaml
@@ -9,7 +12,9 @@ from thinwall_cli.case import CaseError, load_case
 from thinwall_cli.cli import main
 from thinwall_cli.fem.modal import static_modal
 from thinwall_cli.machining import lobe_models
-from thinwall_cli.stability.lobes import KappaScan, speed_result
+from thinwall_cli.plant.periodic import ToolModes, tube_plant
+from thinwall_cli.stability.lobes import Exact, KappaScan, speed_result
+from thinwall_cli.stability.sdof import Sdof, closed_form_kappa
 from thinwall_cli.store import read_result
 from thinwall_cli.workpiece import build_workpiece
 from thinwall_cli.workpiece.modal_file import ModalFileError, read_modal_file, write_modal_file
@@ -141,3 +146,54 @@ def test_the_cli_reports_a_bad_modal_case_with_exit_code_2(tmp_path):
     out = CliRunner().invoke(main, ["run", str(case), "--out", str(tmp_path / "r")])
     assert out.exit_code == 2 and "workpiece.file" in out.output and "no such file" in out.output
     assert not (tmp_path / "r" / "modal.h5").exists()
+
+
+# --- a flexible tool (issue 19, item 5) ---
+
+TOOL = ToolModes(np.array([60.0]), np.array([0.03]), np.array([2e5]))  # a soft boring bar: 60 Hz, k 2e5 N/m
+TOOL_ALONE = Sdof(2e5 / (2 * np.pi * 60.0) ** 2, 2e5, 0.03)
+SPEEDS = (500.0, 800.0, 1000.0, 1300.0, 2000.0)
+
+
+def test_a_flexible_tool_on_a_decoupled_wall_is_the_one_dof_closed_form(tube):
+    """Wall rows zero: only the tool is cut, so the exact lobes are the 1-DOF closed form
+    of ch. 5.2 (the sign of the tool's force and of the relative displacement)."""
+    km = tube[1].kept_modes
+    plant = tube_plant(km, 0 * km.tool, None, None, TOOL)
+    scan = KappaScan(6e5, 1e2, 40, 1e-6, crossings="first")
+    for rpm in SPEEDS:
+        kc = speed_result(Exact(plant), rpm, scan).kappa_crit
+        assert kc == pytest.approx(closed_form_kappa(TOOL_ALONE, 60.0 / rpm), rel=1e-5), rpm
+
+
+def test_a_soft_tool_on_a_stiff_wall_drops_the_lobes_to_the_tools(tube):
+    """The paper tube 1000x stiffer (modes 1.5-4.9 kHz): with a rigid tool its kappa_crit is
+    above 1e7 N/m; with the 60 Hz tool the lobes fall to the tool's closed form (0.1 %)."""
+    km = tube[1].kept_modes
+    stiff = dataclasses.replace(km, omega2=1000.0 * km.omega2)
+    rigid, flexible = (tube_plant(stiff, stiff.tool, None, None, t) for t in (None, TOOL))
+    for rpm in SPEEDS:
+        ref = closed_form_kappa(TOOL_ALONE, 60.0 / rpm)
+        wall = speed_result(Exact(rigid), rpm, KappaScan(1e9, 1e2, 40, 1e-4, crossings="first")).kappa_crit
+        both = speed_result(Exact(flexible), rpm, KappaScan(6e5, 1e2, 40, 1e-5, crossings="first")).kappa_crit
+        assert wall > 500 * ref and both == pytest.approx(ref, rel=1e-3), (rpm, wall, both, ref)
+
+
+def test_the_shipped_modal_file_is_the_fig_4_1_tube(tube):
+    part = read_modal_file(CONFIGS / "parts" / "paper_tube.csv")
+    ref = tube[1].part
+    for key in ("omega2", "tool", "arm"):
+        assert np.allclose(getattr(part, key), getattr(ref, key), rtol=1e-8, atol=1e-8 * np.abs(getattr(ref, key)).max())
+    assert load_case(CONFIGS / "modal_tube.yaml").case.workpiece.file == str((CONFIGS / "parts" / "paper_tube.csv").resolve())
+
+
+def test_the_semi_discretization_takes_the_tool_states(tube):
+    """SDM on the soft tube with the tool converges to the exact kappa_crit (Richardson)."""
+    from thinwall_cli.stability.lobes import Fixed, SemiDiscretized
+
+    km = tube[1].kept_modes
+    plant = tube_plant(km, km.tool, None, None, TOOL)
+    scan = KappaScan(6e5, 1e2, 40, 1e-6, crossings="first")
+    exact = speed_result(Exact(plant), 1000.0, scan).kappa_crit
+    k8, k16 = (speed_result(SemiDiscretized(plant, 1.0, Fixed(m)), 1000.0, scan).kappa_crit for m in (8, 16))
+    assert abs(k16 / exact - 1) < 0.5 * abs(k8 / exact - 1) + 1e-6 and abs(k16 / exact - 1) < 5e-3, (exact, k8, k16)

@@ -181,7 +181,8 @@ def validate(case, refine):
         f = part.omega / (2 * np.pi)
         click.echo(f"{case}: valid. {part.source}: {part.n_modes} modes ({f[0]:.5g}-{f[-1]:.5g} Hz, "
                    f"{c.modes.keep} kept), {part.positions} contact positions, "
-                   f"{'tool and arm' if part.arm is not None else 'tool only (no arm)'}.")
+                   f"{'tool and arm' if part.arm is not None else 'tool only (no arm)'}."
+                   + (f" Flexible tool: {len(c.tool.modes)} mode(s)." if c.tool else ""))
         if refine:
             _warn(["--refine: a modal file's part has no mesh of ours to refine; check its convergence in the "
                    "FE code that made it"])
@@ -200,7 +201,9 @@ def validate(case, refine):
     click.echo(f"{case}: valid. Tube L = {c.tube.length:g} m, mesh {c.mesh.axial}x"
                f"{c.mesh.circumferential}x{c.mesh.radial} {c.mesh.element}, "
                f"{mesh.n_nodes} nodes ({fixed.size} clamped), "
-               f"{3 * (mesh.n_nodes - fixed.size)} DOF.")
+               f"{3 * (mesh.n_nodes - fixed.size)} DOF."
+               + (f" Flexible tool: {len(c.tool.modes)} mode(s) at "
+                  f"{', '.join(f'{t.frequency_hz:g}' for t in c.tool.modes)} Hz." if c.tool else ""))
     if refine:
         _mesh_convergence(c)
 

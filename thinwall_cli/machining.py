@@ -8,7 +8,7 @@ import numpy as np
 
 from .case import Case
 from .plant.arm import ArmParameters
-from .plant.periodic import PeriodicPlant, sdof_plant, tube_plant
+from .plant.periodic import PeriodicPlant, ToolModes, sdof_plant, tube_plant
 from .stability.lobes import Converged, Exact, Fixed, Isolated, KappaScan, SdofExact, SemiDiscretized, steps_for
 from .stability.sdof import Sdof, closed_form_lobes, nyquist_curve, nyquist_kappa
 from .workpiece import Workpiece, build_workpiece, workpiece_inputs
@@ -18,7 +18,17 @@ def arm_of(case: Case) -> ArmParameters | None:
     return None if case.arm is None else ArmParameters(**case.arm.model_dump())
 
 
-def plant_variant(work: Workpiece, variant: str, arm: ArmParameters | None) -> PeriodicPlant:
+def tool_of(case: Case) -> ToolModes | None:
+    """The case's flexible tool (``tool.modes``), or None for a rigid tool."""
+    if case.tool is None:
+        return None
+    modes = case.tool.modes
+    return ToolModes(np.array([t.frequency_hz for t in modes]), np.array([t.damping_ratio for t in modes]),
+                     np.array([t.stiffness for t in modes]))
+
+
+def plant_variant(work: Workpiece, variant: str, arm: ArmParameters | None,
+                  tool: ToolModes | None = None) -> PeriodicPlant:
     """The periodic plant (2.18) of one lobe variant.
 
     Parameters
@@ -29,6 +39,8 @@ def plant_variant(work: Workpiece, variant: str, arm: ArmParameters | None) -> P
         Without the robot arm, or with it attached and the actuator force F_a = 0.
     arm : ArmParameters or None
         Masses (kg), stiffnesses (N/m), dampings (N s/m); needed by ``passive_arm``.
+    tool : ToolModes, optional
+        A flexible tool's modes (`tool_of`); None: a rigid tool.
 
     Returns
     -------
@@ -37,7 +49,7 @@ def plant_variant(work: Workpiece, variant: str, arm: ArmParameters | None) -> P
         the tool displacement row f (m per state unit).
     """
     km = work.kept_modes
-    return tube_plant(km, km.tool, km.arm, arm if variant == "passive_arm" else None)
+    return tube_plant(km, km.tool, km.arm, arm if variant == "passive_arm" else None, tool)
 
 
 def kappa_scan(case: Case) -> KappaScan:
@@ -93,7 +105,7 @@ def lobe_models(case: Case, work: Workpiece | None = None) -> dict[str, object]:
     work = work or build_workpiece(case)
     arm = arm_of(case)
     for variant in case.lobes.variants:
-        plant = plant_variant(work, variant, arm)
+        plant = plant_variant(work, variant, arm, tool_of(case))
         for method in case.lobes.methods:
             name = variant_name(variant, method)
             if method == "exact":
@@ -151,7 +163,7 @@ def pbh_tree(case: Case, work: Workpiece | None = None, progress=None) -> dict:
     from .design.lifted import PBH_TOL, control_model, pbh_map
 
     pb = case.pbh
-    plant = plant_variant(work or build_workpiece(case), "passive_arm", arm_of(case))
+    plant = plant_variant(work or build_workpiece(case), "passive_arm", arm_of(case), tool_of(case))
     rpm = np.linspace(pb.speed.start, pb.speed.stop, pb.speed.count)
     k = pb.kappa
     kappas = (np.geomspace if k.spacing == "log" else np.linspace)(k.start, k.stop, k.count)
@@ -211,8 +223,8 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
     d = case.design
     work = work or build_workpiece(case)
     arm, mu = arm_of(case), case.cutting.overlap
-    plant = plant_variant(work, "passive_arm", arm)
-    check = plant_variant(dataclasses.replace(work, keep=d.check_modes or work.part.n_modes), "passive_arm", arm)
+    plant = plant_variant(work, "passive_arm", arm, tool_of(case))
+    check = plant_variant(dataclasses.replace(work, keep=d.check_modes or work.part.n_modes), "passive_arm", arm, tool_of(case))
     scan = KappaScan(d.kappa.max, d.kappa.min, d.kappa.scan_points, d.kappa.rtol)
     tree, rows = {}, []
     for i, rpm in enumerate(d.speeds):
@@ -377,7 +389,7 @@ def limit_tree(case: Case, work: Workpiece | None = None, progress=None, jobs: i
 
     d = case.design
     work = work or build_workpiece(case)
-    plant = plant_variant(work, "passive_arm", arm_of(case))
+    plant = plant_variant(work, "passive_arm", arm_of(case), tool_of(case))
     base = Weights(**d.weights.model_dump())
     weights = (base, *(dataclasses.replace(base, r=r) for r in d.limit_r))
     task = LimitTask(plant, case.cutting.overlap, d.kappa, weights, d.published_substeps, d.limit_rtol)
@@ -543,7 +555,7 @@ def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
 
     rb, mu = case.robust, case.cutting.overlap
     work = work or build_workpiece(case)
-    plant = plant_variant(work, "passive_arm", arm_of(case))
+    plant = plant_variant(work, "passive_arm", arm_of(case), tool_of(case))
     rpm, m = rb.speed, rb.check_substeps
     scan = KappaScan(rb.kappa.max, rb.kappa.min, rb.kappa.scan_points, rb.kappa.rtol)
     group = {"@attrs": {"uncontrolled_kappa_crit": uncontrolled_limit(plant, mu, rpm, rb.kappa)}}

@@ -75,6 +75,8 @@ def lobe_inputs(case) -> dict:
     out["crossings"] = case.lobes.crossings
     out["trace"] = case.lobes.trace
     out["search"] = SEARCH_VERSION
+    if case.tool is not None:
+        out["tool"] = case.tool.model_dump(mode="json")
     if not case.generated:  # the modal file's content, not its path
         from .workpiece import workpiece_inputs
 

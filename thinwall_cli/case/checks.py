@@ -51,6 +51,8 @@ def _cross_checks(case: Case):
         for key in missing:
             yield ((key,), "a value (required unless the case is a 1-DOF `sdof` case or has a "
                    "workpiece.source other than generated)", "nothing (key missing)")
+    if case.tool is not None and not case.has_part:
+        yield (("tool",), "a part (a tube or a workpiece source) for the tool to cut", "a 1-DOF or tuning case")
     if missing or not case.has_part:
         return
     if case.design is not None and case.arm is None:

@@ -10,6 +10,8 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 __all__ = [
     "Section",
     "WorkpieceSection",
+    "ToolMode",
+    "ToolSection",
     "Tube",
     "MaterialSection",
     "MeshSection",
@@ -65,6 +67,21 @@ class WorkpieceSection(Section):
         if self.source == "generated" and self.file:
             raise ValueError("a file belongs to source: modal (the generated tube reads none)")
         return self
+
+
+class ToolMode(Section):
+    """One radial tool-tip mode of a flexible tool: f (Hz), ζ, modal stiffness k (N/m)."""
+
+    frequency_hz: PositiveFloat
+    damping_ratio: NonNegativeFloat
+    stiffness: PositiveFloat
+
+
+class ToolSection(Section):
+    """A flexible tool (e.g. a boring bar) in series with the wall: the chip follows the
+    relative tool–wall displacement. Without this section the tool is rigid (the dissertation)."""
+
+    modes: Annotated[list[ToolMode], Field(min_length=1)]
 
 
 class Tube(Section):
@@ -543,6 +560,7 @@ class Case(Section):
     checks: Checks = Checks()
     calibration: Calibration | None = None
     arm: Arm | None = None
+    tool: ToolSection | None = None
     cutting: Cutting = Cutting()
     sdm: Sdm = Sdm()
     lobes: Lobes | None = None

@@ -34,6 +34,7 @@ class PeriodicPlant:
     f : (P, n)        radial displacement under the tool, y = fᵀX (L_i of (5.3))
     b_actuator : (n,) input of the actuator force F_a (B_1; zero without arm)
     b_preload : (P, n) input of the contact pre-load K2 α1 (zero without arm)
+    tool_states : the last states are a flexible tool's (2 per tool mode; 0: a rigid tool)
     """
 
     A0: np.ndarray
@@ -41,6 +42,7 @@ class PeriodicPlant:
     f: np.ndarray
     b_actuator: np.ndarray
     b_preload: np.ndarray
+    tool_states: int = 0
 
     @property
     def positions(self) -> int:
@@ -56,8 +58,9 @@ class PeriodicPlant:
 
     @property
     def structural_states(self) -> int:
-        """2m: the modal coordinates q, q̇ (the arm's x2, ẋ2, x3, ẋ3 follow when attached)."""
-        return self.n - (4 if np.any(self.b_actuator) else 0)
+        """2m: the modal coordinates q, q̇ (the arm's x2, ẋ2, x3, ẋ3 follow when attached,
+        then a flexible tool's states)."""
+        return self.n - (4 if np.any(self.b_actuator) else 0) - self.tool_states
 
     def fastest_rate(self, structural: bool = False) -> float:
         """Largest |eigenvalue| (rad/s) of the κ-free segment matrices: the structural modes
@@ -87,17 +90,38 @@ def cutting_segments(A0: np.ndarray, e: np.ndarray, f: np.ndarray, kappa, overla
     return A, E, f[:, :, None]
 
 
+@dataclass(frozen=True)
+class ToolModes:
+    """A flexible tool's radial tool-tip modes (a boring bar): natural frequencies (Hz),
+    damping ratios and modal stiffnesses k_j (N/m), receptance Σ 1/(k_j(1 − r_j² + 2iζ_j r_j)),
+    r_j = ω/ω_j. Each is a mass m_j = k_j/ω_j² in series with the wall at the cutting point."""
+
+    frequency_hz: np.ndarray
+    damping_ratio: np.ndarray
+    stiffness: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return len(self.stiffness)
+
+
 def tube_plant(modes: ModalModel, tool_rows: np.ndarray, arm_rows: np.ndarray | None,
-               arm: ArmParameters | None) -> PeriodicPlant:
+               arm: ArmParameters | None, tool: ToolModes | None = None) -> PeriodicPlant:
     """Assemble (2.18) from the kept modes and the radial modal rows of the contacts.
 
     ``modes``: the kept modes (``omega2``, ``modal_damping``, ``n_modes``: a `ModalModel`
     or a workpiece's `PartModes`). ``tool_rows``, ``arm_rows`` (P, m): (R_i e_y)ᵀ γ_i φ at
     the tool and arm points. ``arm=None`` gives the ``no_arm`` variant (``arm_rows`` unused).
+
+    ``tool``: a flexible tool, its states [q_t, q̇_t] per mode appended last. The cutting
+    force pushes the wall outward and the tool inward (e: −1/m_j on q̇_t), and the chip
+    follows the relative displacement y = fᵀX = y_wall − y_tool (f: −1 on each q_t): a
+    tool moving outward, into the wall, thickens the chip as the wall moving inward does.
     """
     m = modes.n_modes
     P = tool_rows.shape[0]
-    n = 2 * m + (4 if arm else 0)
+    nt = 0 if tool is None else tool.count
+    n = 2 * m + (4 if arm else 0) + 2 * nt
     A0 = np.zeros((P, n, n))
     e = np.zeros((P, n))
     f = np.zeros((P, n))
@@ -136,7 +160,16 @@ def tube_plant(modes: ModalModel, tool_rows: np.ndarray, arm_rows: np.ndarray | 
     if arm:
         b_act[2 * m + 1] = -1.0 / arm.m2
         b_act[2 * m + 3] = 1.0 / arm.m3
-    return PeriodicPlant(A0, e, f, b_act, b_pre)
+    t0 = n - 2 * nt
+    for k in range(nt):
+        w = 2 * np.pi * tool.frequency_hz[k]
+        qt, vt = t0 + 2 * k, t0 + 2 * k + 1
+        A0[:, qt, vt] = 1.0
+        A0[:, vt, qt] = -w ** 2
+        A0[:, vt, vt] = -2.0 * tool.damping_ratio[k] * w
+        e[:, vt] = -w ** 2 / tool.stiffness[k]  # −1/m_j
+        f[:, qt] = -1.0
+    return PeriodicPlant(A0, e, f, b_act, b_pre, 2 * nt)
 
 
 def sdof_plant(mass: float, stiffness: float, damping_ratio: float) -> PeriodicPlant:
