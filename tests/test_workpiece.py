@@ -197,3 +197,112 @@ def test_the_semi_discretization_takes_the_tool_states(tube):
     exact = speed_result(Exact(plant), 1000.0, scan).kappa_crit
     k8, k16 = (speed_result(SemiDiscretized(plant, 1.0, Fixed(m)), 1000.0, scan).kappa_crit for m in (8, 16))
     assert abs(k16 / exact - 1) < 0.5 * abs(k8 / exact - 1) + 1e-6 and abs(k16 / exact - 1) < 5e-3, (exact, k8, k16)
+
+
+# --- a mesh file (issue 19, item 2) ---
+
+def _mesh_case(tmp_path, source_case, file, **changes):
+    """``source_case`` (a config name) with its tube replaced by the mesh ``file``."""
+    data = yaml.safe_load((CONFIGS / source_case).read_text())
+    data = {k: v for k, v in data.items() if k not in ("tube", "mesh", "calibration", "checks", "lobes", "design")}
+    data["name"] = "meshed"
+    data["workpiece"] = {"source": "mesh", "file": str(file)}
+    data.update(changes)
+    path = tmp_path / "meshed.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def _write_mesh(skfem_mesh, path):
+    import meshio
+    from skfem.io.meshio import to_meshio
+
+    meshio.write(path, to_meshio(skfem_mesh, encode_cell_data=False), file_format="gmsh" if path.suffix == ".msh" else None)
+    return path
+
+
+@pytest.mark.parametrize("config, suffixes", [("fig_4_1.yaml", (".msh", ".vtu", ".inp")), ("alu_tube.yaml", (".msh", ".vtu"))])
+def test_the_generated_tube_read_back_from_a_mesh_file(tmp_path, config, suffixes):
+    """hex8 (Gmsh, VTK, Abaqus) and hex27 (Gmsh, VTK): the same clamp, ω² to 1e-10, modal rows
+    to 1e-10 of their largest, the tool points where the generated tube has them."""
+    gen = build_workpiece(load_case(CONFIGS / config).case)
+    for suffix in suffixes:
+        mesh = build_workpiece(load_case(_mesh_case(tmp_path, config, _write_mesh(gen.mesh.skfem_mesh,
+                                                                                tmp_path / f"tube{suffix}"))).case)
+        assert np.array_equal(mesh.fixed_nodes, gen.fixed_nodes), suffix
+        assert np.max(np.abs(mesh.part.omega2 / gen.part.omega2 - 1)) < 1e-10, suffix
+        for key in ("tool", "arm"):
+            a, b = getattr(mesh.part, key), getattr(gen.part, key)
+            assert np.max(np.abs(a - b)) < 1e-10 * np.abs(b).max(), (suffix, key)
+        assert np.max([np.abs(a.tool_point - b.tool_point).max() for a, b in zip(mesh.contacts, gen.contacts)]) < 1e-12
+
+
+def test_lobes_from_the_mesh_file_equal_the_generated_tube(tube, tmp_path):
+    case, work = tube
+    meshed = load_case(_mesh_case(tmp_path, "fig_4_1.yaml", _write_mesh(work.mesh.skfem_mesh, tmp_path / "t.msh").name)).case
+    scan = KappaScan(6e5, 1e2, 40, 1e-4, crossings="first")
+    gen, mod = lobe_models(case, work), lobe_models(meshed.model_copy(update={"lobes": case.lobes}))
+    for name in ("no_arm", "passive_arm"):
+        for rpm in (900.0, 1500.0):
+            a, b = speed_result(gen[name], rpm, scan).kappa_crit, speed_result(mod[name], rpm, scan).kappa_crit
+            assert b == pytest.approx(a, rel=1e-12), (name, rpm)
+
+
+def test_contact_points_anywhere_on_a_curved_face(tmp_path):
+    """Positions between the hex27 tube's face centres (first_deg -83): each tool point is on
+    the ray (angle θ, the contact height), on the curved bore (radius within 1e-4 of 40 mm:
+    a quadratic face spans 20° of the circle),
+    the isoparametric map sends its reference point there, and γ is a partition of unity."""
+    from thinwall_cli.fem.shape import mapped_point
+    from thinwall_cli.workpiece import mesh_part
+
+    gen = build_workpiece(load_case(CONFIGS / "alu_tube.yaml").case)
+    path = _mesh_case(tmp_path, "alu_tube.yaml", _write_mesh(gen.mesh.skfem_mesh, tmp_path / "t.vtu"),
+                      contact={"positions": 18, "first_deg": -83.0})
+    case = load_case(path).case
+    mesh, fixed, hits = mesh_part(case)
+    work = build_workpiece(case)
+    for (theta, inner, outer), c in zip(hits, work.contacts):
+        for (e, X, p), radius in ((inner, 0.040), (outer, 0.043)):
+            assert np.arctan2(p[1], p[0]) == pytest.approx(np.angle(np.exp(1j * theta)), abs=1e-12)
+            assert p[2] == pytest.approx(0.12 * 7 / 8, abs=1e-12)
+            assert np.hypot(p[0], p[1]) == pytest.approx(radius, rel=1e-4)
+            assert np.abs(mapped_point(mesh, e, X) - p).max() < 1e-12
+        rows = np.asarray(c.gamma_tool.sum(axis=1)).ravel()
+        assert np.allclose(rows, 1.0, atol=1e-12)
+
+
+def test_quadratic_tets_are_read_and_linear_tets_refused(tube, tmp_path):
+    import skfem
+
+    tet = tube[1].mesh.skfem_mesh.to_meshtet()
+    work = build_workpiece(load_case(_mesh_case(tmp_path, "fig_4_1.yaml",
+                                                _write_mesh(skfem.MeshTet2.from_mesh(tet), tmp_path / "t10.msh"))).case)
+    assert work.mesh.element == "tet10" and work.part.tool.shape == (18, 10)
+    # quadratic tets on the paper's 4 x 18 x 1 grid do not lock: the first ω² is that of hex27
+    # on the same grid (23 189) to 10 %, not the locking hex8's (83 888, 3.6x higher)
+    case, _ = tube
+    hex27 = build_workpiece(case.model_copy(update={"mesh": case.mesh.model_copy(update={"element": "hex27"})}))
+    assert work.part.omega2[0] == pytest.approx(hex27.part.omega2[0], rel=0.1)
+    msg = _error(_mesh_case(tmp_path, "fig_4_1.yaml", _write_mesh(tet, tmp_path / "t4.msh")))
+    assert "meshed.yaml: workpiece.file" in msg and "linear tetrahedra (tetra) lock in bending" in msg, msg
+
+
+def test_a_mesh_case_that_misses_the_part_is_refused(tube, tmp_path):
+    from thinwall_cli.workpiece import mesh_part
+
+    path = _write_mesh(tube[1].mesh.skfem_mesh, tmp_path / "t.msh")
+    with pytest.raises(CaseError, match="clamp: expected nodes within"):  # 1° jaws between the nodes (20° apart)
+        mesh_part(load_case(_mesh_case(tmp_path, "fig_4_1.yaml", path.name, clamp={
+            "jaws": 3, "first_jaw_deg": -90.0, "jaw_width_deg": 1.0})).case)
+    with pytest.raises(CaseError, match="contact: expected the ray from the axis"):  # the tube's axis is z, not x
+        mesh_part(load_case(_mesh_case(tmp_path, "fig_4_1.yaml", path.name, workpiece={
+            "source": "mesh", "file": path.name, "axis": "x"})).case)
+    with pytest.raises(CaseError, match="contact: expected the ray from the axis"):
+        mesh_part(load_case(_mesh_case(tmp_path, "fig_4_1.yaml", path.name, contact={"distance_from_free_end": 1.0})).case)
+    msg = _error(_mesh_case(tmp_path, "fig_4_1.yaml", path.name, tube={"inner_radius": 0.1, "thickness": 0.01,
+                                                                       "length": 0.3}))
+    assert "meshed.yaml: tube" in msg and "ignored" in msg
+    out = CliRunner().invoke(main, ["validate", str(_mesh_case(tmp_path, "fig_4_1.yaml", path.name,
+                                                               contact={"distance_from_free_end": 1.0}))])
+    assert out.exit_code == 2 and "contact: expected the ray" in out.output

@@ -174,6 +174,23 @@ def validate(case, refine):
 
     loaded = load_case(case)
     c = loaded.case
+    if c.workpiece.source == "mesh":
+        from .workpiece import mesh_part
+        from .workpiece.mesh_file import aspect_warnings
+
+        mesh, fixed, hits = mesh_part(c)
+        _warn(aspect_warnings(mesh))
+        z0, z1 = mesh.axial_extent
+        click.echo(f"{case}: valid. Mesh {Path(mesh.file).name}: {mesh.skfem_mesh.t.shape[1]} {mesh.element} elements, "
+                   f"{mesh.n_nodes} nodes ({fixed.size} clamped), {3 * (mesh.n_nodes - fixed.size)} DOF, axial extent "
+                   f"{z0:g} to {z1:g} m; {len(hits)} contact positions, tool at radius "
+                   f"{min(np.hypot(*h[1][2][:2]) for h in hits):.4g}-{max(np.hypot(*h[1][2][:2]) for h in hits):.4g} m, "
+                   f"arm at {min(np.hypot(*h[2][2][:2]) for h in hits):.4g}-{max(np.hypot(*h[2][2][:2]) for h in hits):.4g} m."
+                   + (f" Flexible tool: {len(c.tool.modes)} mode(s)." if c.tool else ""))
+        if refine:
+            _warn(["--refine: an imported mesh is refined in the mesher that made it; compare the modes of two "
+                   "meshes with `thinwall modes`"])
+        return
     if c.has_part and not c.generated:
         from .workpiece import build_workpiece
 
@@ -911,25 +928,30 @@ def plot(result, out):
 @click.option("--modal", "modal_file", type=click.Path(dir_okay=False),
               help="Instead: write the part's modal model as a modal file (.npz, .h5, .csv) for "
                    "workpiece.source: modal.")
-def export(result, csv_dir, modal_file):
+@click.option("--mesh", "mesh_file", type=click.Path(dir_okay=False),
+              help="Instead: write the part's mesh (.msh, .vtu, ...; meshio) for workpiece.source: mesh.")
+def export(result, csv_dir, modal_file, mesh_file):
     """Every lobe table (one row per speed) and tuning sweep (one row per value) as CSV,
     units in the header, for a spreadsheet; with --modal, the part's modes at the contacts
     as a modal file that another case reads (workpiece.source: modal).
 
     Examples: thinwall export results/fig_4_1/fig_4_1.h5 --csv results/fig_4_1/csv;
-    thinwall export results/fig_4_1/fig_4_1.h5 --modal tube_modes.npz
+    thinwall export results/fig_4_1/fig_4_1.h5 --modal tube_modes.npz;
+    thinwall export results/fig_4_1/fig_4_1.h5 --mesh tube.msh
     """
-    from .export import export_csv, export_modal
+    from .export import export_csv, export_mesh, export_modal
 
-    if modal_file:
+    for option, target, write in (("--modal", modal_file, export_modal), ("--mesh", mesh_file, export_mesh)):
+        if not target:
+            continue
         from .workpiece.modal_file import ModalFileError
 
         try:
-            click.echo(f"wrote {export_modal(result, modal_file)}")
+            click.echo(f"wrote {write(result, target)}")
         except (ResultFileError, ModalFileError) as exc:
             _fail(str(exc))
-        except OSError as exc:
-            _fail(f"--modal {modal_file}: expected a file that can be written; found {exc.strerror or exc}")
+        except (OSError, KeyError, ValueError) as exc:  # KeyError: meshio has no such cell type in that format
+            _fail(f"{option} {target}: expected a file of a format that can be written; found {exc}")
         return
     target = Path(csv_dir) if csv_dir else Path(result).parent / "csv"
     try:
@@ -957,7 +979,7 @@ SHORT_HELP = {
     "robust": "Robust mu-synthesis controllers (ch. 5) for kappa ranges.",
     "tune": "Output-derivative LQR and Kalman tuning (ch. 6, 7).",
     "plot": "Re-draw the figures of a result file (never recomputes).",
-    "export": "Lobe tables and tuning sweeps as CSV; the part as a modal file.",
+    "export": "Lobe tables and tuning sweeps as CSV; the part as a modal or mesh file.",
 }
 for _name, _text in SHORT_HELP.items():
     main.commands[_name].short_help = _text

@@ -170,3 +170,29 @@ def export_modal(result_file, target) -> Path:
                      np.asarray(contacts["tool_radial_modal"]), None if arm is None else np.asarray(arm),
                      np.asarray(contacts["angle_deg"]), f"thinwall result {Path(result_file).name}")
     return write_modal_file(target, part)
+
+
+def export_mesh(result_file, target) -> Path:
+    """The mesh of a `thinwall modes` result (/mesh: points, cells in scikit-fem's order) as a
+    mesh file meshio writes (``.msh``: Gmsh 4.1, ``.vtu``, ``.inp`` …, by the suffix), for a
+    ``workpiece.source: mesh`` case; atomically."""
+    import meshio
+    import skfem
+    from skfem.io.meshio import to_meshio
+
+    mesh = read_result(result_file, "mesh")
+    if mesh is None:
+        raise ResultFileError(f"{result_file}: expected /mesh (a `thinwall modes` or `run` result of a meshed part); "
+                              "found none")
+    kind = {"hex8": skfem.MeshHex1, "hex27": skfem.MeshHex2, "tet10": skfem.MeshTet2}[mesh["@attrs"]["element"]]
+    points, cells = np.asarray(mesh["points"], dtype=float), np.asarray(mesh["cells"])
+    corners = 4 if kind is skfem.MeshTet2 else 8
+    skm = kind(points.T.copy(), cells[:, :corners].T.copy())
+    if not np.allclose(skm.doflocs.T, points, rtol=0, atol=1e-12 * np.abs(points).max()):
+        raise ResultFileError(f"{result_file}: /mesh: expected nodes in scikit-fem's DOF order; found another order")
+    target = Path(target)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_name(f".{target.name}.tmp{target.suffix}")
+    meshio.write(tmp, to_meshio(skm, encode_cell_data=False), file_format="gmsh" if target.suffix == ".msh" else None)
+    os.replace(tmp, target)
+    return target

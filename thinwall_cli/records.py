@@ -21,10 +21,15 @@ def modes_tree(work: Workpiece, case: Case) -> dict:
     /contacts and /checks/frf; it has no mesh)."""
     if work.mesh is None:
         return _part_tree(work, case)
-    mesh, g, mat = work.mesh, work.mesh.geometry, work.material
+    mesh, mat = work.mesh, work.material
     modes = work.modes
     contacts = work.contacts
     phi = modes.phi
+    g = getattr(mesh, "geometry", None)  # the generated tube's; an imported mesh has its file instead
+    shape = ({"axial": mesh.n_axial, "circumferential": mesh.n_circumferential, "radial": mesh.n_radial,
+              "theta_start_deg": np.rad2deg(mesh.theta_start), "inner_radius": g.inner_radius,
+              "thickness": g.thickness, "length": g.length} if g is not None
+             else {"file": mesh.file, "units": mesh.units, "axis": mesh.axis})
     tree = {
         "mesh": {
             "points": mesh.points,
@@ -32,13 +37,7 @@ def modes_tree(work: Workpiece, case: Case) -> dict:
             "fixed_nodes": work.fixed_nodes,
             ATTRS: {
                 "element": mesh.element,
-                "axial": mesh.n_axial,
-                "circumferential": mesh.n_circumferential,
-                "radial": mesh.n_radial,
-                "theta_start_deg": np.rad2deg(mesh.theta_start),
-                "inner_radius": g.inner_radius,
-                "thickness": g.thickness,
-                "length": g.length,
+                **shape,
                 "density": mat.density,
                 "youngs_modulus": mat.youngs_modulus,
                 "poisson_ratio": mat.poisson_ratio,

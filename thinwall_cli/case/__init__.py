@@ -69,9 +69,9 @@ _CaseLoader.add_constructor("tag:yaml.org,2002:str", _CaseLoader.construct_yaml_
 
 
 def parse_case(text: str, file: str = "<case>", base: Path | None = None) -> "Case":
-    """Validate case text; raise `CaseError` with every problem found. A modal file's path
-    is taken relative to ``base`` (the case file's folder; default the working directory)
-    and stored absolute; the file is read and checked against the case."""
+    """Validate case text; raise `CaseError` with every problem found. A part file's path
+    (mesh or modal) is taken relative to ``base`` (the case file's folder; default the
+    working directory) and stored absolute; the file is read and checked."""
     tab = next((i for i, line in enumerate(text.splitlines()) if line[:len(line) - len(line.lstrip())].count("\t")), None)
     if tab is not None:
         raise CaseError(f"{file} (line {tab + 1}): expected spaces for indentation; found a tab")
@@ -95,7 +95,7 @@ def parse_case(text: str, file: str = "<case>", base: Path | None = None) -> "Ca
     problems = [f"{_where(root, file, path)}: expected {expected}; found {found}"
                 for path, expected, found in _cross_checks(case)]
     if not problems and not case.generated:
-        case, problems = _with_modal_file(case, root, file, base)
+        case, problems = _with_part_file(case, root, file, base)
     if problems:
         raise CaseError("\n".join(problems))
     return case
@@ -106,16 +106,21 @@ def _where(root, file, path) -> str:
     return f"{file}: {'.'.join(str(p) for p in path)}" + (f" (line {line})" if line else "")
 
 
-def _with_modal_file(case: Case, root, file: str, base: Path | None):
-    """The case with its modal file's absolute path, and the problems between the two."""
+def _with_part_file(case: Case, root, file: str, base: Path | None):
+    """The case with its part file's absolute path, and the problems of the file (a modal
+    file: also between the file and the case)."""
+    from ..workpiece.mesh_file import MeshFileError, read_mesh
     from ..workpiece.modal_file import ModalFileError, read_modal_file
 
     wp = case.workpiece
     target = (Path(base) if base is not None else Path.cwd()) / wp.file
     case = case.model_copy(update={"workpiece": wp.model_copy(update={"file": str(target.resolve())})})
     try:
+        if wp.source == "mesh":
+            read_mesh(target, wp.units, wp.axis)
+            return case, []
         part = read_modal_file(target, None if case.damping is None else case.damping.ratio)
-    except ModalFileError as exc:
+    except (ModalFileError, MeshFileError) as exc:
         return case, [f"{_where(root, file, ('workpiece', 'file'))}: {exc}"]
     return case, [f"{_where(root, file, path)}: expected {expected}; found {found}"
                   for path, expected, found in modal_file_checks(case, part)]

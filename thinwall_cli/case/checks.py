@@ -45,8 +45,9 @@ def _cross_checks(case: Case):
     if case.tune is not None:
         yield from _tune_checks(case.tune)
     if not case.generated:
-        yield from _modal_source_checks(case)
-    missing = [key for key in ("tube", "material", "damping") if getattr(case, key) is None] if case.generated else []
+        yield from _part_file_checks(case)
+    required = {"generated": ("tube", "material", "damping"), "mesh": ("material", "damping"), "modal": ()}
+    missing = [key for key in required[case.workpiece.source] if getattr(case, key) is None]
     if case.sdof is None and case.tune is None:
         for key in missing:
             yield ((key,), "a value (required unless the case is a 1-DOF `sdof` case or has a "
@@ -95,25 +96,29 @@ def _cross_checks(case: Case):
                        f"{len(ref)} values")
 
 
-# the sections (and keys) that describe the generated tube; a modal file replaces them all
-_GENERATED_ONLY = {"tube": None, "material": None, "mesh": None, "clamp": None, "calibration": None,
-                   "contact": ("first_deg", "distance_from_free_end")}
+# the sections (and keys) a part file replaces: a mesh file the tube's geometry and mesh, a
+# modal file also the material, the clamp and the contact path
+_REPLACED = {
+    "mesh": {"tube": None, "mesh": None, "calibration": None},
+    "modal": {"tube": None, "material": None, "mesh": None, "clamp": None, "calibration": None,
+              "contact": ("first_deg", "distance_from_free_end")},
+}
 
 
-def _modal_source_checks(case: Case):
-    """A case whose part comes from a file must not also describe a generated tube: a tube,
-    mesh or clamp section would be ignored silently."""
-    for key, sub in _GENERATED_ONLY.items():
+def _part_file_checks(case: Case):
+    """A case whose part comes from a file must not also describe what the file replaces
+    (a tube, mesh or clamp section would be ignored silently)."""
+    for key, sub in _REPLACED[case.workpiece.source].items():
         if key not in case.model_fields_set:
             continue
         given = getattr(case, key)
         keys = [k for k in (sub or ()) if k in given.model_fields_set] if sub else [key]
         for k in keys:
             path = (key,) if sub is None else (key, k)
-            yield (path, f"nothing: workpiece.source {case.workpiece.source} takes the structure and the contact "
-                         "path from its file", "a value (it would be ignored)")
+            yield (path, f"nothing: workpiece.source {case.workpiece.source} takes it from its file",
+                   "a value (it would be ignored)")
     if case.checks.static is not None:
-        yield (("checks", "static"), "nothing: the static check needs the FE model of a generated tube",
+        yield (("checks", "static"), "nothing: the static check is the generated tube's (table 3.3)",
                "a static check")
 
 

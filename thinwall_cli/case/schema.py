@@ -54,18 +54,24 @@ class Section(BaseModel):
 
 class WorkpieceSection(Section):
     """Where the part's modal model comes from: ``generated`` (the tube of the tube, material,
-    mesh, clamp and contact sections) or ``modal`` (a modal file from any FE code,
-    docs/file-format.md "Modal file"; its path is relative to the case file's folder)."""
+    mesh, clamp and contact sections), ``mesh`` (a volume mesh file read with meshio, with the
+    material, clamp and contact sections) or ``modal`` (a modal file from any FE code,
+    docs/file-format.md "Modal file"). A file's path is relative to the case file's folder."""
 
-    source: Literal["generated", "modal"] = "generated"
+    source: Literal["generated", "mesh", "modal"] = "generated"
     file: str | None = None
+    units: Literal["m", "mm"] = "m"    # mesh: the unit of the mesh file's coordinates
+    axis: Literal["x", "y", "z"] = "z"  # mesh: the part's axis of revolution
 
     @model_validator(mode="after")
-    def _file_for_modal(self):
-        if self.source == "modal" and not self.file:
-            raise ValueError("source: modal needs a file (the modal file's path)")
+    def _file_for_source(self):
+        if self.source != "generated" and not self.file:
+            raise ValueError(f"source: {self.source} needs a file (its path)")
         if self.source == "generated" and self.file:
-            raise ValueError("a file belongs to source: modal (the generated tube reads none)")
+            raise ValueError("a file belongs to source: mesh or modal (the generated tube reads none)")
+        extra = [k for k in ("units", "axis") if k in self.model_fields_set]
+        if self.source != "mesh" and extra:
+            raise ValueError(f"{', '.join(extra)} belong(s) to source: mesh")
         return self
 
 
@@ -574,6 +580,11 @@ class Case(Section):
     def has_part(self) -> bool:
         """A part with contacts (a generated tube or a modal file), not a 1-DOF or tuning case."""
         return self.tube is not None or self.workpiece.source != "generated"
+
+    @property
+    def meshed(self) -> bool:
+        """The part has an FE model of ours (a generated tube or an imported mesh)."""
+        return self.workpiece.source in ("generated", "mesh")
 
     @property
     def generated(self) -> bool:

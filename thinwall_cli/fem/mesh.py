@@ -196,12 +196,18 @@ def clamped_nodes(
     g = mesh.geometry
     if clamp_length is None:
         clamp_length = g.length / 4.0
+    return clamped_points(mesh.points, 0.0, clamp_length, jaws, jaw_width, first_jaw_angle,
+                          1e-9 * max(g.length, g.outer_radius))
+
+
+def clamped_points(x: np.ndarray, z0: float, clamp_length: float, jaws: int, jaw_width: float,
+                   first_jaw_angle: float, tol: float) -> np.ndarray:
+    """Indices of the points (N, 3; axis z) within ``clamp_length`` above ``z0`` and within
+    half a jaw width of one of ``jaws`` equally spaced jaw centres (`clamped_nodes`)."""
     if jaws == 0:
         return np.zeros(0, dtype=int)
-    x = mesh.points
     theta = np.arctan2(x[:, 1], x[:, 0])
-    tol = 1e-9 * max(g.length, g.outer_radius)
-    in_length = x[:, 2] <= clamp_length + tol
+    in_length = x[:, 2] <= z0 + clamp_length + tol
     centres = first_jaw_angle + 2.0 * np.pi * np.arange(jaws) / jaws
     dist = np.abs(np.angle(np.exp(1j * (theta[:, None] - centres[None, :]))))
     in_jaw = (dist <= jaw_width / 2.0 + 1e-9).any(axis=1)

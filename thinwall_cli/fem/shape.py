@@ -23,7 +23,7 @@ import skfem
 from .mesh import TubeMesh
 from .modal import StructuralModel
 
-_SCALAR = {"hex8": skfem.ElementHex1, "hex27": skfem.ElementHex2}
+_SCALAR = {"hex8": skfem.ElementHex1, "hex27": skfem.ElementHex2, "tet10": skfem.ElementTetP2}
 
 
 def rotation(theta: float) -> np.ndarray:
@@ -37,7 +37,8 @@ def rotation(theta: float) -> np.ndarray:
 
 
 def shape_matrix(mesh: TubeMesh, model: StructuralModel, element: int, X) -> sp.csr_matrix:
-    """γ (3 × n_free) at reference point X ∈ [0,1]³ of ``element`` (fixed DOFs dropped)."""
+    """γ (3 × n_free) at reference point X of ``element`` (fixed DOFs dropped); ``mesh``: a
+    `TubeMesh` or any mesh with ``element``, ``cells`` and ``points`` (an imported one)."""
     elem = _SCALAR[mesh.element]()
     X = np.asarray(X, dtype=float).reshape(3, 1)
     weights = np.array([elem.lbasis(X, i)[0][0] for i in range(elem.doflocs.shape[0])])

@@ -17,7 +17,7 @@ __all__ = ["figures_for", "plot_tube_lobes", "plot_nyquist", "plot_sdof_exact", 
 def figures_for(result: dict) -> dict:
     """Every figure the result file has data for, keyed by file-name stem."""
     figs = {}
-    if "modes" in result and "mesh" in result:
+    if "modes" in result and "inner_radius" in result.get("mesh", {}).get("@attrs", {}):  # the generated tube's
         figs["fig_3_3_modes"] = plot_mode_shapes(result)
     checks = result.get("checks", {})
     if "frf" in checks:

@@ -5,13 +5,15 @@ Pure: a validated `Case` in, frozen dataclasses and arrays out (no files, no pri
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
 
-from ..case import Case
+from ..case import Case, CaseError
 from ..fem.calibrate import CalibrationResult, calibrate_length
-from ..fem.mesh import TubeGeometry, TubeMesh, clamped_nodes, coarseness_warnings, size_warnings, tube_mesh
+from ..fem.mesh import (TubeGeometry, TubeMesh, clamped_nodes, clamped_points, coarseness_warnings, size_warnings,
+                        tube_mesh)
 from ..fem.modal import (
     Material,
     ModalModel,
@@ -22,7 +24,8 @@ from ..fem.modal import (
     static_modal,
     structural_model,
 )
-from ..fem.shape import Contact, contact_positions, mapped_point, shape_matrix
+from ..fem.shape import Contact, contact_positions, mapped_point, rotation, shape_matrix
+from .mesh_file import aspect_warnings, boundary_faces, read_mesh, surface_points
 from .modal_file import read_modal_file
 from .part import PartModes
 
@@ -107,8 +110,10 @@ def build_workpiece(case: Case, warn=None) -> Workpiece:
         material, clamped nodes, K and M, mass-normalised modes (ω² in rad²/s²) and the
         contact positions with their shape functions.
     """
-    if not case.generated:
+    if case.workpiece.source == "modal":
         return modal_workpiece(case)
+    if case.workpiece.source == "mesh":
+        return mesh_workpiece(case)
     mesh, fixed = build_mesh(case)
     early = size_warnings(mesh)
     for w in early if warn else ():
@@ -120,11 +125,15 @@ def build_workpiece(case: Case, warn=None) -> Workpiece:
     contacts = tuple(contact_positions(
         mesh, structure, ct.positions, np.deg2rad(ct.first_deg), ct.distance_from_free_end
     ))
-    part = PartModes(modes.omega2, modes.damping_ratio, np.array([c.tool_row() @ modes.phi for c in contacts]),
-                     np.array([c.arm_row() @ modes.phi for c in contacts]),
-                     np.rad2deg([c.angle for c in contacts]), "generated")
-    return Workpiece(part, case.modes.keep, tuple(coarseness_warnings(mesh)) + (() if warn else tuple(early)),
+    return Workpiece(_part_modes(modes, contacts, "generated"), case.modes.keep,
+                     tuple(coarseness_warnings(mesh)) + (() if warn else tuple(early)),
                      mesh, material, fixed, structure, modes, contacts)
+
+
+def _part_modes(modes: ModalModel, contacts, source: str) -> PartModes:
+    return PartModes(modes.omega2, modes.damping_ratio, np.array([c.tool_row() @ modes.phi for c in contacts]),
+                     np.array([c.arm_row() @ modes.phi for c in contacts]),
+                     np.rad2deg([c.angle for c in contacts]), source)
 
 
 def modal_workpiece(case: Case) -> Workpiece:
@@ -136,16 +145,67 @@ def modal_workpiece(case: Case) -> Workpiece:
     return Workpiece(part, case.modes.keep)
 
 
+def mesh_part(case: Case):
+    """The imported mesh of a ``workpiece.source: mesh`` case, its clamped nodes and, per
+    contact position, the angle and the (element, reference point, point) of the tool
+    (first boundary the ray from the axis meets) and of the arm (last); relative to the
+    mesh's axial extent (the chuck end its lowest axial coordinate, the free end its highest).
+
+    Raises
+    ------
+    CaseError
+        The clamp selects no node (with jaws), or a contact ray meets no surface of the part.
+    """
+    wp = case.workpiece
+    mesh = read_mesh(wp.file, wp.units, wp.axis)
+    z0, z1 = mesh.axial_extent
+    length = z1 - z0
+    c = case.clamp
+    fixed = clamped_points(mesh.points, z0, c.length_fraction * length, c.jaws, np.deg2rad(c.jaw_width_deg),
+                           np.deg2rad(c.first_jaw_deg), 1e-9 * float(np.abs(mesh.points).max()))
+    if c.jaws and fixed.size == 0:
+        raise CaseError(f"{wp.file}: clamp: expected nodes within {c.length_fraction:g} of the axial extent "
+                        f"({c.length_fraction * length:g} m) of the chuck end (z = {z0:g} m) and in the jaws' "
+                        "angles; found none (check workpiece.axis, units and the clamp section)")
+    ct = case.contact
+    z = z1 - (length / 8.0 if ct.distance_from_free_end is None else ct.distance_from_free_end)
+    faces = boundary_faces(mesh)
+    hits = []
+    for i in range(ct.positions):
+        theta = np.deg2rad(ct.first_deg) + 2.0 * np.pi * i / ct.positions
+        hit = surface_points(mesh, theta, z, faces)
+        if hit is None:
+            raise CaseError(f"{wp.file}: contact: expected the ray from the axis at z = {z:g} m, "
+                            f"{np.rad2deg(theta):g} deg (position {i + 1}) to meet the part; found no surface "
+                            "(check contact.distance_from_free_end, workpiece.axis and units)")
+        hits.append((theta, *hit))
+    return mesh, fixed, hits
+
+
+def mesh_workpiece(case: Case) -> Workpiece:
+    """The part of a ``workpiece.source: mesh`` case (`mesh_part`), assembled and solved as
+    the generated tube is; γ of each contact from its element's shape functions."""
+    mesh, fixed, hits = mesh_part(case)
+    material = material_of(case)
+    structure = structural_model(mesh.skfem_mesh, mesh.element, material, fixed)
+    modes = modal_model(structure, case.modes.compute, case.damping.ratio)
+    contacts = tuple(Contact(theta, e_in, shape_matrix(mesh, structure, e_in, X_in),
+                             shape_matrix(mesh, structure, e_out, X_out), rotation(theta), p_in, p_out)
+                     for theta, (e_in, X_in, p_in), (e_out, X_out, p_out) in hits)
+    return Workpiece(_part_modes(modes, contacts, f"mesh {Path(case.workpiece.file).name}"), case.modes.keep,
+                     tuple(aspect_warnings(mesh)), mesh, material, fixed, structure, modes, contacts)
+
+
 def workpiece_inputs(case: Case) -> dict:
-    """What a result computed from the case's part depends on beyond the case text: the
-    modal file's content (its SHA-256), not its path."""
+    """What a result computed from the case's part depends on beyond the case text: a part
+    file's content (its SHA-256), not its path."""
     if case.generated:
         return {"source": "generated"}
     import hashlib
-    from pathlib import Path
 
-    return {"source": case.workpiece.source,
-            "sha256": hashlib.sha256(Path(case.workpiece.file).read_bytes()).hexdigest()}
+    wp = case.workpiece
+    return {**wp.model_dump(mode="json", exclude={"file"}),
+            "sha256": hashlib.sha256(Path(wp.file).read_bytes()).hexdigest()}
 
 
 def orthonormality_check(work: Workpiece) -> dict[str, np.ndarray]:

@@ -1,0 +1,218 @@
+"""The mesh source: a user's volume mesh (Gmsh ``.msh``, Abaqus ``.inp``, VTK ``.vtu`` …,
+anything meshio reads), its clamp and its contact path.
+
+The part is a body of revolution's kind (a tube, a sleeve with a flange or a ring) about
+the case's ``workpiece.axis``; the chuck end is the mesh's lowest axial coordinate, the free
+end its highest. The ``clamp`` section selects nodes as for the generated tube (within
+``length_fraction`` of the axial extent from the chuck end, within the jaws' angles); the
+``contact`` section places the P positions at ``distance_from_free_end`` (default an eighth
+of the extent) and angles ``first_deg + 360 i/P``. The tool point of position i is where the
+ray from the axis at that height and angle first meets the mesh's boundary (the bore), the
+arm point where it last leaves it (the outer surface); each lies on a boundary face of one
+element, found by Newton on the face's own isoparametric map, so γ is that element's shape
+functions at the point's reference coordinates (any point, not only face centres).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import skfem
+
+# meshio cell type → our element name, scikit-fem scalar element, integration order
+ELEMENTS = {"hexahedron": ("hex8", skfem.ElementHex1), "hexahedron27": ("hex27", skfem.ElementHex2),
+            "tetra10": ("tet10", skfem.ElementTetP2)}
+REFUSED = {
+    "tetra": "linear tetrahedra (tetra) lock in bending on a thin wall: the modes come out several times too "
+             "stiff and the lobes too high (the unsafe side); mesh with quadratic tetrahedra (tetra10) or hexahedra",
+    "wedge": "wedges are not supported; mesh with hexahedra or quadratic tetrahedra (tetra10)",
+    "wedge15": "wedges are not supported; mesh with hexahedra or quadratic tetrahedra (tetra10)",
+    "hexahedron20": "20-node (serendipity) hexahedra are not supported; use hexahedron27 or hexahedron",
+    "pyramid": "pyramids are not supported; mesh with hexahedra or quadratic tetrahedra (tetra10)",
+}
+UNITS = {"m": 1.0, "mm": 1e-3}
+_AXES = {"z": (0, 1, 2), "x": (1, 2, 0), "y": (2, 0, 1)}  # new (x, y, z) = old columns: the axis becomes z
+
+
+class MeshFileError(ValueError):
+    """A mesh file or contact path that cannot be used; ``str()`` names the file, what was
+    expected and what was found."""
+
+
+@dataclass(frozen=True)
+class ImportedMesh:
+    """A user's mesh in the tube frame (axis z, SI), as scikit-fem holds it.
+
+    ``points`` (N, 3) and ``cells`` (E, k) are the scalar basis' DOF locations and element
+    DOFs (for hex27 and tet10 the mid-side nodes too), in scikit-fem's local order.
+    """
+
+    element: str
+    skfem_mesh: object
+    points: np.ndarray
+    cells: np.ndarray
+    file: str
+    units: str
+    axis: str
+
+    @property
+    def n_nodes(self) -> int:
+        return self.points.shape[0]
+
+    @property
+    def axial_extent(self) -> tuple[float, float]:
+        return float(self.points[:, 2].min()), float(self.points[:, 2].max())
+
+    @property
+    def scalar_element(self):
+        return {name: cls for name, cls in ELEMENTS.values()}[self.element]()
+
+
+def _fail(path, expected, found):
+    raise MeshFileError(f"{path}: expected {expected}; found {found}")
+
+
+def read_mesh(path, units: str = "m", axis: str = "z") -> ImportedMesh:
+    """Read a volume mesh with meshio into scikit-fem, scaled to m and turned so that the
+    part's ``axis`` is z (x → (y, z, x), y → (z, x, y): a cyclic turn, so angles keep their
+    sense about the axis)."""
+    import meshio
+
+    path = Path(path)
+    if not path.is_file():
+        _fail(path, "a readable mesh file", "no such file")
+    try:
+        m = meshio.read(path)
+    except Exception as exc:  # meshio raises many kinds; say what it said
+        _fail(path, "a mesh file meshio can read (.msh, .inp, .vtu, ...)", f"{type(exc).__name__}: {exc}")
+    blocks = [b for b in m.cells if b.type in ELEMENTS or b.type in REFUSED]
+    refused = sorted({b.type for b in blocks if b.type in REFUSED})
+    if refused:
+        _fail(path, "hexahedron, hexahedron27 or tetra10 volume cells", f"{refused[0]}: {REFUSED[refused[0]]}")
+    kinds = sorted({b.type for b in blocks})
+    if len(kinds) != 1:
+        _fail(path, "volume cells of one kind (hexahedron, hexahedron27 or tetra10)",
+              ", ".join(kinds) if kinds else "none (" + ", ".join(sorted({b.type for b in m.cells})) + ")")
+    kind = kinds[0]
+    cells = np.vstack([b.data for b in blocks if b.type == kind])
+    used = np.unique(cells)
+    points = np.asarray(m.points, dtype=float)[:, :3] * UNITS[units]
+    points = points[:, list(_AXES[axis])]
+    remap = -np.ones(len(points), dtype=int)  # drop nodes no volume cell uses (geometry points of the mesher)
+    remap[used] = np.arange(used.size)
+    volume = meshio.Mesh(points[used], [(kind, remap[cells])])
+    from skfem.io.meshio import from_meshio
+
+    skm = from_meshio(volume)
+    name, scalar = ELEMENTS[kind]
+    basis = skfem.Basis(skm, scalar())
+    return ImportedMesh(name, skm, basis.doflocs.T.copy(), basis.element_dofs.T.copy(), str(path), units, axis)
+
+
+def _corners(mesh: ImportedMesh) -> np.ndarray:
+    """Reference coordinates of an element's vertices (skfem's local vertex order)."""
+    return (skfem.ElementTetP1() if mesh.element == "tet10" else skfem.ElementHex1()).doflocs
+
+
+def boundary_faces(mesh: ImportedMesh):
+    """Boundary faces: (element, origin c0 and two edge vectors u, v in reference space,
+    triangle?) and the physical vertex coordinates of each face."""
+    skm = mesh.skfem_mesh
+    facets = skm.boundary_facets()
+    corners = _corners(mesh)
+    out = []
+    for f in facets:
+        e = int(skm.f2t[0, f])
+        local = [int(np.flatnonzero(skm.t[:, e] == v)[0]) for v in skm.facets[:, f]]
+        X = corners[local]
+        if mesh.element == "tet10":
+            c0, u, v = X[0], X[1] - X[0], X[2] - X[0]
+            tri = True
+        else:
+            fixed = int(np.flatnonzero(np.ptp(X, axis=0) == 0)[0])
+            free = [i for i in range(3) if i != fixed]
+            c0 = np.zeros(3)
+            c0[fixed] = X[0, fixed]
+            u, v = np.eye(3)[free[0]], np.eye(3)[free[1]]
+            tri = False
+        out.append((e, c0, u, v, tri))
+    return out, skm.p[:, skm.facets[:, facets]].transpose(2, 1, 0)  # (F, vertices, 3)
+
+
+def _map(mesh: ImportedMesh, e: int, X: np.ndarray):
+    """x(X) and dx/dX (3 × 3) of element ``e`` at reference point X."""
+    elem = mesh.scalar_element
+    Xc = X.reshape(3, 1)
+    P = mesh.points[mesh.cells[e]]
+    x, J = np.zeros(3), np.zeros((3, 3))
+    for k in range(P.shape[0]):
+        val, grad = elem.lbasis(Xc, k)
+        x += val[0] * P[k]
+        J += np.outer(P[k], grad[:, 0])
+    return x, J
+
+
+def _hit(mesh, face, origin, d):
+    """Newton on x(c0 + s u + t v) = origin + r d; the ray parameter r and the reference
+    point, or None when the ray misses the face."""
+    e, c0, u, v, tri = face
+    s = np.array([1 / 3, 1 / 3]) if tri else np.array([0.5, 0.5])
+    x0, _ = _map(mesh, e, c0 + s[0] * u + s[1] * v)
+    r = float((x0 - origin) @ d)
+    for _ in range(40):
+        X = c0 + s[0] * u + s[1] * v
+        x, J = _map(mesh, e, X)
+        G = x - origin - r * d
+        if np.linalg.norm(G) < 1e-13 * max(1.0, np.linalg.norm(x)):
+            break
+        step = np.linalg.solve(np.column_stack([J @ u, J @ v, -d]), -G)
+        s, r = s + step[:2], r + step[2]
+        if np.abs(s).max() > 10:
+            return None
+    else:
+        return None
+    tol = 1e-9
+    inside = (s.min() >= -tol and s.sum() <= 1 + tol) if tri else (s.min() >= -tol and s.max() <= 1 + tol)
+    return (r, e, c0 + s[0] * u + s[1] * v) if inside and r > 0 else None
+
+
+def surface_points(mesh: ImportedMesh, theta: float, z: float, faces=None):
+    """The ray from the axis at height z and angle θ: (element, reference point, point) where
+    it first meets the boundary (inner surface) and where it last leaves it (outer); None
+    when it meets no boundary face. ``faces``: `boundary_faces` (computed when not given)."""
+    faces, verts = faces or boundary_faces(mesh)
+    d = np.array([np.cos(theta), np.sin(theta), 0.0])
+    origin = np.array([0.0, 0.0, z])
+    lo, hi = verts.min(axis=1), verts.max(axis=1)
+    pad = 0.25 * (hi - lo).max(axis=1, keepdims=True) + 1e-12  # curved faces bulge out of their vertices' box
+    lo, hi = lo - pad, hi + pad
+    with np.errstate(divide="ignore", invalid="ignore"):  # slab test of the ray r >= 0 against each box
+        t1, t2 = (lo - origin) / d, (hi - origin) / d
+    flat = d == 0
+    t1[:, flat], t2[:, flat] = -np.inf, np.inf
+    ok_flat = np.all((origin[flat] >= lo[:, flat]) & (origin[flat] <= hi[:, flat]), axis=1)
+    tmin, tmax = np.minimum(t1, t2).max(axis=1), np.maximum(t1, t2).min(axis=1)
+    candidates = np.flatnonzero(ok_flat & (tmax >= np.maximum(tmin, 0.0)))
+    hits = sorted((h for h in (_hit(mesh, faces[i], origin, d) for i in candidates) if h is not None),
+                  key=lambda h: h[0])
+    if not hits:
+        return None
+    return [(e, X, origin + r * d) for r, e, X in (hits[0], hits[-1])]
+
+
+def aspect_warnings(mesh: ImportedMesh, max_aspect: float = 3.0) -> list[str]:
+    """The generated tube's locking warning for any hex8 mesh: an element whose longest
+    edge exceeds ``max_aspect`` times its shortest (fully integrated bricks lock in bending)."""
+    if mesh.element != "hex8":
+        return []
+    skm = mesh.skfem_mesh
+    edges = skm.p[:, skm.edges]
+    length = np.linalg.norm(edges[:, 0] - edges[:, 1], axis=0)
+    per_element = length[skm.t2e]
+    aspect = (per_element.max(axis=0) / per_element.min(axis=0)).max()
+    if aspect <= max_aspect:
+        return []
+    return [f"{Path(mesh.file).name}: hex8 elements with edge ratio up to {aspect:.1f} > {max_aspect:g}: fully "
+            "integrated bricks lock in bending and overestimate stiffness (lobes on the unsafe side); use "
+            "hexahedron27 or tetra10, or refine through the wall"]
