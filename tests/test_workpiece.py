@@ -1,6 +1,7 @@
-"""Workpiece sources (issue 19): a modal file round trip gives the generated tube's numbers
-exactly; bad modal files and cases that mix a modal file with a tube are clear errors; a
-flexible tool in series with the wall gives the 1-DOF closed form where it must."""
+"""Workpiece sources (issue 19): a modal file and a mesh file round trip give the generated
+tube's numbers; modes identified from noisy FRFs give its lobes to 2 %; bad files and cases
+that mix a part file with a tube are clear errors; a flexible tool in series with the wall
+gives the 1-DOF closed form where it must."""
 import dataclasses
 
 import numpy as np
@@ -11,12 +12,13 @@ from click.testing import CliRunner
 from thinwall_cli.case import CaseError, load_case
 from thinwall_cli.cli import main
 from thinwall_cli.fem.modal import static_modal
-from thinwall_cli.machining import lobe_models
+from thinwall_cli.machining import arm_of, lobe_models
 from thinwall_cli.plant.periodic import ToolModes, tube_plant
 from thinwall_cli.stability.lobes import Exact, KappaScan, speed_result
 from thinwall_cli.stability.sdof import Sdof, closed_form_kappa
 from thinwall_cli.store import read_result
 from thinwall_cli.workpiece import build_workpiece
+from thinwall_cli.workpiece.frf import read_uff, simulated_frfs, write_uff
 from thinwall_cli.workpiece.modal_file import ModalFileError, read_modal_file, write_modal_file
 
 from .conftest import CONFIGS
@@ -306,3 +308,68 @@ def test_a_mesh_case_that_misses_the_part_is_refused(tube, tmp_path):
     out = CliRunner().invoke(main, ["validate", str(_mesh_case(tmp_path, "fig_4_1.yaml", path.name,
                                                                contact={"distance_from_free_end": 1.0}))])
     assert out.exit_code == 2 and "contact: expected the ray" in out.output
+
+
+# --- measured FRFs (issue 19, item 4) ---
+
+REFERENCES = (0, 3, 6)  # hammer at tool positions 1, 4, 7
+LINES = np.arange(30.0, 140.0001, 0.2)
+
+
+def _tap_case(tmp_path, uff, **workpiece):
+    data = yaml.safe_load((CONFIGS / "tap_test.yaml").read_text())
+    data["name"] = "tap"
+    data["workpiece"] = {**data["workpiece"], "file": str(uff), **workpiece}
+    data.pop("lobes")
+    path = tmp_path / "tap.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_modes_identified_from_noisy_frfs_give_the_fe_lobes(tube, tmp_path):
+    """The FE tube's FRFs over its first 7 modes at the 18 tool and arm positions from three
+    references, 2 % relative noise (seed 0), written as UFF 58 and identified back: every mode
+    the radial FRFs see (the 99 Hz mode's radial rows are 0.6 % of the others': it is not seen)
+    within 0.5 % in frequency and 10 % in damping; exact kappa_crit within 2 % of the FE model's
+    at 6 speeds, without and with the arm."""
+    case, work = tube
+    fe = work.part.truncate(7)
+    frfs = simulated_frfs(fe, REFERENCES, LINES, noise=0.02, seed=0)
+    uff = write_uff(tmp_path / "tap.uff", frfs, range(1, 19), range(101, 119))
+    ident = build_workpiece(load_case(_tap_case(tmp_path, uff.name)).case)
+    f_fe, f_id = fe.omega / (2 * np.pi), ident.part.omega / (2 * np.pi)
+    seen = np.abs(fe.tool).max(axis=0) > 0.05 * np.abs(fe.tool).max()
+    assert seen.sum() == 6 and ident.part.n_modes == 6
+    for j in np.flatnonzero(seen):
+        k = int(np.argmin(np.abs(f_id / f_fe[j] - 1)))
+        assert abs(f_id[k] / f_fe[j] - 1) < 0.005 and abs(ident.part.damping_ratio[k] / fe.damping_ratio[j] - 1) < 0.1
+    assert list(ident.identification.multiplicity) == [2, 2, 1, 1]  # the repeated pairs of the three-jaw tube
+    scan = KappaScan(6e5, 1e2, 40, 1e-4, crossings="first")
+    arm = arm_of(case)
+    for variant in ("no_arm", "passive_arm"):
+        a = arm if variant == "passive_arm" else None
+        plants = [tube_plant(p, p.tool, p.arm, a) for p in (fe, ident.part)]
+        for rpm in (500.0, 900.0, 1300.0, 1700.0, 2100.0, 2500.0):
+            k_fe, k_id = (speed_result(Exact(p), rpm, scan).kappa_crit for p in plants)
+            assert abs(k_id / k_fe - 1) < 0.02, (variant, rpm, k_fe, k_id)
+
+
+def test_the_shipped_tap_test_is_its_script(tube):
+    shipped = read_uff(CONFIGS / "parts" / "paper_tube_tap.uff", range(1, 19), range(101, 119))
+    fresh = simulated_frfs(tube[1].part.truncate(7), REFERENCES, LINES, noise=0.02, seed=0)
+    assert np.allclose(shipped.data, fresh.data, rtol=1e-6, atol=1e-6 * np.abs(fresh.data).max())
+
+
+def test_bad_tap_tests_name_what_is_missing(tube, tmp_path):
+    frfs = simulated_frfs(tube[1].part.truncate(7), (0,), LINES)
+    uff = write_uff(tmp_path / "one.uff", frfs, range(1, 19), range(101, 119))
+    msg = _error(_tap_case(tmp_path, uff.name, tool_nodes=list(range(1, 20))))
+    assert "tap.yaml: workpiece.file" in msg and "a response at every tool node" in msg and "[19]" in msg, msg
+    msg = _error(_tap_case(tmp_path, uff.name, band=[10.0, 140.0]))
+    assert "workpiece.band" in msg and "within the FRFs' lines (30-140 Hz)" in msg, msg
+    path = _tap_case(tmp_path, uff.name)
+    text = path.read_text() + "damping: {ratio: 0.02}\n"
+    path.write_text(text)
+    assert "tap.yaml: damping" in _error(path)
+    out = CliRunner().invoke(main, ["identify", str(CONFIGS / "fig_4_1.yaml")])
+    assert out.exit_code == 2 and "workpiece.source: expected frf" in out.output

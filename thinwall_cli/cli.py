@@ -276,8 +276,25 @@ def _stage_modes(loaded: LoadedCase, path: Path, options: dict) -> None:
     _print_modes_summary(tree)
 
 
+def _print_identification(g: dict) -> None:
+    """The identified modes (frequency, damping, multiplicity of the pole, modal mass at the
+    first reference) and the fit per FRF."""
+    click.echo(f"identified from {Path(g['@attrs']['file']).name}: {len(g['frequency_hz'])} modes "
+               f"({len(g['multiplicity'])} poles, multiplicities {', '.join(str(m) for m in g['multiplicity'] if m)})")
+    click.echo(f"{'mode':>4} {'f (Hz)':>10} {'zeta':>8} {'modal mass (kg)':>16}")
+    for i, (f, z, m) in enumerate(zip(g["frequency_hz"], g["damping_ratio"], g["modal_mass"]), 1):
+        click.echo(f"{i:>4} {f:10.4f} {z:8.5f} {m:16.5g}")
+    err = g["fit_error"]
+    worst = int(np.argmax(err))
+    face = "arm" if g["frf_face"][worst] else "tool"
+    click.echo(f"fit: relative rms misfit per FRF median {100 * np.median(err):.2f} %, largest {100 * err[worst]:.2f} % "
+               f"({face} {g['frf_position'][worst]} / tool {g['frf_reference'][worst]}), over {len(err)} FRFs")
+
+
 def _print_modes_summary(res: dict) -> None:
     modes_, checks = res["modes"], res["checks"]
+    if "identification" in res:
+        _print_identification(res["identification"])
     ev = checks.get("eigenvalues")
     click.echo(f"{'mode':>4} {'omega^2':>12} {'f (Hz)':>9}" + (f" {'target':>12} {'error':>8}" if ev else ""))
     for i, w2 in enumerate(modes_["omega2"]):
@@ -770,6 +787,27 @@ def modes(case, out, plots):
 @main.command()
 @CASE
 @OUT
+@PLOTS
+@input_errors
+def identify(case, out, plots):
+    """Identify a measured part's modes from its FRFs (workpiece.source: frf): LSCF poles
+    (sdypy-EMA), refined by least squares over every FRF, mass-normalised shapes at the tool
+    and arm positions; prints the modes (f, zeta, modal mass) and the fit per FRF.
+
+    Writes /modes, /contacts, /checks/frf and /identification, and the figures: the
+    stabilisation chart, measured against fitted FRFs, the tool receptance.
+
+    Example: thinwall identify configs/tap_test.yaml
+    """
+    loaded = load_case(case)
+    if loaded.case.workpiece.source != "frf":
+        _fail(f"{case}: workpiece.source: expected frf (measured FRFs to identify); found {loaded.case.workpiece.source}")
+    _run_stages(loaded, ["modes"], out, plots)
+
+
+@main.command()
+@CASE
+@OUT
 @input_errors
 def calibrate(case, out):
     """Fit the tube length (and optionally E) to the case's target eigenvalues.
@@ -972,6 +1010,7 @@ SHORT_HELP = {
     "validate": "Check a case file without running anything.",
     "modes": "FEM modal model of the tube: mesh, modes, shape functions, checks.",
     "calibrate": "Fit the tube length (and E) to the case's target eigenvalues.",
+    "identify": "Modes of a measured part from its FRFs (UFF), with the fit.",
     "lobes": "Stability lobes: critical cutting stiffness against spindle speed.",
     "run": "Every stage the case asks for, then the figures.",
     "pbh": "Stabilisability (PBH, ch. 4.1) of the lifted passive-arm model.",

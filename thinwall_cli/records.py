@@ -96,6 +96,25 @@ def _part_tree(work: Workpiece, case: Case) -> dict:
         "contacts": {"angle_deg": part.angle_deg, "tool_radial_modal": part.tool,
                      **({} if part.arm is None else {"arm_radial_modal": part.arm})},
         "checks": {"frf": frf_check(work, case)},
+        **({} if work.identification is None else {"identification": identification_tree(work.identification)}),
+    }
+
+
+def identification_tree(ident) -> dict:
+    """/identification: the identified modes, the fit per FRF and the stabilisation chart."""
+    frfs, part = ident.frfs, ident.part
+    return {
+        "frequency_hz": part.omega / (2 * np.pi), "damping_ratio": part.damping_ratio,
+        "modal_mass": ident.modal_mass, "multiplicity": ident.multiplicity,
+        "frf_face": np.array([f == "arm" for f in frfs.face], dtype=np.int8),
+        "frf_position": frfs.position + 1, "frf_reference": frfs.reference + 1, "fit_error": ident.fit_error,
+        "band_frequency_hz": ident.band_hz,
+        "measured_real": ident.measured.real, "measured_imag": ident.measured.imag,
+        "fitted_real": ident.fitted.real, "fitted_imag": ident.fitted.imag,
+        "chart_frequency_hz": ident.chart_frequency_hz, "chart_order": ident.chart_order,
+        "chart_stable": ident.chart_stable.astype(np.int8),
+        ATTRS: {"file": frfs.file, "source": part.source, "frf_face_legend": "0: tool, 1: arm",
+                "positions_and_references": "1-based contact positions"},
     }
 
 

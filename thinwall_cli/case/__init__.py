@@ -10,7 +10,7 @@ from pathlib import Path
 import yaml
 from pydantic import ValidationError
 
-from .checks import _cross_checks, modal_file_checks
+from .checks import _cross_checks, frf_file_checks, modal_file_checks
 from .errors import CaseError, _describe, _format_error, _line_of, _relevant
 from .schema import (Arm, Calibration, Case, Checks, Clamp, Contact, Cutting, Damping, DesignSection, EstimatorSection,
                      EstimatorSweep, KappaGrid, KappaValues, Lobes, LqgWeights, LqrSweep, MaterialSection, MeshSection, Modes, PbhSection, Sdm,
@@ -109,6 +109,7 @@ def _where(root, file, path) -> str:
 def _with_part_file(case: Case, root, file: str, base: Path | None):
     """The case with its part file's absolute path, and the problems of the file (a modal
     file: also between the file and the case)."""
+    from ..workpiece.frf import FrfFileError, read_uff
     from ..workpiece.mesh_file import MeshFileError, read_mesh
     from ..workpiece.modal_file import ModalFileError, read_modal_file
 
@@ -119,11 +120,19 @@ def _with_part_file(case: Case, root, file: str, base: Path | None):
         if wp.source == "mesh":
             read_mesh(target, wp.units, wp.axis)
             return case, []
-        part = read_modal_file(target, None if case.damping is None else case.damping.ratio)
-    except (ModalFileError, MeshFileError) as exc:
+        if wp.source == "frf":
+            checks = frf_file_checks(case, read_uff(target, frf_nodes(case), wp.arm_nodes))
+        else:
+            checks = modal_file_checks(case, read_modal_file(target, None if case.damping is None else case.damping.ratio))
+        problems = [f"{_where(root, file, path)}: expected {expected}; found {found}" for path, expected, found in checks]
+    except (ModalFileError, MeshFileError, FrfFileError) as exc:
         return case, [f"{_where(root, file, ('workpiece', 'file'))}: {exc}"]
-    return case, [f"{_where(root, file, path)}: expected {expected}; found {found}"
-                  for path, expected, found in modal_file_checks(case, part)]
+    return case, problems
+
+
+def frf_nodes(case: Case) -> list[int]:
+    """The UFF node of each tool position (``workpiece.tool_nodes``, default 1 … P)."""
+    return case.workpiece.tool_nodes or list(range(1, case.contact.positions + 1))
 
 
 class LoadedCase:

@@ -46,7 +46,7 @@ def _cross_checks(case: Case):
         yield from _tune_checks(case.tune)
     if not case.generated:
         yield from _part_file_checks(case)
-    required = {"generated": ("tube", "material", "damping"), "mesh": ("material", "damping"), "modal": ()}
+    required = {"generated": ("tube", "material", "damping"), "mesh": ("material", "damping"), "modal": (), "frf": ()}
     missing = [key for key in required[case.workpiece.source] if getattr(case, key) is None]
     if case.sdof is None and case.tune is None:
         for key in missing:
@@ -102,6 +102,8 @@ _REPLACED = {
     "mesh": {"tube": None, "mesh": None, "calibration": None},
     "modal": {"tube": None, "material": None, "mesh": None, "clamp": None, "calibration": None,
               "contact": ("first_deg", "distance_from_free_end")},
+    "frf": {"tube": None, "material": None, "mesh": None, "clamp": None, "calibration": None, "damping": None,
+            "contact": ("first_deg", "distance_from_free_end")},
 }
 
 
@@ -138,3 +140,19 @@ def modal_file_checks(case: Case, part):
     d = case.design
     if d is not None and d.check_modes is not None and d.check_modes > compute:
         yield (("design", "check_modes"), f"at most the {compute} modes used of the modal file", str(d.check_modes))
+
+
+def frf_file_checks(case: Case, frfs):
+    """Constraints between the case and the FRFs its UFF file holds."""
+    wp = case.workpiece
+    if case.arm is not None and not wp.arm_nodes:
+        yield (("workpiece", "arm_nodes"), "the UFF nodes of the arm positions (the case has an arm section)", "none")
+    if wp.arm_nodes and len(wp.arm_nodes) != len(wp.tool_nodes or range(case.contact.positions)):
+        yield (("workpiece", "arm_nodes"), "one node per tool position", f"{len(wp.arm_nodes)} nodes")
+    if wp.tool_nodes and "positions" in case.contact.model_fields_set and len(wp.tool_nodes) != case.contact.positions:
+        yield (("contact", "positions"), f"the {len(wp.tool_nodes)} positions of workpiece.tool_nodes (or no value)",
+               str(case.contact.positions))
+    lo, hi = wp.band
+    f = frfs.frequency_hz
+    if lo < f.min() * (1 - 1e-9) or hi > f.max() * (1 + 1e-9):
+        yield (("workpiece", "band"), f"a band within the FRFs' lines ({f.min():g}-{f.max():g} Hz)", f"[{lo:g}, {hi:g}]")

@@ -58,20 +58,30 @@ class WorkpieceSection(Section):
     material, clamp and contact sections) or ``modal`` (a modal file from any FE code,
     docs/file-format.md "Modal file"). A file's path is relative to the case file's folder."""
 
-    source: Literal["generated", "mesh", "modal"] = "generated"
+    source: Literal["generated", "mesh", "modal", "frf"] = "generated"
     file: str | None = None
     units: Literal["m", "mm"] = "m"    # mesh: the unit of the mesh file's coordinates
     axis: Literal["x", "y", "z"] = "z"  # mesh: the part's axis of revolution
+    band: tuple[NonNegativeFloat, PositiveFloat] | None = None   # frf: identification band (Hz)
+    tool_nodes: list[int] | None = None  # frf: UFF node of each tool position (default 1 … contact.positions)
+    arm_nodes: list[int] | None = None   # frf: UFF node of each arm position (needed with an arm)
+    max_order: Annotated[int, Field(ge=4, le=200)] = 40  # frf: highest LSCF order
 
     @model_validator(mode="after")
     def _file_for_source(self):
         if self.source != "generated" and not self.file:
             raise ValueError(f"source: {self.source} needs a file (its path)")
         if self.source == "generated" and self.file:
-            raise ValueError("a file belongs to source: mesh or modal (the generated tube reads none)")
-        extra = [k for k in ("units", "axis") if k in self.model_fields_set]
-        if self.source != "mesh" and extra:
-            raise ValueError(f"{', '.join(extra)} belong(s) to source: mesh")
+            raise ValueError("a file belongs to source: mesh, modal or frf (the generated tube reads none)")
+        own = {"mesh": ("units", "axis"), "frf": ("band", "tool_nodes", "arm_nodes", "max_order")}
+        for source, keys in own.items():
+            extra = [k for k in keys if k in self.model_fields_set]
+            if self.source != source and extra:
+                raise ValueError(f"{', '.join(extra)} belong(s) to source: {source}")
+        if self.source == "frf" and self.band is None:
+            raise ValueError("source: frf needs band: [low, high] (Hz), the identification band")
+        if self.band is not None and self.band[0] >= self.band[1]:
+            raise ValueError("band: expected low < high")
         return self
 
 

@@ -7,11 +7,12 @@ package does not change the backend.
 from __future__ import annotations
 
 from .lobes import fixed_designs, plot_cut_surface, plot_nyquist, plot_pbh, plot_settling, plot_sdof_convergence, plot_sdof_exact, plot_tube_lobes
-from .modes import plot_calibration, plot_eigenvalues, plot_mode_shapes, plot_static_check, plot_tool_frf
+from .modes import (plot_calibration, plot_eigenvalues, plot_frf_fit, plot_mode_shapes, plot_stabilisation,
+                    plot_static_check, plot_tool_frf)
 from .tuning import tuning_figures
 
 __all__ = ["figures_for", "plot_tube_lobes", "plot_nyquist", "plot_sdof_exact", "plot_sdof_convergence", "plot_pbh", "plot_cut_surface", "plot_settling",
-           "plot_mode_shapes", "plot_tool_frf", "plot_eigenvalues", "plot_static_check", "plot_calibration", "tuning_figures"]
+           "plot_mode_shapes", "plot_tool_frf", "plot_stabilisation", "plot_frf_fit", "plot_eigenvalues", "plot_static_check", "plot_calibration", "tuning_figures"]
 
 
 def figures_for(result: dict) -> dict:
@@ -22,6 +23,9 @@ def figures_for(result: dict) -> dict:
     checks = result.get("checks", {})
     if "frf" in checks:
         figs["tool_frf"] = plot_tool_frf(result)
+    if "identification" in result:
+        figs["stabilisation"] = plot_stabilisation(result)
+        figs["frf_fit"] = plot_frf_fit(result)
     if "eigenvalues" in checks:
         figs["table_3_2_eigenvalues"] = plot_eigenvalues(result)
     if "static" in checks:

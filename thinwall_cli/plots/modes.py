@@ -166,3 +166,60 @@ def plot_tool_frf(result: dict) -> Figure:
     ax2.set_yticks([-180, -90, 0])
     fig.tight_layout()
     return fig
+
+
+def plot_stabilisation(result: dict) -> Figure:
+    """The LSCF stabilisation chart of the frf source: every pole in the band by order
+    (stable in frequency and damping: filled), the identified frequencies (lines) and the
+    mean |H| of the measured FRFs (right axis)."""
+    g = result["identification"]
+    fig = Figure(figsize=(8, 4.5))
+    ax = fig.subplots()
+    stable = g["chart_stable"].astype(bool)
+    ax.plot(g["chart_frequency_hz"][~stable], g["chart_order"][~stable], "x", color="0.6", ms=3, label="pole")
+    ax.plot(g["chart_frequency_hz"][stable], g["chart_order"][stable], "o", color="C0", ms=3,
+            label="stable pole (frequency 1 %, damping 5 %)")
+    for k, fn in enumerate(g["frequency_hz"]):
+        ax.axvline(fn, color="C3", lw=0.8, label="identified" if k == 0 else None)
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("LSCF order")
+    f = g["band_frequency_hz"]
+    mag = np.mean(np.hypot(g["measured_real"], g["measured_imag"]), axis=0)
+    ax2 = ax.twinx()
+    ax2.semilogy(f, mag, color="k", lw=0.8)
+    ax2.set_ylabel("mean |H| (m/N)")
+    ax.set_xlim(f[0], f[-1])
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.12, 1.0))
+    ax.set_title(f"stabilisation chart: {g['@attrs']['source']}", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def plot_frf_fit(result: dict, count: int = 4) -> Figure:
+    """Measured against fitted FRFs: each reference's driving point and the worst-fitting FRF,
+    magnitude and phase, with the relative rms misfit in each title."""
+    g = result["identification"]
+    err = g["fit_error"]
+    refs = sorted(set(int(r) for r in g["frf_reference"]))
+    rows = [int(np.flatnonzero((g["frf_face"] == 0) & (g["frf_position"] == r) & (g["frf_reference"] == r))[0])
+            for r in refs]
+    rows = (rows + [int(np.argmax(err))])[:count]
+    f = g["band_frequency_hz"]
+    fig = Figure(figsize=(3.2 * len(rows), 5))
+    axes = fig.subplots(2, len(rows), sharex=True, squeeze=False)
+    for c, k in enumerate(rows):
+        H = g["measured_real"][k] + 1j * g["measured_imag"][k]
+        F = g["fitted_real"][k] + 1j * g["fitted_imag"][k]
+        face = "arm" if g["frf_face"][k] else "tool"
+        axes[0, c].semilogy(f, np.abs(H), color="0.5", lw=0.8, label="measured")
+        axes[0, c].semilogy(f, np.abs(F), color="C3", lw=1.0, label="fitted")
+        axes[0, c].set_title(f"{face} {g['frf_position'][k]} / tool {g['frf_reference'][k]}: misfit {100 * err[k]:.1f} %",
+                             fontsize=8)
+        axes[1, c].plot(f, np.rad2deg(np.angle(H)), color="0.5", lw=0.8)
+        axes[1, c].plot(f, np.rad2deg(np.angle(F)), color="C3", lw=1.0)
+        axes[1, c].set_xlabel("frequency (Hz)")
+    axes[0, 0].set_ylabel("|H| (m/N)")
+    axes[1, 0].set_ylabel("phase (deg)")
+    axes[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    return fig

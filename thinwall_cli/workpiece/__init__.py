@@ -25,6 +25,7 @@ from ..fem.modal import (
     structural_model,
 )
 from ..fem.shape import Contact, contact_positions, mapped_point, rotation, shape_matrix
+from .frf import FrfFileError, Identification, identify, read_uff
 from .mesh_file import aspect_warnings, boundary_faces, read_mesh, surface_points
 from .modal_file import read_modal_file
 from .part import PartModes
@@ -44,6 +45,7 @@ class Workpiece:
     structure: StructuralModel | None = None
     modes: ModalModel | None = None
     contacts: tuple[Contact, ...] = ()
+    identification: Identification | None = None  # the frf source's fit
 
     @property
     def kept_modes(self) -> PartModes:
@@ -114,6 +116,8 @@ def build_workpiece(case: Case, warn=None) -> Workpiece:
         return modal_workpiece(case)
     if case.workpiece.source == "mesh":
         return mesh_workpiece(case)
+    if case.workpiece.source == "frf":
+        return frf_workpiece(case)
     mesh, fixed = build_mesh(case)
     early = size_warnings(mesh)
     for w in early if warn else ():
@@ -143,6 +147,26 @@ def modal_workpiece(case: Case) -> Workpiece:
     if "compute" in case.modes.model_fields_set:
         part = part.truncate(case.modes.compute)
     return Workpiece(part, case.modes.keep)
+
+
+def frf_workpiece(case: Case) -> Workpiece:
+    """The part of a ``workpiece.source: frf`` case: the modes identified from its UFF file
+    (frf.py), the first ``modes.compute`` of them (default: all)."""
+    from ..case import frf_nodes
+
+    wp = case.workpiece
+    nodes = frf_nodes(case)
+    try:
+        ident = identify(read_uff(wp.file, nodes, wp.arm_nodes), wp.band, len(nodes), wp.max_order)
+    except FrfFileError as exc:
+        raise CaseError(str(exc)) from None
+    part = ident.part
+    compute = case.modes.compute if "compute" in case.modes.model_fields_set else part.n_modes
+    for key, value in (("compute", compute), ("keep", case.modes.keep)):
+        if value > part.n_modes:
+            raise CaseError(f"{wp.file}: modes.{key}: expected at most the {part.n_modes} modes identified in "
+                            f"{wp.band[0]:g}-{wp.band[1]:g} Hz; found {value}")
+    return Workpiece(part.truncate(compute), case.modes.keep, identification=ident)
 
 
 def mesh_part(case: Case):
