@@ -7,7 +7,7 @@ TW     := $(BIN)/thinwall
 OUT    := results
 
 .PHONY: venv demo test smoke figures bench bench-sweep bench-stiff bench-control bench-edges pbh clean fig-3.3 table-3.2 table-3.3 modes-converged \
-        part-modal part-mesh part-boring-bar \
+        part-modal part-mesh part-frf part-boring-bar \
         fig-4.1 fig-4.2 fig-4.3 fig-4.3-limit fig-4.4 fig-4.5 fig-5.5 fig-5.6 fig-5.8 fig-5.9 \
         fig-7.3 fig-7.4 fig-7.5 fig-7.6 fig-7.7 fig-7.8 \
         fig-7.10 fig-7.11 fig-7.12 fig-7.13 fig-7.14 fig-7.15 fig-7.16 fig-7.17 fig-7.18
@@ -80,12 +80,15 @@ table-3.2: $(STAMP)
 modes-converged: $(STAMP)
 	$(TW) modes configs/tube_converged.yaml --out $(OUT)/tube_converged
 
-## part-modal, part-mesh, part-boring-bar: a part from a modal file; from a gmsh mesh; a flexible tool on the stiff tube
+## part-modal, part-mesh, part-frf, part-boring-bar: a part from a modal file; from a gmsh mesh; from a tap test; a flexible tool on the stiff tube
 part-modal: $(STAMP)
 	$(TW) run configs/modal_tube.yaml --jobs $(JOBS)
 
 part-mesh: $(STAMP)
 	$(TW) run configs/ringed_tube.yaml --jobs $(JOBS)
+
+part-frf: $(STAMP)
+	$(TW) run configs/tap_test.yaml --jobs $(JOBS)
 
 part-boring-bar: $(STAMP)
 	$(TW) run configs/alu_boring_bar.yaml --jobs $(JOBS)

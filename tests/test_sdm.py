@@ -198,7 +198,7 @@ def test_arm_static_stiffness_matches_series_springs(paper_work):
     springs K2, K4, K3 in series to ground; check against the modal static compliances."""
     from thinwall_cli.plant.periodic import tube_plant
 
-    km = paper_work.kept_modes
+    km = paper_work.modes.truncate(paper_work.keep)  # the FE modes (phi), not the part at the contacts
     i = 3
     tool = np.array([c.tool_row() @ km.phi for c in paper_work.contacts])
     arm = np.array([c.arm_row() @ km.phi for c in paper_work.contacts])

@@ -373,3 +373,14 @@ def test_bad_tap_tests_name_what_is_missing(tube, tmp_path):
     assert "tap.yaml: damping" in _error(path)
     out = CliRunner().invoke(main, ["identify", str(CONFIGS / "fig_4_1.yaml")])
     assert out.exit_code == 2 and "workpiece.source: expected frf" in out.output
+
+
+def test_chatter_near_the_top_of_an_imported_band_is_warned():
+    from thinwall_cli.cli import band_warnings
+
+    case = load_case(CONFIGS / "tap_test.yaml").case  # band 30-140 Hz
+    near = {"no_arm": {"chatter_frequency_hz": np.array([50.0, 131.0]), "speed_rpm": np.array([300.0, 2400.0])}}
+    inside = {"no_arm": {"chatter_frequency_hz": np.array([50.0, np.nan]), "speed_rpm": np.array([300.0, 2400.0])}}
+    msg = band_warnings(case, near)
+    assert len(msg) == 1 and "131 Hz (2400 rpm)" in msg[0] and "workpiece.band (140 Hz)" in msg[0]
+    assert band_warnings(case, inside) == [] and band_warnings(load_case(CONFIGS / "fig_4_1.yaml").case, near) == []
