@@ -384,3 +384,33 @@ def test_chatter_near_the_top_of_an_imported_band_is_warned():
     msg = band_warnings(case, near)
     assert len(msg) == 1 and "131 Hz (2400 rpm)" in msg[0] and "workpiece.band (140 Hz)" in msg[0]
     assert band_warnings(case, inside) == [] and band_warnings(load_case(CONFIGS / "fig_4_1.yaml").case, near) == []
+
+
+def test_a_tool_identified_from_its_tip_frf(tube, tmp_path):
+    """Two tool modes (60 Hz, k 2e5 N/m; 150 Hz, k 1e6 N/m; ζ 0.03), their driving-point
+    receptance with 2 % noise as UFF, identified back through `tool.frf`: f within 0.5 %,
+    ζ within 10 %, k within 3 %; the exact lobes with it within 2 % of the given tool's."""
+    from thinwall_cli.machining import tool_of
+    from thinwall_cli.workpiece.part import PartModes
+
+    f, k, z = np.array([60.0, 150.0]), np.array([2e5, 1e6]), np.array([0.03, 0.03])
+    w2 = (2 * np.pi * f) ** 2
+    tip = PartModes(w2, z, np.sqrt(w2 / k)[None, :], None, np.zeros(1))
+    uff = write_uff(tmp_path / "tip.uff", simulated_frfs(tip, (0,), np.arange(20.0, 250.0001, 0.2), 0.02, seed=3),
+                    [7])
+    data = yaml.safe_load((CONFIGS / "fig_4_1.yaml").read_text())
+    data["tool"] = {"frf": {"file": uff.name, "band": [30.0, 240.0], "node": 7}}
+    (tmp_path / "bar.yaml").write_text(yaml.safe_dump(data))
+    case = load_case(tmp_path / "bar.yaml").case
+    got = tool_of(case)
+    assert np.allclose(got.frequency_hz, f, rtol=5e-3) and np.allclose(got.damping_ratio, z, rtol=0.1)
+    assert np.allclose(got.stiffness, k, rtol=0.03), got
+    km = tube[1].kept_modes
+    scan = KappaScan(6e5, 1e2, 40, 1e-4, crossings="first")
+    for rpm in (500.0, 1000.0, 1500.0, 2000.0, 2500.0):
+        given, ident = (speed_result(Exact(tube_plant(km, km.tool, None, None, t)), rpm, scan).kappa_crit
+                        for t in (ToolModes(f, z, k), got))
+        assert ident == pytest.approx(given, rel=0.02), rpm
+    data["tool"]["frf"]["node"] = 8
+    (tmp_path / "bar.yaml").write_text(yaml.safe_dump(data))
+    assert "bar.yaml: tool.frf.file" in _error(tmp_path / "bar.yaml")

@@ -43,7 +43,7 @@ def input_errors(fn):
 
 
 def _tube_case(path) -> LoadedCase:
-    """Load a case that must describe a tube (modes, calibrate)."""
+    """Load a case that must describe a part: a tube or a workpiece source (modes, calibrate)."""
     loaded = load_case(path)
     if not loaded.case.has_part:
         _fail(f"{path}: tube: expected tube, material and damping sections (or a workpiece source); found a "
@@ -181,11 +181,11 @@ def validate(case, refine):
         mesh, fixed, hits = mesh_part(c)
         _warn(aspect_warnings(mesh))
         z0, z1 = mesh.axial_extent
+        r_tool, r_arm = (np.hypot(*np.array([h[k][2][:2] for h in hits]).T) for k in (1, 2))
         click.echo(f"{case}: valid. Mesh {Path(mesh.file).name}: {mesh.skfem_mesh.t.shape[1]} {mesh.element} elements, "
                    f"{mesh.n_nodes} nodes ({fixed.size} clamped), {3 * (mesh.n_nodes - fixed.size)} DOF, axial extent "
-                   f"{z0:g} to {z1:g} m; {len(hits)} contact positions, tool at radius "
-                   f"{min(np.hypot(*h[1][2][:2]) for h in hits):.4g}-{max(np.hypot(*h[1][2][:2]) for h in hits):.4g} m, "
-                   f"arm at {min(np.hypot(*h[2][2][:2]) for h in hits):.4g}-{max(np.hypot(*h[2][2][:2]) for h in hits):.4g} m."
+                   f"{z0:g} to {z1:g} m; {len(hits)} contact positions, tool at radius {r_tool.min():.4g}-"
+                   f"{r_tool.max():.4g} m, arm at {r_arm.min():.4g}-{r_arm.max():.4g} m."
                    + (f" Flexible tool: {len(c.tool.modes)} mode(s)." if c.tool else ""))
         if refine:
             _warn(["--refine: an imported mesh is refined in the mesher that made it; compare the modes of two "
@@ -201,8 +201,8 @@ def validate(case, refine):
                    f"{'tool and arm' if part.arm is not None else 'tool only (no arm)'}."
                    + (f" Flexible tool: {len(c.tool.modes)} mode(s)." if c.tool else ""))
         if refine:
-            _warn(["--refine: a modal file's part has no mesh of ours to refine; check its convergence in the "
-                   "FE code that made it"])
+            _warn([f"--refine: a part from a {c.workpiece.source} file has no mesh of ours to refine; check its "
+                   "convergence where it was made"])
         return
     if not c.has_part:
         if c.sdof is not None:
@@ -285,10 +285,11 @@ def _print_identification(g: dict) -> None:
     for i, (f, z, m) in enumerate(zip(g["frequency_hz"], g["damping_ratio"], g["modal_mass"]), 1):
         click.echo(f"{i:>4} {f:10.4f} {z:8.5f} {m:16.5g}")
     err = g["fit_error"]
-    worst = int(np.argmax(err))
-    face = "arm" if g["frf_face"][worst] else "tool"
-    click.echo(f"fit: relative rms misfit per FRF median {100 * np.median(err):.2f} %, largest {100 * err[worst]:.2f} % "
-               f"({face} {g['frf_position'][worst]} / tool {g['frf_reference'][worst]}), over {len(err)} FRFs")
+    worst = np.argsort(err)[::-1][:5]
+    click.echo(f"fit: relative rms misfit per FRF (all {len(err)} in /identification/fit_error): median "
+               f"{100 * np.median(err):.2f} %; largest: " + ", ".join(
+                   f"{'arm' if g['frf_face'][k] else 'tool'} {g['frf_position'][k]} / tool {g['frf_reference'][k]} "
+                   f"{100 * err[k]:.2f} %" for k in worst))
 
 
 def _print_modes_summary(res: dict) -> None:
@@ -802,7 +803,9 @@ def modes(case, out, plots):
     """FEM modal model of the tube: mesh, mass-normalised modes, shape functions, checks.
 
     Writes /mesh, /modes, /contacts and /checks to results/<name>/<name>.h5 and the figures
-    fig 3.3 (mode shapes), table 3.2 (eigenvalues) and table 3.3 (static check).
+    fig 3.3 (mode shapes), table 3.2 (eigenvalues), table 3.3 (static check) and the tool
+    receptance. For an imported mesh the same without the tube's figures; for a modal file
+    or measured FRFs /modes, /contacts, /checks/frf (and /identification).
 
     Example: thinwall modes configs/table_3_2.yaml --out results/table_3_2
     """

@@ -11,7 +11,7 @@ from .plant.arm import ArmParameters
 from .plant.periodic import PeriodicPlant, ToolModes, sdof_plant, tube_plant
 from .stability.lobes import Converged, Exact, Fixed, Isolated, KappaScan, SdofExact, SemiDiscretized, steps_for
 from .stability.sdof import Sdof, closed_form_lobes, nyquist_curve, nyquist_kappa
-from .workpiece import Workpiece, build_workpiece, workpiece_inputs
+from .workpiece import Workpiece, build_workpiece, tool_inputs, workpiece_inputs
 
 
 def arm_of(case: Case) -> ArmParameters | None:
@@ -19,9 +19,14 @@ def arm_of(case: Case) -> ArmParameters | None:
 
 
 def tool_of(case: Case) -> ToolModes | None:
-    """The case's flexible tool (``tool.modes``), or None for a rigid tool."""
+    """The case's flexible tool (``tool.modes``, or identified from ``tool.frf``), or None
+    for a rigid tool."""
     if case.tool is None:
         return None
+    if case.tool.frf is not None:
+        from .workpiece import tool_from_frf
+
+        return tool_from_frf(case.tool.frf)
     modes = case.tool.modes
     return ToolModes(np.array([t.frequency_hz for t in modes]), np.array([t.damping_ratio for t in modes]),
                      np.array([t.stiffness for t in modes]))
@@ -350,7 +355,7 @@ def limit_inputs(case: Case) -> dict:
     data = case.model_dump(mode="json")
     for key in ("name", "description"):
         data.pop(key, None)
-    data["workpiece"] = workpiece_inputs(case)  # a modal file's content, not its path
+    data["workpiece"], data["tool"] = workpiece_inputs(case), tool_inputs(case)  # files by content, not path
     lobes = data.get("lobes") or {}
     data["lobes"] = {"speed": lobes.get("speed")}  # the default speed grid; methods, trace … do not matter
     if data.get("design"):

@@ -75,11 +75,11 @@ def lobe_inputs(case) -> dict:
     out["crossings"] = case.lobes.crossings
     out["trace"] = case.lobes.trace
     out["search"] = SEARCH_VERSION
-    if case.tool is not None:
-        out["tool"] = case.tool.model_dump(mode="json")
-    if not case.generated:  # the modal file's content, not its path
-        from .workpiece import workpiece_inputs
+    from .workpiece import tool_inputs, workpiece_inputs
 
+    if case.tool is not None:
+        out["tool"] = tool_inputs(case)
+    if not case.generated:  # a part file's content, not its path
         out["workpiece"] = workpiece_inputs(case)
     return out
 

@@ -96,6 +96,8 @@ def parse_case(text: str, file: str = "<case>", base: Path | None = None) -> "Ca
                 for path, expected, found in _cross_checks(case)]
     if not problems and not case.generated:
         case, problems = _with_part_file(case, root, file, base)
+    if not problems and case.tool is not None and case.tool.frf is not None:
+        case, problems = _with_tool_frf(case, root, file, base)
     if problems:
         raise CaseError("\n".join(problems))
     return case
@@ -128,6 +130,24 @@ def _with_part_file(case: Case, root, file: str, base: Path | None):
     except (ModalFileError, MeshFileError, FrfFileError) as exc:
         return case, [f"{_where(root, file, ('workpiece', 'file'))}: {exc}"]
     return case, problems
+
+
+def _with_tool_frf(case: Case, root, file: str, base: Path | None):
+    """The case with its tool-tip FRF file's absolute path, and the file's problems."""
+    from ..workpiece.frf import FrfFileError, read_uff
+
+    tf = case.tool.frf
+    target = (Path(base) if base is not None else Path.cwd()) / tf.file
+    tool = case.tool.model_copy(update={"frf": tf.model_copy(update={"file": str(target.resolve())})})
+    case = case.model_copy(update={"tool": tool})
+    try:
+        f = read_uff(target, [tf.node]).frequency_hz
+    except FrfFileError as exc:
+        return case, [f"{_where(root, file, ('tool', 'frf', 'file'))}: {exc}"]
+    if tf.band[0] < f.min() * (1 - 1e-9) or tf.band[1] > f.max() * (1 + 1e-9):
+        return case, [f"{_where(root, file, ('tool', 'frf', 'band'))}: expected a band within the FRF's lines "
+                      f"({f.min():g}-{f.max():g} Hz); found [{tf.band[0]:g}, {tf.band[1]:g}]"]
+    return case, []
 
 
 def frf_nodes(case: Case) -> list[int]:

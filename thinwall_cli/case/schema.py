@@ -11,6 +11,7 @@ __all__ = [
     "Section",
     "WorkpieceSection",
     "ToolMode",
+    "ToolFrf",
     "ToolSection",
     "Tube",
     "MaterialSection",
@@ -93,11 +94,37 @@ class ToolMode(Section):
     stiffness: PositiveFloat
 
 
+class ToolFrf(Section):
+    """A tool-tip FRF: the radial driving-point receptance of the tool in a UFF file (path
+    relative to the case file's folder), identified as the workpiece's FRFs are."""
+
+    file: str
+    band: tuple[NonNegativeFloat, PositiveFloat]   # Hz, the identification band
+    node: int = 1                                   # the UFF node of the tool tip
+    max_order: Annotated[int, Field(ge=4, le=200)] = 20
+
+    @field_validator("band")
+    @classmethod
+    def _ordered(cls, v):
+        if v[0] >= v[1]:
+            raise ValueError("expected low < high")
+        return v
+
+
 class ToolSection(Section):
     """A flexible tool (e.g. a boring bar) in series with the wall: the chip follows the
-    relative tool–wall displacement. Without this section the tool is rigid (the dissertation)."""
+    relative tool–wall displacement; its radial modes given (``modes``) or identified from a
+    tool-tip FRF (``frf``). Without this section the tool is rigid (the dissertation)."""
 
-    modes: Annotated[list[ToolMode], Field(min_length=1)]
+    modes: Annotated[list[ToolMode], Field(min_length=1)] | None = None
+    frf: ToolFrf | None = None
+
+    @model_validator(mode="after")
+    def _one_source(self):
+        if (self.modes is None) == (self.frf is None):
+            raise ValueError("expected either modes (f, zeta, k of each tool mode) or frf (a tool-tip FRF), not "
+                             + ("both" if self.modes else "neither"))
+        return self
 
 
 class Tube(Section):

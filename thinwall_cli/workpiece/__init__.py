@@ -1,6 +1,9 @@
-"""The workpiece stage: case → mesh, modal model, shape functions and model checks.
+"""The workpiece stage: case → the part's modes at the contacts (`PartModes`), and for a
+meshed part the FE model behind them and its checks.
 
-Pure: a validated `Case` in, frozen dataclasses and arrays out (no files, no printing).
+The sources (``workpiece.source``): the generated tube (here), a mesh file (mesh_file.py),
+a modal file (modal_file.py) and measured FRFs (frf.py). A validated `Case` in, frozen
+dataclasses and arrays out; the part files are read here, nothing is printed or written.
 """
 from __future__ import annotations
 
@@ -29,12 +32,14 @@ from .frf import FrfFileError, Identification, identify, read_uff
 from .mesh_file import aspect_warnings, boundary_faces, read_mesh, surface_points
 from .modal_file import read_modal_file
 from .part import PartModes
+from ..plant.periodic import ToolModes
 
 
 @dataclass(frozen=True)
 class Workpiece:
     """Everything the plant needs of the part, for one case: its modes at the contacts
-    (``part``, every source) and, for a generated tube, the FE model behind them."""
+    (``part``, every source) and, for a meshed part (generated or imported), the FE model
+    behind them; for measured FRFs, the identification."""
 
     part: PartModes
     keep: int
@@ -92,15 +97,15 @@ def refined_case(case: Case, factor: int = 2) -> Case:
     return case.model_copy(update={"mesh": ms.model_copy(update=div)})
 
 
-
 def build_workpiece(case: Case, warn=None) -> Workpiece:
-    """Mesh, assemble, solve the modes and place the contact positions.
+    """The case's part: mesh, assemble, solve the modes and place the contact positions (a
+    generated tube, or `mesh_workpiece`), or read them (`modal_workpiece`), or identify
+    them (`frf_workpiece`).
 
     Parameters
     ----------
     case : Case
-        A validated case with a part (SI units: m, kg/m³, Pa): a generated tube, or a
-        modal file (`modal_workpiece`; no mesh, structure or contacts then).
+        A validated case with a part (SI units: m, kg/m³, Pa).
     warn : callable, optional
         Receives the mesh-size warning before assembly; without it the warning is kept in
         ``Workpiece.warnings`` with the coarseness warnings.
@@ -108,9 +113,15 @@ def build_workpiece(case: Case, warn=None) -> Workpiece:
     Returns
     -------
     Workpiece
-        The modes at the contacts and the number kept; for a generated tube also the mesh,
+        The modes at the contacts and the number kept; for a meshed part also the mesh,
         material, clamped nodes, K and M, mass-normalised modes (ω² in rad²/s²) and the
         contact positions with their shape functions.
+
+    Raises
+    ------
+    CaseError
+        A part file that does not fit the case (an imported mesh's clamp or contact path,
+        fewer identified modes than asked).
     """
     if case.workpiece.source == "modal":
         return modal_workpiece(case)
@@ -167,6 +178,17 @@ def frf_workpiece(case: Case) -> Workpiece:
             raise CaseError(f"{wp.file}: modes.{key}: expected at most the {part.n_modes} modes identified in "
                             f"{wp.band[0]:g}-{wp.band[1]:g} Hz; found {value}")
     return Workpiece(part.truncate(compute), case.modes.keep, identification=ident)
+
+
+def tool_from_frf(tf) -> ToolModes:
+    """A flexible tool's modes from its tool-tip FRF (``tool.frf``): identified as a part's
+    (frf.py) at one position with one reference; k_j = ω_j²/φ_j² (the modal stiffness at
+    the tip of the mass-normalised mode)."""
+    try:
+        part = identify(read_uff(tf.file, [tf.node]), tf.band, 1, tf.max_order).part
+    except FrfFileError as exc:
+        raise CaseError(str(exc)) from None
+    return ToolModes(part.omega / (2 * np.pi), part.damping_ratio, part.omega2 / part.tool[0] ** 2)
 
 
 def mesh_part(case: Case):
@@ -230,6 +252,18 @@ def workpiece_inputs(case: Case) -> dict:
     wp = case.workpiece
     return {**wp.model_dump(mode="json", exclude={"file"}),
             "sha256": hashlib.sha256(Path(wp.file).read_bytes()).hexdigest()}
+
+
+def tool_inputs(case: Case) -> dict | None:
+    """The tool section as a result depends on it: a tool-tip FRF file by its content."""
+    if case.tool is None:
+        return None
+    import hashlib
+
+    out = case.tool.model_dump(mode="json")
+    if case.tool.frf is not None:
+        out["frf"]["file"] = hashlib.sha256(Path(case.tool.frf.file).read_bytes()).hexdigest()
+    return out
 
 
 def orthonormality_check(work: Workpiece) -> dict[str, np.ndarray]:
