@@ -414,3 +414,33 @@ def test_a_tool_identified_from_its_tip_frf(tube, tmp_path):
     data["tool"]["frf"]["node"] = 8
     (tmp_path / "bar.yaml").write_text(yaml.safe_dump(data))
     assert "bar.yaml: tool.frf.file" in _error(tmp_path / "bar.yaml")
+
+
+def test_a_mesh_clamped_by_a_named_set_and_contacted_at_listed_points(tube, tmp_path):
+    """Abaqus NSET / ELSET clamps (the generated tube's jaw nodes; the nodes of its first
+    element row's cells) and a contact path given as points (the generated tool points): the
+    generated tube's clamp and modal rows back."""
+    import meshio
+    from skfem.io.meshio import to_meshio
+
+    work = tube[1]
+    m = to_meshio(work.mesh.skfem_mesh, encode_cell_data=False)
+    row = np.arange(18)  # the chuck-end element row (axial index 0)
+    m.point_sets = {"jaws": work.fixed_nodes}
+    m.cell_sets = {"chuck_row": [row]}
+    meshio.write(tmp_path / "t.inp", m)
+    points = [[float(v) for v in c.tool_point] for c in work.contacts]
+    got = build_workpiece(load_case(_mesh_case(tmp_path, "fig_4_1.yaml", "t.inp", clamp={"group": "jaws"},
+                                               contact={"points": points})).case)
+    assert np.array_equal(got.fixed_nodes, work.fixed_nodes)
+    assert np.max(np.abs(got.part.tool - work.part.tool)) < 1e-10 * np.abs(work.part.tool).max()
+    ring = build_workpiece(load_case(_mesh_case(tmp_path, "fig_4_1.yaml", "t.inp", clamp={"group": "chuck_row"})).case)
+    assert np.array_equal(ring.fixed_nodes, np.unique(work.mesh.cells[row]))
+    msg = _error(_mesh_case(tmp_path, "fig_4_1.yaml", "t.inp", clamp={"group": "jaws", "jaws": 3}))
+    assert "clamp" in msg and "a clamp group replaces the jaws: jaws would be ignored" in msg, msg
+    with pytest.raises(CaseError, match="a named set 'chuck'.*found the sets chuck_row, jaws"):
+        build_workpiece(load_case(_mesh_case(tmp_path, "fig_4_1.yaml", "t.inp", clamp={"group": "chuck"})).case)
+    data = yaml.safe_load((CONFIGS / "fig_4_1.yaml").read_text())
+    data["contact"] = {"points": points}
+    (tmp_path / "gen.yaml").write_text(yaml.safe_dump(data))
+    assert "gen.yaml: contact.points" in _error(tmp_path / "gen.yaml")

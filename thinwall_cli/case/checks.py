@@ -44,6 +44,7 @@ def _cross_checks(case: Case):
     """Constraints between sections: yields (key path, expected, found)."""
     if case.tune is not None:
         yield from _tune_checks(case.tune)
+    yield from _mesh_only_checks(case)
     if not case.generated:
         yield from _part_file_checks(case)
     required = {"generated": ("tube", "material", "damping"), "mesh": ("material", "damping"), "modal": (), "frf": ()}
@@ -105,6 +106,17 @@ _REPLACED = {
     "frf": {"tube": None, "material": None, "mesh": None, "clamp": None, "calibration": None, "damping": None,
             "contact": ("first_deg", "distance_from_free_end")},
 }
+
+
+def _mesh_only_checks(case: Case):
+    """Keys only an imported mesh reads."""
+    if case.workpiece.source != "mesh":
+        if case.clamp.group is not None:
+            yield (("clamp", "group"), "workpiece.source: mesh (a named node set of a mesh file)",
+                   f"source {case.workpiece.source}")
+        if case.contact.points is not None:
+            yield (("contact", "points"), "workpiece.source: mesh (points on an imported part)",
+                   f"source {case.workpiece.source}")
 
 
 def _part_file_checks(case: Case):

@@ -162,6 +162,14 @@ class Clamp(Section):
     first_jaw_deg: FiniteFloat = -90.0
     jaw_width_deg: Annotated[float, Field(gt=0, le=360, allow_inf_nan=False)] = 20.0
     length_fraction: Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)] = 0.25
+    group: str | None = None   # mesh source: clamp the nodes of this named set (a Gmsh physical group, an Abaqus NSET/ELSET)
+
+    @model_validator(mode="after")
+    def _group_or_jaws(self):
+        jaw_keys = [k for k in ("jaws", "first_jaw_deg", "jaw_width_deg", "length_fraction") if k in self.model_fields_set]
+        if self.group is not None and jaw_keys:
+            raise ValueError(f"a clamp group replaces the jaws: {', '.join(jaw_keys)} would be ignored")
+        return self
 
 
 class Contact(Section):
@@ -170,6 +178,16 @@ class Contact(Section):
     positions: Annotated[int, Field(ge=1)] = 18
     first_deg: FiniteFloat = -90.0
     distance_from_free_end: PositiveFloat | None = None
+    points: Annotated[list[tuple[FiniteFloat, FiniteFloat, FiniteFloat]], Field(min_length=2)] | None = None
+    # mesh source: the contact path as points (x, y, z in m, axis z) in the order the tool meets them; each
+    # gives the ray from the axis at its height and angle
+
+    @model_validator(mode="after")
+    def _points_or_circle(self):
+        circle = [k for k in ("positions", "first_deg", "distance_from_free_end") if k in self.model_fields_set]
+        if self.points is not None and circle:
+            raise ValueError(f"contact points replace the circle: {', '.join(circle)} would be ignored")
+        return self
 
 
 class Modes(Section):

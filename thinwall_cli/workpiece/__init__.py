@@ -29,7 +29,7 @@ from ..fem.modal import (
 )
 from ..fem.shape import Contact, contact_positions, mapped_point, rotation, shape_matrix
 from .frf import FrfFileError, Identification, identify, read_uff
-from .mesh_file import aspect_warnings, boundary_faces, read_mesh, surface_points
+from .mesh_file import MeshFileError, aspect_warnings, boundary_faces, group_nodes, read_mesh, surface_points
 from .modal_file import read_modal_file
 from .part import PartModes
 from ..plant.periodic import ToolModes
@@ -207,18 +207,26 @@ def mesh_part(case: Case):
     z0, z1 = mesh.axial_extent
     length = z1 - z0
     c = case.clamp
-    fixed = clamped_points(mesh.points, z0, c.length_fraction * length, c.jaws, np.deg2rad(c.jaw_width_deg),
-                           np.deg2rad(c.first_jaw_deg), 1e-9 * float(np.abs(mesh.points).max()))
-    if c.jaws and fixed.size == 0:
+    if c.group is not None:
+        try:
+            fixed = group_nodes(mesh, c.group)
+        except MeshFileError as exc:
+            raise CaseError(f"{exc} (clamp.group)") from None
+    else:
+        fixed = clamped_points(mesh.points, z0, c.length_fraction * length, c.jaws, np.deg2rad(c.jaw_width_deg),
+                               np.deg2rad(c.first_jaw_deg), 1e-9 * float(np.abs(mesh.points).max()))
+    if (c.jaws or c.group) and fixed.size == 0:
         raise CaseError(f"{wp.file}: clamp: expected nodes within {c.length_fraction:g} of the axial extent "
                         f"({c.length_fraction * length:g} m) of the chuck end (z = {z0:g} m) and in the jaws' "
-                        "angles; found none (check workpiece.axis, units and the clamp section)")
+                        "angles; found none (check workpiece.axis, units and the clamp section)" if c.group is None
+                        else f"{wp.file}: clamp.group: expected nodes of the mesh in the set '{c.group}'; found none")
     ct = case.contact
     z = z1 - (length / 8.0 if ct.distance_from_free_end is None else ct.distance_from_free_end)
+    path = ([(np.arctan2(y, x), zp) for x, y, zp in ct.points] if ct.points is not None else
+            [(np.deg2rad(ct.first_deg) + 2.0 * np.pi * i / ct.positions, z) for i in range(ct.positions)])
     faces = boundary_faces(mesh)
     hits = []
-    for i in range(ct.positions):
-        theta = np.deg2rad(ct.first_deg) + 2.0 * np.pi * i / ct.positions
+    for i, (theta, z) in enumerate(path):
         hit = surface_points(mesh, theta, z, faces)
         if hit is None:
             raise CaseError(f"{wp.file}: contact: expected the ray from the axis at z = {z:g} m, "

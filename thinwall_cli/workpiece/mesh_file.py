@@ -55,6 +55,7 @@ class ImportedMesh:
     file: str
     units: str
     axis: str
+    groups: dict  # name → (K, 3) coordinates (tube frame) of the nodes of each named set of the file
 
     @property
     def n_nodes(self) -> int:
@@ -107,7 +108,35 @@ def read_mesh(path, units: str = "m", axis: str = "z") -> ImportedMesh:
     skm = from_meshio(volume)
     name, scalar = ELEMENTS[kind]
     basis = skfem.Basis(skm, scalar())
-    return ImportedMesh(name, skm, basis.doflocs.T.copy(), basis.element_dofs.T.copy(), str(path), units, axis)
+    return ImportedMesh(name, skm, basis.doflocs.T.copy(), basis.element_dofs.T.copy(), str(path), units, axis,
+                        _groups(m, points))
+
+
+def _groups(m, points) -> dict:
+    """Named node sets (Abaqus NSET) and the nodes of named cell sets (Gmsh physical groups,
+    Abaqus ELSET) as coordinates: our node numbering is scikit-fem's, not the file's."""
+    out = {name: np.asarray(idx, dtype=int) for name, idx in (m.point_sets or {}).items()}
+    for name, per_block in (m.cell_sets or {}).items():
+        if name.startswith("gmsh:"):
+            continue
+        nodes = [np.asarray(m.cells[b].data)[np.asarray(idx, dtype=int)].ravel()
+                 for b, idx in enumerate(per_block) if idx is not None and len(idx)]
+        if nodes:
+            out[name] = np.concatenate([out.get(name, np.zeros(0, int))] + nodes)
+    return {name: points[np.unique(idx)] for name, idx in out.items()}
+
+
+def group_nodes(mesh: ImportedMesh, name: str) -> np.ndarray:
+    """Indices of ``mesh.points`` in the named set ``name`` (`MeshFileError` when the file
+    has no such set)."""
+    from scipy.spatial import cKDTree
+
+    if name not in mesh.groups:
+        _fail(mesh.file, f"a named set '{name}' (Gmsh physical group, Abaqus NSET or ELSET)",
+              "the sets " + (", ".join(sorted(mesh.groups)) or "none"))
+    scale = float(np.abs(mesh.points).max())
+    dist, idx = cKDTree(mesh.points).query(mesh.groups[name], distance_upper_bound=1e-9 * scale)
+    return np.unique(idx[np.isfinite(dist)])
 
 
 def _corners(mesh: ImportedMesh) -> np.ndarray:
