@@ -31,7 +31,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 $(BIN)/python -m pytest -q -n auto --dist loadfile
 
-## smoke: every shipped case validates; the CLI runs on the small cases
+## smoke: every shipped case validates; the CLI runs on the small cases (and identifies the tap test)
 smoke: $(STAMP)
 	for f in configs/*.yaml; do $(TW) validate $$f || exit 1; done
 	$(TW) modes configs/table_3_2.yaml --out $(OUT)/smoke --no-plots
@@ -39,6 +39,7 @@ smoke: $(STAMP)
 	$(TW) lobes configs/smoke_lobes.yaml --out $(OUT)/smoke --jobs 2 --no-resume
 	$(TW) tune configs/fig_7_3.yaml --out $(OUT)/smoke --no-plots
 	$(TW) export $(OUT)/smoke/smoke_lobes.h5 --csv $(OUT)/smoke/csv
+	$(TW) identify configs/tap_test.yaml --out $(OUT)/smoke --no-plots
 
 ## figures: every figure and table reproduced so far
 figures: fig-3.3 table-3.2 table-3.3 modes-converged fig-4.1 fig-4.2 fig-4.3 fig-4.5 fig-5.6 fig-5.9 fig-7.3 fig-7.10
