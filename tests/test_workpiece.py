@@ -23,19 +23,23 @@ from thinwall_cli.workpiece.modal_file import ModalFileError, read_modal_file, w
 
 from .conftest import CONFIGS
 
-GENERATED_ONLY = ("tube", "material", "mesh", "clamp", "damping", "calibration", "checks")
+def _part_case(tmp_path, config, name, source, file, drop, **changes):
+    """``config`` with the sections ``drop`` removed and its part from ``file`` (``source``);
+    ``changes`` update sections; written as ``<name>.yaml``."""
+    data = yaml.safe_load((CONFIGS / config).read_text())
+    data = {k: v for k, v in data.items() if k not in drop}
+    data["name"] = name
+    data["workpiece"] = {"source": source, "file": str(file)}
+    data.update(changes)
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
 
 
 def _modal_case(tmp_path, file, **changes):
-    """configs/fig_4_1.yaml with its tube replaced by ``file``; ``changes`` update sections."""
-    data = yaml.safe_load((CONFIGS / "fig_4_1.yaml").read_text())
-    data = {k: v for k, v in data.items() if k not in GENERATED_ONLY}
-    data["name"] = "modal"
-    data["workpiece"] = {"source": "modal", "file": str(file)}
-    data.update(changes)
-    path = tmp_path / "modal.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return path
+    """configs/fig_4_1.yaml with its tube replaced by the modal ``file``."""
+    drop = ("tube", "material", "mesh", "clamp", "damping", "calibration", "checks")
+    return _part_case(tmp_path, "fig_4_1.yaml", "modal", "modal", file, drop, **changes)
 
 
 @pytest.fixture(scope="module")
@@ -203,16 +207,10 @@ def test_the_semi_discretization_takes_the_tool_states(tube):
 
 # --- a mesh file (issue 19, item 2) ---
 
-def _mesh_case(tmp_path, source_case, file, **changes):
-    """``source_case`` (a config name) with its tube replaced by the mesh ``file``."""
-    data = yaml.safe_load((CONFIGS / source_case).read_text())
-    data = {k: v for k, v in data.items() if k not in ("tube", "mesh", "calibration", "checks", "lobes", "design")}
-    data["name"] = "meshed"
-    data["workpiece"] = {"source": "mesh", "file": str(file)}
-    data.update(changes)
-    path = tmp_path / "meshed.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return path
+def _mesh_case(tmp_path, config, file, **changes):
+    """``config`` with its tube replaced by the mesh ``file`` (no lobes or design)."""
+    drop = ("tube", "mesh", "calibration", "checks", "lobes", "design")
+    return _part_case(tmp_path, config, "meshed", "mesh", file, drop, **changes)
 
 
 def _write_mesh(skfem_mesh, path):

@@ -114,8 +114,26 @@ def structural_model(skfem_mesh, element: str, material: Material, fixed_nodes) 
     return StructuralModel(K, M, free, n_nodes)
 
 
+class Damped:
+    """ω, the modal damping diag(2ξ_iω_i) (ch. 3.1) and the mode count of a modal model with
+    ``omega2`` and ``damping_ratio`` (a `ModalModel`, or a workpiece's modes at the contacts)."""
+
+    @property
+    def omega(self) -> np.ndarray:
+        return np.sqrt(self.omega2)
+
+    @property
+    def modal_damping(self) -> np.ndarray:
+        """Diagonal of C_φ = diag(2 ξ_i ω_i) (ch. 3.1)."""
+        return 2.0 * self.damping_ratio * self.omega
+
+    @property
+    def n_modes(self) -> int:
+        return self.omega2.size
+
+
 @dataclass(frozen=True)
-class ModalModel:
+class ModalModel(Damped):
     """Mass-normalised modal model with modal damping (2.11, 3.1).
 
     Attributes
@@ -131,19 +149,6 @@ class ModalModel:
     omega2: np.ndarray
     phi: np.ndarray
     damping_ratio: np.ndarray
-
-    @property
-    def omega(self) -> np.ndarray:
-        return np.sqrt(self.omega2)
-
-    @property
-    def modal_damping(self) -> np.ndarray:
-        """Diagonal of C_φ = diag(2 ξ_i ω_i) (ch. 3.1)."""
-        return 2.0 * self.damping_ratio * self.omega
-
-    @property
-    def n_modes(self) -> int:
-        return self.omega2.size
 
     def truncate(self, m: int) -> "ModalModel":
         """Keep the first m modes (2.12)."""

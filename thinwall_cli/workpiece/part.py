@@ -11,9 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..fem.modal import Damped
+
 
 @dataclass(frozen=True)
-class PartModes:
+class PartModes(Damped):
     """Mass-normalised modes at the contacts (SI).
 
     Attributes
@@ -42,21 +44,8 @@ class PartModes:
     source: str = "generated"
 
     @property
-    def n_modes(self) -> int:
-        return self.omega2.size
-
-    @property
     def positions(self) -> int:
         return self.tool.shape[0]
-
-    @property
-    def omega(self) -> np.ndarray:
-        return np.sqrt(self.omega2)
-
-    @property
-    def modal_damping(self) -> np.ndarray:
-        """Diagonal of C_φ = diag(2 ξ_i ω_i) (ch. 3.1)."""
-        return 2.0 * self.damping_ratio * self.omega
 
     def truncate(self, m: int) -> "PartModes":
         """The first m modes (2.12)."""
