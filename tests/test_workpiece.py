@@ -295,6 +295,8 @@ def test_a_mesh_case_that_misses_the_part_is_refused(tube, tmp_path):
     with pytest.raises(CaseError, match="clamp: expected nodes within"):  # 1° jaws between the nodes (20° apart)
         mesh_part(load_case(_mesh_case(tmp_path, "fig_4_1.yaml", path.name, clamp={
             "jaws": 3, "first_jaw_deg": -90.0, "jaw_width_deg": 1.0})).case)
+    with pytest.raises(CaseError, match="expected a clamp .* rigid-body modes"):
+        mesh_part(load_case(_mesh_case(tmp_path, "fig_4_1.yaml", path.name, clamp={"jaws": 0})).case)
     with pytest.raises(CaseError, match="contact: expected the ray from the axis"):  # the tube's axis is z, not x
         mesh_part(load_case(_mesh_case(tmp_path, "fig_4_1.yaml", path.name, workpiece={
             "source": "mesh", "file": path.name, "axis": "x"})).case)

@@ -215,6 +215,9 @@ def mesh_part(case: Case):
     else:
         fixed = clamped_points(mesh.points, z0, c.length_fraction * length, c.jaws, np.deg2rad(c.jaw_width_deg),
                                np.deg2rad(c.first_jaw_deg), 1e-9 * float(np.abs(mesh.points).max()))
+    if fixed.size == 0 and not (c.jaws or c.group):
+        raise CaseError(f"{wp.file}: clamp: expected a clamp (jaws or a group) for an imported mesh; found none "
+                        "(clamp.jaws: 0): a free part has rigid-body modes at 0 Hz, and the cut needs a held part")
     if (c.jaws or c.group) and fixed.size == 0:
         raise CaseError(f"{wp.file}: clamp: expected nodes within {c.length_fraction:g} of the axial extent "
                         f"({c.length_fraction * length:g} m) of the chuck end (z = {z0:g} m) and in the jaws' "
