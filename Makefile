@@ -26,7 +26,7 @@ demo: $(STAMP)
 	$(TW) validate configs/fig_4_1.yaml
 	$(TW) run configs/fig_4_1.yaml --jobs 2
 
-## test: the test suite (about 8 minutes on 2 cores): one test file per core (pytest-xdist),
+## test: the test suite (about 4-5 minutes on 2 cores): one test file per core (pytest-xdist),
 ## BLAS on one thread in each (two BLAS pools on two cores spin against each other: 2.8x slower)
 test: $(STAMP)
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 $(BIN)/python -m pytest -q -n auto --dist loadfile
