@@ -17,11 +17,12 @@ How modes are identified (`identify`):
    + U_ij − L_ij/ω² (upper and lower residuals) solve a linear least-squares problem (the
    LSFD step for real, proportionally damped modes), each point weighted by 1/|H| (a
    relative error): first the measured |H|, then, refitted once, the model's (weights from
-   the measurement correlate with its noise and bias the constants: 2 % noise gave κ_crit
-   errors of 2 % before, ... after);
+   the measurement correlate with its noise; with two references and 2 % noise the refit
+   lowered the largest κ_crit error from 2.0 % to 1.8 %);
 3. shapes: per pole the constants form M_ir = Σ_k φ_ik φ_jk over the references j. Its rank
-   (singular values above 10 % of the largest) is the pole's multiplicity: a repeated pair of
-   an axisymmetric part needs two references to be seen. Φ_R (references × multiplicity)
+   (singular values above 5 % of the largest, and as many driving-point eigenvalues above
+   0.25 %) is the pole's multiplicity: a repeated pair of an axisymmetric part needs two
+   references or more to be seen (three, 60° apart, in configs/tap_test.yaml). Φ_R (references × multiplicity)
    solves Φ_R Φ_Rᵀ = M_RR (the driving points), and Φ = M Φ_R (Φ_RᵀΦ_R)⁻¹: mass-normalised
    because H is a receptance in SI units. A pole whose constants are below 1e-3 of the
    largest pole's is a noise pole and is dropped (multiplicity 0).
@@ -30,6 +31,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -67,12 +69,6 @@ class FrfSet:
     def references(self) -> list[int]:
         return sorted(set(int(r) for r in self.reference))
 
-    def row(self, face: str, position: int, reference: int) -> int | None:
-        for k in range(len(self.face)):
-            if self.face[k] == face and self.position[k] == position and self.reference[k] == reference:
-                return k
-        return None
-
 
 def _fail(path, expected, found):
     raise FrfFileError(f"{path}: expected {expected}; found {found}")
@@ -106,7 +102,7 @@ def read_uff(path, tool_nodes, arm_nodes=None) -> FrfSet:
             continue  # a response the case does not use
         if not np.array_equal(np.asarray(s["x"], dtype=float), x):
             _fail(path, "every FRF on the same frequency lines", f"node {fn} / {rn} on other lines")
-        kind = int(s.get("ordinate_spec_data_type", 8) or 8)
+        kind = int(s.get("ordinate_spec_data_type", 0))  # 0 (unknown) is not taken for displacement
         if kind not in _CONVERT:
             _fail(path, "FRFs of displacement, velocity or acceleration per force (ordinate types 8, 11, 12)",
                   f"ordinate type {kind} (node {fn} / {rn})")
@@ -132,13 +128,14 @@ def read_uff(path, tool_nodes, arm_nodes=None) -> FrfSet:
 
 
 def write_uff(path, frfs: FrfSet, tool_nodes, arm_nodes=None) -> Path:
-    """Write ``frfs`` as binary UFF type 58 receptances (radial direction code 2, SI)."""
+    """Write ``frfs`` as binary UFF type 58 receptances (radial direction code 2, SI),
+    atomically."""
     import pyuff
 
     path = Path(path)
-    if path.exists():
-        path.unlink()
-    uff = pyuff.UFF(str(path))
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.unlink(missing_ok=True)
+    uff = pyuff.UFF(str(tmp))
     for k in range(len(frfs.face)):
         nodes = tool_nodes if frfs.face[k] == "tool" else arm_nodes
         uff.write_sets(pyuff.prepare_58(
@@ -146,6 +143,7 @@ def write_uff(path, frfs: FrfSet, tool_nodes, arm_nodes=None) -> Path:
             func_type=4, rsp_node=int(nodes[frfs.position[k]]), rsp_dir=2, ref_node=int(tool_nodes[frfs.reference[k]]),
             ref_dir=2, ordinate_spec_data_type=8, orddenom_spec_data_type=13, abscissa_spec_data_type=18,
             data=frfs.data[k], x=frfs.frequency_hz), mode="add")
+    os.replace(tmp, path)
     return path
 
 
