@@ -444,3 +444,14 @@ def test_a_mesh_clamped_by_a_named_set_and_contacted_at_listed_points(tube, tmp_
     data["contact"] = {"points": points}
     (tmp_path / "gen.yaml").write_text(yaml.safe_dump(data))
     assert "gen.yaml: contact.points" in _error(tmp_path / "gen.yaml")
+
+
+def test_cli_export_mesh_then_a_mesh_case(tmp_path):
+    run = CliRunner().invoke(main, ["modes", str(CONFIGS / "fig_4_1.yaml"), "--out", str(tmp_path), "--no-plots"])
+    assert run.exit_code == 0, run.output
+    out = CliRunner().invoke(main, ["export", str(tmp_path / "fig_4_1.h5"), "--mesh", str(tmp_path / "t.msh")])
+    assert out.exit_code == 0 and (tmp_path / "t.msh").exists(), out.output
+    work = build_workpiece(load_case(_mesh_case(tmp_path, "fig_4_1.yaml", "t.msh")).case)
+    assert np.array_equal(work.part.omega2, read_result(tmp_path / "fig_4_1.h5")["modes"]["omega2"])
+    bad = CliRunner().invoke(main, ["export", str(tmp_path / "fig_4_1.h5"), "--mesh", str(tmp_path / "t.xyz")])
+    assert bad.exit_code == 2 and "--mesh" in bad.output and not (tmp_path / "t.xyz").exists()

@@ -1017,7 +1017,8 @@ def export(result, csv_dir, modal_file, mesh_file):
         except (ResultFileError, ModalFileError) as exc:
             _fail(str(exc))
         except (OSError, KeyError, ValueError) as exc:  # KeyError: meshio has no such cell type in that format
-            _fail(f"{option} {target}: expected a file of a format that can be written; found {exc}")
+            _fail(f"{option} {target}: expected {exc}" if isinstance(exc, ValueError)
+                  else f"{option} {target}: expected a file of a format that can be written; found {exc}")
         return
     target = Path(csv_dir) if csv_dir else Path(result).parent / "csv"
     try:

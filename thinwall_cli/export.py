@@ -191,6 +191,8 @@ def export_mesh(result_file, target) -> Path:
     if not np.allclose(skm.doflocs.T, points, rtol=0, atol=1e-12 * np.abs(points).max()):
         raise ResultFileError(f"{result_file}: /mesh: expected nodes in scikit-fem's DOF order; found another order")
     target = Path(target)
+    if target.suffix not in meshio.extension_to_filetypes:
+        raise ValueError(f"a mesh file name meshio writes (.msh, .vtu, .inp, ...); found '{target.suffix}'")
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = target.with_name(f".{target.name}.tmp{target.suffix}")
     meshio.write(tmp, to_meshio(skm, encode_cell_data=False), file_format="gmsh" if target.suffix == ".msh" else None)

@@ -62,8 +62,8 @@ def modes_tree(work: Workpiece, case: Case) -> dict:
             "rotation": np.array([c.rotation for c in contacts]),
             "gamma_tool": np.array([c.gamma_tool.toarray() for c in contacts]),
             "gamma_arm": np.array([c.gamma_arm.toarray() for c in contacts]),
-            "tool_radial_modal": np.array([c.tool_row() @ phi for c in contacts]),
-            "arm_radial_modal": np.array([c.arm_row() @ phi for c in contacts]),
+            "tool_radial_modal": work.part.tool,
+            "arm_radial_modal": work.part.arm,
         },
         "checks": {"orthonormality": orthonormality_check(work), "frf": frf_check(work, case)},
     }

@@ -70,8 +70,8 @@ _CaseLoader.add_constructor("tag:yaml.org,2002:str", _CaseLoader.construct_yaml_
 
 def parse_case(text: str, file: str = "<case>", base: Path | None = None) -> "Case":
     """Validate case text; raise `CaseError` with every problem found. A part file's path
-    (mesh or modal) is taken relative to ``base`` (the case file's folder; default the
-    working directory) and stored absolute; the file is read and checked."""
+    (mesh, modal or UFF; a tool-tip UFF) is taken relative to ``base`` (the case file's
+    folder; default the working directory) and stored absolute; the file is read and checked."""
     tab = next((i for i, line in enumerate(text.splitlines()) if line[:len(line) - len(line.lstrip())].count("\t")), None)
     if tab is not None:
         raise CaseError(f"{file} (line {tab + 1}): expected spaces for indentation; found a tab")
@@ -108,6 +108,10 @@ def _where(root, file, path) -> str:
     return f"{file}: {'.'.join(str(p) for p in path)}" + (f" (line {line})" if line else "")
 
 
+def _resolved(base: Path | None, name: str) -> Path:
+    return (Path(base) if base is not None else Path.cwd()) / name
+
+
 def _with_part_file(case: Case, root, file: str, base: Path | None):
     """The case with its part file's absolute path, and the problems of the file (a modal
     file: also between the file and the case)."""
@@ -116,7 +120,7 @@ def _with_part_file(case: Case, root, file: str, base: Path | None):
     from ..workpiece.modal_file import ModalFileError, read_modal_file
 
     wp = case.workpiece
-    target = (Path(base) if base is not None else Path.cwd()) / wp.file
+    target = _resolved(base, wp.file)
     case = case.model_copy(update={"workpiece": wp.model_copy(update={"file": str(target.resolve())})})
     try:
         if wp.source == "mesh":
@@ -137,7 +141,7 @@ def _with_tool_frf(case: Case, root, file: str, base: Path | None):
     from ..workpiece.frf import FrfFileError, read_uff
 
     tf = case.tool.frf
-    target = (Path(base) if base is not None else Path.cwd()) / tf.file
+    target = _resolved(base, tf.file)
     tool = case.tool.model_copy(update={"frf": tf.model_copy(update={"file": str(target.resolve())})})
     case = case.model_copy(update={"tool": tool})
     try:

@@ -71,17 +71,17 @@ def _cross_checks(case: Case):
                    "nothing (key missing)")
     if case.robust is not None and case.arm is None:
         yield (("robust",), "an `arm` section (the actuator is the robot arm's)", "no arm section")
-    if case.design is not None and case.design.check_modes is not None and case.generated \
+    if case.design is not None and case.design.check_modes is not None and case.meshed \
             and case.design.check_modes > case.modes.compute:
         yield (("design", "check_modes"), f"at most modes.compute = {case.modes.compute}", str(case.design.check_modes))
     if case.pbh is not None and case.arm is None:
         yield (("pbh",), "an `arm` section (the actuator is the robot arm's)", "no arm section")
     if case.lobes is not None and "passive_arm" in case.lobes.variants and case.arm is None:
         yield (("lobes", "variants"), "an `arm` section for the passive_arm variant", "no arm section")
-    if case.modes.keep > case.modes.compute and (case.generated or "compute" in case.modes.model_fields_set):
+    if case.modes.keep > case.modes.compute and (case.meshed or "compute" in case.modes.model_fields_set):
         yield (("modes", "keep"), f"at most modes.compute = {case.modes.compute}", str(case.modes.keep))
     r = None if case.damping is None else case.damping.ratio
-    if case.generated and isinstance(r, list) and len(r) != case.modes.compute:
+    if case.meshed and isinstance(r, list) and len(r) != case.modes.compute:
         yield (("damping", "ratio"), f"one value per computed mode ({case.modes.compute})",
                f"{len(r)} values")
     sc = case.checks.static

@@ -7,6 +7,7 @@ dataclasses and arrays out; the part files are read here, nothing is printed or 
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -180,6 +181,7 @@ def frf_workpiece(case: Case) -> Workpiece:
     return Workpiece(part.truncate(compute), case.modes.keep, identification=ident)
 
 
+@functools.lru_cache(maxsize=8)  # every plant variant of a case asks for its tool
 def tool_from_frf(tf) -> ToolModes:
     """A flexible tool's modes from its tool-tip FRF (``tool.frf``): identified as a part's
     (frf.py) at one position with one reference; k_j = ω_j²/φ_j² (the modal stiffness at
