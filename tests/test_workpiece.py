@@ -18,7 +18,7 @@ from thinwall_cli.stability.lobes import Exact, KappaScan, speed_result
 from thinwall_cli.stability.sdof import Sdof, closed_form_kappa
 from thinwall_cli.store import read_result
 from thinwall_cli.workpiece import build_workpiece
-from thinwall_cli.workpiece.frf import read_uff, simulated_frfs, write_uff
+from thinwall_cli.workpiece.frf import FrfFileError, read_uff, simulated_frfs, write_uff
 from thinwall_cli.workpiece.modal_file import ModalFileError, read_modal_file, write_modal_file
 
 from .conftest import CONFIGS
@@ -455,3 +455,44 @@ def test_cli_export_mesh_then_a_mesh_case(tmp_path):
     assert np.array_equal(work.part.omega2, read_result(tmp_path / "fig_4_1.h5")["modes"]["omega2"])
     bad = CliRunner().invoke(main, ["export", str(tmp_path / "fig_4_1.h5"), "--mesh", str(tmp_path / "t.xyz")])
     assert bad.exit_code == 2 and "--mesh" in bad.output and not (tmp_path / "t.xyz").exists()
+
+
+def test_the_shipped_gmsh_mesh_clamped_by_its_physical_group(tmp_path):
+    """configs/parts/ringed_tube.msh has the physical group "chuck" (the end face z = 0):
+    clamp.group selects exactly the nodes on that face."""
+    from thinwall_cli.workpiece import mesh_part
+
+    path = CONFIGS / "parts" / "ringed_tube.msh"
+    mesh, fixed, hits = mesh_part(load_case(_mesh_case(tmp_path, "ringed_tube.yaml", path, clamp={"group": "chuck"})).case)
+    on_face = np.flatnonzero(np.abs(mesh.points[:, 2]) < 1e-12)
+    assert fixed.size > 100 and np.array_equal(fixed, on_face)
+
+
+def test_uff_accelerance_and_reversed_directions_are_read_as_receptance(tube, tmp_path):
+    """The same FRFs written as accelerance (ordinate type 12) with the response direction
+    reversed (-2, the data negated) read back as the receptances; an unknown ordinate type
+    (0) is refused."""
+    import pyuff
+
+    frfs = simulated_frfs(tube[1].part.truncate(7), (0,), LINES)
+    w = 2 * np.pi * frfs.frequency_hz
+    path = tmp_path / "acc.uff"
+    uff = pyuff.UFF(str(path))
+    for k in range(len(frfs.face)):
+        node = frfs.position[k] + (1 if frfs.face[k] == "tool" else 101)
+        uff.write_sets(pyuff.prepare_58(binary=0, func_type=4, rsp_node=int(node), rsp_dir=-2, ref_node=1, ref_dir=2,
+                                        ordinate_spec_data_type=12, orddenom_spec_data_type=13, abscissa_spec_data_type=18,
+                                        data=(w ** 2) * frfs.data[k],  # -(-w² H)
+                                        x=frfs.frequency_hz), mode="add")
+    back = read_uff(path, range(1, 19), range(101, 119))
+    assert np.allclose(back.data, frfs.data, rtol=1e-10, atol=0)
+    raw = pyuff.UFF(str(path)).read_sets()
+    bad = tmp_path / "unknown.uff"
+    out = pyuff.UFF(str(bad))
+    for s in raw:
+        out.write_sets(pyuff.prepare_58(binary=0, func_type=4, rsp_node=int(s["rsp_node"]), rsp_dir=2,
+                                        ref_node=int(s["ref_node"]), ref_dir=2, ordinate_spec_data_type=0,
+                                        orddenom_spec_data_type=13, abscissa_spec_data_type=18,
+                                        data=s["data"], x=s["x"]), mode="add")
+    with pytest.raises(FrfFileError, match="ordinate type 0"):
+        read_uff(bad, range(1, 19), range(101, 119))

@@ -1,7 +1,9 @@
 """The ringed tube of configs/ringed_tube.yaml: an aluminium sleeve (bore 80 mm, wall 3 mm,
 length 120 mm, the configs/alu_tube.yaml tube) with an outer stiffening ring (to radius 50 mm,
 10 mm wide, centred 55 mm from the chuck end), a part the generated tube cannot make.
-Meshed with the gmsh Python API in quadratic tetrahedra (tetra10), written as Gmsh 4.1.
+Meshed with the gmsh Python API in quadratic tetrahedra (tetra10), written as Gmsh 4.1,
+with the physical groups "part" (the volume) and "chuck" (the end face at z = 0, for
+``clamp.group: chuck``).
 
 Run (gmsh is not a thinwall dependency: ``.venv/bin/pip install gmsh``):
 
@@ -30,6 +32,8 @@ def mesh(size: float, path: str) -> None:
     part, _ = occ.cut(body, [(3, bore)])
     occ.synchronize()
     gmsh.model.addPhysicalGroup(3, [v for _, v in part], name="part")
+    chuck = gmsh.model.getEntitiesInBoundingBox(-1, -1, -1e-6, 1, 1, 1e-6, 2)  # the end face at z = 0
+    gmsh.model.addPhysicalGroup(2, [s for _, s in chuck], name="chuck")  # for clamp.group: chuck
     gmsh.option.setNumber("Mesh.MeshSizeMin", size)
     gmsh.option.setNumber("Mesh.MeshSizeMax", size)
     gmsh.option.setNumber("Mesh.ElementOrder", 2)
