@@ -496,3 +496,16 @@ def test_uff_accelerance_and_reversed_directions_are_read_as_receptance(tube, tm
                                         data=s["data"], x=s["x"]), mode="add")
     with pytest.raises(FrfFileError, match="ordinate type 0"):
         read_uff(bad, range(1, 19), range(101, 119))
+
+
+def test_the_receptance_check_shows_a_flexible_tool(tube):
+    from thinwall_cli.case.schema import ToolSection
+    from thinwall_cli.records import frf_check
+
+    case, work = tube
+    tooled = case.model_copy(update={"tool": ToolSection(modes=[{"frequency_hz": 60.0, "damping_ratio": 0.03,
+                                                                 "stiffness": 2e5}])})
+    g = frf_check(work, tooled)
+    assert g["tool_receptance_real"][0] == pytest.approx(1 / 2e5, rel=1e-12) and g["tool_receptance_imag"][0] == 0
+    assert g["frequency_hz"][-1] == pytest.approx(2 * work.kept_modes.omega[-1] / (2 * np.pi))  # the wall's top
+    assert "tool_receptance_real" not in frf_check(work, case)

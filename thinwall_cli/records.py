@@ -120,12 +120,22 @@ def identification_tree(ident) -> dict:
 
 def frf_check(work: Workpiece, case: Case, points: int = 2000) -> dict:
     """/checks/frf: the kept modes' radial receptance at the tool of position 1, to twice
-    the highest kept mode (the chatter frequencies of the lobes lie near the kept modes)."""
-    part = work.kept_modes
-    f = np.linspace(0.0, 2.0 * part.omega[-1] / (2 * np.pi), points)
+    the highest kept mode (the chatter frequencies of the lobes lie near the kept modes);
+    with a flexible tool also the tool's own and the relative one the chip sees (their sum),
+    to twice the highest of all modes."""
+    from .machining import tool_of
+
+    part, tool = work.kept_modes, tool_of(case)
+    top = part.omega[-1] / (2 * np.pi) if tool is None else max(part.omega[-1] / (2 * np.pi), tool.frequency_hz.max())
+    f = np.linspace(0.0, 2.0 * top, points)
     G = part.tool_receptance(f)
-    return {"frequency_hz": f, "receptance_real": G.real, "receptance_imag": G.imag,
-            ATTRS: {"position": 1, "modes": work.keep, "source": part.source}}
+    out = {"frequency_hz": f, "receptance_real": G.real, "receptance_imag": G.imag,
+           ATTRS: {"position": 1, "modes": work.keep, "source": part.source}}
+    if tool is not None:
+        r = f[:, None] / tool.frequency_hz[None, :]
+        Gt = (1.0 / (tool.stiffness * (1 - r ** 2 + 2j * tool.damping_ratio * r))).sum(axis=1)
+        out.update(tool_receptance_real=Gt.real, tool_receptance_imag=Gt.imag)
+    return out
 
 
 def calibration_tree(result: CalibrationResult, case: Case) -> dict:

@@ -154,13 +154,21 @@ def plot_tool_frf(result: dict) -> Figure:
     f = g["frequency_hz"]
     fig = Figure(figsize=(7, 5))
     ax, ax2 = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [2, 1]})
-    ax.semilogy(f, np.abs(G), color="C0")
+    ax.semilogy(f, np.abs(G), color="C0", label="wall")
+    curves = [(G, "C0")]
+    if "tool_receptance_real" in g:  # a flexible tool: its own and the relative receptance the chip sees
+        Gt = g["tool_receptance_real"] + 1j * g["tool_receptance_imag"]
+        ax.semilogy(f, np.abs(Gt), color="C1", lw=0.9, label="tool")
+        ax.semilogy(f, np.abs(G + Gt), color="k", lw=1.2, label="relative (wall + tool)")
+        curves += [(Gt, "C1"), (G + Gt, "k")]
+        ax.legend(fontsize=8)
     for fn in result["modes"]["frequency_hz"][: int(a["modes"])]:
         ax.axvline(fn, color="0.7", lw=0.6, zorder=0)
     ax.set_ylabel("|G| (m/N)")
     ax.set_title(f"radial receptance at the tool, position {a['position']}: {a['modes']} kept modes ({a['source']})",
                  fontsize=9)
-    ax2.plot(f, np.rad2deg(np.angle(G)), color="C0")
+    for H, color in curves:
+        ax2.plot(f, np.rad2deg(np.angle(H)), color=color, lw=0.9)
     ax2.set_ylabel("phase (deg)")
     ax2.set_xlabel("frequency (Hz)")
     ax2.set_yticks([-180, -90, 0])
