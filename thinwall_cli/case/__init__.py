@@ -10,7 +10,7 @@ from pathlib import Path
 import yaml
 from pydantic import ValidationError
 
-from .checks import _cross_checks, frf_file_checks, modal_file_checks
+from .checks import _cross_checks, band_problem, frf_file_checks, modal_file_checks
 from .errors import CaseError, _describe, _format_error, _line_of, _relevant
 from .schema import (Arm, Calibration, Case, Checks, Clamp, Contact, Cutting, Damping, DesignSection, EstimatorSection,
                      EstimatorSweep, KappaGrid, KappaValues, Lobes, LqgWeights, LqrSweep, MaterialSection, MeshSection, Modes, PbhSection, Sdm,
@@ -145,13 +145,11 @@ def _with_tool_frf(case: Case, root, file: str, base: Path | None):
     tool = case.tool.model_copy(update={"frf": tf.model_copy(update={"file": str(target.resolve())})})
     case = case.model_copy(update={"tool": tool})
     try:
-        f = read_uff(target, [tf.node]).frequency_hz
+        problem = band_problem(tf.band, read_uff(target, [tf.node]).frequency_hz)
     except FrfFileError as exc:
         return case, [f"{_where(root, file, ('tool', 'frf', 'file'))}: {exc}"]
-    if tf.band[0] < f.min() * (1 - 1e-9) or tf.band[1] > f.max() * (1 + 1e-9):
-        return case, [f"{_where(root, file, ('tool', 'frf', 'band'))}: expected a band within the FRF's lines "
-                      f"({f.min():g}-{f.max():g} Hz); found [{tf.band[0]:g}, {tf.band[1]:g}]"]
-    return case, []
+    return case, [f"{_where(root, file, ('tool', 'frf', 'band'))}: expected {problem[0]}; found {problem[1]}"] \
+        if problem else []
 
 
 def frf_nodes(case: Case) -> list[int]:

@@ -139,7 +139,7 @@ def _part_file_checks(case: Case):
 def modal_file_checks(case: Case, part):
     """Constraints between the case and the `PartModes` its modal file holds."""
     n, P = part.n_modes, part.positions
-    compute = case.modes.compute if "compute" in case.modes.model_fields_set else n
+    compute = case.modes_used(n)
     if compute > n:
         yield (("modes", "compute"), f"at most the {n} modes of the modal file", str(compute))
     elif case.modes.keep > compute:
@@ -164,7 +164,15 @@ def frf_file_checks(case: Case, frfs):
     if wp.tool_nodes and "positions" in case.contact.model_fields_set and len(wp.tool_nodes) != case.contact.positions:
         yield (("contact", "positions"), f"the {len(wp.tool_nodes)} positions of workpiece.tool_nodes (or no value)",
                str(case.contact.positions))
-    lo, hi = wp.band
-    f = frfs.frequency_hz
+    problem = band_problem(wp.band, frfs.frequency_hz)
+    if problem:
+        yield (("workpiece", "band"), *problem)
+
+
+def band_problem(band, frequency_hz):
+    """(expected, found) when an identification band leaves the FRFs' lines, else None."""
+    lo, hi = band
+    f = frequency_hz
     if lo < f.min() * (1 - 1e-9) or hi > f.max() * (1 + 1e-9):
-        yield (("workpiece", "band"), f"a band within the FRFs' lines ({f.min():g}-{f.max():g} Hz)", f"[{lo:g}, {hi:g}]")
+        return f"a band within the FRFs' lines ({f.min():g}-{f.max():g} Hz)", f"[{lo:g}, {hi:g}]"
+    return None

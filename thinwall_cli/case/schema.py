@@ -636,6 +636,11 @@ class Case(Section):
         """A part with contacts (a generated tube or a modal file), not a 1-DOF or tuning case."""
         return self.tube is not None or self.workpiece.source != "generated"
 
+    def modes_used(self, available: int) -> int:
+        """How many of a part file's ``available`` modes the case uses: ``modes.compute``
+        when given, else all of them."""
+        return self.modes.compute if "compute" in self.modes.model_fields_set else available
+
     @property
     def meshed(self) -> bool:
         """The part has an FE model of ours (a generated tube or an imported mesh)."""

@@ -156,9 +156,7 @@ def modal_workpiece(case: Case) -> Workpiece:
     """The part of a ``workpiece.source: modal`` case: its modal file (checked when the case
     was loaded), the first ``modes.compute`` modes (default: all of the file)."""
     part = read_modal_file(case.workpiece.file, None if case.damping is None else case.damping.ratio)
-    if "compute" in case.modes.model_fields_set:
-        part = part.truncate(case.modes.compute)
-    return Workpiece(part, case.modes.keep)
+    return Workpiece(part.truncate(case.modes_used(part.n_modes)), case.modes.keep)
 
 
 def frf_workpiece(case: Case) -> Workpiece:
@@ -173,7 +171,7 @@ def frf_workpiece(case: Case) -> Workpiece:
     except FrfFileError as exc:
         raise CaseError(str(exc)) from None
     part = ident.part
-    compute = case.modes.compute if "compute" in case.modes.model_fields_set else part.n_modes
+    compute = case.modes_used(part.n_modes)
     for key, value in (("compute", compute), ("keep", case.modes.keep)):
         if value > part.n_modes:
             raise CaseError(f"{wp.file}: modes.{key}: expected at most the {part.n_modes} modes identified in "
