@@ -376,7 +376,7 @@ def test_bad_tap_tests_name_what_is_missing(tube, tmp_path):
 
 
 def test_chatter_near_the_top_of_an_imported_band_is_warned():
-    from thinwall_cli.cli import band_warnings
+    from thinwall_cli.workpiece import band_warnings
 
     case = load_case(CONFIGS / "tap_test.yaml").case  # band 30-140 Hz
     near = {"no_arm": {"chatter_frequency_hz": np.array([50.0, 131.0]), "speed_rpm": np.array([300.0, 2400.0])}}

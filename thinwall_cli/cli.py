@@ -410,31 +410,9 @@ def _stage_lobes(loaded: LoadedCase, path: Path, options: dict) -> None:
     for variant, t in tables.items():
         for line in lobe_summary(variant, t, kappa_max):
             click.echo(line)
+    from .workpiece import band_warnings
+
     _warn(band_warnings(loaded.case, tables))
-
-
-def band_warnings(case, tables: dict, margin: float = 0.9) -> list[str]:
-    """A part imported with a limited band (a tap test's, a modal file's highest mode): warn
-    when the lobes chatter near or above its top, where modes the model lacks would matter."""
-    if case.workpiece.source == "frf":
-        top, what = case.workpiece.band[1], "the identification band workpiece.band"
-    elif case.workpiece.source == "modal":
-        from .workpiece.modal_file import read_modal_file
-
-        top, what = float(read_modal_file(case.workpiece.file, 0.0).omega[-1] / (2 * np.pi)), "the modal file's highest mode"
-    else:
-        return []
-    worst = None
-    for variant, t in tables.items():
-        f = np.asarray(t.get("chatter_frequency_hz", []), dtype=float)
-        if f.size and np.any(np.isfinite(f)):
-            i = int(np.nanargmax(f))
-            if worst is None or f[i] > worst[0]:
-                worst = (float(f[i]), float(t["speed_rpm"][i]), variant)
-    if worst is None or worst[0] < margin * top:
-        return []
-    return [f"lobes {worst[2]}: chatter at {worst[0]:.4g} Hz ({worst[1]:g} rpm) is within {100 * (1 - margin):g} % of, or "
-            f"above, the top of {what} ({top:.4g} Hz): modes above it are not in the model; widen the band"]
 
 
 def _count(n: int, one: str, many: str) -> str:
@@ -1007,11 +985,11 @@ def export(result, csv_dir, modal_file, mesh_file):
     """
     from .export import export_csv, export_mesh, export_modal
 
+    from .workpiece.modal_file import ModalFileError
+
     for option, target, write in (("--modal", modal_file, export_modal), ("--mesh", mesh_file, export_mesh)):
         if not target:
             continue
-        from .workpiece.modal_file import ModalFileError
-
         try:
             click.echo(f"wrote {write(result, target)}")
         except (ResultFileError, ModalFileError) as exc:

@@ -11,7 +11,7 @@ from .plant.arm import ArmParameters
 from .plant.periodic import PeriodicPlant, ToolModes, sdof_plant, tube_plant
 from .stability.lobes import Converged, Exact, Fixed, Isolated, KappaScan, SdofExact, SemiDiscretized, steps_for
 from .stability.sdof import Sdof, closed_form_lobes, nyquist_curve, nyquist_kappa
-from .workpiece import Workpiece, build_workpiece, tool_inputs, workpiece_inputs
+from .workpiece import Workpiece, build_workpiece, tool_from_frf, tool_inputs, workpiece_inputs
 
 
 def arm_of(case: Case) -> ArmParameters | None:
@@ -24,8 +24,6 @@ def tool_of(case: Case) -> ToolModes | None:
     if case.tool is None:
         return None
     if case.tool.frf is not None:
-        from .workpiece import tool_from_frf
-
         return tool_from_frf(case.tool.frf)
     modes = case.tool.modes
     return ToolModes(np.array([t.frequency_hz for t in modes]), np.array([t.damping_ratio for t in modes]),

@@ -132,8 +132,7 @@ def frf_check(work: Workpiece, case: Case, points: int = 2000) -> dict:
     out = {"frequency_hz": f, "receptance_real": G.real, "receptance_imag": G.imag,
            ATTRS: {"position": 1, "modes": work.keep, "source": part.source}}
     if tool is not None:
-        r = f[:, None] / tool.frequency_hz[None, :]
-        Gt = (1.0 / (tool.stiffness * (1 - r ** 2 + 2j * tool.damping_ratio * r))).sum(axis=1)
+        Gt = tool.receptance(f)
         out.update(tool_receptance_real=Gt.real, tool_receptance_imag=Gt.imag)
     return out
 

@@ -104,6 +104,11 @@ class ToolModes:
     def count(self) -> int:
         return len(self.stiffness)
 
+    def receptance(self, frequency_hz: np.ndarray) -> np.ndarray:
+        """The tool tip's radial receptance (m/N) at ``frequency_hz``."""
+        r = np.asarray(frequency_hz, dtype=float)[:, None] / self.frequency_hz[None, :]
+        return (1.0 / (self.stiffness * (1 - r ** 2 + 2j * self.damping_ratio * r))).sum(axis=1)
+
 
 def tube_plant(modes: ModalModel, tool_rows: np.ndarray, arm_rows: np.ndarray | None,
                arm: ArmParameters | None, tool: ToolModes | None = None) -> PeriodicPlant:

@@ -8,6 +8,7 @@ dataclasses and arrays out; the part files are read here, nothing is printed or 
 from __future__ import annotations
 
 import functools
+import hashlib
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -215,14 +216,15 @@ def mesh_part(case: Case):
     else:
         fixed = clamped_points(mesh.points, z0, c.length_fraction * length, c.jaws, np.deg2rad(c.jaw_width_deg),
                                np.deg2rad(c.first_jaw_deg), 1e-9 * float(np.abs(mesh.points).max()))
-    if fixed.size == 0 and not (c.jaws or c.group):
-        raise CaseError(f"{wp.file}: clamp: expected a clamp (jaws or a group) for an imported mesh; found none "
-                        "(clamp.jaws: 0): a free part has rigid-body modes at 0 Hz, and the cut needs a held part")
-    if (c.jaws or c.group) and fixed.size == 0:
+    if fixed.size == 0:
+        if c.group is not None:
+            raise CaseError(f"{wp.file}: clamp.group: expected nodes of the mesh in the set '{c.group}'; found none")
+        if not c.jaws:
+            raise CaseError(f"{wp.file}: clamp: expected a clamp (jaws or a group) for an imported mesh; found none "
+                            "(clamp.jaws: 0): a free part has rigid-body modes at 0 Hz, and the cut needs a held part")
         raise CaseError(f"{wp.file}: clamp: expected nodes within {c.length_fraction:g} of the axial extent "
                         f"({c.length_fraction * length:g} m) of the chuck end (z = {z0:g} m) and in the jaws' "
-                        "angles; found none (check workpiece.axis, units and the clamp section)" if c.group is None
-                        else f"{wp.file}: clamp.group: expected nodes of the mesh in the set '{c.group}'; found none")
+                        "angles; found none (check workpiece.axis, units and the clamp section)")
     ct = case.contact
     z = z1 - (length / 8.0 if ct.distance_from_free_end is None else ct.distance_from_free_end)
     path = ([(np.arctan2(y, x), zp) for x, y, zp in ct.points] if ct.points is not None else
@@ -253,28 +255,50 @@ def mesh_workpiece(case: Case) -> Workpiece:
                      tuple(aspect_warnings(mesh)), mesh, material, fixed, structure, modes, contacts)
 
 
+def _sha256(path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
 def workpiece_inputs(case: Case) -> dict:
     """What a result computed from the case's part depends on beyond the case text: a part
     file's content (its SHA-256), not its path."""
     if case.generated:
         return {"source": "generated"}
-    import hashlib
-
     wp = case.workpiece
-    return {**wp.model_dump(mode="json", exclude={"file"}),
-            "sha256": hashlib.sha256(Path(wp.file).read_bytes()).hexdigest()}
+    return {**wp.model_dump(mode="json", exclude={"file"}), "sha256": _sha256(wp.file)}
 
 
 def tool_inputs(case: Case) -> dict | None:
     """The tool section as a result depends on it: a tool-tip FRF file by its content."""
     if case.tool is None:
         return None
-    import hashlib
-
     out = case.tool.model_dump(mode="json")
     if case.tool.frf is not None:
-        out["frf"]["file"] = hashlib.sha256(Path(case.tool.frf.file).read_bytes()).hexdigest()
+        out["frf"]["file"] = _sha256(case.tool.frf.file)
     return out
+
+
+def band_warnings(case: Case, tables: dict, margin: float = 0.9) -> list[str]:
+    """A part imported with a limited band (a tap test's, a modal file's highest mode): a
+    warning when the lobe tables chatter near or above its top, where modes the model lacks
+    would matter."""
+    if case.workpiece.source == "frf":
+        top, what = case.workpiece.band[1], "the identification band workpiece.band"
+    elif case.workpiece.source == "modal":
+        top, what = float(read_modal_file(case.workpiece.file, 0.0).omega[-1] / (2 * np.pi)), "the modal file's highest mode"
+    else:
+        return []
+    worst = None
+    for variant, t in tables.items():
+        f = np.asarray(t.get("chatter_frequency_hz", []), dtype=float)
+        if f.size and np.any(np.isfinite(f)):
+            i = int(np.nanargmax(f))
+            if worst is None or f[i] > worst[0]:
+                worst = (float(f[i]), float(t["speed_rpm"][i]), variant)
+    if worst is None or worst[0] < margin * top:
+        return []
+    return [f"lobes {worst[2]}: chatter at {worst[0]:.4g} Hz ({worst[1]:g} rpm) is within {100 * (1 - margin):g} % of, or "
+            f"above, the top of {what} ({top:.4g} Hz): modes above it are not in the model; widen the band"]
 
 
 def orthonormality_check(work: Workpiece) -> dict[str, np.ndarray]:
