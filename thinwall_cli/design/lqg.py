@@ -322,7 +322,7 @@ class ResolvedDesign:
     """`resolved_design`'s answer: the design model's steps per pass chosen, its controller,
     the controller's range on that design model and on the exact closed loop, whether they
     agreed to the tolerance, and every resolution tried as rows (m, design-model low, high,
-    exact low, high, disagreement; NaN and inf where the design failed)."""
+    exact low, high, disagreement; NaN and inf where the design failed), and the tolerance."""
 
     substeps: int
     controller: Controller
@@ -330,6 +330,12 @@ class ResolvedDesign:
     plant_range: KappaRange
     agreed: bool
     trials: np.ndarray
+    tolerance: float = 0.01
+
+    @property
+    def disagreement(self) -> float:
+        """`edge_disagreement` of the chosen resolution (its row of ``trials``)."""
+        return float(self.trials[self.trials[:, 0] == self.substeps, 5][0])
 
 
 def resolved_design(plant: PeriodicPlant, target: float, overlap: float, rpm: float, scan: KappaScan,
@@ -366,7 +372,7 @@ def resolved_design(plant: PeriodicPlant, target: float, overlap: float, rpm: fl
     if best is None:
         raise ArithmeticError(f"LQG design at {rpm:g} rpm, kappa = {target:g}: no resolution {list(ladder)} gives a design")
     dis, m, ctrl, model, exact = best
-    return ResolvedDesign(m, ctrl, model, exact, bool(dis <= tol), np.array(rows, dtype=float))
+    return ResolvedDesign(m, ctrl, model, exact, bool(dis <= tol), np.array(rows, dtype=float), tol)
 
 
 def _forced_loop(plant, ctrl, kappa, overlap, rpm, static_force, substeps):
