@@ -277,3 +277,117 @@ def test_pbh_tests_the_whole_eigenspace_of_a_repeated_eigenvalue():
     A = Q @ np.diag([1.5, 1.5, 0.5]) @ Q.T
     assert not pbh_stabilizable(A, Q[:, :1] + Q[:, 1:2]).stabilizable
     assert pbh_stabilizable(A, Q[:, :2]).stabilizable
+
+
+# --- the time-invariant plant: counts on the step characteristic (sdm/invariant.py) -------
+
+def _one_step_roots(kind, kappa, k, rpm):
+    """The step roots λ of the 1-DOF semi-discretizations, from the dense one-step maps
+    (independent of the characteristic polynomial): ch. 2 the literal (2.25) step matrix,
+    ch. 5 the κ-isolated step on [X_i; y_{i−1} … y_{i−k}] written out here."""
+    from thinwall_cli.plant.periodic import sdof_plant
+
+    p = sdof_plant(1.0, 1e5, 0.02)
+    T = 60 / rpm
+    if kind == "sdm":
+        return np.linalg.eigvals(literal_step_matrices(delay_system(p, kappa, 1.0, T, k // 2, inputs=False))[0])
+    n = 2
+    P, SB = block_exponential(p.A0[:1], p.e[:1, :, None], T / k)
+    P, SB = P[0], SB[0, :, 0]
+    G = np.zeros((n + k, n + k))
+    G[:n, :n] = P - kappa * np.outer(SB, p.f[0])
+    G[:n, n + k - 1] = kappa * SB  # μ = 1: + κμ S B_2 y_{i−k}
+    G[n, :n] = p.f[0]
+    G[n + 1:, n:n + k - 1] = np.eye(k - 1)
+    return np.linalg.eigvals(G)
+
+
+@pytest.mark.parametrize("kind", ["sdm", "isolated"])
+@pytest.mark.parametrize("k,rpm", [(18, 300), (18, 2000), (144, 300), (144, 1500)])
+def test_invariant_counts_equal_the_one_step_eigenvalues(kind, k, rpm):
+    """The argument principle on u = A − λ^{−k}B counts the step roots outside |λ| = 1 and
+    outside |λ| = 0.8^{−1/k} (|z| > 1.25) as the dense one-step eigenvalues do, from below
+    the first crossing to 2e6 N/m (up to 68 of 146 roots unstable)."""
+    from thinwall_cli.plant.periodic import sdof_plant
+    from thinwall_cli.sdm.invariant import InvariantProblem
+
+    p = sdof_plant(1.0, 1e5, 0.02)
+    make = InvariantProblem.sdm if kind == "sdm" else InvariantProblem.isolated
+    args = (p.A0[0], p.e[0], p.f[0], 1.0, 60 / rpm / k, k) + (((0.5, 0.5),) if kind == "sdm" else ())
+    prob = make(*args)
+    for kappa in np.geomspace(1e3, 2e6, 12):
+        lam = _one_step_roots(kind, kappa, k, rpm)
+        assert prob.unstable_count(kappa).count == np.sum(np.abs(lam) > 1.0)
+        assert prob.unstable_count(kappa, radius=0.8).count == np.sum(np.abs(lam) ** k > 1.25)
+
+
+def test_invariant_step_roots_are_the_compact_monodromy_multipliers():
+    """z = λ^k: the k-th powers of the one-step roots are the production (compact) monodromy's
+    multipliers at moderate κ (where the dense product is well conditioned)."""
+    from thinwall_cli.plant.periodic import sdof_plant
+    from thinwall_cli.stability.lobes import SemiDiscretized
+
+    p = sdof_plant(1.0, 1e5, 0.02)
+    k, rpm, kappa = 36, 900, 2e4
+    z = SemiDiscretized(p, 1.0, k // 2).at_speed(rpm).multipliers(np.array([kappa]))[0]
+    lam = _one_step_roots("sdm", kappa, k, rpm)
+    big = np.sort_complex(lam[np.abs(lam) > 0.9] ** k)
+    zz = np.sort_complex(z[np.abs(z) > 0.9 ** k])
+    assert len(big) == len(zz) and np.allclose(big, zz, atol=1e-9)
+
+
+@pytest.mark.parametrize("kind", ["sdm", "isolated"])
+def test_invariant_search_equals_the_monitored_search(kind):
+    """The count search on the characteristic and the dense-multiplier monitor find the same
+    first loss of stability (rtol 1e-6) and multiplier angle, k = 18 and 36."""
+    from thinwall_cli.plant.periodic import sdof_plant
+    from thinwall_cli.stability.lobes import Isolated, SemiDiscretized
+    from thinwall_cli.stability.search import KappaScan
+
+    p = sdof_plant(1.0, 1e5, 0.02)
+    scan = KappaScan(2e6, 1e2, 60, 1e-6, crossings="first")
+    Model = SemiDiscretized if kind == "sdm" else Isolated
+    for k in (18, 36):
+        for rpm in (300, 820, 1760, 2900):
+            speed = Model(p, 1.0, k // 2).at_speed(rpm)
+            assert speed.invariant is not None
+            a, b = speed.search(scan), speed.monitored_search(scan)
+            assert a.kappa_crit == pytest.approx(b.kappa_crit, rel=2e-6)
+            assert a.theta_crit == pytest.approx(b.theta_crit, abs=1e-4)
+
+
+def test_invariant_stable_set_and_count_function_agree_with_one_step_counts():
+    """``crossings: edges`` and ``all`` at k = 72, 500 rpm: between consecutive reported
+    crossings the one-step eigenvalues count what the search says."""
+    from thinwall_cli.plant.periodic import sdof_plant
+    from thinwall_cli.stability.lobes import SemiDiscretized
+    from thinwall_cli.stability.search import KappaScan
+
+    p = sdof_plant(1.0, 1e5, 0.02)
+    k, rpm = 72, 500
+    speed = SemiDiscretized(p, 1.0, k // 2).at_speed(rpm)
+    for mode in ("edges", "all"):
+        res = speed.search(KappaScan(5e5, 1e2, 40, 1e-6, crossings=mode))
+        assert res.certified and len(res.crossings) >= 1
+        edges = np.concatenate([[0.0], res.crossings, [5e5]])
+        counts = np.concatenate([[res.count_at_zero], res.counts_after])
+        for lo, hi, n in zip(edges[:-1], edges[1:], counts):
+            mid = np.sqrt(max(lo, 1.0) * hi)
+            got = int(np.sum(np.abs(_one_step_roots("sdm", mid, k, rpm)) > 1.0))
+            if mode == "all":
+                assert got == n
+            else:
+                assert (got == 0) == (n == 0)
+
+
+def test_complex_step_kappa_derivative_of_the_sdm_characteristic():
+    from thinwall_cli.plant.periodic import sdof_plant
+    from thinwall_cli.sdm.invariant import InvariantProblem
+
+    p = sdof_plant(1.0, 1e5, 0.02)
+    prob = InvariantProblem.sdm(p.A0[0], p.e[0], p.f[0], 1.0, 60 / 1000 / 72, 72, (0.5, 0.5))
+    lam = np.exp(1j * np.linspace(0.1, 3.0, 7))
+    kappa, h = 3e4, 1e-3
+    _, _, uk = prob.evaluate(kappa, lam)
+    up, um = (prob.evaluate(kappa + s * h, lam)[0] for s in (1, -1))
+    assert np.allclose(uk, (up - um) / (2 * h), rtol=1e-6)

@@ -63,7 +63,9 @@ def lobe_highlights(kappa_crit, best: int = 5) -> tuple[int, list[int]]:
 # 3: the exact method monitored by exact counts (no SDM predictor); the stable set (edges) by default.
 # 4: a lone crossing classified by counts at c(1 ± rtol), not ± 10 rtol (two crossings 0.6 % apart
 # were merged and the first loss of stability reported at the second).
-SEARCH_VERSION = 4
+# 5: the discretized tables of a time-invariant plant (1-DOF) counted on their step
+# characteristic (the dense κ-isolated monodromy miscounted at high κ, docs/methods.md).
+SEARCH_VERSION = 5
 
 
 def lobe_inputs(case) -> dict:

@@ -74,7 +74,7 @@ class StepMaps:
 def block_exponential(A: np.ndarray, G: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """(e^{AΔt}, ∫₀^Δt e^{As} ds · G) for stacked A (..., n, n) and G (..., n, q)."""
     n, q = A.shape[-1], G.shape[-1]
-    M = np.zeros(A.shape[:-2] + (n + q, n + q))
+    M = np.zeros(A.shape[:-2] + (n + q, n + q), dtype=np.result_type(A, G, float))
     M[..., :n, :n] = A * dt
     M[..., :n, n:] = G * dt
     X = expm_batched(M)

@@ -30,6 +30,7 @@ from scipy.optimize import brentq
 
 from ..floquet.exact import Crossing, FloquetProblem
 from ..plant.periodic import PeriodicPlant, cutting_segments, delay_system
+from ..sdm.invariant import InvariantProblem, is_time_invariant
 from ..sdm.isolated import isolated_monodromies, isolated_steps
 from ..sdm.monodromy import compact_monodromies, literal_monodromy
 from ..sdm.steps import block_exponential
@@ -95,6 +96,16 @@ class _OwnMonitor:
     later_width = 0.05
 
     def search(self, scan: KappaScan) -> SpeedResult:
+        """A time-invariant plant: `count_search` on the method's own step characteristic
+        (sdm/invariant.py; the same multipliers, counted instead of computed). Else
+        `monitored_search`."""
+        inv = self.invariant
+        if inv is None:
+            return self.monitored_search(scan)
+        res = count_search(inv, scan)
+        return replace(res, thetas=inv.z_angle(res.thetas))
+
+    def monitored_search(self, scan: KappaScan) -> SpeedResult:
         """`search.monitor_search` on the model's own multipliers, then `resolve`; not
         certified when the monitor ran out of evaluations."""
         brackets, near, mon = monitor_search(self, scan)
@@ -180,6 +191,14 @@ class _SdmSpeed(_OwnMonitor):
         G = np.concatenate([P, VE], axis=-1).reshape(len(kappas), p.positions, p.n, p.n + 1)
         return G[..., :p.n], G[..., p.n:]
 
+    @cached_property
+    def invariant(self) -> InvariantProblem | None:
+        p = self.plant
+        if self.literal or not is_time_invariant(p.A0, p.e, p.f):
+            return None
+        k = p.positions * self.m
+        return InvariantProblem.sdm(p.A0[0], p.e[0], p.f[0], self.overlap, self.period / k, k, self.weights)
+
     def multipliers(self, kappas: np.ndarray) -> list[np.ndarray]:
         p, m = self.plant, self.m
         wa, wb = self.weights
@@ -215,6 +234,14 @@ class _IsolatedSpeed(_OwnMonitor):
         p, m = self.plant, self.m
         rep = lambda x: np.repeat(x, m, axis=0)  # noqa: E731
         return isolated_steps(rep(p.A0), p.b_actuator, rep(p.e), rep(p.f), self.period)
+
+    @cached_property
+    def invariant(self) -> InvariantProblem | None:
+        p = self.plant
+        if not is_time_invariant(p.A0, p.e, p.f):
+            return None
+        k = p.positions * self.m
+        return InvariantProblem.isolated(p.A0[0], p.e[0], p.f[0], self.overlap, self.period / k, k)
 
     def multipliers(self, kappas: np.ndarray) -> list[np.ndarray]:
         p, m, steps = self.plant, self.m, self.steps

@@ -1,0 +1,209 @@
+"""The semi-discretized monodromies of a time-invariant plant as one scalar characteristic.
+
+When every segment of the revolution is the same (the 1-DOF reference of ch. 5.2: one
+mode, one 'position'), all k steps of a semi-discretization are the same map, so the
+monodromy is the k-th power of the one-step map and its multipliers are z = λ^k for the
+roots λ of the step's characteristic. For a solution X_i = λ^i X of the step
+
+* ch. 2 (sdm, weights w_a, w_b): X_{i+1} = P X_i + V E Fᵀ (w_a X_{i−k} + w_b X_{i−k+1}),
+  P = e^{(A0 − κ e fᵀ)Δt}, V E = ∫₀^Δt e^{(A0 − κ e fᵀ)s} ds κμ e, F = f;
+* ch. 5 (isolated): X_{i+1} = P X_i − S B_2 κ (L X_i − μ L X_{i−k}), P = e^{A0 Δt},
+  S B_2 = ∫₀^Δt e^{A0 s} ds e, L = fᵀ;
+
+the rank-one delay term gives, with q(λ) = det(λI − P) and c(λ) = Fᵀ adj(λI − P) V E
+(resp. L adj(λI − P) S B_2),
+
+    p(λ) = λ^k A(λ) − B(λ),   sdm: A = q, B = (w_a + w_b λ) c;   isolated: A = q + κc, B = κμc,
+
+a polynomial of degree k + n with leading coefficient 1: the k + n non-zero multipliers of
+the reduced (compact) monodromy, which is (n + k)², are its roots λ^k. The number of
+multipliers with |z| > 1/ρ is the number of roots with |λ| > R = ρ^{−1/k}, which is
+n − wind(u) for u(λ) = p(λ)/λ^k = A(λ) − λ^{−k}B(λ) on |λ| = R (p has k + n zeros, u the pole
+of order k at 0): the argument principle on n-term polynomials, O(n) work per sample
+instead of the (n + k)³ dense eigenvalues — a count at k = 144 in about a millisecond.
+
+`InvariantProblem` offers this characteristic through the interface of the exact method's
+search (`stability.lobes.count_search`): counts, Newton for a root and for a crossing,
+classification. Its 'multipliers' are the step roots λ and its angles φ = arg λ: the
+search's tests (a multiplier's log-distance to the circle against its speed, counts on
+nested circles) are the same in λ, since log|z| = k log|λ|. `z_angle` turns φ into the
+multiplier's angle θ = |arg λ^k|.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..floquet.exact import Count, Crossing, winding_samples
+from .steps import block_exponential
+
+
+def _faddeev(P: np.ndarray):
+    """Characteristic polynomial and adjugate of λI − P (Faddeev–LeVerrier; exact
+    polynomial arithmetic in P's entries, so a complex step through it gives derivatives):
+    q (n + 1,) highest power first, adj(λI − P) = Σ_j B_j λ^{n−1−j}, B (n, n, n)."""
+    n = P.shape[0]
+    q = np.zeros(n + 1, dtype=P.dtype)
+    q[0] = 1.0
+    B = np.zeros((n, n, n), dtype=P.dtype)
+    M = np.eye(n, dtype=P.dtype)
+    for j in range(1, n + 1):
+        B[j - 1] = M
+        PM = P @ M
+        q[j] = -np.trace(PM) / j
+        M = PM + q[j] * np.eye(n)
+    return q, B
+
+
+def _rank_one_adjugate(P: np.ndarray, left: np.ndarray, right: np.ndarray):
+    """q(λ) = det(λI − P) and c(λ) = leftᵀ adj(λI − P) right, both highest power first
+    (c padded to n + 1 terms)."""
+    q, B = _faddeev(P)
+    c = np.concatenate([[0.0], np.einsum("i,jik,k->j", left, B, right)])
+    return q, c
+
+
+@dataclass
+class InvariantProblem:
+    """Time-invariant semi-discretization at one speed (module docstring): u = A − λ^{−k}B.
+
+    ``coefficients(κ)`` returns (A, B, ∂A/∂κ, ∂B/∂κ), polynomials highest power first."""
+
+    coefficients: object
+    k: int
+    n: int
+    cache: dict = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def sdm(cls, A0: np.ndarray, e: np.ndarray, f: np.ndarray, overlap: float, dt: float, k: int,
+            weights: tuple[float, float]) -> "InvariantProblem":
+        """Ch. 2: κ is in the exponent, P and V E depend on it; the κ-derivatives by a
+        complex step through the block exponential (real-analytic in κ)."""
+        wa, wb = weights
+        n = A0.shape[0]
+
+        def coefficients(kappa):
+            h = 1e-30 * max(1.0, abs(kappa))
+            kc = complex(kappa, h)
+            P, VE = block_exponential((A0 - kc * np.outer(e, f))[None], (kc * overlap * e)[None, :, None], dt)
+            q, c = _rank_one_adjugate(P[0], f.astype(complex), VE[0, :, 0])
+            Bc = wb * np.concatenate([c[1:], [0.0]]) + wa * c  # (w_a + w_b λ) c: c's degree is n − 1
+            return q.real, Bc.real, q.imag / h, Bc.imag / h
+
+        return cls(coefficients, k, n)
+
+    @classmethod
+    def isolated(cls, A0: np.ndarray, e: np.ndarray, f: np.ndarray, overlap: float, dt: float,
+                 k: int) -> "InvariantProblem":
+        """Ch. 5: P and S B_2 do not depend on κ; A and B are affine in it."""
+        P, SB = block_exponential(A0[None], e[None, :, None], dt)
+        q, c = _rank_one_adjugate(P[0], f, SB[0, :, 0])
+
+        def coefficients(kappa):
+            return q + kappa * c, kappa * overlap * c, c, overlap * c
+
+        return cls(coefficients, k, A0.shape[0])
+
+    def _coef(self, kappa: float):
+        if kappa not in self.cache:
+            self.cache[kappa] = self.coefficients(float(kappa))
+        return self.cache[kappa]
+
+    def evaluate(self, kappa: float, lam: np.ndarray):
+        """u, du/dλ and ∂u/∂κ at the points λ."""
+        A, B, dA, dB = self._coef(kappa)
+        lam = np.asarray(lam, dtype=complex)
+        inv_k = np.exp(-self.k * np.log(lam))  # λ^{−k}
+        Bv = np.polyval(B, lam)
+        u = np.polyval(A, lam) - inv_k * Bv
+        du = np.polyval(np.polyder(A), lam) - inv_k * (np.polyval(np.polyder(B), lam) - self.k * Bv / lam)
+        uk = np.polyval(dA, lam) - inv_k * np.polyval(dB, lam)
+        return u, du, uk
+
+    def _circle(self, kappa: float, phi: np.ndarray, R: float):
+        lam = R * np.exp(1j * phi)
+        u, du, uk = self.evaluate(kappa, lam)
+        if np.any(u == 0) or not np.all(np.isfinite(u)):
+            raise ArithmeticError(f"a step root on the circle at kappa = {kappa:g}")
+        return u / np.abs(u), np.log(np.abs(u)), 1j * lam * du / u, uk / u
+
+    def unstable_count(self, kappa: float, initial: int = 12, max_depth: int = 40, max_samples: int = 40000,
+                       radius: float = 1.0) -> Count:
+        """Multipliers with |z| > 1/radius: roots λ with |λ| > radius^{−1/k}, by the argument
+        principle on u (adaptive sampling of `floquet.exact.winding_samples`)."""
+        R = radius ** (-1.0 / self.k)
+        initial = max(initial, 2 * self.k)  # λ^{−k} turns k times around the circle
+        phi, wind, minima, rate, krate = winding_samples(lambda p: self._circle(kappa, p, R), initial,
+                                                         max_depth, max_samples, kappa)
+        # a root at distance d of the circle: |rate| ≈ 1/d near it, and |z| − 1 ≈ k d
+        dist = self.k / np.maximum(np.abs(rate[minima]), 1e-300)
+        near = tuple(float(phi[i]) for i, d in zip(minima, dist) if d < 0.5)
+        return Count(self.n - wind, len(phi), float(dist.min()), float(phi[minima[np.argmin(dist)]]),
+                     near, float(np.abs(krate).max()))
+
+    def multiplier(self, kappa: float, guess: complex, tol: float = 1e-13, maxiter: int = 60) -> complex:
+        """The step root λ nearest ``guess`` by Newton on u; NaN if it does not converge."""
+        lam = complex(guess)
+        for _ in range(maxiter):
+            u, du, _ = self.evaluate(kappa, np.array([lam]))
+            if du[0] == 0 or not np.isfinite(u[0] / du[0]):
+                return complex(np.nan)
+            step = u[0] / du[0]
+            lam -= step
+            if not (np.isfinite(lam) and 1e-6 < abs(lam) < 1e6):
+                return complex(np.nan)
+            if abs(step) <= tol * abs(lam):
+                return lam
+        return complex(np.nan)
+
+    def crossing(self, kappa: float, theta: float, tol: float = 1e-12, maxiter: int = 40, classify: bool = True,
+                 within: tuple[float, float] | None = None, exact: bool = True) -> Crossing | None:
+        """Newton on (log κ, φ) for u(e^{iφ}; κ) = 0 (a step root on the unit circle), from the
+        analytic rates of log u; None if it does not converge or leaves ``within`` by more than
+        a factor 1.25. ``theta`` and the result's angle are φ = arg λ (``exact`` is unused:
+        there is no series to polish against)."""
+        v, ph = np.log(max(kappa, 1e-300)), float(theta)
+        lo, hi = (-np.inf, 60.0) if within is None else (np.log(max(within[0], 1e-300) / 1.25), np.log(1.25 * within[1]))
+        for _ in range(maxiter):
+            kap = float(np.exp(v))
+            lam = np.exp(1j * ph)
+            u, du, uk = (x[0] for x in self.evaluate(kap, np.array([lam])))
+            if u == 0:
+                break
+            a, b = kap * uk / u, 1j * lam * du / u  # d log u/d log κ, d log u/dφ
+            try:
+                dv, dph = np.linalg.solve(np.array([[a.real, b.real], [a.imag, b.imag]]), np.array([-1.0, 0.0]))
+            except np.linalg.LinAlgError:
+                return None
+            scale = max(1.0, abs(dv) / 0.5, abs(dph) * self.k / 0.5)
+            v, ph = v + dv / scale, ph + dph / scale
+            if not (lo <= v <= hi and np.isfinite(v) and np.isfinite(ph)):
+                return None
+            if abs(dv) < tol and abs(dph) < tol:
+                break
+        else:
+            return None
+        c = Crossing(float(np.exp(v)), float(abs(np.angle(np.exp(1j * ph)))), 0, 0)
+        return self.classify(c) if classify else c
+
+    def classify(self, c: Crossing) -> Crossing:
+        """Direction from the root's motion d log|λ|/dκ = Re(−u_κ/(λ u_λ)) at the crossing;
+        multiplicity 2 for a complex pair λ, λ̄ (φ ∉ {0, π}), 1 for a real root."""
+        phi = float(abs(np.angle(np.exp(1j * c.theta))))
+        real = min(phi, abs(phi - np.pi)) < 1e-9
+        if real:
+            phi = 0.0 if phi < 1e-9 else np.pi
+        lam = np.exp(1j * phi)
+        _, du, uk = (x[0] for x in self.evaluate(c.kappa, np.array([lam])))
+        speed = (-uk / (lam * du)).real
+        return Crossing(c.kappa, phi, 1 if speed > 0 else -1, 1 if real else 2)
+
+    def z_angle(self, phi) -> np.ndarray:
+        """θ = |arg z| ∈ [0, π] of the multiplier z = λ^k of a root at angle φ."""
+        return np.abs(np.angle(np.exp(1j * self.k * np.asarray(phi, dtype=float))))
+
+
+def is_time_invariant(A0: np.ndarray, e: np.ndarray, f: np.ndarray) -> bool:
+    """Every segment the same (a plant with one 'position', like the 1-DOF reference)."""
+    return bool(np.all(A0 == A0[0]) and np.all(e == e[0]) and np.all(f == f[0]))
