@@ -105,21 +105,23 @@ class InvariantProblem:
 
         return cls(coefficients, k, A0.shape[0])
 
-    def _coef(self, kappa: float):
+    def _coef(self, kappa: float) -> np.ndarray:
+        """Columns A, A', B, B', ∂A/∂κ, ∂B/∂κ in ascending powers, (n + 1, 6): all six
+        polynomials at once from one Vandermonde product."""
         if kappa not in self.cache:
-            self.cache[kappa] = self.coefficients(float(kappa))
+            A, B, dA, dB = (np.asarray(x, dtype=float)[::-1] for x in self.coefficients(float(kappa)))
+            j = np.arange(1, len(A))
+            der = lambda c: np.concatenate([j * c[1:], [0.0]])  # noqa: E731
+            self.cache[kappa] = np.stack([A, der(A), B, der(B), dA, dB], axis=1)
         return self.cache[kappa]
 
     def evaluate(self, kappa: float, lam: np.ndarray):
         """u, du/dλ and ∂u/∂κ at the points λ."""
-        A, B, dA, dB = self._coef(kappa)
+        C = self._coef(kappa)
         lam = np.asarray(lam, dtype=complex)
+        A, dA, B, dB, Ak, Bk = (np.vander(lam, len(C), increasing=True) @ C).T
         inv_k = np.exp(-self.k * np.log(lam))  # λ^{−k}
-        Bv = np.polyval(B, lam)
-        u = np.polyval(A, lam) - inv_k * Bv
-        du = np.polyval(np.polyder(A), lam) - inv_k * (np.polyval(np.polyder(B), lam) - self.k * Bv / lam)
-        uk = np.polyval(dA, lam) - inv_k * np.polyval(dB, lam)
-        return u, du, uk
+        return A - inv_k * B, dA - inv_k * (dB - self.k * B / lam), Ak - inv_k * Bk
 
     def _circle(self, kappa: float, phi: np.ndarray, R: float):
         lam = R * np.exp(1j * phi)
