@@ -94,6 +94,7 @@ class _OwnMonitor:
     25 % lost 14 and 12 of 485 and 471 crossings, windows about 1 % wide)."""
 
     later_width = 0.05
+    invariant = None  # an `InvariantProblem` where the plant is time-invariant
 
     def search(self, scan: KappaScan) -> SpeedResult:
         """A time-invariant plant: `count_search` on the method's own step characteristic
