@@ -44,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..sdm.steps import expm_batched
-from .exact import Count, Crossing, FloquetProblem, _finite, _polyval, taylor, winding_samples
+from .exact import Count, Crossing, FloquetProblem, _finite, _polyval, rounding_floor, taylor, winding_samples
 
 
 @dataclass(frozen=True)
@@ -104,7 +104,7 @@ class ClosedLoopProblem:
             aug = self._augmented
             with np.errstate(over="ignore", invalid="ignore"):
                 C = taylor(lambda v: _finite(expm_batched(aug.exponents(np.full(len(v), kb), v, overlap=1.0)), kb),
-                           tol, 8)
+                           tol, 8, floor=rounding_floor(aug.exponents(np.full(2, kb), np.array([1.0, -1.0]), overlap=1.0)))
             dC = np.concatenate([C[1:] * np.arange(1, len(C))[:, None, None, None], np.zeros_like(C[:1])])
             cache[kb] = np.stack([C, dC], axis=1)
         return cache[kb]

@@ -168,7 +168,8 @@ class FloquetProblem:
                 probe = _polyval(C0, 1.0 - kb * (1.0 - np.exp(1j * np.linspace(0, np.pi, 5))) / k0)
                 if np.all(np.isfinite(probe)) and mass <= 1e3 * np.abs(probe).max():
                     return lambda v, C0=C0, k0=k0: _polyval(C0, 1.0 - kb * (1.0 - v) / k0)
-            C = taylor(lambda v: _finite(expm_batched(self.exponents(np.full(len(v), kb), v, overlap=1.0)), kb), tol, 8)
+            C = taylor(lambda v: _finite(expm_batched(self.exponents(np.full(len(v), kb), v, overlap=1.0)), kb), tol, 8,
+                       floor=rounding_floor(self.exponents(np.full(2, kb), np.array([1.0, -1.0]), overlap=1.0)))
         cache[kb] = (C, float(np.abs(C).sum(axis=0).max()))
         return lambda v: _polyval(C, v)
 
@@ -234,7 +235,7 @@ class FloquetProblem:
         if key not in cache:
             cache[key] = None
             w = np.exp(1j * np.linspace(0.0, np.pi, 9))
-            for base in (4.0, 2.0):
+            for base in (4.0, 2.0, 2.0 ** 0.25):
                 kb = base ** int(np.ceil(np.log(kappa * 1.001) / np.log(base) - 1e-9))
                 try:
                     C = self.patch(kb)
@@ -442,13 +443,27 @@ def winding_samples(circle, initial: int, max_depth: int, max_samples: int, kapp
     return phi, count, minima[np.argsort(-np.abs(rate[minima]))][:3], rate, krate
 
 
-def taylor(f, tol: float = 1e-14, start: int = 32, max_terms: int = 4096) -> np.ndarray:
+def rounding_floor(exponents: np.ndarray) -> np.ndarray:
+    """Per segment, the relative accuracy its computed exponentials can have: 2ε times the
+    largest spectral radius of its exponents M_jT_j over the stack (K, P, n, n) given (the
+    squarings of `expm_batched` grow the rounding error with ‖M_jT_j‖). Measured on the
+    aluminium tube's segments at 500 and 1000 rpm (ρ = 275, 137): an FFT noise floor of
+    5e-15 and 1e-15 of the largest coefficient, against floors of 6e-14 and 3e-14."""
+    rho = np.abs(np.linalg.eigvals(exponents)).max(axis=(0, 2))
+    return 2 * np.finfo(float).eps * rho
+
+
+def taylor(f, tol: float = 1e-14, start: int = 32, max_terms: int = 4096, floor=0.0) -> np.ndarray:
     """Taylor coefficients c_k (k < N/2) of an entire function w ↦ f(w) with real
     coefficients (arrays, leading axis over w) from its values at the N-th roots of unity
     (FFT; f(w̄) = conj f(w), so only the upper half is evaluated), N doubled from ``start``
-    (reusing the values) until every coefficient of the upper half is below ``tol`` times
-    the largest, per block of the first trailing axis (so the aliasing error on |w| = 1 is
-    below that too). Raises ArithmeticError beyond ``max_terms``."""
+    (reusing the values) until every coefficient of the upper half is below max(``tol``,
+    ``floor``) times the largest, per block of the first trailing axis (so the aliasing error
+    on |w| = 1 is below that too). ``floor`` (scalar or one per block) is the relative
+    accuracy of the values themselves (`rounding_floor`): below it the coefficients are the
+    rounding noise of f, whose level does not fall with N, so waiting for ``tol`` would only
+    double N until the noise happens to pass (128 terms where 16 carry the function, on a
+    stiff part). Raises ArithmeticError beyond ``max_terms``."""
     N, S = start, None
     while N <= max_terms:
         k = np.arange(N // 2 + 1) if S is None else np.arange(1, N // 2 + 1, 2)
@@ -462,7 +477,7 @@ def taylor(f, tol: float = 1e-14, start: int = 32, max_terms: int = 4096) -> np.
         full = np.concatenate([S, np.conj(S[1:N // 2][::-1])])
         c = np.fft.fft(full, axis=0) / N
         size = np.abs(c).reshape(N, c.shape[1] if c.ndim > 3 else 1, -1).max(axis=2)
-        if np.all(size[N // 2:].max(axis=0) <= tol * size.max(axis=0)):
+        if np.all(size[N // 2:].max(axis=0) <= np.maximum(tol, floor) * size.max(axis=0)):
             return c[:N // 2].real
         N *= 2
     raise ArithmeticError(f"more than {max_terms} Taylor terms needed")
