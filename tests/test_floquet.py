@@ -216,3 +216,26 @@ def test_stable_set_to_twenty_times_the_stiffness_is_certified_on_the_1dof_model
         r = speed_result(Exact(sdof_plant(1.0, 1e5, 0.02)), rpm, scan)
         assert r.certified and r.checked_to > 1e5 and len(r.crossings) == 1  # 300 rpm: counts resolve to 1.6e5
         assert r.crossings[0] == pytest.approx(kappa, rel=1e-8)
+
+
+def test_segment_series_of_a_stiff_part_stop_at_the_rounding_floor_and_keep_its_accuracy():
+    """The aluminium tube at 500 rpm (ρ(M_jT_j) ≈ 275): the segment series stop where the
+    coefficients reach the exponentials' rounding noise (at most 32 terms; waiting for 1e-14
+    took 128), and on the patch's circle they still give the segment exponentials to within
+    a few times that floor of the largest entry."""
+    from thinwall_cli.floquet.exact import rounding_floor
+    from thinwall_cli.sdm.steps import expm_batched
+
+    case = load_case(CONFIGS / "alu_tube.yaml").case
+    plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
+    fp = FloquetProblem.from_plant(plant, 60 / 500, 1.0)
+    for kb in (256.0, 65536.0):
+        fp.segment_series(kb)
+        C, _ = fp.__dict__["_segments"][kb]
+        floor = rounding_floor(fp.exponents(np.full(2, kb), np.array([1.0, -1.0]), overlap=1.0))
+        assert len(C) <= 32 and floor.max() > 1e-14
+        v = np.exp(1j * np.linspace(0.0, np.pi, 7))
+        direct = expm_batched(fp.exponents(np.full(len(v), kb), v, overlap=1.0))
+        series = fp.segment_series(kb)(v)
+        err = np.abs(series - direct).max(axis=(0, 2, 3)) / np.abs(direct).max(axis=(0, 2, 3))
+        assert np.all(err < 10 * floor)
