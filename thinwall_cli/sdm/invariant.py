@@ -206,6 +206,10 @@ class InvariantProblem:
         return np.abs(np.angle(np.exp(1j * self.k * np.asarray(phi, dtype=float))))
 
 
+MAX_STATES = 6  # Faddeev–LeVerrier loses accuracy as n grows: larger plants keep the dense monitor
+
+
 def is_time_invariant(A0: np.ndarray, e: np.ndarray, f: np.ndarray) -> bool:
-    """Every segment the same (a plant with one 'position', like the 1-DOF reference)."""
-    return bool(np.all(A0 == A0[0]) and np.all(e == e[0]) and np.all(f == f[0]))
+    """Every segment the same (a plant with one 'position', like the 1-DOF reference) and
+    at most ``MAX_STATES`` states: where `InvariantProblem` serves."""
+    return bool(A0.shape[1] <= MAX_STATES and np.all(A0 == A0[0]) and np.all(e == e[0]) and np.all(f == f[0]))
