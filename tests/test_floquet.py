@@ -239,3 +239,21 @@ def test_segment_series_of_a_stiff_part_stop_at_the_rounding_floor_and_keep_its_
         series = fp.segment_series(kb)(v)
         err = np.abs(series - direct).max(axis=(0, 2, 3)) / np.abs(direct).max(axis=(0, 2, 3))
         assert np.all(err < 10 * floor)
+
+
+def test_multiplier_search_gives_up_inside_the_floor_only_after_its_first_steps():
+    """z = λ(Ψ(z)) for Ψ(z) = 0.5 + 0.6 tanh(3(z − 0.5)): roots 0.5 (stable) and 1.0596. From
+    0.6 the secant takes 7 evaluations to 0.5; with ``floor`` = 0.9 it is given up after 4. From
+    0.7 and 0.8, inside the floor at the start, it still reaches the unstable root."""
+    calls = []
+
+    def psi(z):
+        calls.append(z)
+        return np.array([[0.5 + 0.6 * np.tanh(3 * (z - 0.5))]])
+
+    assert abs(multiplier_near(psi, 0.6) - 0.5) < 1e-12 and len(calls) == 7
+    calls.clear()
+    assert np.isnan(multiplier_near(psi, 0.6, floor=0.9)) and len(calls) == 4
+    for guess in (0.7, 0.8):
+        z = multiplier_near(psi, guess, floor=0.9)
+        assert abs(z - 1.0596305433176567) < 1e-12

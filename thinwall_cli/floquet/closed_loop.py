@@ -383,15 +383,17 @@ class ClosedLoopProblem:
 
     # -- multipliers and crossings -------------------------------------------------------
 
-    def multiplier(self, kappa: float, guess: complex, tol: float = 1e-10, maxiter: int = 40) -> complex:
+    def multiplier(self, kappa: float, guess: complex, tol: float = 1e-10, maxiter: int = 40,
+                   floor: float = 0.0, settle: int = 3) -> complex:
         """The closed-loop multiplier nearest ``guess``: Newton on H(w)v = 0, v_i = 1 (the
         nonlinear eigenproblem; inverse iteration v ← H⁻¹H'v), from w = 1/guess and v the
         smallest singular vector of H there, on the full H (entire in w). It converges to the
         zero near the guess, where Newton on det H is pulled by all of them; NaN if it does
-        not converge."""
+        not converge or, after ``settle`` steps, is inside |z| = ``floor``
+        (`floquet.exact.multiplier_near`)."""
         w = 1.0 / complex(guess)
         v = i = None
-        for _ in range(maxiter):
+        for it in range(maxiter):
             H, Hw, _ = (x[0] for x in self.matrix(np.array([kappa]), np.array([w]), derivatives=True))
             if not (np.all(np.isfinite(H)) and np.all(np.isfinite(Hw))):
                 return complex(np.nan)
@@ -407,7 +409,7 @@ class ClosedLoopProblem:
                 return complex(np.nan)
             step = 1.0 / x[i]
             w, v = w - step, x / x[i]
-            if not (np.isfinite(w) and 1e-6 < abs(w) < 1e6):
+            if not (np.isfinite(w) and 1e-6 < abs(w) < 1e6) or (it >= settle and floor * abs(w) > 1.0):
                 return complex(np.nan)
             if abs(step) <= tol * abs(w):
                 return complex(1.0 / w)

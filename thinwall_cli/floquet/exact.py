@@ -179,10 +179,12 @@ class FloquetProblem:
         """κ = 0: the delay term vanishes, Ψ does not depend on z; its n eigenvalues."""
         return np.linalg.eigvals(self.psi(0.0, 1.0)[0])
 
-    def multiplier(self, kappa: float, guess: complex, tol: float = 1e-13, maxiter: int = 60) -> complex:
+    def multiplier(self, kappa: float, guess: complex, tol: float = 1e-13, maxiter: int = 60,
+                   floor: float = 0.0) -> complex:
         """The Floquet multiplier nearest ``guess`` at cutting stiffness ``kappa`` (N/m),
-        by secant on g(z) = λ(Ψ(z)) − z to |g| ≤ ``tol``·max(1, |z|); NaN if it diverges."""
-        return multiplier_near(lambda z: self.psi_series(kappa, z)[0], guess, tol, maxiter)
+        by secant on g(z) = λ(Ψ(z)) − z to |g| ≤ ``tol``·max(1, |z|); NaN if it diverges or
+        settles inside |z| = ``floor`` (`multiplier_near`)."""
+        return multiplier_near(lambda z: self.psi_series(kappa, z)[0], guess, tol, maxiter, floor)
 
     def unstable_count(self, kappa: float, initial: int = 12, max_depth: int = 40,
                        max_samples: int = 4000, radius: float = 1.0) -> Count:
@@ -506,10 +508,14 @@ def _polyval(c: np.ndarray, w: np.ndarray) -> np.ndarray:
     return out.reshape(len(V), *c.shape[1:])
 
 
-def multiplier_near(psi, guess: complex, tol: float = 1e-13, maxiter: int = 60) -> complex:
+def multiplier_near(psi, guess: complex, tol: float = 1e-13, maxiter: int = 60, floor: float = 0.0,
+                    settle: int = 3) -> complex:
     """Root of z ∈ spec Ψ(z) near ``guess`` for any callable z ↦ Ψ(z) (n × n).
 
-    Secant on g(z) = λ(z) − z, λ(z) the eigenvalue of Ψ(z) nearest z."""
+    Secant on g(z) = λ(z) − z, λ(z) the eigenvalue of Ψ(z) nearest z. NaN when, after
+    ``settle`` steps, an iterate is inside |z| = ``floor``: a caller after the multipliers
+    outside a circle gives up a solve heading for one inside (the first steps may dip in
+    and come back out)."""
     def lam(z):
         M = psi(z)
         if not np.all(np.isfinite(M)):
@@ -520,8 +526,8 @@ def multiplier_near(psi, guess: complex, tol: float = 1e-13, maxiter: int = 60) 
     z0 = complex(guess)
     g0 = lam(z0) - z0
     z1 = z0 + g0
-    for _ in range(maxiter):
-        if not np.isfinite(z1) or not 1e-12 < abs(z1) < 1e12:
+    for i in range(maxiter):
+        if not np.isfinite(z1) or not 1e-12 < abs(z1) < 1e12 or (i >= settle and abs(z1) < floor):
             return complex(np.nan, np.nan)
         g1 = lam(z1) - z1
         if abs(g1) <= tol * max(1.0, abs(z1)):

@@ -144,16 +144,18 @@ class InvariantProblem:
         return Count(self.n - wind, len(phi), float(dist.min()), float(phi[minima[np.argmin(dist)]]),
                      near, float(np.abs(krate).max()))
 
-    def multiplier(self, kappa: float, guess: complex, tol: float = 1e-13, maxiter: int = 60) -> complex:
-        """The step root λ nearest ``guess`` by Newton on u; NaN if it does not converge."""
-        lam = complex(guess)
-        for _ in range(maxiter):
+    def multiplier(self, kappa: float, guess: complex, tol: float = 1e-13, maxiter: int = 60,
+                   floor: float = 0.0, settle: int = 3) -> complex:
+        """The step root λ nearest ``guess`` by Newton on u; NaN if it does not converge or,
+        after ``settle`` steps, is inside |λ| = ``floor``^{1/k} (|z| = ``floor``)."""
+        lam, low = complex(guess), floor ** (1.0 / self.k)
+        for it in range(maxiter):
             u, du, _ = self.evaluate(kappa, np.array([lam]))
             if du[0] == 0 or not np.isfinite(u[0] / du[0]):
                 return complex(np.nan)
             step = u[0] / du[0]
             lam -= step
-            if not (np.isfinite(lam) and 1e-6 < abs(lam) < 1e6):
+            if not (np.isfinite(lam) and 1e-6 < abs(lam) < 1e6) or (it >= settle and abs(lam) < low):
                 return complex(np.nan)
             if abs(step) <= tol * abs(lam):
                 return lam

@@ -461,13 +461,17 @@ def _rate_near_zero(fp: FloquetProblem, scan: KappaScan) -> float:
 
 
 def _stays_out(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t: float, L: float,
-               hints: list = (), eta: float = 1e-4) -> bool:
+               hints: list = (), eta: float = 1e-4, floor: float = 0.9) -> bool:
     """Some unstable multiplier at ``e`` cannot reach the unit circle within L in t, to first
     order: log|z| > 2 |d log|z|/dt| L. The multipliers by Newton (secant on λ(Ψ(z)) = z),
     tried until one holds: from ``hints`` (the unstable multipliers of a neighbouring κ,
     outermost first), then from just outside the circle at the count's near angles (where
     a pair straddles the circle, e^{iφ} alone finds the inner one); each one's speed from
-    the same Newton at t + η."""
+    the same Newton at t + η. A Newton still inside |z| = ``floor`` after its first steps is
+    given up: it is heading for a stable multiplier, which cannot hold the count (on the
+    stiff aluminium tube, `edges` at 1000 rpm, most of 823 solves ended at |z| ≈ 0.5, each
+    after about 12 products of 18 exponentials). Giving up only ends a proof attempt, so the
+    interval is halved instead: it cannot certify what is not so."""
     if e.kappa <= 0:
         return False
     if e.outside is None:
@@ -479,7 +483,7 @@ def _stays_out(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t: float, L:
         return True
     dt = eta * max(1.0, t)
     while e.untried:
-        z = fp.multiplier(e.kappa, e.untried.pop(0))
+        z = fp.multiplier(e.kappa, e.untried.pop(0), floor=floor)
         if not np.isfinite(z) or abs(z) <= 1.0 or any(abs(z - s) < 1e-8 * abs(z) for s in e.outside):
             continue
         zp = fp.multiplier(float(scan.kappa(t + dt)), z)
