@@ -43,6 +43,7 @@ robust:                   # ch. 5.3: mu-synthesis (D-K, constant scales) at 1450
     - [0.0, 4.0e4]
   iterations: 3           # D-K iterations (the lowest mu bound is kept)
   design_substeps: 2      # the design model resolved 2 steps per pass (the dissertation's k = 18 is 1): at 1 the [1e5, 3e5] controller fails on the converged plant
+  published: true         # also the k = 18 design ("as published") of each range, on the exact plant, drawn beside it
   weights: {y: 0.01, lam: 0.001, force: 0.001, noise: 0.01, disturbance: 1.0}   # ASSUMPTION: the dissertation's 0.1 on lambda and F_a relative to y; the overall 0.01 and the sensor noise are ours (docs/assumptions.md)
   kappa: {max: 1.0e6, min: 1.0e2, scan_points: 40, rtol: 1.0e-3}   # the certifying kappa sweep
   check_substeps: 8       # the converged plant: 8 sub-steps per pass, same 18 samples (4 leaves the [1e5, 3e5] upper edge 4 % high against 8)

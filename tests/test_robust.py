@@ -211,3 +211,48 @@ def test_rk4_closed_loop_confirms_the_robust_controllers_converged_edge(robust_r
                       np.zeros((0, 0)), np.nan, np.nan, control_model(plant, kappa0, 1.0, 1450))
     inside, outside = (simulated_closed_loop_growth(plant, ctrl, f * r.high, 1450) for f in (0.97, 1.03))
     assert inside < 1 < outside, (r.high, inside, outside)
+
+
+def test_robust_published_design_beside_the_resolved_one(tmp_path):
+    """``robust.published`` with design_substeps 2: the k = 18 design of the range is stored
+    beside the resolved one with its controller and its intervals on the exact plant and on
+    its own (k = 18) design model, printed, and drawn in the lobe figure's markers; with
+    design_substeps 1 nothing is added; without the exact plant the case is refused."""
+    import h5py
+    import yaml
+    from click.testing import CliRunner
+    from matplotlib.figure import Figure
+
+    from thinwall_cli.cli import main
+    from thinwall_cli.plots.lobes import _robust_markers
+    from thinwall_cli.store import read_result
+
+    from .conftest import CONFIGS
+
+    data = yaml.safe_load((CONFIGS / "fig_5_9.yaml").read_text())
+    data.pop("lobes")
+    data["robust"].update({"ranges": [[0.0, 4.0e4]], "iterations": 1, "check_substeps": 2, "design_substeps": 2,
+                           "published": True, "kappa": {"max": 2.0e5, "rtol": 1.0e-3}})
+    case = tmp_path / "r.yaml"
+    case.write_text(yaml.safe_dump(data))
+    run = CliRunner().invoke(main, ["robust", str(case), "--out", str(tmp_path / "o"), "--no-plots"])
+    assert run.exit_code == 0, run.output
+    assert "as published (design model 1 step per pass, k = 18)" in run.output
+    with h5py.File(tmp_path / "o" / "fig_5_9.h5") as f:
+        g = f["robust/1450/range_0"]
+        p = g["published"]
+        assert g.attrs["design_substeps"] == 2 and p.attrs["design_substeps"] == 1
+        assert p["A"].shape[0] == p.attrs["controller_states"] and not np.array_equal(p["A"][()], g["A"][()])
+        for key in ("interval_plant", "interval_design"):
+            assert p[key]["low"][()] == 0.0 and p[key]["high"][()] > 4e4  # both designs hold [0, 4e4]
+    result = read_result(tmp_path / "o" / "fig_5_9.h5")
+    ax = Figure().subplots()
+    _robust_markers(ax, result["robust"], 1e2)
+    labels = [line.get_label() for line in ax.get_lines()]
+    assert any(lab.startswith("  as published (k = 18 design), exact plant: [0") for lab in labels)
+    assert any("design (2 step(s) per pass), exact plant" in lab for lab in labels)
+
+    data["robust"]["exact_plant"] = False
+    case.write_text(yaml.safe_dump(data))
+    bad = CliRunner().invoke(main, ["validate", str(case)])
+    assert bad.exit_code == 2 and "published" in bad.output and "exact_plant" in bad.output

@@ -687,6 +687,15 @@ def _stage_robust(loaded: LoadedCase, path: Path, options: dict) -> None:
                 r = iv[name]
                 click.echo(f"  {label}: stable for {show(r)} N/m: "
                            f"{'covers' if r.covers(lo, hi) else 'does NOT cover'} the range")
+        elif kind == "published":
+            i, iv, seconds, dk = a
+            lo, hi = rb.ranges[i]
+            click.echo(f"  as published (design model 1 step per pass, k = 18), designed in {seconds:.1f} s, "
+                       f"{dk.K.nstates} states, mu {min(dk.mu):.4g}:")
+            for name, label in (("plant", "plant (exact closed loop)"), ("design", "its design model")):
+                r = iv[name]
+                click.echo(f"    {label}: stable for {show(r)} N/m: "
+                           f"{'covers' if r.covers(lo, hi) else 'does NOT cover'} the range")
         else:
             target, r0, r1, r2, states, seconds = a
             click.echo(f"LQG for {target:g} N/m at {rb.speed:g} rpm ({states} states, designed in {seconds:.2f} s): "

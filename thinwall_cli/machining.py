@@ -565,13 +565,16 @@ def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
     if progress:
         progress("uncontrolled", group["@attrs"]["uncontrolled_kappa_crit"])
 
-    for i, (lo, hi) in enumerate(rb.ranges):
+    def design(i, lo, hi, substeps):
         t0 = time.perf_counter()
-        gp = generalized_plant(plant, rpm, lo, hi, mu, RobustWeights(**rb.weights.model_dump()), rb.design_substeps)
+        gp = generalized_plant(plant, rpm, lo, hi, mu, RobustWeights(**rb.weights.model_dump()), substeps)
         plant_red = reduce(gp.P, 1e-9)
         dk = dk_iteration(dataclasses.replace(gp, P=plant_red.G), rb.iterations,
                           progress=(lambda it, n, g, v: progress("iteration", i, it, n, g, v)) if progress else None)
-        design_time = time.perf_counter() - t0
+        return gp, plant_red, dk, time.perf_counter() - t0
+
+    for i, (lo, hi) in enumerate(rb.ranges):
+        gp, plant_red, dk, design_time = design(i, lo, hi, rb.design_substeps)
         ctrl_red = reduce(dk.K, rb.reduce_tol)
         ds = rb.design_substeps
         iv = {"plant": certified_interval(plant, rpm, dk.K, gp.kappa0, scan, mu, "exact"),
@@ -605,6 +608,17 @@ def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
         group[f"range_{i}"] = g
         if progress:
             progress("range", i, iv, design_time, dk, ctrl_red, err)
+        if rb.published and rb.design_substeps != 1:  # the k = 18 design beside it (fig 5.9 side by side)
+            gp1, _, dk1, t1 = design(f"{i}, as published", lo, hi, 1)
+            pub = {"plant": certified_interval(plant, rpm, dk1.K, gp1.kappa0, scan, mu, "exact"),
+                   "design": certified_interval(plant, rpm, dk1.K, gp1.kappa0, scan, mu, design_substeps=1)}
+            g["published"] = {"A": np.asarray(dk1.K.A), "B": np.asarray(dk1.K.B), "C": np.asarray(dk1.K.C),
+                              "D": np.asarray(dk1.K.D), "mu": np.array(dk1.mu),
+                              **{f"interval_{name}": r.group(covers_range=r.covers(lo, hi)) for name, r in pub.items()},
+                              "@attrs": {"design_substeps": 1, "design_time_s": t1, "mu_final": float(min(dk1.mu)),
+                                         "controller_states": dk1.K.nstates, "kappa0": gp1.kappa0, "dt": dk1.K.dt}}
+            if progress:
+                progress("published", i, pub, t1, dk1)
     target = rb.lqg_target or (case.design.target_kappa if case.design else None)
     if target:
         weights = Weights(**case.design.weights.model_dump()) if case.design else Weights()

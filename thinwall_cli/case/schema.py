@@ -481,7 +481,10 @@ class RobustSection(Section):
     controller's 18 samples unchanged); each controller certified by the κ sweep on the design model and on
     the plant with ``check_substeps`` sub-steps per pass (the converged plant), reduced to
     the Hankel tolerance ``reduce_tol`` and certified again; beside it, the LQG controller
-    of the design section for ``lqg_target`` (N/m) at the same speed."""
+    of the design section for ``lqg_target`` (N/m) at the same speed. ``published``: also
+    the "as published" design of each range (the k = 18 model, design_substeps 1) with its
+    intervals on the exact plant and its design model, for the side-by-side figure (nothing
+    is added when design_substeps is already 1)."""
 
     speed: PositiveFloat
     ranges: Annotated[list[Annotated[list[NonNegativeFloat], Field(min_length=2, max_length=2)]],
@@ -494,6 +497,7 @@ class RobustSection(Section):
     reduce_tol: Annotated[float, Field(gt=0, lt=1)] = 1e-6
     lqg_target: PositiveFloat | None = None
     exact_plant: bool = True  # the intervals also on the exact closed loop (as design.exact_plant)
+    published: bool = False  # also the k = 18 ("as published") design of each range, on the exact plant
 
     @field_validator("ranges")
     @classmethod
@@ -502,6 +506,13 @@ class RobustSection(Section):
             if not lo < hi:
                 raise ValueError(f"each range needs low < high, found [{lo:g}, {hi:g}]")
         return v
+
+    @model_validator(mode="after")
+    def _published_on_the_plant(self):
+        if self.published and not self.exact_plant:
+            raise ValueError("published compares the as-published design with the configured one on the exact "
+                             "closed loop: it needs exact_plant true (found exact_plant false)")
+        return self
 
 
 class SdofSection(Section):

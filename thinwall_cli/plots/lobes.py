@@ -159,8 +159,10 @@ def _controlled_limit(ax, lim):
 
 def _robust_markers(ax, robust: dict, floor: float):
     """Fig 5.9: per robust design the κ range asked for (pentagrams joined by a line) and the
-    interval the controller stabilises by the κ sweep: on the design model (thick bar just
-    right of the speed) and on the converged plant (thin bar just left)."""
+    interval the controller stabilises by the κ sweep: on its design model (thick bar just
+    right of the speed) and on the plant (thin bar just left: the exact closed loop, else
+    the converged plant of ``check_substeps``); with ``robust.published`` the "as published"
+    (k = 18) design's interval on the exact plant beside them (dashed bar further left)."""
     for rpm, group in robust.items():
         s = float(rpm)
         for j, name in enumerate(sorted(k for k in group if k.startswith("range_"))):
@@ -170,14 +172,22 @@ def _robust_markers(ax, robust: dict, floor: float):
             lo, hi = max(a["kappa_low"], floor), a["kappa_high"]
             ax.plot([s, s], [lo, hi], "-p", color=color, ms=8, lw=1.2,
                     label=f"robust design range [{a['kappa_low']:.3g}, {a['kappa_high']:.3g}] at {s:g} rpm")
-            for key, dx, lw, label in (("interval_design", 25, 5, "stabilised, design model"),
-                                       ("interval_converged", -25, 2, "stabilised, converged plant")):
-                iv = g[key]
+            ds = int(a.get("design_substeps", 1))
+            plant = ("interval_plant", "exact plant") if "interval_plant" in g else \
+                ("interval_converged", f"converged plant (m = {int(a['check_substeps'])})")
+            bars = [(g, "interval_design", 25, 5, "-", f"design ({ds} step(s) per pass), its design model"),
+                    (g, plant[0], -25, 2, "-", f"design ({ds} step(s) per pass), {plant[1]}")]
+            if "published" in g:
+                bars.append((g["published"], "interval_plant", -60, 2, "--", "as published (k = 18 design), exact plant"))
+            for src, key, dx, lw, style, label in bars:
+                iv = src[key]
                 low, high = float(iv["low"]), float(iv["high"])
                 if np.isfinite(low):
                     top = high if np.isfinite(high) else ax.get_ylim()[1]
-                    ax.plot([s + dx, s + dx], [max(low, floor), top], "-", color=color, lw=lw, alpha=0.5,
+                    ax.plot([s + dx, s + dx], [max(low, floor), top], style, color=color, lw=lw, alpha=0.6,
                             label=f"  {label}: [{low:.3g}, {high:.3g}]")
+                else:
+                    ax.plot([], [], style, color=color, lw=lw, label=f"  {label}: stable nowhere below the centre")
 
 
 def plot_tube_lobes(result: dict) -> Figure:
