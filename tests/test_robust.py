@@ -147,22 +147,30 @@ def test_dk_on_the_1dof_model_covers_a_range_the_lqg_does_not_and_the_sweep_conf
 def robust_run(tmp_path_factory):
     """`thinwall robust` on fig 5.9's [0, 4e4] N/m at 1450 rpm, one D-K iteration, design
     model at k = 18, converged plant at m = 2: (the CLI result, the result file)."""
-    import yaml
     from click.testing import CliRunner
 
     from thinwall_cli.cli import main
 
-    from .conftest import CONFIGS
-
     tmp = tmp_path_factory.mktemp("robust")
-    data = yaml.safe_load((CONFIGS / "fig_5_9.yaml").read_text())
-    data.pop("lobes")
-    data["robust"].update({"ranges": [[0.0, 4.0e4]], "iterations": 1, "check_substeps": 2, "design_substeps": 1,
-                           "kappa": {"max": 2.0e5, "rtol": 1.0e-3}})
-    case = tmp / "r.yaml"
-    case.write_text(yaml.safe_dump(data))
+    case = _small_robust_case(tmp, design_substeps=1)
     run = CliRunner().invoke(main, ["robust", str(case), "--out", str(tmp / "o"), "--no-plots"])
     return run, tmp / "o" / "fig_5_9.h5"
+
+
+def _small_robust_case(tmp, **robust):
+    """fig 5.9's case without its lobes, one range [0, 4e4] N/m, one D-K iteration, the
+    converged plant at m = 2, κ to 2e5; ``robust`` overrides: the case file's path."""
+    import yaml
+
+    from .conftest import CONFIGS
+
+    data = yaml.safe_load((CONFIGS / "fig_5_9.yaml").read_text())
+    data.pop("lobes")
+    data["robust"].update({"ranges": [[0.0, 4.0e4]], "iterations": 1, "check_substeps": 2,
+                           "kappa": {"max": 2.0e5, "rtol": 1.0e-3}, **robust})
+    case = tmp / "r.yaml"
+    case.write_text(yaml.safe_dump(data))
+    return case
 
 
 def test_robust_cli_writes_the_controller_mu_history_and_certified_intervals(robust_run):
@@ -219,7 +227,6 @@ def test_robust_published_design_beside_the_resolved_one(tmp_path):
     its own (k = 18) design model, printed, and drawn in the lobe figure's markers; with
     design_substeps 1 nothing is added; without the exact plant the case is refused."""
     import h5py
-    import yaml
     from click.testing import CliRunner
     from matplotlib.figure import Figure
 
@@ -227,14 +234,7 @@ def test_robust_published_design_beside_the_resolved_one(tmp_path):
     from thinwall_cli.plots.lobes import _robust_markers
     from thinwall_cli.store import read_result
 
-    from .conftest import CONFIGS
-
-    data = yaml.safe_load((CONFIGS / "fig_5_9.yaml").read_text())
-    data.pop("lobes")
-    data["robust"].update({"ranges": [[0.0, 4.0e4]], "iterations": 1, "check_substeps": 2, "design_substeps": 2,
-                           "published": True, "kappa": {"max": 2.0e5, "rtol": 1.0e-3}})
-    case = tmp_path / "r.yaml"
-    case.write_text(yaml.safe_dump(data))
+    case = _small_robust_case(tmp_path, design_substeps=2, published=True)
     run = CliRunner().invoke(main, ["robust", str(case), "--out", str(tmp_path / "o"), "--no-plots"])
     assert run.exit_code == 0, run.output
     assert "as published (design model 1 step per pass, k = 18)" in run.output
@@ -252,7 +252,5 @@ def test_robust_published_design_beside_the_resolved_one(tmp_path):
     assert any(lab.startswith("  as published (k = 18 design), exact plant: [0") for lab in labels)
     assert any("design (2 step(s) per pass), exact plant" in lab for lab in labels)
 
-    data["robust"]["exact_plant"] = False
-    case.write_text(yaml.safe_dump(data))
-    bad = CliRunner().invoke(main, ["validate", str(case)])
+    bad = CliRunner().invoke(main, ["validate", str(_small_robust_case(tmp_path, published=True, exact_plant=False))])
     assert bad.exit_code == 2 and "published" in bad.output and "exact_plant" in bad.output
