@@ -157,15 +157,18 @@ def robust_run(tmp_path_factory):
     return run, tmp / "o" / "fig_5_9.h5"
 
 
-def _small_robust_case(tmp, **robust):
-    """fig 5.9's case without its lobes, one range [0, 4e4] N/m, one D-K iteration, the
-    converged plant at m = 2, κ to 2e5; ``robust`` overrides: the case file's path."""
+def _small_robust_case(tmp, lobes: dict | None = None, **robust):
+    """fig 5.9's case with ``lobes`` instead of its lobe section (none by default), one range
+    [0, 4e4] N/m, one D-K iteration, the converged plant at m = 2, κ to 2e5; ``robust``
+    overrides: the case file's path."""
     import yaml
 
     from .conftest import CONFIGS
 
     data = yaml.safe_load((CONFIGS / "fig_5_9.yaml").read_text())
     data.pop("lobes")
+    if lobes:
+        data["lobes"] = lobes
     data["robust"].update({"ranges": [[0.0, 4.0e4]], "iterations": 1, "check_substeps": 2,
                            "kappa": {"max": 2.0e5, "rtol": 1.0e-3}, **robust})
     case = tmp / "r.yaml"
@@ -231,10 +234,16 @@ def test_robust_published_design_beside_the_resolved_one(tmp_path):
     from matplotlib.figure import Figure
 
     from thinwall_cli.cli import main
+    from thinwall_cli.plots import figures_for
     from thinwall_cli.plots.lobes import _robust_markers
     from thinwall_cli.store import read_result
 
-    case = _small_robust_case(tmp_path, design_substeps=2, published=True)
+    from .test_figures import layout_problems
+
+    lobes = {"variants": ["passive_arm"], "methods": ["isolated"], "crossings": "first",
+             "speed": {"start": 1400, "stop": 1500, "count": 3}, "kappa": {"max": 6.0e5, "min": 1.0e2}}
+    case = _small_robust_case(tmp_path, lobes, design_substeps=2, published=True)
+    assert CliRunner().invoke(main, ["lobes", str(case), "--out", str(tmp_path / "o"), "--no-plots"]).exit_code == 0
     run = CliRunner().invoke(main, ["robust", str(case), "--out", str(tmp_path / "o"), "--no-plots"])
     assert run.exit_code == 0, run.output
     assert "as published (design model 1 step per pass, k = 18)" in run.output
@@ -249,8 +258,10 @@ def test_robust_published_design_beside_the_resolved_one(tmp_path):
     ax = Figure().subplots()
     _robust_markers(ax, result["robust"], 1e2)
     labels = [line.get_label() for line in ax.get_lines()]
-    assert any(lab.startswith("  as published (k = 18 design), exact plant: [0") for lab in labels)
-    assert any("design (2 step(s) per pass), exact plant" in lab for lab in labels)
+    assert any(lab.startswith("  k = 18 design (as published), exact plant: [0") for lab in labels)
+    assert any("2 step(s)/pass design, exact plant" in lab for lab in labels)
+    fig = figures_for(result)["lobes"]  # the markers in the lobe figure: no legend or text cut
+    assert layout_problems(fig) == []
 
     bad = CliRunner().invoke(main, ["validate", str(_small_robust_case(tmp_path, published=True, exact_plant=False))])
     assert bad.exit_code == 2 and "published" in bad.output and "exact_plant" in bad.output

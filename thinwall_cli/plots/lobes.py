@@ -31,15 +31,28 @@ def method_words(attrs: dict) -> str:
 def legends_right(fig: Figure, legends: list, right: float = 0.66) -> None:
     """Lay the axes out in the left ``right`` of the figure, then give each (axes, legend
     options) a legend just right of everything that axes draws (its b_lim axis and labels
-    included): never over a curve or a label."""
+    included): never over a curve or a label. A legend wider than the room left is given
+    room: the figure is widened by the overflow, the axes keeping their width."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-    fig.tight_layout(rect=(0, 0, right, 1))
     renderer = FigureCanvasAgg(fig).get_renderer()
-    for ax, options in legends:
-        x1 = ax.get_tightbbox(renderer).x1
-        x = ax.transAxes.inverted().transform((x1, 0.0))[0]
-        ax.legend(loc="upper left", bbox_to_anchor=(x + 0.01, 1.0), borderaxespad=0.0, **options)
+    for _ in range(3):
+        for ax, _options in legends:
+            if ax.get_legend() is not None:
+                ax.get_legend().remove()
+        fig.tight_layout(rect=(0, 0, right, 1))
+        placed = []
+        for ax, options in legends:
+            x1 = ax.get_tightbbox(renderer).x1
+            x = ax.transAxes.inverted().transform((x1, 0.0))[0]
+            placed.append(ax.legend(loc="upper left", bbox_to_anchor=(x + 0.01, 1.0), borderaxespad=0.0, **options))
+        over = max((leg.get_window_extent(renderer).x1 for leg in placed), default=0.0) - fig.bbox.x1
+        if over <= 0:
+            return
+        width = fig.get_figwidth()
+        grown = width + (over + 6.0) / fig.dpi
+        right *= width / grown
+        fig.set_figwidth(grown)
 
 
 def traced_curve(table) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -171,14 +184,14 @@ def _robust_markers(ax, robust: dict, floor: float):
             color = ("navy", "m", "C8", "C9")[j % 4]
             lo, hi = max(a["kappa_low"], floor), a["kappa_high"]
             ax.plot([s, s], [lo, hi], "-p", color=color, ms=8, lw=1.2,
-                    label=f"robust design range [{a['kappa_low']:.3g}, {a['kappa_high']:.3g}] at {s:g} rpm")
+                    label=f"robust range [{a['kappa_low']:.3g}, {a['kappa_high']:.3g}] at {s:g} rpm")
             ds = int(a.get("design_substeps", 1))
             plant = ("interval_plant", "exact plant") if "interval_plant" in g else \
                 ("interval_converged", f"converged plant (m = {int(a['check_substeps'])})")
-            bars = [(g, "interval_design", 25, 5, "-", f"design ({ds} step(s) per pass), its design model"),
-                    (g, plant[0], -25, 2, "-", f"design ({ds} step(s) per pass), {plant[1]}")]
+            bars = [(g, "interval_design", 25, 5, "-", f"{ds} step(s)/pass design, its model"),
+                    (g, plant[0], -25, 2, "-", f"{ds} step(s)/pass design, {plant[1]}")]
             if "published" in g:
-                bars.append((g["published"], "interval_plant", -60, 2, "--", "as published (k = 18 design), exact plant"))
+                bars.append((g["published"], "interval_plant", -60, 2, "--", "k = 18 design (as published), exact plant"))
             for src, key, dx, lw, style, label in bars:
                 iv = src[key]
                 low, high = float(iv["low"]), float(iv["high"])
@@ -264,7 +277,8 @@ def plot_tube_lobes(result: dict) -> Figure:
         b.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
         b.yaxis.set_major_formatter(FuncFormatter(lambda y, _: f"{y:g}"))  # plain mm, not 2×10⁻²
         b.yaxis.set_minor_formatter(NullFormatter())
-    ax.set_title("stability lobes: " + "; ".join(sorted({method_words(lobes[v]["@attrs"]) for v in variants})), fontsize=8)
+    words = sorted({method_words(lobes[v]["@attrs"]) for v in variants})
+    ax.set_title("stability lobes: " + (";\n".join(words) if sum(map(len, words)) > 90 else "; ".join(words)), fontsize=8)
     freq.set_ylabel("chatter (Hz)")
     freq.set_xlabel("spindle speed (rpm)")
     freq.grid(True, alpha=0.3)
