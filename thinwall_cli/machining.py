@@ -545,6 +545,11 @@ def settling_tree(case: Case, plant, scan: KappaScan) -> dict:
 
 
 @_one_blas_thread
+def _state_space(K) -> dict:
+    """A controller's A, B, C, D as arrays (a result group's datasets)."""
+    return {name: np.asarray(getattr(K, name)) for name in "ABCD"}
+
+
 def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dict:
     """/robust/<rpm>/range_<i>: the μ-synthesis controller of each κ range (design/robust.py),
     its μ history, and the κ intervals it stabilises, certified by the κ sweep on the
@@ -588,9 +593,8 @@ def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
         K = dk.K
         edges = [(iv["converged"].low, iv["converged_half"].low), (iv["converged"].high, iv["converged_half"].high)]
         err = max((abs(a - b) / 3 / a for a, b in edges if np.isfinite(a) and np.isfinite(b) and a > 0), default=np.nan)
-        g = {"A": np.asarray(K.A), "B": np.asarray(K.B), "C": np.asarray(K.C), "D": np.asarray(K.D),
-             "reduced": {"A": np.asarray(ctrl_red.G.A), "B": np.asarray(ctrl_red.G.B), "C": np.asarray(ctrl_red.G.C),
-                         "D": np.asarray(ctrl_red.G.D),
+        g = {**_state_space(K),
+             "reduced": {**_state_space(ctrl_red.G),
                          "@attrs": {"states": ctrl_red.states_after, "hankel_tol": rb.reduce_tol,
                                     "response_error": ctrl_red.response_error}},
              "mu": np.array(dk.mu), "gamma": np.array(dk.gamma), "scales_T": dk.T,
@@ -612,8 +616,7 @@ def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
             gp1, _, dk1, t1 = design(f"{i}, as published", lo, hi, 1)
             pub = {"plant": certified_interval(plant, rpm, dk1.K, gp1.kappa0, scan, mu, "exact"),
                    "design": certified_interval(plant, rpm, dk1.K, gp1.kappa0, scan, mu, design_substeps=1)}
-            g["published"] = {"A": np.asarray(dk1.K.A), "B": np.asarray(dk1.K.B), "C": np.asarray(dk1.K.C),
-                              "D": np.asarray(dk1.K.D), "mu": np.array(dk1.mu),
+            g["published"] = {**_state_space(dk1.K), "mu": np.array(dk1.mu),
                               **{f"interval_{name}": r.group(covers_range=r.covers(lo, hi)) for name, r in pub.items()},
                               "@attrs": {"design_substeps": 1, "design_time_s": t1, "mu_final": float(min(dk1.mu)),
                                          "controller_states": dk1.K.nstates, "kappa0": gp1.kappa0, "dt": dk1.K.dt}}

@@ -44,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..sdm.steps import expm_batched
-from .exact import Count, Crossing, FloquetProblem, _finite, _polyval, rounding_floor, taylor, winding_samples
+from .exact import Count, Crossing, FloquetProblem, _polyval, winding_samples
 
 
 @dataclass(frozen=True)
@@ -101,10 +101,7 @@ class ClosedLoopProblem:
         v-derivative, (N, 2, P, n + 1, n + 1), cached."""
         cache = self.__dict__.setdefault("_series_cache", {})
         if kb not in cache:
-            aug = self._augmented
-            with np.errstate(over="ignore", invalid="ignore"):
-                C = taylor(lambda v: _finite(expm_batched(aug.exponents(np.full(len(v), kb), v, overlap=1.0)), kb),
-                           tol, 8, floor=rounding_floor(aug.exponents(np.full(2, kb), np.array([1.0, -1.0]), overlap=1.0)))
+            C = self._augmented.segment_coefficients(kb, tol)
             dC = np.concatenate([C[1:] * np.arange(1, len(C))[:, None, None, None], np.zeros_like(C[:1])])
             cache[kb] = np.stack([C, dC], axis=1)
         return cache[kb]

@@ -168,10 +168,16 @@ class FloquetProblem:
                 probe = _polyval(C0, 1.0 - kb * (1.0 - np.exp(1j * np.linspace(0, np.pi, 5))) / k0)
                 if np.all(np.isfinite(probe)) and mass <= 1e3 * np.abs(probe).max():
                     return lambda v, C0=C0, k0=k0: _polyval(C0, 1.0 - kb * (1.0 - v) / k0)
-            C = taylor(lambda v: _finite(expm_batched(self.exponents(np.full(len(v), kb), v, overlap=1.0)), kb), tol, 8,
-                       floor=rounding_floor(self.exponents(np.full(2, kb), np.array([1.0, -1.0]), overlap=1.0)))
+            C = self.segment_coefficients(kb, tol)
         cache[kb] = (C, float(np.abs(C).sum(axis=0).max()))
         return lambda v: _polyval(C, v)
+
+    def segment_coefficients(self, kb: float, tol: float = 1e-14) -> np.ndarray:
+        """Taylor coefficients in v of the segment exponentials at c = κ_b(1 − v), (N, P, n, n),
+        to ``tol`` or the exponentials' own rounding floor (`rounding_floor`)."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            return taylor(lambda v: _finite(expm_batched(self.exponents(np.full(len(v), kb), v, overlap=1.0)), kb),
+                          tol, 8, floor=rounding_floor(self.exponents(np.full(2, kb), np.array([1.0, -1.0]), overlap=1.0)))
 
     # -- multipliers -------------------------------------------------------------------
 
