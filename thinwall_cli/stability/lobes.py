@@ -309,9 +309,10 @@ class _ExactSpeed:
     interface)."""
 
     problem: FloquetProblem
+    memo: dict = field(default_factory=dict, compare=False, repr=False)  # `count_search`'s, between searches
 
     def search(self, scan: KappaScan) -> SpeedResult:
-        return count_search(self.problem, scan)
+        return count_search(self.problem, scan, memo=self.memo)
 
 
 @dataclass
@@ -329,8 +330,8 @@ class _Evaluation:
     untried: list = field(default_factory=list)  # Newton starts not yet tried
 
 
-def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 60, bracket_width: float = 0.05,
-                 max_evaluations: int = 600) -> SpeedResult:
+def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bracket_width: float = 0.05,
+                 max_evaluations: int = 600, memo: dict | None = None) -> SpeedResult:
     """The certified search of the exact problem at one speed, monitored by exact counts.
 
     The search walks t = asinh(κ/κ_min) over [0, κ_max] like `search.monitor_search`, but
@@ -355,25 +356,34 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 60, brac
     The initial grid is counted in ascending κ and stops at the first count double
     precision cannot resolve (ArithmeticError): nothing above it is reported
     (``checked_to``); ``first``: it also stops at the first count change."""
-    refiner = _CountRefiner(fp, scan)
-    evals: dict[float, _Evaluation] = {}
+    memo = {} if memo is None else memo
+    shared, refiner = memo.setdefault((scan.kappa_min, scan.rtol), ({}, _CountRefiner(fp, scan)))
+    t_max = float(scan.parameter(scan.kappa_max))
+    evals: dict[float, _Evaluation] = {t: e for t, e in shared.items() if t <= t_max}
+    seeded = len(evals) > 1
 
     def evaluate(t: float) -> _Evaluation:
         if t not in evals:
-            k = float(scan.kappa(t))
-            try:
-                c = refiner.count(k)
-            except ArithmeticError:
-                c = None
-            evals[t] = _Evaluation(k, c)
+            if t not in shared:
+                k = float(scan.kappa(t))
+                try:
+                    c = refiner.count(k)
+                except ArithmeticError:
+                    c = None
+                shared[t] = _Evaluation(k, c)
+            evals[t] = shared[t]
         return evals[t]
 
-    t_max = float(scan.parameter(scan.kappa_max))
-    for t in np.linspace(0.0, t_max, max(scan.points, 2)):  # ascending; nothing above a failed count
-        e = evaluate(float(t))
-        if e.count is None or (scan.first_only and e.count.count != evals[0.0].count.count):
+    if ("rate0", scan.kappa_min) not in memo:
+        memo["rate0", scan.kappa_min] = _rate_near_zero(fp, scan)
+    rate0 = memo["rate0", scan.kappa_min]
+    grid = np.linspace(0.0, t_max, max(scan.points, 2))
+    i = 0
+    while True:  # ascending; nothing above a failed count
+        e = evaluate(float(grid[i]))
+        if e.count is None or (scan.first_only and e.count.count != evals[0.0].count.count) or i + 1 == len(grid):
             break  # (first: the first bracket is known)
-    rate0 = _rate_near_zero(fp, scan)
+        i = len(grid) - 1 if seeded else _stride(grid, i, e, rate0, scan)
     resolved = True
     for _ in range(max_rounds):
         ts, ev = _counted(evals)
@@ -398,7 +408,9 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 60, brac
             elif n[i] != n[i + 1]:
                 unsafe = rel > bracket_width
             else:
-                unsafe = not steady
+                if not steady:
+                    split.append(_reach(scan, ts[i], ts[i + 1], a.kappa, b.kappa, ra, b.count.kappa_rate))
+                continue
             if unsafe:
                 split.append(0.5 * (ts[i] + ts[i + 1]))
         if not split:
@@ -408,6 +420,8 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 60, brac
             break
         for t in sorted(split):
             evaluate(t)
+    else:
+        resolved = False
     ts, ev = _counted(evals)
     top = ev[-1].kappa if len(ev) < len(evals) else scan.kappa_max
     n = [e.count.count for e in ev]
@@ -434,6 +448,31 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 60, brac
     kc = res.kappa_crit
     certified = resolved and (kc <= top if kc < np.inf else top == scan.kappa_max)
     return replace(res, certified=bool(certified))
+
+
+def _stride(grid: np.ndarray, i: int, e: _Evaluation, rate0: float, scan: KappaScan, margin: float = 0.25) -> int:
+    """The next grid point the initial walk counts after grid[i]: the farthest one within
+    Δκ · kappa_rate ≤ ``margin`` of ``e`` (half the steady test's 1/2, room for the rate to
+    double on the way), at least the next. The skipped points are not needed where the
+    interval passes the steady test; where it does not, the rounds halve it as any other."""
+    rate = rate0 if e.kappa == 0 else e.count.kappa_rate
+    reach = e.kappa + margin / rate if rate > 0 else np.inf
+    return max(i + 1, int(np.searchsorted(scan.kappa(grid), reach, side="right")) - 1)
+
+
+def _reach(scan: KappaScan, ta: float, tb: float, ka: float, kb: float, ra: float, rb: float,
+           margin: float = 0.45) -> float:
+    """Where to split an interval of equal counts that fails the steady test: from its end
+    with the larger kappa_rate (the one nearer a crossing) as far as that rate certifies,
+    Δκ · rate ≤ ``margin``, so that the piece there passes and the rest is the next round's;
+    the midpoint in t where that reach is over half the interval. Approaching a crossing,
+    where the rate grows as 1/distance, this places the counts geometrically (a ratio of
+    about 1.35 in distance each), against halving, which counts about half again as many
+    (fig 4.3's LQG at 900 and 1500 rpm)."""
+    k = kb - margin / rb if rb >= ra else ka + margin / ra
+    t, mid = float(scan.parameter(k)), 0.5 * (ta + tb)
+    inside = ta < t < tb and (t > mid if rb >= ra else t < mid)
+    return t if inside else mid
 
 
 def _counted(evals: dict) -> tuple[list, list]:
