@@ -88,6 +88,26 @@ def test_exact_closed_loop_edges_are_the_limit_of_the_sampled_plant(sdof):
     assert abs(sd[4].high / ex.high - 1) > abs(sd[16].high / ex.high - 1)
 
 
+def test_a_search_from_an_earlier_searchs_evaluations_finds_what_a_fresh_one_does(sdof):
+    """The LQG for 2e4 N/m at 400 rpm holds only [0, 7554] on the exact plant, so
+    `plant_range` runs the stable set up to the target after its first-crossing search, on
+    that search's evaluations (`_ExactSpeed.memo`): it finds the stable set a search of its
+    own finds."""
+    from dataclasses import replace
+
+    from thinwall_cli.design.lqg import plant_range
+
+    rpm, target = 400, 2e4
+    ctrl = design_lqg(sdof, target, 1.0, rpm)
+    scan = KappaScan(2e5, 1e2, 24, 1e-6)
+    shared = plant_range(sdof, ctrl, target, 1.0, rpm, scan)
+    fresh = stable_interval(_ExactSpeed(ClosedLoopProblem.from_plant(sdof, 60.0 / rpm, 1.0, ctrl)), target,
+                            replace(scan, kappa_max=target))
+    assert shared.certified and fresh.certified and not shared.stable_at_target
+    assert len(shared.stable) == len(fresh.stable) == 1 and shared.stable[0][0] == fresh.stable[0][0] == 0.0
+    assert shared.stable[0][1] == pytest.approx(fresh.stable[0][1], rel=1e-9)
+
+
 def test_the_controller_eliminated_form_equals_the_full_characteristic(sdof):
     """ξ eliminated through (I − wA_c)⁻¹ (H_r, n + P wide) times det(I − wA_c) gives the same
     log h, d log h/dw and ∂ log h/∂κ as the full H (n + n_c + P wide) wherever it is used, for
