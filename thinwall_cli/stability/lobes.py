@@ -348,14 +348,18 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
       (`_stays_unstable`), or at each end an unstable multiplier found by Newton cannot
       reach the unit circle inside it (`_stays_out`);
 
-    else it is halved, down to ``rtol``. A bracket (counts differ) that is an edge of the
+    else it is split (equal counts: from its end nearer a crossing, `_reach`; else halved in t),
+    down to ``rtol``. A bracket (counts differ) that is an edge of the
     stable set (or any bracket for ``crossings: all``) is narrowed to ``bracket_width`` and
     its crossings found by `_CountRefiner` (Newton, count bisection, gaps checked by
     counts). No semi-discretized predictor is involved: a count is n × n work per sample
     (the Taylor patches' degree still grows with the part's frequencies, docs/methods.md).
-    The initial grid is counted in ascending κ and stops at the first count double
-    precision cannot resolve (ArithmeticError): nothing above it is reported
-    (``checked_to``); ``first``: it also stops at the first count change."""
+    The initial grid (``scan.points`` in t) is walked in ascending κ, striding over the
+    points the last count's rate already covers (`_stride`), and stops at the first count
+    double precision cannot resolve (ArithmeticError): nothing above it is reported
+    (``checked_to``); ``first``: it also stops at the first count change. With ``memo`` (a
+    dict kept by the caller for one problem) a later search starts from the evaluations of
+    the earlier ones below its κ_max (the rounds then test and split them as any others)."""
     memo = {} if memo is None else memo
     shared, refiner = memo.setdefault((scan.kappa_min, scan.rtol), ({}, _CountRefiner(fp, scan)))
     t_max = float(scan.parameter(scan.kappa_max))
@@ -454,7 +458,7 @@ def _stride(grid: np.ndarray, i: int, e: _Evaluation, rate0: float, scan: KappaS
     """The next grid point the initial walk counts after grid[i]: the farthest one within
     Δκ · kappa_rate ≤ ``margin`` of ``e`` (half the steady test's 1/2, room for the rate to
     double on the way), at least the next. The skipped points are not needed where the
-    interval passes the steady test; where it does not, the rounds halve it as any other."""
+    interval passes the steady test; where it does not, the rounds split it as any other."""
     rate = rate0 if e.kappa == 0 else e.count.kappa_rate
     reach = e.kappa + margin / rate if rate > 0 else np.inf
     return max(i + 1, int(np.searchsorted(scan.kappa(grid), reach, side="right")) - 1)
