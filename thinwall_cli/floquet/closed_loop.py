@@ -47,6 +47,9 @@ from ..sdm.steps import expm_batched
 from .exact import Count, Crossing, FloquetProblem, _polyval, winding_samples
 
 
+_SEGMENTS: dict = {}  # plant and speed → the augmented segments (`ClosedLoopProblem._augmented`)
+
+
 @dataclass(frozen=True)
 class ClosedLoopProblem:
     """The plant of a `PeriodicPlant` (segments of T/P, actuator b) under a lifted controller
@@ -87,19 +90,28 @@ class ClosedLoopProblem:
     @property
     def _augmented(self) -> FloquetProblem:
         """The pass exponentials with the held force as a constant state: exp([[M_j, b], [0, 0]]T_j)
-        = [[E_j, g_j], [0, 1]], as the segments of a `FloquetProblem` (its Taylor series in c)."""
+        = [[E_j, g_j], [0, 1]], as the segments of a `FloquetProblem` (its Taylor series in c).
+        They do not depend on the controller: problems of the same plant and speed share them
+        (`_SEGMENTS`; the controlled limit designs 30-40 controllers per speed, and their
+        series took about a third of its time)."""
         if "_aug" not in self.__dict__:
-            P, n = self.A0.shape[:2]
-            A = np.zeros((P, n + 1, n + 1))
-            A[:, :n, :n], A[:, :n, n] = self.A0, self.b
-            pad = lambda x: np.concatenate([x, np.zeros((P, 1))], axis=1)  # noqa: E731
-            object.__setattr__(self, "_aug", FloquetProblem(A, pad(self.e), pad(self.f), self.durations, self.overlap))
+            key = tuple(np.ascontiguousarray(x).tobytes() for x in (self.A0, self.e, self.f, self.b, self.durations)) \
+                + (self.A0.shape, self.overlap)
+            if key not in _SEGMENTS:
+                P, n = self.A0.shape[:2]
+                A = np.zeros((P, n + 1, n + 1))
+                A[:, :n, :n], A[:, :n, n] = self.A0, self.b
+                pad = lambda x: np.concatenate([x, np.zeros((P, 1))], axis=1)  # noqa: E731
+                _SEGMENTS[key] = FloquetProblem(A, pad(self.e), pad(self.f), self.durations, self.overlap)
+                while len(_SEGMENTS) > 4:  # the oldest speeds (their series are MBs each)
+                    _SEGMENTS.pop(next(iter(_SEGMENTS)))
+            object.__setattr__(self, "_aug", _SEGMENTS[key])
         return self.__dict__["_aug"]
 
     def _series(self, kb: float, tol: float = 1e-14):
         """Taylor coefficients in v of the pass exponentials at c = κ_b(1 − v) and of their
-        v-derivative, (N, 2, P, n + 1, n + 1), cached."""
-        cache = self.__dict__.setdefault("_series_cache", {})
+        v-derivative, (N, 2, P, n + 1, n + 1), cached with the segments (shared)."""
+        cache = self._augmented.__dict__.setdefault("_closed_loop_series", {})
         if kb not in cache:
             C = self._augmented.segment_coefficients(kb, tol)
             dC = np.concatenate([C[1:] * np.arange(1, len(C))[:, None, None, None], np.zeros_like(C[:1])])

@@ -408,7 +408,8 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
                 L = ts[i + 1] - ts[i]
                 unsafe = not (steady or _stays_unstable(fp, scan, a, b)
                               or (_stays_out(fp, scan, a, ts[i], L, _hints(ev, i))
-                                  and _stays_out(fp, scan, b, ts[i + 1], L, _hints(ev, i + 1))))
+                                  and _stays_out(fp, scan, b, ts[i + 1], L, _hints(ev, i + 1)))
+                              or _chain(fp, scan, a, b, ts[i], ts[i + 1], _hints(ev, i + 1)))
             elif n[i] != n[i + 1]:
                 unsafe = rel > bracket_width
             else:
@@ -536,6 +537,39 @@ def _stays_out(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t: float, L:
         e.speeds.append((np.log(abs(zp)) - np.log(abs(z))) / dt)
         if held(z, e.speeds[-1]):
             return True
+    return False
+
+
+def _chain(fp: FloquetProblem, scan: KappaScan, a: _Evaluation, b: _Evaluation, ta: float, tb: float,
+           hints: list = (), links: int = 24, eta: float = 1e-4) -> bool:
+    """The count cannot return to 0 between two unstable evaluations, by continuation: the
+    unstable multiplier of ``a`` (`_stays_out`'s) with the most room, log|z| / |d log|z|/dt|,
+    followed by Newton across (ta, tb) in steps of L each of whose ends holds it outside for L
+    (log|z| > 2 |d log|z|/dt| L, the test `_stays_out` makes at an interval's ends), the last
+    step ending at b, which must hold one of its own for that step. Every step passes the
+    test the search applies to an interval between two counts, so it certifies what
+    splitting would, with Newton solves in place of counts (a multiplier that turns back
+    toward the circle shortens the steps until ``links`` run out: then the interval is split)."""
+    if not a.outside:
+        return False
+    held = lambda z, v, L: np.log(abs(z)) > 2.0 * abs(v) * L  # noqa: E731
+    z, v = max(zip(a.outside, a.speeds), key=lambda p: np.log(abs(p[0])) / max(abs(p[1]), 1e-300))
+    t = ta
+    for _ in range(links):
+        L = 0.45 * np.log(abs(z)) / max(abs(v), 1e-300)
+        if t + L >= tb:
+            return held(z, v, tb - t) and _stays_out(fp, scan, b, tb, tb - t, [z] + list(hints))
+        z1 = fp.multiplier(float(scan.kappa(t + L)), z)
+        if not (np.isfinite(z1) and abs(z1) > 1.0):
+            return False
+        dt = eta * max(1.0, t + L)
+        zp = fp.multiplier(float(scan.kappa(t + L + dt)), z1)
+        if not (np.isfinite(zp) and abs(zp - z1) < 0.1 * abs(z1)):
+            return False
+        v1 = (np.log(abs(zp)) - np.log(abs(z1))) / dt
+        if not held(z1, v1, L):
+            return False
+        z, v, t = z1, v1, t + L
     return False
 
 
