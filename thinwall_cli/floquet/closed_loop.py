@@ -122,14 +122,15 @@ class ClosedLoopProblem:
         """The pass exponentials [[E_j, g_j], [0, 1]] and their derivative in c, each
         (K, P, n + 1, n + 1), at arrays κ, w of length K. They depend on κ and w through
         c = κ(1 − μw) only: from the Taylor series about κ_b (the power of 4 above the
-        largest κ) where every point lies in its disk |v| ≤ 1 (or just outside), else by matrix exponentials
-        (the derivative by a central difference)."""
+        largest κ, at least 4 N/m) where every point lies in its disk |v| ≤ 1 (or just
+        outside), else by matrix exponentials (the derivative by a central difference; at
+        κ = 0 these took a tenth of the controlled limit's time)."""
         kappa, w = np.broadcast_arrays(np.atleast_1d(np.asarray(kappa, dtype=float)),
                                        np.atleast_1d(np.asarray(w, dtype=complex)))
         c = kappa * (1.0 - self.overlap * w)
         top = float(kappa.max())
-        if top > 0 and np.all(np.isfinite(c)):
-            kb = 4.0 ** int(np.ceil(np.log(top * 1.001) / np.log(4.0) - 1e-9))
+        if top >= 0 and np.all(np.isfinite(c)):  # (κ = 0 and below 1 N/m: the series about 4 N/m)
+            kb = 4.0 ** int(np.ceil(np.log(max(top, 1.0) * 1.001) / np.log(4.0) - 1e-9))
             v = 1.0 - c / kb
             try:
                 C = self._series(kb)
@@ -158,18 +159,20 @@ class ClosedLoopProblem:
         K, P, n = X.shape[0], X.shape[1], self.n
         E, g, dE, dg = X[:, :, :n, :n], X[:, :, :n, n], dX[:, :, :n, :n], dX[:, :, :n, n]
         # [S_j | G_j]: X_j = S_j X_0 + G_j u; the reading at the start of pass j is f_jᵀ X_j
+        # (before pass j the columns of the forces of passes ≥ j are 0: only n + j are propagated)
         SG = np.zeros((K, n, n + P), dtype=complex)
         SG[:, :, :n] = np.eye(n)
         dSG = np.zeros_like(SG)
-        R, dR = np.empty((K, P, n + P), dtype=complex), np.empty((K, P, n + P), dtype=complex)
+        R, dR = np.zeros((K, P, n + P), dtype=complex), np.zeros((K, P, n + P), dtype=complex)
         for j in range(P):
-            R[:, j] = self.f[j] @ SG
+            a = slice(0, n + j)
+            R[:, j, a] = self.f[j] @ SG[:, :, a]
             if derivatives:
-                dR[:, j] = self.f[j] @ dSG
-                dSG = dE[:, j] @ SG + E[:, j] @ dSG
-                dSG[:, :, n + j] += dg[:, j]
-            SG = E[:, j] @ SG
-            SG[:, :, n + j] += g[:, j]
+                dR[:, j, a] = self.f[j] @ dSG[:, :, a]
+                dSG[:, :, a] = dE[:, j] @ SG[:, :, a] + E[:, j] @ dSG[:, :, a]
+                dSG[:, :, n + j] = dg[:, j]
+            SG[:, :, a] = E[:, j] @ SG[:, :, a]
+            SG[:, :, n + j] = g[:, j]
         split = lambda A, B: (A[:, :, :n], A[:, :, n:], B[:, :, :n], B[:, :, n:])  # noqa: E731
         return split(SG, R), (split(dSG, dR) if derivatives else None)
 
@@ -383,12 +386,16 @@ class ClosedLoopProblem:
         """Closed-loop multipliers with |z| > 1/radius, by the argument principle on
         |w| = radius (adaptive as `FloquetProblem.unstable_count`); ArithmeticError where
         double precision cannot resolve it."""
-        phi, count, minima, rate, krate = winding_samples(lambda p: self._circle(kappa, p, radius), initial,
-                                                          max_depth, max_samples, kappa)
-        dist = 1.0 / np.maximum(np.abs(rate[minima]), 1e-300)  # the nearest zeros' distance, ≈ 1/|rate|
-        near = tuple(float(phi[i]) for i, d in zip(minima, dist) if d < 0.5)
-        return Count(count, len(phi), float(dist.min()), float(phi[minima[np.argmin(dist)]]),
-                     near, float(np.abs(krate).max()))
+        key = (kappa, initial, max_depth, max_samples, radius)
+        cache = self.__dict__.setdefault("_counts", {})  # (a caller's check at κ = 0 and its search's first count)
+        if key not in cache:
+            phi, count, minima, rate, krate = winding_samples(lambda p: self._circle(kappa, p, radius), initial,
+                                                              max_depth, max_samples, kappa)
+            dist = 1.0 / np.maximum(np.abs(rate[minima]), 1e-300)  # the nearest zeros' distance, ≈ 1/|rate|
+            near = tuple(float(phi[i]) for i, d in zip(minima, dist) if d < 0.5)
+            cache[key] = Count(count, len(phi), float(dist.min()), float(phi[minima[np.argmin(dist)]]),
+                               near, float(np.abs(krate).max()))
+        return cache[key]
 
     # -- multipliers and crossings -------------------------------------------------------
 
