@@ -382,12 +382,16 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
         memo["rate0", scan.kappa_min] = _rate_near_zero(fp, scan)
     rate0 = memo["rate0", scan.kappa_min]
     grid = np.linspace(0.0, t_max, max(scan.points, 2))
-    i = 0
+    i = good = 0
+    cap = len(grid)  # the lowest grid point whose count failed
     while True:  # ascending; nothing above a failed count
         e = evaluate(float(grid[i]))
+        if e.count is None and i > good + 1:  # a stride into counts double precision cannot resolve
+            cap, i = i, good + 1  # (the stiff tube above κ_crit): step, strides kept below it
+            continue
         if e.count is None or (scan.first_only and e.count.count != evals[0.0].count.count) or i + 1 == len(grid):
             break  # (first: the first bracket is known)
-        i = len(grid) - 1 if seeded else _stride(grid, i, e, rate0, scan)
+        good, i = i, len(grid) - 1 if seeded else min(_stride(grid, i, e, rate0, scan), max(cap - 1, i + 1))
     resolved = True
     for _ in range(max_rounds):
         ts, ev = _counted(evals)
@@ -455,13 +459,18 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
     return replace(res, certified=bool(certified))
 
 
-def _stride(grid: np.ndarray, i: int, e: _Evaluation, rate0: float, scan: KappaScan, margin: float = 0.25) -> int:
+def _stride(grid: np.ndarray, i: int, e: _Evaluation, rate0: float, scan: KappaScan, margin: float = 0.25,
+            ratio: float = 4.0) -> int:
     """The next grid point the initial walk counts after grid[i]: the farthest one within
     Δκ · kappa_rate ≤ ``margin`` of ``e`` (half the steady test's 1/2, room for the rate to
-    double on the way), at least the next. The skipped points are not needed where the
-    interval passes the steady test; where it does not, the rounds split it as any other."""
+    double on the way) and ``ratio`` × max(κ, κ_min), at least the next. The skipped points
+    are not needed where the interval passes the steady test; where it does not, the rounds
+    split it as any other. (The ratio, one rung of the patch ladder: a count far above κ_crit
+    costs a new, higher patch, and on the stiff tube there several attempts that fail; with
+    strides of 8× the aluminium tube's 500 rpm took 2.4 s against 0.45 s, with 2× or 4×
+    the same 0.45 s, and 4× saves more counts on the soft tube.)"""
     rate = rate0 if e.kappa == 0 else e.count.kappa_rate
-    reach = e.kappa + margin / rate if rate > 0 else np.inf
+    reach = min(e.kappa + margin / rate if rate > 0 else np.inf, ratio * max(e.kappa, scan.kappa_min))
     return max(i + 1, int(np.searchsorted(scan.kappa(grid), reach, side="right")) - 1)
 
 
