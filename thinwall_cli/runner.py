@@ -65,8 +65,9 @@ def lobe_highlights(kappa_crit, best: int = 5) -> tuple[int, list[int]]:
 # were merged and the first loss of stability reported at the second).
 # 5: the discretized tables of a time-invariant plant (1-DOF) counted on their step
 # characteristic (the dense κ-isolated monodromy miscounted at high κ, docs/methods.md).
-# 6: the initial walk strides over grid points the rates certify and splits toward the faster end
-# (other evaluations, so other intervals the certificate covers).
+# 6: the initial walk strides over grid points the rates certify, splits toward the faster end,
+# and unstable intervals may be certified by Newton continuation (other evaluations, so other
+# intervals the certificate covers).
 SEARCH_VERSION = 6
 
 

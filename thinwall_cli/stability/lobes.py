@@ -531,8 +531,7 @@ def _stays_out(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t: float, L:
         e.outside = []
         e.untried = sorted(hints, key=lambda z: -abs(z)) + [r * np.exp(1j * phi) for phi in e.count.near
                                                              for r in (1.02, 1.1, 1.3)]
-    held = lambda z, v: np.log(abs(z)) > 2.0 * abs(v) * L  # noqa: E731
-    if any(held(z, v) for z, v in zip(e.outside, e.speeds)):
+    if any(_held(z, v, L) for z, v in zip(e.outside, e.speeds)):
         return True
     dt = eta * max(1.0, t)
     while e.untried:
@@ -544,9 +543,15 @@ def _stays_out(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t: float, L:
             continue
         e.outside.append(complex(z))
         e.speeds.append((np.log(abs(zp)) - np.log(abs(z))) / dt)
-        if held(z, e.speeds[-1]):
+        if _held(z, e.speeds[-1], L):
             return True
     return False
+
+
+def _held(z: complex, v: float, L: float) -> bool:
+    """An unstable multiplier z moving at d log|z|/dt = v cannot reach the unit circle within
+    L in t, to first order with a factor 2: log|z| > 2 |v| L."""
+    return bool(np.log(abs(z)) > 2.0 * abs(v) * L)
 
 
 def _chain(fp: FloquetProblem, scan: KappaScan, a: _Evaluation, b: _Evaluation, ta: float, tb: float,
@@ -561,13 +566,12 @@ def _chain(fp: FloquetProblem, scan: KappaScan, a: _Evaluation, b: _Evaluation, 
     toward the circle shortens the steps until ``links`` run out: then the interval is split)."""
     if not a.outside:
         return False
-    held = lambda z, v, L: np.log(abs(z)) > 2.0 * abs(v) * L  # noqa: E731
     z, v = max(zip(a.outside, a.speeds), key=lambda p: np.log(abs(p[0])) / max(abs(p[1]), 1e-300))
     t = ta
     for _ in range(links):
         L = 0.45 * np.log(abs(z)) / max(abs(v), 1e-300)
         if t + L >= tb:
-            return held(z, v, tb - t) and _stays_out(fp, scan, b, tb, tb - t, [z] + list(hints))
+            return _held(z, v, tb - t) and _stays_out(fp, scan, b, tb, tb - t, [z] + list(hints))
         z1 = fp.multiplier(float(scan.kappa(t + L)), z)
         if not (np.isfinite(z1) and abs(z1) > 1.0):
             return False
@@ -576,7 +580,7 @@ def _chain(fp: FloquetProblem, scan: KappaScan, a: _Evaluation, b: _Evaluation, 
         if not (np.isfinite(zp) and abs(zp - z1) < 0.1 * abs(z1)):
             return False
         v1 = (np.log(abs(zp)) - np.log(abs(z1))) / dt
-        if not held(z1, v1, L):
+        if not _held(z1, v1, L):
             return False
         z, v, t = z1, v1, t + L
     return False
