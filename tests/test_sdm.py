@@ -391,3 +391,22 @@ def test_complex_step_kappa_derivative_of_the_sdm_characteristic():
     _, _, uk = prob.evaluate(kappa, lam)
     up, um = (prob.evaluate(kappa + s * h, lam)[0] for s in (1, -1))
     assert np.allclose(uk, (up - um) / (2 * h), rtol=1e-6)
+
+
+def test_the_stable_set_among_many_multipliers_near_the_circle_is_certified():
+    """1-DOF (2 kg, 3e5 N/m, ζ = 0.03), the ch. 2 SDM at k = 36, 300 rpm, the stable set to
+    2e6 N/m: at high κ many step multipliers lie near the circle, so the rate is high
+    throughout long intervals; split only from their faster end, those took more than the
+    search's 200 rounds and the speed was left uncertified (found on such a variant of
+    configs/fig_5_6.yaml). Certified, with the first-crossing search's κ_crit."""
+    from dataclasses import replace
+
+    from thinwall_cli.plant.periodic import sdof_plant
+    from thinwall_cli.stability.lobes import Fixed, SemiDiscretized, speed_result
+    from thinwall_cli.stability.search import KappaScan
+
+    model = SemiDiscretized(sdof_plant(2.0, 3e5, 0.03), 1.0, Fixed(18), weights=(0.5, 0.5))
+    scan = KappaScan(2e6, 1e2, 60, 1e-6)
+    edges, first = speed_result(model, 300.0, scan), speed_result(model, 300.0, replace(scan, crossings="first"))
+    assert edges.certified and first.certified and edges.checked_to == 2e6
+    assert edges.kappa_crit == pytest.approx(first.kappa_crit, rel=1e-9)

@@ -479,14 +479,17 @@ def _reach(scan: KappaScan, ta: float, tb: float, ka: float, kb: float, ra: floa
     """Where to split an interval of equal counts that fails the steady test: from its end
     with the larger kappa_rate (the one nearer a crossing) as far as that rate certifies,
     Δκ · rate ≤ ``margin``, so that the piece there passes and the rest is the next round's;
-    the midpoint in t where that reach is over half the interval. Approaching a crossing,
+    the midpoint in t where that reach is over half the interval or under a quarter (where
+    the rate is high throughout, as among the many multipliers near the circle of a 1-DOF
+    step characteristic at high κ, small pieces from one end took more than 200 rounds:
+    halving keeps the rounds logarithmic). Approaching a crossing,
     where the rate grows as 1/distance, this places the counts geometrically (a ratio of
     about 1.35 in distance each), against halving, which counts about half again as many
     (fig 4.3's LQG at 900 and 1500 rpm)."""
     k = kb - margin / rb if rb >= ra else ka + margin / ra
     t, mid = float(scan.parameter(k)), 0.5 * (ta + tb)
-    inside = ta < t < tb and (t > mid if rb >= ra else t < mid)
-    return t if inside else mid
+    piece = (tb - t if rb >= ra else t - ta) / (tb - ta)
+    return t if 0.25 <= piece < 0.5 else mid
 
 
 def _counted(evals: dict) -> tuple[list, list]:
