@@ -99,7 +99,7 @@ JOBS ?= 2
 fig-4.1 fig-4.2 fig-4.3 fig-4.5 fig-5.9: $(STAMP)
 	$(TW) run configs/$(subst .,_,$(subst -,_,$@)).yaml --jobs $(JOBS)
 
-# fig 4.3 also as the controlled lobe diagram (the limit about 30 min on 2 cores; docs/methods.md)
+# fig 4.3 also as the controlled lobe diagram (the limit 26 min on 2 cores; docs/methods.md)
 fig-4.3: fig-4.3-limit
 fig-4.3-limit: $(STAMP)
 	$(TW) run configs/fig_4_3_limit.yaml --jobs $(JOBS)
