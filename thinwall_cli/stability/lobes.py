@@ -541,14 +541,23 @@ def _stays_out(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t: float, L:
         z = fp.multiplier(e.kappa, e.untried.pop(0), floor=floor)
         if not np.isfinite(z) or abs(z) <= 1.0 or any(abs(z - s) < 1e-8 * abs(z) for s in e.outside):
             continue
-        zp = fp.multiplier(float(scan.kappa(t + dt)), z)
-        if not (np.isfinite(zp) and abs(zp - z) < 0.1 * abs(z)):
+        v = _speed(fp, scan, z, t, dt)
+        if v is None:
             continue
         e.outside.append(complex(z))
-        e.speeds.append((np.log(abs(zp)) - np.log(abs(z))) / dt)
-        if _held(z, e.speeds[-1], L):
+        e.speeds.append(v)
+        if _held(z, v, L):
             return True
     return False
+
+
+def _speed(fp: FloquetProblem, scan: KappaScan, z: complex, t: float, dt: float) -> float | None:
+    """d log|z|/dt of the multiplier z at t, from Newton at t + dt; None where that Newton
+    does not stay with z."""
+    zp = fp.multiplier(float(scan.kappa(t + dt)), z)
+    if not (np.isfinite(zp) and abs(zp - z) < 0.1 * abs(z)):
+        return None
+    return float((np.log(abs(zp)) - np.log(abs(z))) / dt)
 
 
 def _held(z: complex, v: float, L: float) -> bool:
@@ -578,12 +587,8 @@ def _chain(fp: FloquetProblem, scan: KappaScan, a: _Evaluation, b: _Evaluation, 
         z1 = fp.multiplier(float(scan.kappa(t + L)), z)
         if not (np.isfinite(z1) and abs(z1) > 1.0):
             return False
-        dt = eta * max(1.0, t + L)
-        zp = fp.multiplier(float(scan.kappa(t + L + dt)), z1)
-        if not (np.isfinite(zp) and abs(zp - z1) < 0.1 * abs(z1)):
-            return False
-        v1 = (np.log(abs(zp)) - np.log(abs(z1))) / dt
-        if not _held(z1, v1, L):
+        v1 = _speed(fp, scan, z1, t + L, eta * max(1.0, t + L))
+        if v1 is None or not _held(z1, v1, L):
             return False
         z, v, t = z1, v1, t + L
     return False
