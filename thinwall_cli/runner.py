@@ -68,7 +68,9 @@ def lobe_highlights(kappa_crit, best: int = 5) -> tuple[int, list[int]]:
 # 6: the initial walk strides over grid points the rates certify, splits toward the faster end,
 # and unstable intervals may be certified by Newton continuation (other evaluations, so other
 # intervals the certificate covers).
-SEARCH_VERSION = 6
+# 7: (edges) climbs from the walk's unstable counts toward kappa_max; counts whose h is rounding
+# noise fail early (the stable set may be certified higher up).
+SEARCH_VERSION = 7
 
 
 def lobe_inputs(case) -> dict:

@@ -400,13 +400,14 @@ class ClosedLoopProblem:
     # -- multipliers and crossings -------------------------------------------------------
 
     def multiplier(self, kappa: float, guess: complex, tol: float = 1e-10, maxiter: int = 40,
-                   floor: float = 0.0, settle: int = 3) -> complex:
+                   floor: float = 0.0, settle: int = 3, build: bool = True) -> complex:
         """The closed-loop multiplier nearest ``guess``: Newton on H(w)v = 0, v_i = 1 (the
         nonlinear eigenproblem; inverse iteration v ← H⁻¹H'v), from w = 1/guess and v the
         smallest singular vector of H there, on the full H (entire in w). It converges to the
         zero near the guess, where Newton on det H is pulled by all of them; NaN if it does
         not converge or, after ``settle`` steps, is inside |z| = ``floor``
-        (`floquet.exact.multiplier_near`)."""
+        (`floquet.exact.multiplier_near`). ``build`` is the open loop's (the series of a
+        power of 4 are made either way: a few matrix exponentials per pass)."""
         w = 1.0 / complex(guess)
         v = i = None
         for it in range(maxiter):

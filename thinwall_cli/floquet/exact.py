@@ -123,16 +123,18 @@ class FloquetProblem:
         with np.errstate(over="ignore", invalid="ignore"):  # callers test for non-finite Ψ
             return _revolution(expm_batched(self.exponents(kappa, 1.0 / z)))
 
-    def psi_series(self, kappa, z) -> np.ndarray:
+    def psi_series(self, kappa, z, build: bool = True) -> np.ndarray:
         """Ψ(z) like `psi`, from a Taylor patch of Φ (module docstring) wherever the points
         lie in it (|z| near 1): one polynomial evaluation instead of a product of matrix
         exponentials. The patch is the one of the largest κ in the batch, so the points of
-        one Newton step share it (`_ladder`); else the product of exponentials."""
+        one Newton step share it (`_ladder`); else the product of exponentials. ``build``
+        False: only patches already made are used (a Newton far above the counts, where a new
+        patch of a stiff part costs more than the exponentials of all its steps)."""
         kappa, z = np.broadcast_arrays(np.atleast_1d(np.asarray(kappa, dtype=float)),
                                        np.atleast_1d(np.asarray(z, dtype=complex)))
         if self.overlap == 0.0 or not np.all(kappa > 0) or not np.all(np.isfinite(z)) or np.any(z == 0):
             return self.psi(kappa, z)
-        ladder = self._ladder(float(kappa.max()))
+        ladder = self._ladder(float(kappa.max()), build)
         if ladder is None:
             return self.psi(kappa, z)
         kb, C = ladder
@@ -186,11 +188,11 @@ class FloquetProblem:
         return np.linalg.eigvals(self.psi(0.0, 1.0)[0])
 
     def multiplier(self, kappa: float, guess: complex, tol: float = 1e-13, maxiter: int = 60,
-                   floor: float = 0.0) -> complex:
+                   floor: float = 0.0, build: bool = True) -> complex:
         """The Floquet multiplier nearest ``guess`` at cutting stiffness ``kappa`` (N/m),
         by secant on g(z) = λ(Ψ(z)) − z to |g| ≤ ``tol``·max(1, |z|); NaN if it diverges or
-        settles inside |z| = ``floor`` (`multiplier_near`)."""
-        return multiplier_near(lambda z: self.psi_series(kappa, z)[0], guess, tol, maxiter, floor)
+        settles inside |z| = ``floor`` (`multiplier_near`); ``build``: as `psi_series`."""
+        return multiplier_near(lambda z: self.psi_series(kappa, z, build)[0], guess, tol, maxiter, floor)
 
     def unstable_count(self, kappa: float, initial: int = 12, max_depth: int = 40,
                        max_samples: int = 4000, radius: float = 1.0) -> Count:
@@ -231,7 +233,7 @@ class FloquetProblem:
         return Count(count, len(phi), float(dist.min()), float(phi[minima[np.argmin(dist)]]), near,
                      float(np.abs(krate).max()))
 
-    def _ladder(self, kappa: float) -> tuple[float, np.ndarray] | None:
+    def _ladder(self, kappa: float, build: bool = True) -> tuple[float, np.ndarray] | None:
         """(κ_b, `patch`) for κ: the smallest power of 4 (N/m) κ_b ≥ κ, so that a few
         patches serve a whole search, else the smallest power of 2; None when neither gives
         Ψ on κ's circle to ~1e-11: it overflows, or Σ_k |C_k| exceeds 1e5 times the largest
@@ -240,19 +242,25 @@ class FloquetProblem:
         7e-11 at 1e6, 1e3 at 1e16)."""
         cache = self.__dict__.setdefault("_ladder_choice", {})
         key = round(1000 * np.log(kappa))  # bins of 0.1 % in κ: Newton's iterates share a choice
+        made = self.__dict__.setdefault("_patches", {})
         if key not in cache:
-            cache[key] = None
+            choice = None
             w = np.exp(1j * np.linspace(0.0, np.pi, 9))
             for base in (4.0, 2.0, 2.0 ** 0.25):
                 kb = base ** int(np.ceil(np.log(kappa * 1.001) / np.log(base) - 1e-9))
+                if not build and kb not in made:
+                    continue
                 try:
                     C = self.patch(kb)
                 except ArithmeticError:
                     continue
                 P = np.abs(_polyval(C, 1.0 - kappa * (1.0 - self.overlap * w) / kb)).max()
                 if np.isfinite(P) and self._mass(kb) <= 1e5 * P:
-                    cache[key] = kb
+                    choice = kb
                     break
+            if choice is None and not build:
+                return None  # (not kept: a later call may make the patch)
+            cache[key] = choice
         kb = cache[key]
         return None if kb is None else (kb, self.patch(kb))
 
@@ -434,7 +442,16 @@ def winding_samples(circle, initial: int, max_depth: int, max_samples: int, kapp
     split = np.zeros(1, dtype=bool)
     for _ in range(max_depth):
         step = np.angle(sign[1:] / sign[:-1])
-        split = (np.abs(step) > np.pi / 4) | (np.diff(phi) * np.maximum(np.abs(rate[:-1]), np.abs(rate[1:])) > 1.0)
+        reach = np.diff(phi) * np.maximum(np.abs(rate[:-1]), np.abs(rate[1:]))
+        split = (np.abs(step) > np.pi / 4) | (reach > 1.0)
+        # h is entire: where both ends' rates put every zero two steps away, log h moves as
+        # the trapezoid of its rate to a few 1e-2 (≈ (Δφ/D)³/6 per zero at distance D); a
+        # mismatch of 1/2 there is rounding noise in h (Ψ beyond double precision), which no
+        # number of samples resolves
+        fine = (reach <= 0.5) & (np.abs(step) <= np.pi / 4)
+        moved = np.diff(logabs) + 1j * step - 0.5 * np.diff(phi) * (rate[:-1] + rate[1:])
+        if np.any(np.abs(moved[fine]) > 0.5):
+            raise ArithmeticError(f"h is rounding noise at kappa = {kappa:g} (beyond double precision)")
         if not split.any() or len(phi) > max_samples:
             break
         mid = 0.5 * (phi[:-1] + phi[1:])[split]

@@ -145,9 +145,10 @@ class InvariantProblem:
                      near, float(np.abs(krate).max()))
 
     def multiplier(self, kappa: float, guess: complex, tol: float = 1e-13, maxiter: int = 60,
-                   floor: float = 0.0, settle: int = 3) -> complex:
+                   floor: float = 0.0, settle: int = 3, build: bool = True) -> complex:
         """The step root λ nearest ``guess`` by Newton on u; NaN if it does not converge or,
-        after ``settle`` steps, is inside |λ| = ``floor``^{1/k} (|z| = ``floor``)."""
+        after ``settle`` steps, is inside |λ| = ``floor``^{1/k} (|z| = ``floor``). ``build``
+        is the exact method's (`floquet.exact.FloquetProblem.multiplier`); nothing is built here."""
         lam, low = complex(guess), floor ** (1.0 / self.k)
         for it in range(maxiter):
             u, du, _ = self.evaluate(kappa, np.array([lam]))

@@ -328,10 +328,11 @@ class _Evaluation:
     outside: list | None = None  # unstable multipliers found by Newton (`_stays_out`)
     speeds: list = field(default_factory=list)  # d log|z|/dt of each
     untried: list = field(default_factory=list)  # Newton starts not yet tried
+    climb: float | None = None  # (edges) the t the climb from here reached (`count_search`)
 
 
 def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bracket_width: float = 0.05,
-                 max_evaluations: int = 600, memo: dict | None = None) -> SpeedResult:
+                 max_evaluations: int = 600, memo: dict | None = None, ratio: float = 4.0) -> SpeedResult:
     """The certified search of the exact problem at one speed, monitored by exact counts.
 
     The search walks t = asinh(κ/κ_min) over [0, κ_max] like `search.monitor_search`, but
@@ -346,7 +347,11 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
       return to 0: the above holds, or, on a smaller circle |w| = ρ, both ends count a
       multiplier with |z| > 1/ρ that cannot reach that circle inside it
       (`_stays_unstable`), or at each end an unstable multiplier found by Newton cannot
-      reach the unit circle inside it (`_stays_out`);
+      reach the unit circle inside it (`_stays_out`), or continuation from one end holds one
+      outside across it (`_climb`);
+    * (``edges``) it lies in what a climb from an unstable count of the initial walk
+      certified (`_climb`, toward κ_max by at most ``ratio`` × in κ at a time, each ending at
+      a count that resolves; the walk resumes above);
 
     else it is split (equal counts: from its end nearer a crossing, `_reach`; else halved in t),
     down to ``rtol``. A bracket (counts differ) that is an edge of the
@@ -365,6 +370,7 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
     t_max = float(scan.parameter(scan.kappa_max))
     evals: dict[float, _Evaluation] = {t: e for t, e in shared.items() if t <= t_max}
     seeded = len(evals) > 1
+    climbs = not scan.every and not scan.first_only
 
     def evaluate(t: float) -> _Evaluation:
         if t not in evals:
@@ -381,17 +387,67 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
     if ("rate0", scan.kappa_min) not in memo:
         memo["rate0", scan.kappa_min] = _rate_near_zero(fp, scan)
     rate0 = memo["rate0", scan.kappa_min]
+    # (edges) t-intervals up to t_max where a climb certified the count above 0
+    covered = memo.setdefault(("covered", scan.kappa_min, scan.rtol), []) if climbs else []
+
+    def junction(t: float) -> _Evaluation | None:
+        """A count where a climb stopped, kept only where it resolves (a climb may stop on a
+        crossing between unstable counts; a failure there is not the walk's to stop at)."""
+        if t not in evals:
+            k = float(scan.kappa(t))
+            try:
+                c = refiner.count(k)
+            except ArithmeticError:
+                return None
+            evals[t] = shared.setdefault(t, _Evaluation(k, c))
+        return evals[t]
+
+    def climbed(t: float, e: _Evaluation) -> float:
+        """How far climbs from the unstable ``e`` (at t) certify the count above 0 (kept in
+        ``covered``; t: not at all), each at most ``ratio`` × in κ and ending at a count from
+        whose multipliers the next one starts (where that count does not resolve, at 0.9 of
+        the climb; else the climb certifies nothing: nothing is certified above a count that
+        does not resolve, and a multiplier of a revolution beyond double precision is not
+        trusted)."""
+        stuck = None
+        while climbs and t < t_max and e.count.count > 0 and e.kappa > 0:
+            if e.climb is None:  # (once per evaluation: a later search on the memo reuses it)
+                _stays_out(fp, scan, e, t, t_max - t, [stuck] if stuck else [])  # every one Newton finds at e
+                r, stuck = _climb(fp, scan, e, t, min(t_max, float(scan.parameter(ratio * e.kappa))), links=64)
+                e.climb = next((x for x in (r, t + 0.9 * (r - t)) if r > t and junction(x) is not None), t)
+                if e.climb > t:
+                    covered.append((t, e.climb))
+            if e.climb <= t:
+                break
+            if e.climb >= t_max:  # (an earlier search's climb past this one's κ_max)
+                return t_max
+            t, e = e.climb, evals[e.climb]
+        return t
+
     grid = np.linspace(0.0, t_max, max(scan.points, 2))
     i = good = 0
     cap = len(grid)  # the lowest grid point whose count failed
-    while True:  # ascending; nothing above a failed count
+    done = False
+    if seeded and climbs:  # on from the highest count of the earlier searches (none above a failed one)
+        ts, ev = _counted(evals)
+        r = climbed(ts[-1], ev[-1]) if len(ev) == len(evals) else t_max
+        done = r >= t_max
+        good = i = min(int(np.searchsorted(grid, max(ts[-1], r), side="right")), len(grid) - 1)
+    while not done:  # ascending; nothing above a failed count
         e = evaluate(float(grid[i]))
         if e.count is None and i > good + 1:  # a stride into counts double precision cannot resolve
             cap, i = i, good + 1  # (the stiff tube above κ_crit): step, strides kept below it
             continue
         if e.count is None or (scan.first_only and e.count.count != evals[0.0].count.count) or i + 1 == len(grid):
             break  # (first: the first bracket is known)
-        good, i = i, len(grid) - 1 if seeded else min(_stride(grid, i, e, rate0, scan), max(cap - 1, i + 1))
+        r = climbed(float(grid[i]), e)
+        if r >= t_max:
+            break
+        if r > grid[i]:  # resume the walk above the climbs
+            good, i = i, int(np.searchsorted(grid, r, side="right"))
+            continue
+        good, i = i, len(grid) - 1 if seeded and not climbs else min(_stride(grid, i, e, rate0, scan),
+                                                                         max(cap - 1, i + 1))
     resolved = True
     for _ in range(max_rounds):
         ts, ev = _counted(evals)
@@ -404,7 +460,7 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
         for i in range(last):
             a, b = ev[i], ev[i + 1]
             rel = (b.kappa - a.kappa) / b.kappa
-            if rel < scan.rtol:
+            if rel < scan.rtol or any(ca <= ts[i] and ts[i + 1] <= cb for ca, cb in covered):
                 continue
             ra = rate0 if a.kappa == 0 else a.count.kappa_rate
             steady = n[i] == n[i + 1] and (b.kappa - a.kappa) * max(ra, b.count.kappa_rate) <= 0.5
@@ -413,7 +469,7 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
                 unsafe = not (steady or _stays_unstable(fp, scan, a, b)
                               or (_stays_out(fp, scan, a, ts[i], L, _hints(ev, i))
                                   and _stays_out(fp, scan, b, ts[i + 1], L, _hints(ev, i + 1)))
-                              or _chain(fp, scan, a, b, ts[i], ts[i + 1], _hints(ev, i + 1)))
+                              or _climb(fp, scan, a, ts[i], ts[i + 1], _hints(ev, i + 1), b)[0] >= ts[i + 1])
             elif n[i] != n[i + 1]:
                 unsafe = rel > bracket_width
             else:
@@ -551,10 +607,10 @@ def _stays_out(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t: float, L:
     return False
 
 
-def _speed(fp: FloquetProblem, scan: KappaScan, z: complex, t: float, dt: float) -> float | None:
-    """d log|z|/dt of the multiplier z at t, from Newton at t + dt; None where that Newton
-    does not stay with z."""
-    zp = fp.multiplier(float(scan.kappa(t + dt)), z)
+def _speed(fp: FloquetProblem, scan: KappaScan, z: complex, t: float, dt: float, build: bool = True) -> float | None:
+    """d log|z|/dt of the multiplier z at t, from Newton at t + dt (``build``: as
+    `FloquetProblem.multiplier`); None where that Newton does not stay with z."""
+    zp = fp.multiplier(float(scan.kappa(t + dt)), z, build=build)
     if not (np.isfinite(zp) and abs(zp - z) < 0.1 * abs(z)):
         return None
     return float((np.log(abs(zp)) - np.log(abs(z))) / dt)
@@ -566,32 +622,49 @@ def _held(z: complex, v: float, L: float) -> bool:
     return bool(np.log(abs(z)) > 2.0 * abs(v) * L)
 
 
-def _chain(fp: FloquetProblem, scan: KappaScan, a: _Evaluation, b: _Evaluation, ta: float, tb: float,
-           hints: list = (), links: int = 24, eta: float = 1e-4) -> bool:
-    """The count cannot return to 0 between two unstable evaluations, by continuation: the
-    unstable multiplier of ``a`` (`_stays_out`'s) with the most room, log|z| / |d log|z|/dt|,
-    followed by Newton across (ta, tb) in steps of L each of whose ends holds it outside for L
-    (log|z| > 2 |d log|z|/dt| L, the test `_stays_out` makes at an interval's ends), the last
-    step ending at b, which must hold one of its own for that step. Every step passes the
-    test the search applies to an interval between two counts, so it certifies what
-    splitting would, with Newton solves in place of counts (a multiplier that turns back
-    toward the circle shortens the steps until ``links`` run out: then the interval is split)."""
-    if not a.outside:
-        return False
-    z, v = max(zip(a.outside, a.speeds), key=lambda p: np.log(abs(p[0])) / max(abs(p[1]), 1e-300))
-    t = ta
+def _climb(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t0: float, t_end: float, hints: list = (),
+           end: _Evaluation | None = None, links: int = 24, max_step: float = 0.5,
+           eta: float = 1e-4) -> tuple[float, complex | None]:
+    """How far above ``e`` (at t0, unstable) the count provably stays above 0, by continuation:
+    the unstable multiplier of ``e`` (`_stays_out`'s) with the most room, log|z| / |d log|z|/dt|,
+    followed by Newton toward ``t_end`` in steps of L each of whose ends holds it outside for L
+    (log|z| > 2 |d log|z|/dt| L, the test `_stays_out` makes at an interval's ends; any unstable
+    multiplier Newton lands on will do). Every step passes the test the search applies to an
+    interval between two counts, so [t0, returned t] is certified as splitting would certify it,
+    with Newton solves in place of counts (on Taylor patches already made, else on products
+    of exponentials: a climb far above the counts makes no patch). A step whose Newton fails or whose end does not hold
+    is halved (twice at most), and no step is longer than ``max_step`` (a factor 1.65 in κ,
+    where the first-order motion is not trusted further); a multiplier that turns back toward the circle shortens the steps until ``links``
+    run out. Returns the t reached (t0: none found) and the
+    multiplier there.
+    With ``end`` (the evaluation at t_end) the last step ends at it, which must hold one of its
+    own multipliers for that step (`_stays_out`, whose solves it keeps for later tests)."""
+    if e.kappa <= 0 or not _stays_out(fp, scan, e, t0, 0.0, hints):
+        return t0, None
+    z, v = max(zip(e.outside, e.speeds), key=lambda p: np.log(abs(p[0])) / max(abs(p[1]), 1e-300))
+    t = t0
     for _ in range(links):
-        L = 0.45 * np.log(abs(z)) / max(abs(v), 1e-300)
-        if t + L >= tb:
-            return _held(z, v, tb - t) and _stays_out(fp, scan, b, tb, tb - t, [z] + list(hints))
-        z1 = fp.multiplier(float(scan.kappa(t + L)), z)
-        if not (np.isfinite(z1) and abs(z1) > 1.0):
-            return False
-        v1 = _speed(fp, scan, z1, t + L, eta * max(1.0, t + L))
-        if v1 is None or not _held(z1, v1, L):
-            return False
-        z, v, t = z1, v1, t + L
-    return False
+        # the step both ends hold to first order: log|z| > 2|v|L at the start, and at the end,
+        # where log|z| has moved by vL, for a multiplier moving in (v < 0) L < log|z| / 3|v|
+        L = min((0.45 if v > 0 else 0.3) * np.log(abs(z)) / max(abs(v), 1e-300), max_step)
+        for _ in range(3):  # the step halved where its end does not hold (the motion bends)
+            t1 = min(t + L, t_end)
+            if end is not None and t1 >= t_end:
+                if _held(z, v, t_end - t) and _stays_out(fp, scan, end, t_end, t_end - t, [z] + list(hints)):
+                    return t_end, z
+                L *= 0.5
+                continue
+            z1 = fp.multiplier(float(scan.kappa(t1)), z, build=False)
+            v1 = _speed(fp, scan, z1, t1, eta * max(1.0, t1), False) if np.isfinite(z1) and abs(z1) > 1.0 else None
+            if v1 is not None and _held(z1, v1, t1 - t):
+                break
+            L *= 0.5
+        else:
+            return t, z
+        z, v, t = z1, v1, t1
+        if t >= t_end:
+            return t_end, z
+    return t, z
 
 
 RINGS = (0.95, 0.8, 0.6, 0.4, 0.25)  # |w| = ρ: the multipliers with |z| > 1.05 … 4
