@@ -328,6 +328,7 @@ class _Evaluation:
     outside: list | None = None  # unstable multipliers found by Newton (`_stays_out`)
     speeds: list = field(default_factory=list)  # d log|z|/dt of each
     untried: list = field(default_factory=list)  # Newton starts not yet tried
+    hinted: list = field(default_factory=list)  # the hints given so far
     climb: float | None = None  # (edges) the t the climb from here reached (`count_search`)
 
 
@@ -412,7 +413,9 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
         stuck = None
         while climbs and t < t_max and e.count.count > 0 and e.kappa > 0:
             if e.climb is None:  # (once per evaluation: a later search on the memo reuses it)
-                _stays_out(fp, scan, e, t, t_max - t, [stuck] if stuck else [])  # every one Newton finds at e
+                ts_, ev_ = _counted(evals)
+                near = _hints(ev_, ts_.index(t)) if t in ts_ else []
+                _stays_out(fp, scan, e, t, t_max - t, ([stuck] if stuck else []) + near)  # every one found at e
                 r, stuck = _climb(fp, scan, e, t, min(t_max, float(scan.parameter(ratio * e.kappa))), links=64)
                 e.climb = next((x for x in (r, t + 0.9 * (r - t)) if r > t and junction(x) is not None), t)
                 if e.climb > t:
@@ -432,7 +435,9 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
         ts, ev = _counted(evals)
         r = climbed(ts[-1], ev[-1]) if len(ev) == len(evals) else t_max
         done = r >= t_max
-        good = i = min(int(np.searchsorted(grid, max(ts[-1], r), side="right")), len(grid) - 1)
+        # then, as without climbs, a count at κ_max (the rounds split what lies between; where it
+        # fails, the walk steps on from above the climbs)
+        good, i = int(np.searchsorted(grid, max(ts[-1], r), side="right")) - 1, len(grid) - 1
     while not done:  # ascending; nothing above a failed count
         e = evaluate(float(grid[i]))
         if e.count is None and i > good + 1:  # a stride into counts double precision cannot resolve
@@ -469,7 +474,7 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
                 unsafe = not (steady or _stays_unstable(fp, scan, a, b)
                               or (_stays_out(fp, scan, a, ts[i], L, _hints(ev, i))
                                   and _stays_out(fp, scan, b, ts[i + 1], L, _hints(ev, i + 1)))
-                              or _climb(fp, scan, a, ts[i], ts[i + 1], _hints(ev, i + 1), b)[0] >= ts[i + 1])
+                              or _climb(fp, scan, a, ts[i], ts[i + 1], _hints(ev, i + 1), b, max_step=np.inf)[0] >= ts[i + 1])
             elif n[i] != n[i + 1]:
                 unsafe = rel > bracket_width
             else:
@@ -588,8 +593,10 @@ def _stays_out(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t: float, L:
         return False
     if e.outside is None:
         e.outside = []
-        e.untried = sorted(hints, key=lambda z: -abs(z)) + [r * np.exp(1j * phi) for phi in e.count.near
-                                                             for r in (1.02, 1.1, 1.3)]
+        e.untried = [r * np.exp(1j * phi) for phi in e.count.near for r in (1.02, 1.1, 1.3)]
+    new = [z for z in hints if z not in e.hinted]  # (a later call may bring other neighbours')
+    e.hinted.extend(new)
+    e.untried[:0] = sorted(new, key=lambda z: -abs(z))
     if any(_held(z, v, L) for z, v in zip(e.outside, e.speeds)):
         return True
     dt = eta * max(1.0, t)
