@@ -390,6 +390,11 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
     rate0 = memo["rate0", scan.kappa_min]
     # (edges) t-intervals up to t_max where a climb certified the count above 0
     covered = memo.setdefault(("covered", scan.kappa_min, scan.rtol), []) if climbs else []
+    failed = memo.setdefault(("climb failed", scan.kappa_min, scan.rtol), [np.inf])  # the lowest failed end
+
+    def on_grid(t: float) -> float:
+        """The walk's grid point at or below t."""
+        return float(grid[max(int(np.searchsorted(grid, t * (1 + 1e-12), side="right")) - 1, 0)])
 
     def junction(t: float) -> _Evaluation | None:
         """A count where a climb stopped, kept only where it resolves (a climb may stop on a
@@ -405,21 +410,25 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
 
     def climbed(t: float, e: _Evaluation) -> float:
         """How far climbs from the unstable ``e`` (at t) certify the count above 0 (kept in
-        ``covered``; t: not at all), each at most ``ratio`` × in κ and ending at a count from
-        whose multipliers the next one starts (where that count does not resolve, at 0.9 of
-        the climb; else the climb certifies nothing: nothing is certified above a count that
-        does not resolve, and a multiplier of a revolution beyond double precision is not
-        trusted)."""
+        ``covered``; t: not at all), each at most ``ratio`` × in κ and ending at a count on the
+        walk's grid, from whose multipliers the next one starts. A climb to a count that does not resolve
+        certifies nothing (nothing is certified above a count that does not resolve, and a
+        multiplier of a revolution beyond double precision is not trusted), and no later
+        climb aims that high."""
         stuck = None
         while climbs and t < t_max and e.count.count > 0 and e.kappa > 0:
             if e.climb is None:  # (once per evaluation: a later search on the memo reuses it)
                 ts_, ev_ = _counted(evals)
                 near = _hints(ev_, ts_.index(t)) if t in ts_ else []
                 _stays_out(fp, scan, e, t, t_max - t, ([stuck] if stuck else []) + near)  # every one found at e
-                r, stuck = _climb(fp, scan, e, t, min(t_max, float(scan.parameter(ratio * e.kappa))), links=64)
-                e.climb = next((x for x in (r, t + 0.9 * (r - t)) if r > t and junction(x) is not None), t)
+                top = on_grid(min(t_max, float(scan.parameter(ratio * e.kappa)), failed[0]))
+                r, stuck = _climb(fp, scan, e, t, top, links=64, build=False) if top > t else (t, None)
+                r = on_grid(r)  # (counts on the walk's grid: the patches the walk would make)
+                e.climb = r if r > t and junction(r) is not None else t
                 if e.climb > t:
                     covered.append((t, e.climb))
+                elif r > t:  # no climb aims that high again (a stiff part's count there costs seconds)
+                    failed[0] = min(failed[0], r)
             if e.climb <= t:
                 break
             if e.climb >= t_max:  # (an earlier search's climb past this one's κ_max)
@@ -474,7 +483,8 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
                 unsafe = not (steady or _stays_unstable(fp, scan, a, b)
                               or (_stays_out(fp, scan, a, ts[i], L, _hints(ev, i))
                                   and _stays_out(fp, scan, b, ts[i + 1], L, _hints(ev, i + 1)))
-                              or _climb(fp, scan, a, ts[i], ts[i + 1], _hints(ev, i + 1), b, max_step=np.inf)[0] >= ts[i + 1])
+                              or _climb(fp, scan, a, ts[i], ts[i + 1], _hints(ev, i + 1), b, max_step=np.inf, tries=1)[0]
+                              >= ts[i + 1])
             elif n[i] != n[i + 1]:
                 unsafe = rel > bracket_width
             else:
@@ -630,8 +640,8 @@ def _held(z: complex, v: float, L: float) -> bool:
 
 
 def _climb(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t0: float, t_end: float, hints: list = (),
-           end: _Evaluation | None = None, links: int = 24, max_step: float = 0.5,
-           eta: float = 1e-4) -> tuple[float, complex | None]:
+           end: _Evaluation | None = None, links: int = 24, max_step: float = 0.5, build: bool = True,
+           tries: int = 3, eta: float = 1e-4) -> tuple[float, complex | None]:
     """How far above ``e`` (at t0, unstable) the count provably stays above 0, by continuation:
     the unstable multiplier of ``e`` (`_stays_out`'s) with the most room, log|z| / |d log|z|/dt|,
     followed by Newton toward ``t_end`` in steps of L each of whose ends holds it outside for L
@@ -654,15 +664,15 @@ def _climb(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t0: float, t_end
         # the step both ends hold to first order: log|z| > 2|v|L at the start, and at the end,
         # where log|z| has moved by vL, for a multiplier moving in (v < 0) L < log|z| / 3|v|
         L = min((0.45 if v > 0 else 0.3) * np.log(abs(z)) / max(abs(v), 1e-300), max_step)
-        for _ in range(3):  # the step halved where its end does not hold (the motion bends)
+        for _ in range(tries):  # the step halved where its end does not hold (the motion bends)
             t1 = min(t + L, t_end)
             if end is not None and t1 >= t_end:
                 if _held(z, v, t_end - t) and _stays_out(fp, scan, end, t_end, t_end - t, [z] + list(hints)):
                     return t_end, z
                 L *= 0.5
                 continue
-            z1 = fp.multiplier(float(scan.kappa(t1)), z, build=False)
-            v1 = _speed(fp, scan, z1, t1, eta * max(1.0, t1), False) if np.isfinite(z1) and abs(z1) > 1.0 else None
+            z1 = fp.multiplier(float(scan.kappa(t1)), z, build=build)
+            v1 = _speed(fp, scan, z1, t1, eta * max(1.0, t1), build) if np.isfinite(z1) and abs(z1) > 1.0 else None
             if v1 is not None and _held(z1, v1, t1 - t):
                 break
             L *= 0.5
