@@ -411,10 +411,10 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
     def climbed(t: float, e: _Evaluation) -> float:
         """How far climbs from the unstable ``e`` (at t) certify the count above 0 (kept in
         ``covered``; t: not at all), each at most ``ratio`` × in κ and ending at a count on the
-        walk's grid, from whose multipliers the next one starts. A climb to a count that does not resolve
-        certifies nothing (nothing is certified above a count that does not resolve, and a
-        multiplier of a revolution beyond double precision is not trusted), and no later
-        climb aims that high."""
+        walk's grid, from whose multipliers the next one starts. A climb to a count that does
+        not resolve certifies nothing (nothing is certified above a count that does not
+        resolve, and a multiplier of a revolution beyond double precision is not trusted), and
+        no later climb aims that high."""
         stuck = None
         while climbs and t < t_max and e.count.count > 0 and e.kappa > 0:
             if e.climb is None:  # (once per evaluation: a later search on the memo reuses it)
@@ -483,8 +483,8 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
                 unsafe = not (steady or _stays_unstable(fp, scan, a, b)
                               or (_stays_out(fp, scan, a, ts[i], L, _hints(ev, i))
                                   and _stays_out(fp, scan, b, ts[i + 1], L, _hints(ev, i + 1)))
-                              or _climb(fp, scan, a, ts[i], ts[i + 1], _hints(ev, i + 1), b, max_step=np.inf, tries=1)[0]
-                              >= ts[i + 1])
+                              or _climb(fp, scan, a, ts[i], ts[i + 1], _hints(ev, i + 1), b,
+                                        max_step=np.inf, tries=1)[0] >= ts[i + 1])
             elif n[i] != n[i + 1]:
                 unsafe = rel > bracket_width
             else:
@@ -647,15 +647,16 @@ def _climb(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t0: float, t_end
     followed by Newton toward ``t_end`` in steps of L each of whose ends holds it outside for L
     (log|z| > 2 |d log|z|/dt| L, the test `_stays_out` makes at an interval's ends; any unstable
     multiplier Newton lands on will do). Every step passes the test the search applies to an
-    interval between two counts, so [t0, returned t] is certified as splitting would certify it,
-    with Newton solves in place of counts (on Taylor patches already made, else on products
-    of exponentials: a climb far above the counts makes no patch). A step whose Newton fails or whose end does not hold
-    is halved (twice at most), and no step is longer than ``max_step`` (a factor 1.65 in κ,
-    where the first-order motion is not trusted further); a multiplier that turns back toward the circle shortens the steps until ``links``
-    run out. Returns the t reached (t0: none found) and the
-    multiplier there.
-    With ``end`` (the evaluation at t_end) the last step ends at it, which must hold one of its
-    own multipliers for that step (`_stays_out`, whose solves it keeps for later tests)."""
+    interval between two counts, so [t0, returned t] is certified as splitting would certify
+    it, with Newton solves in place of counts (``build`` False: on Taylor patches already made,
+    else on products of exponentials, for a climb far above the counts).
+
+    A step whose Newton fails or whose end does not hold is halved (``tries`` − 1 times); no
+    step is longer than ``max_step`` (a factor 1.65 in κ, beyond which the first-order motion
+    is not trusted); a multiplier that turns back toward the circle shortens the steps until
+    ``links`` run out. With ``end`` (the evaluation at t_end) the last step ends at it, which
+    must hold one of its own multipliers for that step (`_stays_out`, whose solves it keeps for
+    later tests). Returns the t reached (t0: none) and the multiplier there."""
     if e.kappa <= 0 or not _stays_out(fp, scan, e, t0, 0.0, hints):
         return t0, None
     z, v = max(zip(e.outside, e.speeds), key=lambda p: np.log(abs(p[0])) / max(abs(p[1]), 1e-300))
