@@ -257,3 +257,16 @@ def test_multiplier_search_gives_up_inside_the_floor_only_after_its_first_steps(
     for guess in (0.7, 0.8):
         z = multiplier_near(psi, guess, floor=0.9)
         assert abs(z - 1.0596305433176567) < 1e-12
+
+
+def test_a_stalled_multiplier_search_returns_nan_not_its_last_iterate():
+    """λ(z) = 0.05 + 1e17 (z − 1.5): from 1.5 the secant goes to 0.05, where g is −1.45e17, and
+    back to 1.5 to the last bit, where g = −1.45 again: it stalls with its last iterate the
+    guess itself. Taken as a multiplier of modulus 1.5 that held a count of unstable
+    multipliers (a 1-DOF stable set at 1100 rpm did, with speed 0 from the same stall a step
+    on). It, and a search that runs out of steps, must give NaN."""
+    steep = lambda z: np.array([[0.05 + 1e17 * (z - 1.5)]], dtype=complex)  # noqa: E731
+    assert np.isnan(multiplier_near(steep, 1.5))
+    tanh = lambda z: np.array([[0.5 + 0.6 * np.tanh(3 * (z - 0.5))]])  # noqa: E731
+    assert np.isnan(multiplier_near(tanh, 0.6, maxiter=3))
+    assert abs(multiplier_near(tanh, 0.6) - 0.5) < 1e-12

@@ -70,7 +70,7 @@ def lobe_highlights(kappa_crit, best: int = 5) -> tuple[int, list[int]]:
 # intervals the certificate covers).
 # 7: (edges) climbs from the walk's unstable counts toward kappa_max; counts whose h is rounding
 # noise fail early (the stable set may be certified higher up).
-SEARCH_VERSION = 7
+SEARCH_VERSION = 8
 
 
 def lobe_inputs(case) -> dict:

@@ -432,6 +432,22 @@ class ClosedLoopProblem:
                 return complex(1.0 / w)
         return complex(np.nan)
 
+    def motion(self, kappa: float, z: complex) -> complex | None:
+        """d log z/dκ of the closed-loop multiplier z at κ: on H(w; κ)v = 0 (w = 1/z), with u
+        the left null vector, dw/dκ = −uᴴH_κv / uᴴH_w v and d log z/dκ = −(dw/dκ)/w; None
+        where H is not finite or the zero is not simple."""
+        w = 1.0 / complex(z)
+        H, Hw, Hk = (x[0] for x in self.matrix(np.array([kappa]), np.array([w]), derivatives=True))
+        if not (np.all(np.isfinite(H)) and np.all(np.isfinite(Hw)) and np.all(np.isfinite(Hk))):
+            return None
+        U, _, Vh = np.linalg.svd(H)
+        u, v = U[:, -1].conj(), Vh[-1].conj()
+        den = u @ Hw @ v
+        if den == 0:
+            return None
+        rate = (u @ Hk @ v) / (den * w)
+        return complex(rate) if np.isfinite(rate) else None
+
     def crossing(self, kappa: float, theta: float, tol: float = 1e-11, maxiter: int = 30, classify: bool = True,
                  within: tuple[float, float] | None = None, exact: bool = True) -> Crossing | None:
         """Newton on (log κ, θ) for h(κ, e^{−iθ}) = 0 (a multiplier e^{iθ} on the circle), its

@@ -194,6 +194,33 @@ class FloquetProblem:
         settles inside |z| = ``floor`` (`multiplier_near`); ``build``: as `psi_series`."""
         return multiplier_near(lambda z: self.psi_series(kappa, z, build)[0], guess, tol, maxiter, floor)
 
+    def motion(self, kappa: float, z: complex) -> complex | None:
+        """d log z/dκ of the multiplier z at κ, from the implicit λ(c) = z, c = κ(1 − μ/z):
+        d log z/dκ = a(1 − μ/z)/(1 − aκμ/z), a = d log λ/dc = y Ψ_c x/λ (x, y the right and
+        left eigenvectors, Ψ_c from a Taylor patch already made); None without one, or where
+        the eigenvalue is not simple enough to differentiate (the caller then differences
+        two Newton solves)."""
+        z, mu = complex(z), self.overlap
+        ladder = self._ladder(kappa, build=False) if mu != 0.0 and kappa > 0 and np.isfinite(z) and z != 0 else None
+        if ladder is None:
+            return None
+        kb, _ = ladder
+        v = 1.0 - kappa * (1.0 - mu / z) / kb
+        if abs(v) > 1.0 + 1e-3:
+            return None
+        P, dPv = _polyval(self._with_derivative(kb), np.array([v]))[0]
+        if not (np.all(np.isfinite(P)) and np.all(np.isfinite(dPv))):
+            return None
+        lam, X = np.linalg.eig(P)
+        i = int(np.argmin(np.abs(lam - z)))
+        try:
+            y = np.linalg.solve(X.T, np.eye(len(lam))[i])  # row i of X⁻¹ (y x = 1)
+        except np.linalg.LinAlgError:
+            return None
+        a = -(y @ dPv @ X[:, i]) / (kb * lam[i])
+        rate = a * (1.0 - mu / z) / (1.0 - a * kappa * mu / z)
+        return complex(rate) if np.isfinite(rate) else None
+
     def unstable_count(self, kappa: float, initial: int = 12, max_depth: int = 40,
                        max_samples: int = 4000, radius: float = 1.0) -> Count:
         """Number of multipliers with |z| > 1 by the argument principle (module docstring).
@@ -535,10 +562,12 @@ def multiplier_near(psi, guess: complex, tol: float = 1e-13, maxiter: int = 60, 
                     settle: int = 3) -> complex:
     """Root of z ∈ spec Ψ(z) near ``guess`` for any callable z ↦ Ψ(z) (n × n).
 
-    Secant on g(z) = λ(z) − z, λ(z) the eigenvalue of Ψ(z) nearest z. NaN when, after
-    ``settle`` steps, an iterate is inside |z| = ``floor``: a caller after the multipliers
-    outside a circle gives up a solve heading for one inside (the first steps may dip in
-    and come back out)."""
+    Secant on g(z) = λ(z) − z, λ(z) the eigenvalue of Ψ(z) nearest z, to |g| ≤ tol·max(1, |z|);
+    NaN where it does not get there (it diverges, stalls or runs out of steps: a stalled
+    secant's last iterate is no multiplier, and a caller that took it for one, e.g. the
+    guess itself, would hold a count with it) or when, after ``settle`` steps, an iterate
+    is inside |z| = ``floor``: a caller after the multipliers outside a circle gives up a
+    solve heading for one inside (the first steps may dip in and come back out)."""
     def lam(z):
         M = psi(z)
         if not np.all(np.isfinite(M)):
@@ -556,9 +585,9 @@ def multiplier_near(psi, guess: complex, tol: float = 1e-13, maxiter: int = 60, 
         if abs(g1) <= tol * max(1.0, abs(z1)):
             return z1
         if g1 == g0 or not np.isfinite(g1):
-            break
+            break  # (stalled: not a multiplier)
         z0, z1, g0 = z1, z1 - g1 * (z1 - z0) / (g1 - g0), g1
-    return z1
+    return complex(np.nan, np.nan)
 
 
 def smooth_psi(A, B, period: float, z: complex, rtol: float = 1e-13) -> np.ndarray:

@@ -123,6 +123,26 @@ class InvariantProblem:
         inv_k = np.exp(-self.k * np.log(lam))  # λ^{−k}
         return A - inv_k * B, dA - inv_k * (dB - self.k * B / lam), Ak - inv_k * Bk
 
+    def at(self, kappa: float, lam: complex) -> tuple[complex, complex, complex]:
+        """`evaluate` at one point, by Horner in Python scalars (Newton's inner loop: numpy's
+        per-call overhead on n + 1 coefficients is a hundred times the arithmetic)."""
+        cols = self.__dict__.setdefault("_columns", {})
+        if kappa not in cols:
+            cols[kappa] = [[complex(x) for x in col[::-1]] for col in self._coef(kappa).T]
+        lam = complex(lam)
+        A, dA, B, dB, Ak, Bk = (_horner(c, lam) for c in cols[kappa])
+        inv_k = lam ** -self.k
+        return A - inv_k * B, dA - inv_k * (dB - self.k * B / lam), Ak - inv_k * Bk
+
+    def motion(self, kappa: float, lam: complex) -> complex | None:
+        """d log λ/dκ of the step root λ (u(λ; κ) = 0; the search's 'multiplier', whose
+        log-distance to the circle is 1/k of z = λ^k's): −u_κ/(λ u_λ); None where u_λ
+        vanishes (a double root)."""
+        _, du, uk = self.at(kappa, lam)
+        if du == 0:
+            return None
+        return complex(-uk / (du * complex(lam)))
+
     def _circle(self, kappa: float, phi: np.ndarray, R: float):
         lam = R * np.exp(1j * phi)
         u, du, uk = self.evaluate(kappa, lam)
@@ -151,10 +171,10 @@ class InvariantProblem:
         is the exact method's (`floquet.exact.FloquetProblem.multiplier`); nothing is built here."""
         lam, low = complex(guess), floor ** (1.0 / self.k)
         for it in range(maxiter):
-            u, du, _ = self.evaluate(kappa, np.array([lam]))
-            if du[0] == 0 or not np.isfinite(u[0] / du[0]):
+            u, du, _ = self.at(kappa, lam)
+            if du == 0 or not np.isfinite(u / du):
                 return complex(np.nan)
-            step = u[0] / du[0]
+            step = u / du
             lam -= step
             if not (np.isfinite(lam) and 1e-6 < abs(lam) < 1e6) or (it >= settle and abs(lam) < low):
                 return complex(np.nan)
@@ -173,7 +193,7 @@ class InvariantProblem:
         for _ in range(maxiter):
             kap = float(np.exp(v))
             lam = np.exp(1j * ph)
-            u, du, uk = (x[0] for x in self.evaluate(kap, np.array([lam])))
+            u, du, uk = self.at(kap, lam)
             if u == 0:
                 break
             a, b = kap * uk / u, 1j * lam * du / u  # d log u/d log κ, d log u/dφ
@@ -200,13 +220,21 @@ class InvariantProblem:
         if real:
             phi = 0.0 if phi < 1e-9 else np.pi
         lam = np.exp(1j * phi)
-        _, du, uk = (x[0] for x in self.evaluate(c.kappa, np.array([lam])))
+        _, du, uk = self.at(c.kappa, lam)
         speed = (-uk / (lam * du)).real
         return Crossing(c.kappa, phi, 1 if speed > 0 else -1, 1 if real else 2)
 
     def z_angle(self, phi) -> np.ndarray:
         """θ = |arg z| ∈ [0, π] of the multiplier z = λ^k of a root at angle φ."""
         return np.abs(np.angle(np.exp(1j * self.k * np.asarray(phi, dtype=float))))
+
+
+def _horner(c: list, x: complex) -> complex:
+    """Σ_j c_j x^(d − j), c highest power first."""
+    out = 0j
+    for a in c:
+        out = out * x + a
+    return out
 
 
 MAX_STATES = 6  # Faddeev–LeVerrier loses accuracy as n grows: larger plants keep the dense monitor

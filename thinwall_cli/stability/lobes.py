@@ -625,8 +625,12 @@ def _stays_out(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t: float, L:
 
 
 def _speed(fp: FloquetProblem, scan: KappaScan, z: complex, t: float, dt: float, build: bool = True) -> float | None:
-    """d log|z|/dt of the multiplier z at t, from Newton at t + dt (``build``: as
+    """d log|z|/dt of the multiplier z at t: from the problem's implicit derivative
+    d log z/dκ (`motion`) where it has one, else from Newton at t + dt (``build``: as
     `FloquetProblem.multiplier`); None where that Newton does not stay with z."""
+    rate = fp.motion(float(scan.kappa(t)), z)
+    if rate is not None:
+        return float(rate.real * scan.kappa_min * np.cosh(t))  # dκ/dt = κ_min cosh t
     zp = fp.multiplier(float(scan.kappa(t + dt)), z, build=build)
     if not (np.isfinite(zp) and abs(zp - z) < 0.1 * abs(z)):
         return None
