@@ -270,3 +270,25 @@ def test_a_stalled_multiplier_search_returns_nan_not_its_last_iterate():
     tanh = lambda z: np.array([[0.5 + 0.6 * np.tanh(3 * (z - 0.5))]])  # noqa: E731
     assert np.isnan(multiplier_near(tanh, 0.6, maxiter=3))
     assert abs(multiplier_near(tanh, 0.6) - 0.5) < 1e-12
+
+
+def test_a_count_estimates_the_zeros_it_counts_from_its_own_samples():
+    """h(w) = e^{2w} Π (1 − w/w_i) with zeros 0.5 e^{±i}, −0.3 and 0.9 inside the unit circle
+    (one 0.1 from it) and 1.6 outside: the count's adaptive samples give the four inside to
+    2 % (`zeros_inside`: moments of d log h, then Newton's identities), the one outside not."""
+    from thinwall_cli.floquet.exact import winding_samples
+
+    inside = np.array([0.5 * np.exp(1j), 0.5 * np.exp(-1j), -0.3, 0.9])
+    roots = np.concatenate([inside, [1.6]])
+
+    def circle(phi):
+        w = np.exp(1j * phi)
+        logh = 2 * w + np.sum(np.log(1 - w[:, None] / roots), axis=1)
+        rate = 1j * w * (2 + np.sum(1 / (w[:, None] - roots), axis=1))  # d log h/dφ
+        return np.exp(1j * logh.imag), logh.real, rate, np.zeros(len(w))
+
+    phi, count, _, _, _, zeros = winding_samples(circle, 12, 40, 4000, 1.0, estimate=8)
+    assert count == 4 and len(zeros) == 4
+    for w in inside:
+        assert np.min(np.abs(np.array(zeros) - w)) < 0.02 * abs(w), (w, zeros)
+    assert winding_samples(circle, 12, 40, 4000, 1.0, estimate=3)[5] == ()  # more than asked for: none

@@ -44,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..sdm.steps import expm_batched
-from .exact import Count, Crossing, FloquetProblem, _polyval, winding_samples
+from .exact import ESTIMATE, Count, Crossing, FloquetProblem, _polyval, winding_samples
 
 
 _SEGMENTS: dict = {}  # plant and speed → the augmented segments (`ClosedLoopProblem._augmented`)
@@ -389,12 +389,12 @@ class ClosedLoopProblem:
         key = (kappa, initial, max_depth, max_samples, radius)
         cache = self.__dict__.setdefault("_counts", {})  # (a caller's check at κ = 0 and its search's first count)
         if key not in cache:
-            phi, count, minima, rate, krate = winding_samples(lambda p: self._circle(kappa, p, radius), initial,
-                                                              max_depth, max_samples, kappa)
+            phi, count, minima, rate, krate, zeros = winding_samples(lambda p: self._circle(kappa, p, radius), initial,
+                                                                     max_depth, max_samples, kappa, ESTIMATE)
             dist = 1.0 / np.maximum(np.abs(rate[minima]), 1e-300)  # the nearest zeros' distance, ≈ 1/|rate|
             near = tuple(float(phi[i]) for i, d in zip(minima, dist) if d < 0.5)
             cache[key] = Count(count, len(phi), float(dist.min()), float(phi[minima[np.argmin(dist)]]),
-                               near, float(np.abs(krate).max()))
+                               near, float(np.abs(krate).max()), tuple(1.0 / (radius * w) for w in zeros))
         return cache[key]
 
     # -- multipliers and crossings -------------------------------------------------------

@@ -57,6 +57,10 @@ class Count:
     closest_theta: float = float("nan")
     near: tuple = ()
     kappa_rate: float = 0.0  # max over the samples of |d log h/dκ| (1/(N/m)): step control in κ
+    zeros: tuple = ()  # estimates of the multipliers counted (`zeros_inside`; up to ESTIMATE of them)
+
+
+ESTIMATE = 8  # the most multipliers a count estimates from its samples (`zeros_inside`)
 
 
 @dataclass(frozen=True)
@@ -194,22 +198,26 @@ class FloquetProblem:
         settles inside |z| = ``floor`` (`multiplier_near`); ``build``: as `psi_series`."""
         return multiplier_near(lambda z: self.psi_series(kappa, z, build)[0], guess, tol, maxiter, floor)
 
-    def motion(self, kappa: float, z: complex) -> complex | None:
+    def motion(self, kappa: float, z: complex, eps: float = 1e-5) -> complex | None:
         """d log z/dκ of the multiplier z at κ, from the implicit λ(c) = z, c = κ(1 − μ/z):
-        d log z/dκ = a(1 − μ/z)/(1 − aκμ/z), a = d log λ/dc = y Ψ_c x/λ (x, y the right and
-        left eigenvectors, Ψ_c from a Taylor patch already made); None without one, or where
-        the eigenvalue is not simple enough to differentiate (the caller then differences
-        two Newton solves)."""
+        d log z/dκ = a(1 − μ/z)/(1 − aκμ/z), a = d log λ/dc = y Φ'(c) x/λ (x, y the right
+        and left eigenvectors), Φ' from a Taylor patch already made, else by a central
+        difference of two products of exponentials (c(1 ± ``eps``), in one batch with Φ(c));
+        None where Φ is not finite or the eigenvector matrix is singular (the caller then
+        differences two Newton solves)."""
         z, mu = complex(z), self.overlap
-        ladder = self._ladder(kappa, build=False) if mu != 0.0 and kappa > 0 and np.isfinite(z) and z != 0 else None
-        if ladder is None:
+        if mu == 0.0 or not kappa > 0 or not np.isfinite(z) or z == 0:
             return None
-        kb, _ = ladder
-        v = 1.0 - kappa * (1.0 - mu / z) / kb
-        if abs(v) > 1.0 + 1e-3:
-            return None
-        P, dPv = _polyval(self._with_derivative(kb), np.array([v]))[0]
-        if not (np.all(np.isfinite(P)) and np.all(np.isfinite(dPv))):
+        c = kappa * (1.0 - mu / z)
+        ladder = self._ladder(kappa, build=False)
+        v = None if ladder is None else 1.0 - c / ladder[0]
+        if v is not None and abs(v) <= 1.0 + 1e-3:
+            P, dPv = _polyval(self._with_derivative(ladder[0]), np.array([v]))[0]
+            dP = -dPv / ladder[0]
+        else:  # (Ψ depends on κ and z through c alone: c(1 ± ε) is κ(1 ± ε) at this z)
+            P, up, down = self.psi(kappa * np.array([1.0, 1.0 + eps, 1.0 - eps]), z)
+            dP = (up - down) / (2.0 * eps * c)
+        if not (np.all(np.isfinite(P)) and np.all(np.isfinite(dP))):
             return None
         lam, X = np.linalg.eig(P)
         i = int(np.argmin(np.abs(lam - z)))
@@ -217,7 +225,7 @@ class FloquetProblem:
             y = np.linalg.solve(X.T, np.eye(len(lam))[i])  # row i of X⁻¹ (y x = 1)
         except np.linalg.LinAlgError:
             return None
-        a = -(y @ dPv @ X[:, i]) / (kb * lam[i])
+        a = (y @ dP @ X[:, i]) / lam[i]
         rate = a * (1.0 - mu / z) / (1.0 - a * kappa * mu / z)
         return complex(rate) if np.isfinite(rate) else None
 
@@ -250,15 +258,15 @@ class FloquetProblem:
         if kappa == 0.0:
             lam = self.multipliers_at_zero()
             return Count(int(np.sum(np.abs(lam) > 1.0)), 1, float(np.min(np.abs(1 - np.abs(lam)))))
-        phi, count, minima, _, krate = winding_samples(lambda p: self._circle(kappa, p, radius), initial,
-                                                       max_depth, max_samples, kappa)
+        phi, count, minima, _, krate, zeros = winding_samples(lambda p: self._circle(kappa, p, radius), initial,
+                                                              max_depth, max_samples, kappa, ESTIMATE)
         # the eigenvalues at the local minima of |h| give the distance of μ_k to 1
         w = radius * np.exp(1j * phi[minima])
         mu = np.linalg.eigvals(w[:, None, None] * self.psi_series(kappa, 1.0 / w))
         dist = np.abs(1 - mu).min(axis=1)
         near = tuple(float(phi[i]) for i, d in sorted(zip(minima, dist), key=lambda x: x[1]) if d < 0.5)
         return Count(count, len(phi), float(dist.min()), float(phi[minima[np.argmin(dist)]]), near,
-                     float(np.abs(krate).max()))
+                     float(np.abs(krate).max()), tuple(1.0 / (radius * w) for w in zeros))
 
     def _ladder(self, kappa: float, build: bool = True) -> tuple[float, np.ndarray] | None:
         """(κ_b, `patch`) for κ: the smallest power of 4 (N/m) κ_b ≥ κ, so that a few
@@ -456,14 +464,15 @@ class FloquetProblem:
         return float(abs(theta + 2 * np.pi * l) / (2 * np.pi * T))
 
 
-def winding_samples(circle, initial: int, max_depth: int, max_samples: int, kappa: float):
+def winding_samples(circle, initial: int, max_depth: int, max_samples: int, kappa: float, estimate: int = 0):
     """The adaptive samples of φ ∈ [0, π] for the argument principle: ``circle(φ)`` gives
     h's phase factor, log|h|, d log h/dφ and ∂ log h/∂κ; an interval is halved while its
     phase step exceeds π/4 or, to first order from either end, log h moves by more than 1
     across it. Returns φ, the winding number over the whole circle (h(w̄) = conj h(w)), the
     indices of the (at most 3) local minima of |h|, nearest zero first (distance ≈
-    1/|d log h/dφ|): where multipliers pass near the circle, and ∂ log h/∂κ at the samples.
-    ArithmeticError if unresolved."""
+    1/|d log h/dφ|): where multipliers pass near the circle, d log h/dφ and ∂ log h/∂κ at
+    the samples, and, where the winding number is 1 … ``estimate``, estimates of the zeros
+    inside in the variable e^{iφ} (`zeros_inside`; else ()). ArithmeticError if unresolved."""
     phi = np.linspace(0.0, np.pi, initial + 1)
     sign, logabs, rate, krate = circle(phi)
     split = np.zeros(1, dtype=bool)
@@ -489,10 +498,39 @@ def winding_samples(circle, initial: int, max_depth: int, max_samples: int, kapp
     if split.any():
         raise ArithmeticError(f"argument principle did not resolve at kappa = {kappa:g} "
                               "(a multiplier on the unit circle?)")
-    count = int(round(float(np.sum(np.angle(sign[1:] / sign[:-1]))) / np.pi))
+    steps = np.angle(sign[1:] / sign[:-1])
+    count = int(round(float(np.sum(steps)) / np.pi))
     pad = np.concatenate([[np.inf], logabs, [np.inf]])
     minima = np.flatnonzero((logabs <= pad[:-2]) & (logabs <= pad[2:]))
-    return phi, count, minima[np.argsort(-np.abs(rate[minima]))][:3], rate, krate
+    zeros = ()
+    if 0 < count <= estimate:
+        zeros = zeros_inside(phi, logabs + 1j * np.concatenate([[0.0], np.cumsum(steps)]), rate, count)
+    return phi, count, minima[np.argsort(-np.abs(rate[minima]))][:3], rate, krate, zeros
+
+
+def zeros_inside(phi: np.ndarray, logh: np.ndarray, rate: np.ndarray, count: int) -> tuple:
+    """Estimates of the ``count`` zeros inside |ŵ| < 1 of an entire h with real coefficients
+    from its samples on ŵ = e^{iφ}, φ ∈ [0, π] (log h continuous, up to a constant, and
+    d log h/dφ): the power sums s_p = Σ ŵ_i^p = (1/2πi)∮ ŵ^p d log h = Im(I_p)/π with
+    I_p = ∫_0^π ŵ^p d log h = [ŵ^p log h]_0^π − ∫_0^π ipŵ^p log h dφ (by parts: log h is
+    smooth where d log h/dφ peaks, near a zero by the circle), the last integral by the
+    trapezoid rule with its end-derivative correction (fourth order), then the zeros as
+    roots of the polynomial Newton's identities give. Starting points for Newton, not
+    results: a few per cent off where the samples are coarse (the count's own), worse as
+    the count grows (the identities amplify the sums' errors)."""
+    w, d = np.exp(1j * phi), np.diff(phi)
+    s = []
+    for p in range(1, count + 1):
+        wp = w ** p
+        F, dF = 1j * p * wp * logh, 1j * p * wp * (1j * p * logh + rate)
+        J = np.sum(0.5 * d * (F[1:] + F[:-1]) + d ** 2 / 12 * (dF[:-1] - dF[1:]))
+        s.append(float((wp[-1] * logh[-1] - wp[0] * logh[0] - J).imag) / np.pi)
+    e = [1.0]  # elementary symmetric functions: k e_k = Σ_{i ≤ k} (−1)^{i−1} e_{k−i} s_i
+    for k in range(1, count + 1):
+        e.append(sum((-1) ** (i - 1) * e[k - i] * s[i - 1] for i in range(1, k + 1)) / k)
+    with np.errstate(all="ignore"):
+        roots = np.roots([(-1) ** k * e[k] for k in range(count + 1)])
+    return tuple(complex(r) for r in roots if np.isfinite(r) and 0 < abs(r) < 1)
 
 
 def rounding_floor(exponents: np.ndarray) -> np.ndarray:

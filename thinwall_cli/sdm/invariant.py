@@ -156,7 +156,7 @@ class InvariantProblem:
         principle on u (adaptive sampling of `floquet.exact.winding_samples`)."""
         R = radius ** (-1.0 / self.k)
         initial = max(initial, 2 * self.k)  # λ^{−k} turns k times around the circle
-        phi, wind, minima, rate, krate = winding_samples(lambda p: self._circle(kappa, p, R), initial,
+        phi, wind, minima, rate, krate, _ = winding_samples(lambda p: self._circle(kappa, p, R), initial,
                                                          max_depth, max_samples, kappa)
         # a root at distance d of the circle: |rate| ≈ 1/d near it, and |z| − 1 ≈ k d
         dist = self.k / np.maximum(np.abs(rate[minima]), 1e-300)

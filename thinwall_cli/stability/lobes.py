@@ -327,7 +327,8 @@ class _Evaluation:
     rings: dict = field(default_factory=dict)
     outside: list | None = None  # unstable multipliers found by Newton (`_stays_out`)
     speeds: list = field(default_factory=list)  # d log|z|/dt of each
-    untried: list = field(default_factory=list)  # Newton starts not yet tried
+    estimates: list = field(default_factory=list)  # the count's estimates of its multipliers, not yet tried
+    untried: list = field(default_factory=list)  # other Newton starts not yet tried
     hinted: list = field(default_factory=list)  # the hints given so far
     climb: float | None = None  # (edges) the t the climb from here reached (`count_search`)
 
@@ -603,6 +604,7 @@ def _stays_out(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t: float, L:
         return False
     if e.outside is None:
         e.outside = []
+        e.estimates = sorted((z for z in getattr(e.count, "zeros", ()) if z.imag >= 0), key=lambda z: -abs(z))  # (one of a pair)
         e.untried = [r * np.exp(1j * phi) for phi in e.count.near for r in (1.02, 1.1, 1.3)]
     new = [z for z in hints if z not in e.hinted]  # (a later call may bring other neighbours')
     e.hinted.extend(new)
@@ -610,8 +612,8 @@ def _stays_out(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t: float, L:
     if any(_held(z, v, L) for z, v in zip(e.outside, e.speeds)):
         return True
     dt = eta * max(1.0, t)
-    while e.untried:
-        z = fp.multiplier(e.kappa, e.untried.pop(0), floor=floor)
+    while e.estimates or e.untried:
+        z = fp.multiplier(e.kappa, (e.estimates or e.untried).pop(0), floor=floor)
         if not np.isfinite(z) or abs(z) <= 1.0 or any(abs(z - s) < 1e-8 * abs(z) for s in e.outside):
             continue
         v = _speed(fp, scan, z, t, dt)
@@ -626,9 +628,11 @@ def _stays_out(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t: float, L:
 
 def _speed(fp: FloquetProblem, scan: KappaScan, z: complex, t: float, dt: float, build: bool = True) -> float | None:
     """d log|z|/dt of the multiplier z at t: from the problem's implicit derivative
-    d log z/dκ (`motion`) where it has one, else from Newton at t + dt (``build``: as
-    `FloquetProblem.multiplier`); None where that Newton does not stay with z."""
-    rate = fp.motion(float(scan.kappa(t)), z)
+    d log z/dκ (`motion`, optional in a problem) where it has one, else from Newton at
+    t + dt (``build``: as `FloquetProblem.multiplier`); None where that Newton does not stay
+    with z."""
+    motion = getattr(fp, "motion", None)
+    rate = None if motion is None else motion(float(scan.kappa(t)), z)
     if rate is not None:
         return float(rate.real * scan.kappa_min * np.cosh(t))  # dκ/dt = κ_min cosh t
     zp = fp.multiplier(float(scan.kappa(t + dt)), z, build=build)
