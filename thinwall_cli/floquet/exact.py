@@ -195,8 +195,40 @@ class FloquetProblem:
                    floor: float = 0.0, build: bool = True) -> complex:
         """The Floquet multiplier nearest ``guess`` at cutting stiffness ``kappa`` (N/m),
         by secant on g(z) = λ(Ψ(z)) − z to |g| ≤ ``tol``·max(1, |z|); NaN if it diverges or
-        settles inside |z| = ``floor`` (`multiplier_near`); ``build``: as `psi_series`."""
-        return multiplier_near(lambda z: self.psi_series(kappa, z, build)[0], guess, tol, maxiter, floor)
+        settles inside |z| = ``floor`` (`multiplier_near`); ``build``: as `psi_series`.
+        Where the secant fails from a guess outside the circle, Newton on h(w) itself
+        (`_zero_of_h`) from the same guess."""
+        z = multiplier_near(lambda z: self.psi_series(kappa, z, build)[0], guess, tol, maxiter, floor)
+        if np.isfinite(z) or not abs(guess) > 1.0:
+            return z
+        return self._zero_of_h(kappa, complex(guess), build=build)
+
+    def _zero_of_h(self, kappa: float, guess: complex, tol: float = 1e-12, maxiter: int = 30,
+                   build: bool = True) -> complex:
+        """A multiplier |z| > 1 near ``guess`` as a zero w = 1/z of h(w) = det(I − wΨ̃(w)) by
+        Newton, w ← w − 1/(d log h/dw) (the count's own log-derivative, one point per step);
+        NaN where it leaves |w| < 1 (the patch of κ's circle holds there) or does not
+        converge, or, ``build`` False, without a patch. On a stiff part the secant of
+        `multiplier_near` can fail where this does not: on the aluminium tube at 500 rpm and
+        κ = 8e5 N/m, 16 multipliers lie in 1 < |z| < 1.25 while every eigenvalue of Ψ(z) at
+        |z| = 1.05 is below 0.27, so λ(Ψ(z)) − z jumps to where Ψ overflows."""
+        if self.overlap == 0.0 or not kappa > 0 or (not build and self._ladder(kappa, build=False) is None):
+            return complex(np.nan)
+        w = 1.0 / guess
+        for _ in range(maxiter):
+            if not (np.isfinite(w) and 0.0 < abs(w) < 1.0):
+                return complex(np.nan)
+            try:
+                _, _, rate, _ = self._circle(kappa, np.array([np.angle(w)]), abs(w))
+            except ArithmeticError:  # I − wΨ̃ singular: w is a zero
+                return complex(1.0 / w)
+            step = 1j * w / rate[0]  # 1 / (d log h/dw), d log h/dφ = iw d log h/dw
+            if not np.isfinite(step):
+                return complex(np.nan)
+            w = w - step
+            if abs(step) <= tol * abs(w):
+                return complex(1.0 / w) if abs(w) < 1.0 else complex(np.nan)
+        return complex(np.nan)
 
     def motion(self, kappa: float, z: complex, eps: float = 1e-5) -> complex | None:
         """d log z/dκ of the multiplier z at κ, from the implicit λ(c) = z, c = κ(1 − μ/z):

@@ -407,7 +407,7 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
             except ArithmeticError:
                 return None
             evals[t] = shared.setdefault(t, _Evaluation(k, c))
-        return evals[t]
+        return evals[t] if evals[t].count is not None else None  # (the walk's own count there failed)
 
     def climbed(t: float, e: _Evaluation) -> float:
         """How far climbs from the unstable ``e`` (at t) certify the count above 0 (kept in
@@ -606,6 +606,8 @@ def _stays_out(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t: float, L:
         e.outside = []
         e.estimates = sorted((z for z in getattr(e.count, "zeros", ()) if z.imag >= 0), key=lambda z: -abs(z))  # (one of a pair)
         e.untried = [r * np.exp(1j * phi) for phi in e.count.near for r in (1.02, 1.1, 1.3)]
+        if not e.untried and not e.estimates:  # (nothing passes near the circle: many well outside it)
+            e.untried = [1.1 * np.exp(1j * phi) for phi in np.linspace(0.1, 3.0, 6)]
     new = [z for z in hints if z not in e.hinted]  # (a later call may bring other neighbours')
     e.hinted.extend(new)
     e.untried[:0] = sorted(new, key=lambda z: -abs(z))
