@@ -196,12 +196,13 @@ class FloquetProblem:
         """The Floquet multiplier nearest ``guess`` at cutting stiffness ``kappa`` (N/m),
         by secant on g(z) = λ(Ψ(z)) − z to |g| ≤ ``tol``·max(1, |z|); NaN if it diverges or
         settles inside |z| = ``floor`` (`multiplier_near`); ``build``: as `psi_series`.
-        Where the secant fails from a guess outside the circle, Newton on h(w) itself
-        (`_zero_of_h`) from the same guess."""
-        z = multiplier_near(lambda z: self.psi_series(kappa, z, build)[0], guess, tol, maxiter, floor)
-        if np.isfinite(z) or not abs(guess) > 1.0:
-            return z
-        return self._zero_of_h(kappa, complex(guess), build=build)
+        From a guess outside the circle, Newton on h(w) itself first (`_zero_of_h`: one
+        sample of the count's characteristic per step), the secant where that fails."""
+        if abs(guess) > 1.0:
+            z = self._zero_of_h(kappa, complex(guess), build=build)
+            if np.isfinite(z):
+                return z
+        return multiplier_near(lambda z: self.psi_series(kappa, z, build)[0], guess, tol, maxiter, floor)
 
     def _zero_of_h(self, kappa: float, guess: complex, tol: float = 1e-12, maxiter: int = 30,
                    build: bool = True) -> complex:
