@@ -70,6 +70,8 @@ def lobe_highlights(kappa_crit, best: int = 5) -> tuple[int, list[int]]:
 # intervals the certificate covers).
 # 7: (edges) climbs from the walk's unstable counts toward kappa_max; counts whose h is rounding
 # noise fail early (the stable set may be certified higher up).
+# 8: a stalled multiplier secant is no multiplier (version 7 held counts with its last iterate);
+# Newton on h, the count's multiplier estimates and spread starts find real ones.
 SEARCH_VERSION = 8
 
 

@@ -591,11 +591,13 @@ def _rate_near_zero(fp: FloquetProblem, scan: KappaScan) -> float:
 def _stays_out(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t: float, L: float,
                hints: list = (), eta: float = 1e-4, floor: float = 0.9) -> bool:
     """Some unstable multiplier at ``e`` cannot reach the unit circle within L in t, to first
-    order: log|z| > 2 |d log|z|/dt| L. The multipliers by Newton (secant on λ(Ψ(z)) = z),
-    tried until one holds: from ``hints`` (the unstable multipliers of a neighbouring κ,
-    outermost first), then from just outside the circle at the count's near angles (where
-    a pair straddles the circle, e^{iφ} alone finds the inner one); each one's speed from
-    the same Newton at t + η. A Newton still inside |z| = ``floor`` after its first steps is
+    order: log|z| > 2 |d log|z|/dt| L. The multipliers by Newton (`FloquetProblem.multiplier`),
+    tried until one holds: from the count's own estimates of its multipliers (one of each
+    conjugate pair, outermost first), then from ``hints`` (the unstable multipliers of a
+    neighbouring κ, outermost first), then from just outside the circle at the count's near
+    angles (where a pair straddles the circle, e^{iφ} alone finds the inner one), or, with
+    neither, at six angles at |z| = 1.1; each one's speed from `_speed` (the problem's
+    implicit derivative, else Newton at t + η). A Newton still inside |z| = ``floor`` after its first steps is
     given up: it is heading for a stable multiplier, which cannot hold the count (on the
     stiff aluminium tube, `edges` at 1000 rpm, most of 823 solves ended at |z| ≈ 0.5, each
     after about 12 products of 18 exponentials). Giving up only ends a proof attempt, so the
@@ -604,7 +606,7 @@ def _stays_out(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t: float, L:
         return False
     if e.outside is None:
         e.outside = []
-        e.estimates = sorted((z for z in getattr(e.count, "zeros", ()) if z.imag >= 0), key=lambda z: -abs(z))  # (one of a pair)
+        e.estimates = sorted((z for z in getattr(e.count, "zeros", ()) if z.imag >= 0), key=lambda z: -abs(z))
         e.untried = [r * np.exp(1j * phi) for phi in e.count.near for r in (1.02, 1.1, 1.3)]
         if not e.untried and not e.estimates:  # (nothing passes near the circle: many well outside it)
             e.untried = [1.1 * np.exp(1j * phi) for phi in np.linspace(0.1, 3.0, 6)]
