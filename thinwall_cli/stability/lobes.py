@@ -606,7 +606,7 @@ def _stays_out(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t: float, L:
         return False
     if e.outside is None:
         e.outside = []
-        e.estimates = sorted((z for z in getattr(e.count, "zeros", ()) if z.imag >= 0), key=lambda z: -abs(z))
+        e.estimates = sorted((z for z in e.count.zeros if z.imag >= 0), key=lambda z: -abs(z))
         e.untried = [r * np.exp(1j * phi) for phi in e.count.near for r in (1.02, 1.1, 1.3)]
         if not e.untried and not e.estimates:  # (nothing passes near the circle: many well outside it)
             e.untried = [1.1 * np.exp(1j * phi) for phi in np.linspace(0.1, 3.0, 6)]
