@@ -358,3 +358,64 @@ def test_first_only_gives_the_same_certified_lobe_and_stops_early(fig41_passive)
             assert b.kappa_crit == pytest.approx(a.kappa_crit, rel=1e-9) and b.certified == a.certified
             assert b.kappa_crit <= b.checked_to < full.kappa_max
             assert len(b.crossings) < len(a.crossings)
+
+
+class Skimming(SyntheticFloquet):
+    """One pair z = r(κ) e^{±iθ(κ)} skimming the circle from inside (|z| creeps from 0.998 to
+    1 at κ = 50 while its angle turns 20× faster than |z| moves, a lightly damped multiplier
+    as fig 4.3's LQG has at 2250 rpm), and 0.1; with the count's samples (φ, d log h/dφ and
+    ∂ log h/∂κ on w = e^{iφ}) and the multiplier's motion d log z/dκ."""
+
+    def __init__(self, offset: complex = 0.0):
+        self.offset = offset  # a relative error of `multiplier`: a deflation that misses its zero
+
+    def zs(self, k):
+        z = (1 - 0.002 * (1 - k / 50.0)) * np.exp(1j * (1.0 + 0.04 * k / 50.0))
+        return np.array([z, z.conjugate(), 0.1])
+
+    def unstable_count(self, kappa, radius=1.0, **_):
+        import dataclasses
+
+        c = super().unstable_count(kappa, radius)
+        z, dk = self.zs(kappa), 1e-7 * max(kappa, 1e-3)
+        dz = (self.zs(kappa + dk) - self.zs(max(kappa - dk, 0.0))) / (kappa + dk - max(kappa - dk, 0.0))
+        phi = np.linspace(0.0, np.pi, 4001)
+        w = np.exp(1j * phi)[:, None]
+        return dataclasses.replace(c, phi=phi, rates=np.sum(-1j * w * z / (1 - w * z), axis=1),
+                                   krates=np.sum(-w * dz / (1 - w * z), axis=1))
+
+    def multiplier(self, kappa, guess, **_):
+        return super().multiplier(kappa, guess) * (1 + self.offset)
+
+    def motion(self, kappa, z):
+        zs, dk = self.zs(kappa), 1e-6
+        i = int(np.argmin(np.abs(zs - z)))
+        return complex((np.log(self.zs(kappa + dk)[i]) - np.log(self.zs(kappa - dk)[i])) / (2 * dk))
+
+    def crossing(self, kappa, theta, within=None, classify=True, **_):
+        from thinwall_cli.floquet.exact import Crossing
+
+        return Crossing(50.0, 1.04, 1, 2)
+
+
+def test_a_multiplier_skimming_the_circle_is_held_by_its_radial_motion():
+    """The steady test's rate counts a multiplier's whole motion; one that moves along the
+    circle, not toward it, is held by its radial speed once taken out of the count's rate
+    (`_rate_of`): the same certified crossing in a tenth of the counts, and a deflation at
+    a wrong zero certifies nothing the exact one would not."""
+    from thinwall_cli.stability.lobes import _Evaluation, _rate_of, count_search
+
+    class Plain(Skimming):
+        motion = None  # (the count's own rate only)
+
+    scan = KappaScan(100.0, 1.0, 24, crossings="first")
+    held, plain = count_search(Skimming(), scan), count_search(Plain(), scan)
+    assert held.certified and plain.certified
+    assert list(held.crossings) == list(plain.crossings) == [50.0]
+    assert held.evaluations < plain.evaluations / 5
+    e = _Evaluation(25.0, Skimming().unstable_count(25.0))
+    exact = _rate_of(Skimming(), e, 0.1)
+    radial = abs(Skimming().motion(25.0, Skimming().zs(25.0)[0]).real) / 0.001  # |d log|z|/dκ| / |log|z||
+    assert exact == pytest.approx(radial, rel=0.02) and exact < e.count.kappa_rate / 10
+    missed = _rate_of(Skimming(offset=3e-4j), _Evaluation(25.0, e.count), 0.1)
+    assert missed > 3 * exact

@@ -72,7 +72,9 @@ def lobe_highlights(kappa_crit, best: int = 5) -> tuple[int, list[int]]:
 # noise fail early (the stable set may be certified higher up).
 # 8: a stalled multiplier secant is no multiplier (version 7 held counts with its last iterate);
 # Newton on h, the count's multiplier estimates and spread starts find real ones.
-SEARCH_VERSION = 8
+# 9: the steady test holds a multiplier skimming the circle by its radial motion (`lobes._rate_of`):
+# other evaluations, the same crossings where compared.
+SEARCH_VERSION = 9
 
 
 def lobe_inputs(case) -> dict:

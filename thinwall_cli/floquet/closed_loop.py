@@ -394,7 +394,8 @@ class ClosedLoopProblem:
             dist = 1.0 / np.maximum(np.abs(rate[minima]), 1e-300)  # the nearest zeros' distance, ≈ 1/|rate|
             near = tuple(float(phi[i]) for i, d in zip(minima, dist) if d < 0.5)
             cache[key] = Count(count, len(phi), float(dist.min()), float(phi[minima[np.argmin(dist)]]),
-                               near, float(np.abs(krate).max()), tuple(1.0 / (radius * w) for w in zeros))
+                               near, float(np.abs(krate).max()), tuple(1.0 / (radius * w) for w in zeros),
+                               *((phi, rate, krate) if radius == 1.0 else (None, None, None)))
         return cache[key]
 
     # -- multipliers and crossings -------------------------------------------------------

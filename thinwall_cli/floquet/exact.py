@@ -33,7 +33,7 @@ exponentials. Newton's crossings are polished on the product itself (`crossing`)
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -58,6 +58,10 @@ class Count:
     near: tuple = ()
     kappa_rate: float = 0.0  # max over the samples of |d log h/dκ| (1/(N/m)): step control in κ
     zeros: tuple = ()  # estimates of the multipliers counted (`zeros_inside`; up to ESTIMATE of them)
+    # the samples φ of a count on the unit circle, d log h/dφ and ∂ log h/∂κ there (`lobes._rate_of`)
+    phi: np.ndarray | None = field(default=None, compare=False, repr=False)
+    rates: np.ndarray | None = field(default=None, compare=False, repr=False)
+    krates: np.ndarray | None = field(default=None, compare=False, repr=False)
 
 
 ESTIMATE = 8  # the most multipliers a count estimates from its samples (`zeros_inside`)
@@ -291,15 +295,16 @@ class FloquetProblem:
         if kappa == 0.0:
             lam = self.multipliers_at_zero()
             return Count(int(np.sum(np.abs(lam) > 1.0)), 1, float(np.min(np.abs(1 - np.abs(lam)))))
-        phi, count, minima, _, krate, zeros = winding_samples(lambda p: self._circle(kappa, p, radius), initial,
-                                                              max_depth, max_samples, kappa, ESTIMATE)
+        phi, count, minima, rate, krate, zeros = winding_samples(lambda p: self._circle(kappa, p, radius), initial,
+                                                                 max_depth, max_samples, kappa, ESTIMATE)
         # the eigenvalues at the local minima of |h| give the distance of μ_k to 1
         w = radius * np.exp(1j * phi[minima])
         mu = np.linalg.eigvals(w[:, None, None] * self.psi_series(kappa, 1.0 / w))
         dist = np.abs(1 - mu).min(axis=1)
         near = tuple(float(phi[i]) for i, d in sorted(zip(minima, dist), key=lambda x: x[1]) if d < 0.5)
         return Count(count, len(phi), float(dist.min()), float(phi[minima[np.argmin(dist)]]), near,
-                     float(np.abs(krate).max()), tuple(1.0 / (radius * w) for w in zeros))
+                     float(np.abs(krate).max()), tuple(1.0 / (radius * w) for w in zeros),
+                     *((phi, rate, krate) if radius == 1.0 else (None, None, None)))
 
     def _ladder(self, kappa: float, build: bool = True) -> tuple[float, np.ndarray] | None:
         """(κ_b, `patch`) for κ: the smallest power of 4 (N/m) κ_b ≥ κ, so that a few

@@ -331,6 +331,7 @@ class _Evaluation:
     untried: list = field(default_factory=list)  # other Newton starts not yet tried
     hinted: list = field(default_factory=list)  # the hints given so far
     climb: float | None = None  # (edges) the t the climb from here reached (`count_search`)
+    deflated: float | None = None  # the count's kappa_rate with the multipliers near the circle taken out (`_rate_of`)
 
 
 def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bracket_width: float = 0.05,
@@ -461,7 +462,7 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
         if r > grid[i]:  # resume the walk above the climbs
             good, i = i, int(np.searchsorted(grid, r, side="right"))
             continue
-        good, i = i, len(grid) - 1 if seeded and not climbs else min(_stride(grid, i, e, rate0, scan),
+        good, i = i, len(grid) - 1 if seeded and not climbs else min(_stride(grid, i, e, rate0, scan, fp),
                                                                          max(cap - 1, i + 1))
     resolved = True
     for _ in range(max_rounds):
@@ -477,8 +478,12 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
             rel = (b.kappa - a.kappa) / b.kappa
             if rel < scan.rtol or any(ca <= ts[i] and ts[i + 1] <= cb for ca, cb in covered):
                 continue
-            ra = rate0 if a.kappa == 0 else a.count.kappa_rate
-            steady = n[i] == n[i + 1] and (b.kappa - a.kappa) * max(ra, b.count.kappa_rate) <= 0.5
+            ra, rb = rate0 if a.kappa == 0 else a.count.kappa_rate, b.count.kappa_rate
+            steady = n[i] == n[i + 1] and (b.kappa - a.kappa) * max(ra, rb) <= 0.5
+            if n[i] == n[i + 1] and not steady and a.kappa > 0:  # the rates without the multipliers near the circle
+                need = 0.5 / (b.kappa - a.kappa)
+                ra, rb = _rate_of(fp, a, need), _rate_of(fp, b, need)
+                steady = (b.kappa - a.kappa) * max(ra, rb) <= 0.5
             if not scan.every and n[i] > 0 and n[i + 1] > 0:
                 L = ts[i + 1] - ts[i]
                 unsafe = not (steady or _stays_unstable(fp, scan, a, b)
@@ -490,7 +495,7 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
                 unsafe = rel > bracket_width
             else:
                 if not steady:
-                    split.append(_reach(scan, ts[i], ts[i + 1], a.kappa, b.kappa, ra, b.count.kappa_rate))
+                    split.append(_reach(scan, ts[i], ts[i + 1], a.kappa, b.kappa, ra, rb))
                 continue
             if unsafe:
                 split.append(0.5 * (ts[i] + ts[i + 1]))
@@ -531,7 +536,7 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
     return replace(res, certified=bool(certified))
 
 
-def _stride(grid: np.ndarray, i: int, e: _Evaluation, rate0: float, scan: KappaScan, margin: float = 0.25,
+def _stride(grid: np.ndarray, i: int, e: _Evaluation, rate0: float, scan: KappaScan, fp=None, margin: float = 0.25,
             ratio: float = 4.0) -> int:
     """The next grid point the initial walk counts after grid[i]: the farthest one within
     Δκ · kappa_rate ≤ ``margin`` of ``e`` (half the steady test's 1/2, room for the rate to
@@ -542,8 +547,11 @@ def _stride(grid: np.ndarray, i: int, e: _Evaluation, rate0: float, scan: KappaS
     strides of 8× the aluminium tube's 500 rpm took 2.4 s against 0.45 s, with 2× or 4×
     the same 0.45 s, and 4× saves more counts on the soft tube.)"""
     rate = rate0 if e.kappa == 0 else e.count.kappa_rate
+    ks = scan.kappa(grid)
+    if fp is not None and e.kappa > 0 and i + 2 < len(grid) and e.kappa + margin / rate < ks[i + 2]:
+        rate = _rate_of(fp, e, margin / (ks[i + 2] - e.kappa))  # (to stride over the next point at least)
     reach = min(e.kappa + margin / rate if rate > 0 else np.inf, ratio * max(e.kappa, scan.kappa_min))
-    return max(i + 1, int(np.searchsorted(scan.kappa(grid), reach, side="right")) - 1)
+    return max(i + 1, int(np.searchsorted(ks, reach, side="right")) - 1)
 
 
 def _reach(scan: KappaScan, ta: float, tb: float, ka: float, kb: float, ra: float, rb: float,
@@ -562,6 +570,58 @@ def _reach(scan: KappaScan, ta: float, tb: float, ka: float, kb: float, ra: floa
     t, mid = float(scan.parameter(k)), 0.5 * (ta + tb)
     piece = (tb - t if rb >= ra else t - ta) / (tb - ta)
     return t if 0.25 <= piece < 0.5 else mid
+
+
+def _rate_of(fp: FloquetProblem, e: _Evaluation, need: float) -> float:
+    """The steady test's rate at ``e`` (Δκ · rate ≤ 1/2 from both ends: no multiplier reaches
+    the circle, to first order), for an interval that needs rate ≤ ``need``, with the
+    multiplier near the circle held by its own radial motion instead of its whole motion.
+    The count's kappa_rate is ≈ |dw/dκ|/ρ near a zero at distance ρ, its tangential speed
+    included, which is all of it for a lightly damped multiplier skimming the circle (fig
+    4.3's LQG at 2250 rpm: |z| = 0.9995–0.9998 over κ = 60–67 kN/m, its rate 100× its radial
+    speed, the first-crossing search counting every 40 N/m).
+
+    From the sample of the largest |∂ log h/∂κ| one Newton step on h (the count's own
+    d log h/dφ there) places the zero w_j, −(w_s − w_j) ∂ log h/∂κ its motion, and their
+    radial part its rate: an estimate, returned as it is where it is above ``need`` (to
+    place the split; no certificate). Else Newton (`multiplier`) and `motion` give z_j and
+    m_j = d log z_j/dκ, the zeros are taken out of the samples' rate (h = (w − w_j)(w − w̄_j) g:
+    ∂ log g/∂κ = ∂ log h/∂κ − Σ m_j w_j/(w − w_j) over the pair), up to 3 in turn, each under
+    the largest rate left, and the rate is the larger of max |∂ log g/∂κ| (every other zero,
+    as before) and each |Re m_j| / |log|z_j|| (so that Δκ · rate ≤ 1/2 is `_held`'s
+    log|z| > 2 |d log|z|/dκ| Δκ): never above kappa_rate. The count's own rate where the
+    problem has no `motion` or samples, or Newton or the motion fails. A deflation that missed
+    its zero leaves a pole beside the circle in g: a large rate, not a false certificate."""
+    c, motion = e.count, getattr(fp, "motion", None)
+    if e.deflated is not None or c.phi is None or motion is None or c.kappa_rate <= need:
+        return c.kappa_rate if e.deflated is None else e.deflated
+    w, g = np.exp(1j * c.phi), np.asarray(c.krates, dtype=complex)
+    j = int(np.argmax(np.abs(g)))
+    guess = w[j] - 1j * w[j] / c.rates[j]  # one Newton step on h from the sample (d log h/dw = d log h/dφ / iw)
+    dw = -g[j] * (w[j] - guess)  # ∂ log h/∂κ ≈ −w_j'/(w − w_j)
+    radial = abs((dw * np.conj(guess)).real) / abs(guess) / max(abs(abs(guess) - 1.0), 1e-300)
+    if not np.isfinite(radial) or radial > need:
+        return min(c.kappa_rate, radial) if np.isfinite(radial) else c.kappa_rate
+    e.deflated, radial, found = c.kappa_rate, 0.0, []
+    for _ in range(3):
+        z = complex(fp.multiplier(e.kappa, 1.0 / complex(guess), maxiter=12))
+        if not np.isfinite(z) or any(abs(z - f) < 1e-8 * abs(f) or abs(z.conjugate() - f) < 1e-8 * abs(f)
+                                     for f in found):
+            break
+        m = motion(e.kappa, z)
+        if m is None or not np.isfinite(m):
+            break
+        found.append(z)
+        for zj, mj in ((z, m), (z.conjugate(), m.conjugate())) if abs(z.imag) > 1e-9 * abs(z) else ((z, m),):
+            g = g - mj / (zj * (w - 1.0 / zj))
+        radial = max(radial, abs(m.real) / max(abs(np.log(abs(z))), 1e-300))
+        j = int(np.argmax(np.abs(g)))
+        if np.abs(g[j]) <= max(radial, need):
+            break
+        guess = w[j]  # the next zero: under the largest rate left
+    if found:
+        e.deflated = min(c.kappa_rate, max(float(np.abs(g).max()), radial))
+    return e.deflated
 
 
 def _counted(evals: dict) -> tuple[list, list]:
