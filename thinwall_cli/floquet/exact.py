@@ -151,7 +151,7 @@ class FloquetProblem:
             return self.psi(kappa, z)
         return _polyval(C, v)
 
-    def patch(self, kb: float, tol: float = 1e-14) -> np.ndarray:
+    def patch(self, kb: float, tol: float = 1e-14, max_terms: int = 4096) -> np.ndarray:
         """Taylor coefficients C_k of the entire v ↦ Φ(κ_b(1 − v)) = Σ_k C_k v^k (cached).
         Every circle c = κ(1 − μw), |w| = 1, of a κ ≤ κ_b lies in |v| ≤ 1.
 
@@ -159,10 +159,15 @@ class FloquetProblem:
         product: their coefficients are found first (`segment_series`), and the product is
         evaluated from them (`taylor`)."""
         cache = self.__dict__.setdefault("_patches", {})
-        if kb not in cache:
-            segments = self.segment_series(kb, tol)
-            with np.errstate(over="ignore", invalid="ignore"):
-                cache[kb] = taylor(lambda v: _finite(_revolution(segments(v)), kb), tol, 32)
+        if kb not in cache or (isinstance(cache[kb], tuple) and cache[kb][1] < max_terms):
+            try:
+                segments = self.segment_series(kb, tol)
+                with np.errstate(over="ignore", invalid="ignore"):
+                    cache[kb] = taylor(lambda v: _finite(_revolution(segments(v)), kb), tol, 32, max_terms)
+            except ArithmeticError as err:  # kept, with the terms it was allowed: `_ladder` asks for every κ of a rung
+                cache[kb] = (err, max_terms)
+        if isinstance(cache[kb], tuple):
+            raise ArithmeticError(str(cache[kb][0]))
         return cache[kb]
 
     def segment_series(self, kb: float, tol: float = 1e-14):
@@ -308,7 +313,9 @@ class FloquetProblem:
 
     def _ladder(self, kappa: float, build: bool = True) -> tuple[float, np.ndarray] | None:
         """(κ_b, `patch`) for κ: the smallest power of 4 (N/m) κ_b ≥ κ, so that a few
-        patches serve a whole search, else the smallest power of 2; None when neither gives
+        patches serve a whole search (at most 1024 terms where the power of 2 below it is
+        ≥ κ too: on the aluminium tube the 4^11 patch for κ ≈ 1.1-1.3e6 failed after 4096 terms,
+        0.6 s, where 2^21's 512 serve), else the smallest power of 2; None when neither gives
         Ψ on κ's circle to ~1e-11: it overflows, or Σ_k |C_k| exceeds 1e5 times the largest
         value of Ψ on the circle (the rounding of the sum is ~1e-16 of Σ_k |C_k|; measured
         on the tube: errors of 1e-15–1e-14 of max |Ψ| at ratios below 1e3, 8e-12 at 8e4,
@@ -323,8 +330,9 @@ class FloquetProblem:
                 kb = base ** int(np.ceil(np.log(kappa * 1.001) / np.log(base) - 1e-9))
                 if not build and kb not in made:
                     continue
-                try:
-                    C = self.patch(kb)
+                half = base == 4.0 and kb > 2.0 ** int(np.ceil(np.log2(kappa * 1.001) - 1e-9))
+                try:  # (where a power of 2 half as far out would do, a 4^k patch of over 1024 terms is not worth it)
+                    C = self.patch(kb, max_terms=1024 if half else 4096)
                 except ArithmeticError:
                     continue
                 P = np.abs(_polyval(C, 1.0 - kappa * (1.0 - self.overlap * w) / kb)).max()
