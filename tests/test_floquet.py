@@ -292,3 +292,23 @@ def test_a_count_estimates_the_zeros_it_counts_from_its_own_samples():
     for w in inside:
         assert np.min(np.abs(np.array(zeros) - w)) < 0.02 * abs(w), (w, zeros)
     assert winding_samples(circle, 12, 40, 4000, 1.0, estimate=3)[5] == ()  # more than asked for: none
+
+
+def test_a_patch_that_fails_is_not_built_again(monkeypatch):
+    """The aluminium tube with the arm at 500 rpm, κ = 1.26e6 N/m: the power of 4 above
+    (4^11 ≈ 4.2e6) needs more Taylor terms than a speculative patch may have (1024). The
+    failure is kept: asked again for the same terms it raises at once, for more it is
+    tried again (and fails beyond 4096)."""
+    case = load_case(CONFIGS / "alu_tube.yaml").case
+    plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
+    fp = FloquetProblem.from_plant(plant, 60 / 500, 1.0)
+    fp._ladder(1.264e6)
+    built, segments = [], FloquetProblem.segment_series
+    monkeypatch.setattr(FloquetProblem, "segment_series", lambda self, *a, **k: built.append(a) or segments(self, *a, **k))
+    for _ in range(2):
+        with pytest.raises(ArithmeticError, match="1024 Taylor terms"):
+            fp.patch(4.0 ** 11, max_terms=1024)
+    assert built == []
+    with pytest.raises(ArithmeticError, match="4096 Taylor terms"):
+        fp.patch(4.0 ** 11)
+    assert len(built) == 1
