@@ -14,7 +14,10 @@ accuracy. That is the sampled loop at m = 8 and m = 16 with their Richardson lim
 reference / exact>`` (total seconds; > 1: the exact check is faster); the line before it
 the ratio against today's m = 4 + m = 2 check.
 
-Run:  .venv/bin/python bench/controllers.py [--rpm 900 1500 2100]
+On a stiff part (``--case alu_tube``, modes 2.2-7.5 kHz; no design section there: the
+target is ``--factor`` × the uncontrolled exact κ_crit at each speed) the same comparison.
+
+Run:  .venv/bin/python bench/controllers.py [--rpm 900 1500 2100] [--case alu_tube]
 """
 from __future__ import annotations
 
@@ -26,7 +29,7 @@ from threadpoolctl import threadpool_limits
 
 from thinwall_cli.case import load_case
 from thinwall_cli.design.lqg import design_lqg, kappa_range, plant_range
-from thinwall_cli.machining import arm_of, plant_variant
+from thinwall_cli.machining import arm_of, plant_variant, uncontrolled_limit
 from thinwall_cli.stability.search import KappaScan
 from thinwall_cli.workpiece import build_workpiece
 
@@ -36,18 +39,27 @@ ROOT = Path(__file__).resolve().parents[1]
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--rpm", type=float, nargs="+", default=[900, 1500, 2100])
+    ap.add_argument("--case", default="fig_4_3", help="a case in configs/ (alu_tube: the stiff part)")
+    ap.add_argument("--factor", type=float, default=1.2,
+                    help="a case without a design section: the target is this times the uncontrolled exact kappa_crit")
     args = ap.parse_args()
     pin = threadpool_limits(limits=1)
-    case = load_case(ROOT / "configs" / "fig_4_3.yaml").case
-    d = case.design
+    case = load_case(ROOT / "configs" / f"{args.case}.yaml").case
+    d, mu = case.design, case.cutting.overlap
     plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
-    scan = KappaScan(d.kappa.max, d.kappa.min, d.kappa.scan_points, d.kappa.rtol)
-    target, mu = d.target_kappa, case.cutting.overlap
-    warm = design_lqg(plant, target, mu, 1200)
-    plant_range(plant, warm, target, mu, 1200, scan)
-    kappa_range(plant, warm, target, mu, 1200, scan, 2)
+    if d is not None:
+        scan = KappaScan(d.kappa.max, d.kappa.min, d.kappa.scan_points, d.kappa.rtol)
+        targets = {rpm: d.target_kappa for rpm in [1200, *args.rpm]}
+    else:  # (the stiff part: no design section; the lobes' κ settings at the ranges' rtol)
+        k = case.lobes.kappa
+        scan = KappaScan(k.max, k.min, k.scan_points, 1e-3)
+        targets = {rpm: args.factor * uncontrolled_limit(plant, mu, rpm, k) for rpm in [1200, *args.rpm]}
+    warm = design_lqg(plant, targets[1200], mu, 1200)
+    plant_range(plant, warm, targets[1200], mu, 1200, scan)
+    kappa_range(plant, warm, targets[1200], mu, 1200, scan, 2)
     t_exact = t_ref = t_eq = 0.0
     for rpm in args.rpm:
+        target = targets[rpm]
         ctrl = design_lqg(plant, target, mu, rpm)
         t0 = time.perf_counter()
         ex = plant_range(plant, ctrl, target, mu, rpm, scan)

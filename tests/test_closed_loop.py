@@ -208,3 +208,34 @@ def test_two_crossings_close_together_are_not_taken_for_one():
     r = stable_interval(_ExactSpeed(cl), 0.0, KappaScan(2e6, 1e2, 40, 1e-3, crossings="first"))
     assert r.certified and r.low == 0.0 and r.high == pytest.approx(44882.6, rel=1e-5)
     assert [cl.unstable_count(k).count for k in (0.999 * r.high, 1.001 * r.high, 45300.0)] == [0, 2, 4]
+
+
+def test_a_check_plant_that_cannot_resolve_a_stiff_part_is_warned_and_is_wrong():
+    """configs/alu_tube.yaml (modes 2.2-7.5 kHz) given a design section at 1000 rpm: the
+    sampled check plant at check_substeps 4 gives under 2 steps per period of the fastest
+    mode, so the design stage warns, and rightly: there an LQG for 8.8e5 N/m is stable to
+    κ_max on m = 4 and loses stability at 7.3e5 N/m on the exact closed loop. fig 5.9's μ
+    stage at 1450 rpm (the soft tube) is not warned."""
+    import yaml
+
+    from thinwall_cli.case import load_case, parse_case
+    from thinwall_cli.design.lqg import plant_range
+    from thinwall_cli.machining import arm_of, check_plant_warnings, plant_variant
+    from thinwall_cli.workpiece import build_workpiece
+
+    from .conftest import CONFIGS
+
+    data = yaml.safe_load((CONFIGS / "alu_tube.yaml").read_text())
+    data["design"] = {"target_kappa": 8.8e5, "speeds": [1000], "check_substeps": 4}
+    case = parse_case(yaml.safe_dump(data))
+    work = build_workpiece(case)
+    (warning,) = check_plant_warnings(case, work)
+    assert warning.startswith("design.check_substeps: 4 sub-steps") and "1000 rpm" in warning
+    plant = plant_variant(work, "passive_arm", arm_of(case))
+    scan = KappaScan(4e6, 1e3, 40, 1e-3)
+    ctrl = design_lqg(plant, 8.8e5, 1.0, 1000.0)
+    exact, m4 = plant_range(plant, ctrl, 8.8e5, 1.0, 1000.0, scan), kappa_range(plant, ctrl, 8.8e5, 1.0, 1000.0, scan, 4)
+    assert exact.certified and exact.low == 0.0 and exact.high == pytest.approx(7.302e5, rel=1e-3)
+    assert m4.high > 2 * exact.high
+    fig59 = load_case(CONFIGS / "fig_5_9.yaml").case
+    assert check_plant_warnings(fig59, build_workpiece(fig59)) == []

@@ -550,8 +550,9 @@ def _stage_limit(loaded: LoadedCase, path: Path, options: dict) -> None:
 
 
 def _stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
-    from .machining import design_tree
+    from .machining import check_plant_warnings, design_tree
     from .store import write_result
+    from .workpiece import build_workpiece
 
     d = loaded.case.design
     if d.limit:
@@ -594,7 +595,9 @@ def _stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
                    f"{offset('surface_offset_integral_converged_m')}")
 
     click.echo(f"design: LQG for kappa = {d.target_kappa:g} N/m at {len(d.speeds)} speeds")
-    tree = design_tree(loaded.case, progress=report)
+    work = build_workpiece(loaded.case)
+    _warn(check_plant_warnings(loaded.case, work))
+    tree = design_tree(loaded.case, work, progress=report)
     write_result(path, tree, loaded.text, str(loaded.path))
     ctl = tree["lobes/controlled"]
     held = [(name, int(np.sum(ctl[f"stable_at_target_{key}"]))) for key, name in
@@ -652,8 +655,9 @@ def _stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
 
 
 def _stage_robust(loaded: LoadedCase, path: Path, options: dict) -> None:
-    from .machining import robust_tree
+    from .machining import check_plant_warnings, robust_tree
     from .store import write_result
+    from .workpiece import build_workpiece
 
     rb = loaded.case.robust
 
@@ -703,7 +707,9 @@ def _stage_robust(loaded: LoadedCase, path: Path, options: dict) -> None:
                        + f"converged plant {show(r2)}, design model {show(r1)} N/m")
 
     click.echo(f"robust: mu-synthesis at {rb.speed:g} rpm for {len(rb.ranges)} kappa range(s)")
-    tree = robust_tree(loaded.case, progress=report)
+    work = build_workpiece(loaded.case)
+    _warn(check_plant_warnings(loaded.case, work))
+    tree = robust_tree(loaded.case, work, progress=report)
     write_result(path, tree, loaded.text, str(loaded.path))
 
 

@@ -140,6 +140,33 @@ def discretization_warnings(case: Case, models: dict) -> list[str]:
     return out
 
 
+def check_plant_warnings(case: Case, work: Workpiece) -> list[str]:
+    """Warn, before a controller stage, when the sampled check plant (``check_substeps``
+    sub-steps per element pass, the "converged plant") gives fewer than 2 steps per period
+    of the plant's fastest mode at the stage's slowest speed: its ranges are then far from
+    the plant's, on either side (on the aluminium tube, modes 2.2-7.5 kHz, an LQG at
+    1000 rpm is stable to infinity on m = 4 and loses stability at 7.3e5 N/m on the exact
+    closed loop: bench/controllers.py --case alu_tube)."""
+    out = []
+    stages = []
+    if case.design is not None and not case.design.limit:
+        stages.append(("design", case.design.check_substeps, min(case.design.speeds), case.design.exact_plant))
+    if case.robust is not None:
+        stages.append(("robust", case.robust.check_substeps, case.robust.speed, case.robust.exact_plant))
+    if not stages:
+        return out
+    plant = plant_variant(work, "passive_arm", arm_of(case), tool_of(case))
+    for name, m, rpm, exact in stages:
+        need = steps_for(plant.fastest_rate(), 60.0 / rpm, plant.positions)
+        if m < need:
+            out.append(f"{name}.check_substeps: {m} sub-steps per element pass resolve the plant's fastest mode "
+                       f"({plant.fastest_rate():.0f} rad/s) with fewer than 2 steps per period at {rpm:g} rpm (needs "
+                       f">= {need}); the ranges on the 'converged plant' are not converged there"
+                       + (f"; the exact closed loop ({'range_plant' if name == 'design' else 'interval_plant'}) is "
+                          "the plant's answer" if exact else "; set exact_plant: true for the plant's answer"))
+    return out
+
+
 def sdof_reference_tree(case: Case, lobes: int = 8, points: int = 400) -> dict:
     """/sdof: the Nyquist curve at ``sdof.nyquist_rpm`` (fig 5.5) and the individual
     closed-form lobes j = 0 … lobes−1 (fig 5.6)."""
