@@ -211,6 +211,8 @@ class FloquetProblem:
             z = self._zero_of_h(kappa, complex(guess), build=build)
             if np.isfinite(z):
                 return z
+        if not build and self._ladder(kappa, build=False) is None:
+            maxiter = min(maxiter, 20)  # (products of exponentials: a secant not there by then rarely gets there)
         return multiplier_near(lambda z: self.psi_series(kappa, z, build)[0], guess, tol, maxiter, floor)
 
     def _zero_of_h(self, kappa: float, guess: complex, tol: float = 1e-12, maxiter: int = 30,
