@@ -353,3 +353,26 @@ def test_settling_is_tuned_until_the_plant_settles_in_time(set1):
     c = design_settling(set1, 7e4, 1.0, 900, res.weights, Weights(), substeps=4)
     y, _, m, change = plant_response(set1, c, 7e4, 1.0, 900, 49.0, revs)
     assert change < 0.01 and settling_time(np.arange(revs + 1) * 60 / 900, y, 0.02) <= 15.0
+
+
+def test_the_controlled_limit_on_a_resolved_design_model_is_its_own_curve(tmp_path):
+    """``design.limit_substeps``: the case's weights also on a design model resolved 4 steps
+    per pass, a row of its own (``design_substeps`` per row) in the envelope. At 300 rpm
+    the k = 18 design model is already stable at the targets tried, so its LQG does nothing
+    (the limit is the uncontrolled κ_crit); on the resolved model it holds about 3× deeper."""
+    import h5py
+
+    data = yaml.safe_load((CONFIGS / "fig_4_3_limit.yaml").read_text())
+    data.pop("lobes")
+    data["design"].update(speeds=[300], limit_r=[], limit_substeps=[4], limit_rtol=0.05)
+    case = tmp_path / "lim.yaml"
+    case.write_text(yaml.safe_dump(data, sort_keys=False))
+    res = CliRunner().invoke(main, ["design", str(case), "--out", str(tmp_path / "o"), "--no-plots"])
+    assert res.exit_code == 0, res.output
+    assert "r = 0.01, m = 4:" in res.output and "envelope over r = 0.01, m = 1; r = 0.01, m = 4" in res.output
+    with h5py.File(tmp_path / "o" / "fig_4_3_limit.h5") as f:
+        t = f["lobes/controlled_limit"]
+        assert list(t.attrs["design_substeps"]) == [1, 4] and list(t.attrs["r_weights"]) == [1e-2, 1e-2]
+        (free,), ((k1,), (k4,)) = t["uncontrolled_kappa_crit"][()], t["kappa_limit"][()]
+        assert k1 == pytest.approx(free, rel=0.01) and k4 > 2.5 * k1
+        assert t["envelope_kappa"][0] == k4

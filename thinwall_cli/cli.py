@@ -507,22 +507,26 @@ def _stage_limit(loaded: LoadedCase, path: Path, options: dict) -> None:
     from .store import write_result
 
     d = loaded.case.design
-    rs = [d.weights.r, *d.limit_r]
+    m0 = d.published_substeps
+    curves = [(d.weights.r, m0), *((r, m0) for r in d.limit_r), *((d.weights.r, m) for m in d.limit_substeps)]
+    names = [f"r = {r:g}" + (f", m = {m}" if d.limit_substeps else "") for r, m in curves]
 
     def report(rpm, done, total, res):
-        def curve(r, c):
+        def curve(name, c):
             if np.isnan(c["kappa"]):
-                return f"r = {r:g}: no design tried is stable near kappa = 0"
-            return (f"r = {r:g}: {c['kappa']:.4g} N/m ({c['kappa'] / res['free']:.2f}x, the LQG designed for "
+                return f"{name}: no design tried is stable near kappa = 0"
+            return (f"{name}: {c['kappa']:.4g} N/m ({c['kappa'] / res['free']:.2f}x, the LQG designed for "
                     f"{c['target']:.4g} N/m, {len(c['tried'])} designs tried)")
 
         click.echo(f"controlled limit {rpm:g} rpm ({done}/{total}): without control {_limit(res['free'])}; with "
                    f"the LQG switched on before the cut, stable from 0 on the plant (exact closed loop) up to "
-                   + "; ".join(curve(r, c) for r, c in zip(rs, res["curves"])), err=True)
+                   + "; ".join(curve(name, c) for name, c in zip(names, res["curves"])), err=True)
 
     n = len(d.speeds) if d.speeds is not None else loaded.case.lobes.speed.count
     click.echo(f"design: the controlled limit (target_kappa: max) at {n} speeds, LQR control weight r = "
-               + ", ".join(f"{r:g}" for r in rs) + f", bracket {100 * d.limit_rtol:g} %")
+               + ", ".join(f"{r:g}" for r in [d.weights.r, *d.limit_r]) + f" (design model {m0} step(s) per pass)"
+               + (f", and r = {d.weights.r:g} on design models of " + ", ".join(map(str, d.limit_substeps))
+                  + " steps per pass" if d.limit_substeps else "") + f", bracket {100 * d.limit_rtol:g} %")
     from .store import read_result
 
     stored = read_result(path) if options.get("resume", True) and path.exists() else None
@@ -535,17 +539,17 @@ def _stage_limit(loaded: LoadedCase, path: Path, options: dict) -> None:
     free, rpm = t["uncontrolled_kappa_crit"], t["speed_rpm"]
     i0 = int(np.nanargmin(np.where(np.isfinite(free), free, np.nan)))
     click.echo(f"absolute limit without control: {free[i0]:.4g} N/m at {rpm[i0]:g} rpm")
-    for j, r in enumerate(rs):
+    for j, name in enumerate(names):
         k = t["kappa_limit"][j]
         if np.isnan(k).all():
-            click.echo(f"with control (r = {r:g}): no target holds at any speed")
+            click.echo(f"with control ({name}): no target holds at any speed")
             continue
         i1, g = int(np.nanargmin(k)), int(np.nanargmax(t["ratio"][j]))
-        click.echo(f"with control (r = {r:g}): absolute limit {k[i1]:.4g} N/m at {rpm[i1]:g} rpm; control gains "
+        click.echo(f"with control ({name}): absolute limit {k[i1]:.4g} N/m at {rpm[i1]:g} rpm; control gains "
                    f"most at {rpm[g]:g} rpm ({t['ratio'][j][g]:.2f}x: {free[g]:.4g} -> {k[g]:.4g} N/m)")
-    if len(rs) > 1:
+    if len(names) > 1:
         e = t["envelope_kappa"]
-        click.echo(f"envelope over r = {', '.join(f'{r:g}' for r in rs)}: absolute limit {np.nanmin(e):.4g} N/m "
+        click.echo(f"envelope over {'; '.join(names)}: absolute limit {np.nanmin(e):.4g} N/m "
                    f"at {rpm[int(np.nanargmin(e))]:g} rpm")
 
 

@@ -342,13 +342,13 @@ def _resolved_group(res) -> dict:
 class LimitTask:
     """What every speed of the controlled lobe diagram needs (picklable, for the sweep's
     workers): the passive-arm plant, the overlap, the κ range of the uncontrolled limit,
-    the LQR weights of each curve, the design model's steps per pass and the bracket."""
+    the LQR weights and the design model's steps per pass of each curve, and the bracket."""
 
     plant: object
     overlap: float
     free_kappa: object
     weights: tuple
-    substeps: int
+    substeps: tuple
     rtol: float
 
 
@@ -362,8 +362,8 @@ def limit_at_speed(task: LimitTask, rpm: float, scan: KappaScan) -> dict:
     with threadpool_limits(limits=1):
         free = uncontrolled_limit(task.plant, task.overlap, rpm, task.free_kappa)
         out = []
-        for j, w in enumerate(task.weights):  # the whole stable set for the case's weights only
-            L = controlled_limit(task.plant, task.overlap, rpm, scan, free, w, task.substeps, task.rtol, whole=j == 0)
+        for j, (w, m) in enumerate(zip(task.weights, task.substeps)):  # the whole stable set for the first only
+            L = controlled_limit(task.plant, task.overlap, rpm, scan, free, w, m, task.rtol, whole=j == 0)
             c = L.controller
             tried = np.array(L.tried, dtype=float).reshape(-1, 2)
             out.append({"kappa": L.kappa, "target": L.target, "tried": tried, "bounded": np.isin(tried[:, 0], L.bounded),
@@ -396,10 +396,13 @@ def limit_tree(case: Case, work: Workpiece | None = None, progress=None, jobs: i
                note=None) -> dict:
     """The controlled lobe diagram (``design.target_kappa: max``, issue 18): at every design
     speed (default: the lobe grid) the highest target κ_t whose LQG (the case's weights, and
-    each of ``design.limit_r`` as the control weight r) is stable on all of [0, κ_t] on the
-    exact closed loop of the plant (`design.lqg.controlled_limit`), beside the uncontrolled
-    exact κ_crit of the passive arm. /lobes/controlled_limit holds the columns (rows: weight
-    sets, the case's first; ``status`` 1 where a speed is done, −1 not yet), /design/limit/<rpm>
+    each of ``design.limit_r`` as the control weight r, on the design model of
+    ``design_substeps``; then the case's weights on each of ``design.limit_substeps``) is
+    stable on all of [0, κ_t] on the exact closed loop of the plant
+    (`design.lqg.controlled_limit`), beside the uncontrolled exact κ_crit of the passive arm.
+    /lobes/controlled_limit holds the columns (rows: those curves in that order, attributes
+    ``r_weights`` and ``design_substeps`` per row; ``status`` 1 where a speed is done, −1
+    not yet), /design/limit/<rpm>
     the case's controller at its limit with its whole stable set on the plant and every target
     tried. Speeds run in parallel (`sweep`). With ``design.settling`` also /settling/<rpm>
     (`settling_tree`).
@@ -421,8 +424,10 @@ def limit_tree(case: Case, work: Workpiece | None = None, progress=None, jobs: i
     work = work or build_workpiece(case)
     plant = plant_variant(work, "passive_arm", arm_of(case), tool_of(case))
     base = Weights(**d.weights.model_dump())
-    weights = (base, *(dataclasses.replace(base, r=r) for r in d.limit_r))
-    task = LimitTask(plant, case.cutting.overlap, d.kappa, weights, d.published_substeps, d.limit_rtol)
+    curves = [(base, d.published_substeps), *((dataclasses.replace(base, r=r), d.published_substeps) for r in d.limit_r),
+              *((base, m) for m in d.limit_substeps)]
+    weights, substeps = tuple(w for w, _ in curves), tuple(m for _, m in curves)
+    task = LimitTask(plant, case.cutting.overlap, d.kappa, weights, substeps, d.limit_rtol)
     rpm = np.asarray(d.speeds if d.speeds is not None else speeds(case), dtype=float)
     scan = KappaScan(d.kappa.max, d.kappa.min, d.kappa.scan_points, d.kappa.rtol)
     inputs = limit_inputs(case)
@@ -453,7 +458,7 @@ def limit_tree(case: Case, work: Workpiece | None = None, progress=None, jobs: i
                      "envelope_kappa": np.where(np.isnan(kappa).all(axis=0), np.nan,
                                                 np.nanmax(np.where(np.isnan(kappa), -np.inf, kappa), axis=0)),
                      "@attrs": {"r_weights": np.array([w.r for w in weights]), "rtol": d.limit_rtol,
-                                "design_substeps": d.published_substeps, "speeds_from": "design.speeds" if d.speeds
+                                "design_substeps": np.array(substeps), "speeds_from": "design.speeds" if d.speeds
                                 else "lobes.speed", "inputs_sha256": digest, "complete": all(r is not None for r in rows)}}
         if kc:
             table["b_lim_mm"] = 1e3 * kappa / kc

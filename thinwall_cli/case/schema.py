@@ -421,6 +421,10 @@ class DesignSection(Section):
     speeds: Annotated[list[PositiveFloat], Field(min_length=1)] | None = None
     # with target_kappa "max": the limit also for these LQR control weights r (the envelope)
     limit_r: list[PositiveFloat] = []
+    # with target_kappa "max": the limit also for the case's weights on design models of these
+    # steps per pass (the envelope; each curve costs about m times the first: the lifted design
+    # model and the controller grow with m)
+    limit_substeps: list[Annotated[int, Field(ge=1, le=8)]] = []
     # with target_kappa "max": the bracket on the target is narrowed to this ratio
     limit_rtol: Annotated[float, Field(gt=0, le=0.5)] = 0.01
     weights: LqgWeights = LqgWeights()

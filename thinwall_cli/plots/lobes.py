@@ -159,11 +159,12 @@ def _controlled_limit(ax, lim):
     limit with control."""
     rpm, k = lim["speed_rpm"], np.asarray(lim["kappa_limit"], dtype=float)
     rs = np.atleast_1d(lim["@attrs"]["r_weights"])
+    ms = np.broadcast_to(np.atleast_1d(lim["@attrs"]["design_substeps"]), rs.shape)
+    names = [f"r = {r:g}" + (f", m = {m}" if len(set(ms)) > 1 else "") for r, m in zip(rs, ms)]
     ax.plot(rpm, k[0], "-o", color="C1", ms=3, lw=1.4,
-            label=f"with the LQG (r = {rs[0]:g}): highest κ_t held on [0, κ_t], exact closed loop")
+            label=f"with the LQG ({names[0]}): highest κ_t held on [0, κ_t], exact closed loop")
     if len(rs) > 1:
-        ax.plot(rpm, lim["envelope_kappa"], "--", color="C1", lw=1.0,
-                label="envelope over r = " + ", ".join(f"{r:g}" for r in rs))
+        ax.plot(rpm, lim["envelope_kappa"], "--", color="C1", lw=1.0, label="envelope over " + "; ".join(names))
     if np.isfinite(k[0]).any():
         i = int(np.nanargmin(k[0]))
         ax.axhline(k[0][i], color="C1", lw=0.8, ls=":", label=f"absolute limit with control {k[0][i]:.4g} N/m "
