@@ -452,17 +452,22 @@ def plot_cut_surface(result: dict) -> Figure:
 
 
 def plot_settling(result: dict, key: str) -> Figure:
-    """Fig 4.5: the closed loop of the output-derivative-tuned controller from rest to F_c0
-    on the design model. Top: each element's reading (one colour per element, once per
-    revolution); bottom: the tool sensor as it passes the elements, 18 readings per
-    revolution, beside the integral-action LQG (grey)."""
+    """Fig 4.5: the closed loop of the output-derivative-tuned controller from rest to F_c0.
+    Top: each element's reading on the design model (one colour per element, once per
+    revolution); middle: the tool sensor as it passes the elements, 18 readings per
+    revolution, on the design model, beside the integral-action LQG (grey); bottom: the
+    same sensor on the plant (resolved until the response changes < 1 %) for the design as
+    published (k = 18 design model) and, side by side, the resolved design and the one
+    tuned to ``settling.target_s``, where computed."""
     g = result["settling"][key]
     a = g["@attrs"]
     t = np.asarray(g["time_s"])
     y = 1e3 * np.asarray(g["sensor_m"])
     k = y.shape[1]
-    fig = Figure(figsize=(7.5, 6.0))
-    top, bottom = fig.subplots(2, 1, sharex=True)
+    on_plant = "sensor_plant_m" in g
+    fig = Figure(figsize=(7.5, 8.0 if on_plant else 6.0))
+    axes = fig.subplots(3 if on_plant else 2, 1, sharex=True)
+    top, middle = axes[0], axes[1]
     hsv = colormaps["hsv"]
     for j in range(k):
         top.plot(t, y[:, j], lw=0.8, color=hsv(j / k))
@@ -472,19 +477,35 @@ def plot_settling(result: dict, key: str) -> Figure:
         tt = (t[1:, None] - t[1] + (t[1] - t[0]) * np.arange(k)[None, :] / k).ravel()
         return tt, 1e3 * np.asarray(rows)[1:].ravel()
 
-    bottom.plot(*trace(g["sensor_lqg_integral_m"]), color="0.6", lw=0.7, label="LQG with integral action")
-    bottom.plot(*trace(g["sensor_m"]), color="C0", lw=0.7, label="output-derivative tuning (4.6)")
+    def settles(v):
+        return f"settles in {v:.3g} s" if np.isfinite(v) else "does not settle"
+
+    middle.plot(*trace(g["sensor_lqg_integral_m"]), color="0.6", lw=0.7, label="LQG with integral action")
+    middle.plot(*trace(g["sensor_m"]), color="C0", lw=0.7, label="output-derivative tuning (4.6)")
+    middle.set_ylabel("tool sensor (mm),\ndesign model")
+    middle.legend(fontsize=7)
+    bottom = axes[-1]
+    if on_plant:
+        bottom.plot(*trace(g["sensor_plant_m"]), color="C0", lw=0.7,
+                    label=f"as published (k = 18 design model): {settles(a['settling_time_plant_s'])}")
+        r = g.get("resolved")
+        if r is not None and "sensor_plant_m" in r and np.isfinite(r["sensor_plant_m"]).all():
+            ra = r["@attrs"]
+            bottom.plot(*trace(r["sensor_plant_m"]), color="C1", lw=0.7,
+                        label=f"resolved design (design model {ra['design_substeps']} steps per pass): "
+                              f"{settles(ra['settling_time_plant_s'])}")
+        bottom.set_ylabel("tool sensor (mm),\nplant")
     if "tuned" in g and np.isfinite(g["tuned"]["sensor_plant_m"]).all():
         ta = g["tuned"]["@attrs"]
         bottom.plot(*trace(g["tuned"]["sensor_plant_m"]), color="C2", lw=0.7,
                     label=f"tuned to {ta['target_s']:g} s (R {ta['weight_R']:.2g}, R_d {ta['weight_R_d']:.2g}; "
                           f"design model {ta['design_substeps']} steps per pass), on the plant: "
-                          + (f"settles in {ta['settling_time_plant_s']:.3g} s" if np.isfinite(ta['settling_time_plant_s'])
-                             else "does not settle"))
+                          + settles(ta['settling_time_plant_s']))
     bottom.set_xlabel("time after F_c0 is applied (s)")
-    bottom.set_ylabel("tool sensor (mm)")
+    if not on_plant:
+        bottom.set_ylabel("tool sensor (mm)")
     bottom.legend(fontsize=7)
-    for ax in (top, bottom):
+    for ax in axes:
         ax.axhline(0, color="k", lw=0.5)
 
     def settle(name):
