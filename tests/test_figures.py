@@ -116,3 +116,28 @@ def test_no_legend_covers_data_or_labels_and_no_text_is_cut(results, family):
     assert figs
     problems = {name: layout_problems(fig) for name, fig in figs.items()}
     assert not any(problems.values()), {k: v for k, v in problems.items() if v}
+
+
+def test_fig_4_5_shows_the_published_and_the_resolved_design_on_the_plant_and_clips_one_that_grows():
+    """Fig 4.5's bottom panel: the settling design as published (k = 18 design model) and
+    the resolved one, side by side on the plant; a response that grows (unstable on the
+    plant) is clipped to the scale of the others and its label says so."""
+    from thinwall_cli.plots.lobes import plot_settling
+
+    t = np.arange(41) * 1.0
+    decay = 1e-4 * np.exp(-t / 5)[:, None] * np.ones((1, 18))
+    attrs = {"speed_rpm": 900.0, "kappa": 7e4, "static_force_N": 49.0, "weight_W1": 1.0, "weight_W2": 1.0,
+             "weight_W3": 1.0, "weight_R": 1.0, "weight_R_d": 1.0, "weight_q_i": 1.0, "slowest_time_constant_s": 5.0,
+             "settling_time_s": 20.0, "settling_time_lqg_integral_s": 20.0, "settling_time_converged_s": 20.0,
+             "settling_time_plant_s": np.inf, "plant_substeps": 16}
+    g = {"time_s": t, "sensor_m": decay, "sensor_lqg_integral_m": decay, "sensor_plant_m": 1e-4 * np.exp(t / 2)[:, None]
+         * np.ones((1, 18)), "resolved": {"sensor_plant_m": decay, "@attrs": {"design_substeps": 8,
+                                                                                "settling_time_plant_s": 20.0}},
+         "@attrs": attrs}
+    fig = plot_settling({"settling": {"900": g}}, "900")
+    bottom = fig.axes[-1]
+    labels = [line.get_label() for line in bottom.get_lines()]
+    assert any(s.startswith("as published (k = 18 design model): does not settle (grows to") and "unstable there" in s
+               for s in labels)
+    assert "resolved design (design model 8 steps per pass): settles in 20 s" in labels
+    assert bottom.get_ylim()[1] == pytest.approx(1.5 * 0.1)  # mm: the design model's peak, not the growth's

@@ -477,8 +477,12 @@ def plot_settling(result: dict, key: str) -> Figure:
         tt = (t[1:, None] - t[1] + (t[1] - t[0]) * np.arange(k)[None, :] / k).ravel()
         return tt, 1e3 * np.asarray(rows)[1:].ravel()
 
-    def settles(v):
-        return f"settles in {v:.3g} s" if np.isfinite(v) else "does not settle"
+    peak = 1e3 * max(np.abs(np.asarray(g["sensor_m"])).max(), np.abs(np.asarray(g["sensor_lqg_integral_m"])).max())
+
+    def settles(v, rows=None):
+        grows = rows is not None and 1e3 * np.abs(np.asarray(rows)).max() > 3 * peak
+        return (f"settles in {v:.3g} s" if np.isfinite(v) else "does not settle") + \
+            (f" (grows to {1e3 * np.abs(np.asarray(rows)).max():.2g} mm: unstable there)" if grows else "")
 
     middle.plot(*trace(g["sensor_lqg_integral_m"]), color="0.6", lw=0.7, label="LQG with integral action")
     middle.plot(*trace(g["sensor_m"]), color="C0", lw=0.7, label="output-derivative tuning (4.6)")
@@ -487,20 +491,21 @@ def plot_settling(result: dict, key: str) -> Figure:
     bottom = axes[-1]
     if on_plant:
         bottom.plot(*trace(g["sensor_plant_m"]), color="C0", lw=0.7,
-                    label=f"as published (k = 18 design model): {settles(a['settling_time_plant_s'])}")
+                    label=f"as published (k = 18 design model): {settles(a['settling_time_plant_s'], g['sensor_plant_m'])}")
         r = g.get("resolved")
         if r is not None and "sensor_plant_m" in r and np.isfinite(r["sensor_plant_m"]).all():
             ra = r["@attrs"]
             bottom.plot(*trace(r["sensor_plant_m"]), color="C1", lw=0.7,
                         label=f"resolved design (design model {ra['design_substeps']} steps per pass): "
-                              f"{settles(ra['settling_time_plant_s'])}")
+                              f"{settles(ra['settling_time_plant_s'], r['sensor_plant_m'])}")
         bottom.set_ylabel("tool sensor (mm),\nplant")
+        bottom.set_ylim(-1.5 * peak, 1.5 * peak)  # (a response that grows is clipped, and its label says so)
     if "tuned" in g and np.isfinite(g["tuned"]["sensor_plant_m"]).all():
         ta = g["tuned"]["@attrs"]
         bottom.plot(*trace(g["tuned"]["sensor_plant_m"]), color="C2", lw=0.7,
                     label=f"tuned to {ta['target_s']:g} s (R {ta['weight_R']:.2g}, R_d {ta['weight_R_d']:.2g}; "
                           f"design model {ta['design_substeps']} steps per pass), on the plant: "
-                          + settles(ta['settling_time_plant_s']))
+                          + settles(ta['settling_time_plant_s'], g["tuned"]["sensor_plant_m"]))
     bottom.set_xlabel("time after F_c0 is applied (s)")
     if not on_plant:
         bottom.set_ylabel("tool sensor (mm)")
