@@ -58,6 +58,9 @@ BAD = {
                                       "design.target_kappa", "a valid number or 'max'; found 'most'"),
     "auto without the exact plant": (edited(_set(("design",), {"target_kappa": 7e4, "speeds": [900], "exact_plant": False})),
                                      "design", "it needs exact_plant true"),
+    "limit curves without max": (edited(_set(("design",), {"target_kappa": 7e4, "speeds": [900],
+                                                           "limit_substeps": [4]})),
+                                 "design", "they need target_kappa: max (found target_kappa 70000)"),
     "malformed yaml": ("tube: [inner_radius: 0.1\nmaterial: {", "line", "syntax error"),
     "not a mapping": ("- 1\n- 2\n", "top level", "[1, 2]"),
 }

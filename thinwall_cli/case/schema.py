@@ -457,6 +457,9 @@ class DesignSection(Section):
         if self.speeds is None and not self.limit:
             raise ValueError("speeds: a list of design speeds (rpm) for a numeric target_kappa "
                              "(only target_kappa: max defaults to the lobe grid)")
+        if not self.limit and (self.limit_r or self.limit_substeps):
+            raise ValueError(f"limit_r and limit_substeps are curves of the controlled lobe diagram: they need "
+                             f"target_kappa: max (found target_kappa {self.target_kappa:g})")
         if not self.check_substeps > self.published_substeps:
             raise ValueError(f"check_substeps > design_substeps: the converged plant must be finer than the design "
                              f"model (found check_substeps {self.check_substeps}, design_substeps {self.design_substeps})")
