@@ -465,6 +465,7 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
         good, i = i, len(grid) - 1 if seeded and not climbs else min(_stride(grid, i, e, rate0, scan, fp),
                                                                          max(cap - 1, i + 1))
     resolved = True
+    passed = set()  # (t_a, t_b) of the intervals already certified: a later round does not test them again
     for _ in range(max_rounds):
         ts, ev = _counted(evals)
         n = [e.count.count for e in ev]
@@ -476,7 +477,8 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
         for i in range(last):
             a, b = ev[i], ev[i + 1]
             rel = (b.kappa - a.kappa) / b.kappa
-            if rel < scan.rtol or any(ca <= ts[i] and ts[i + 1] <= cb for ca, cb in covered):
+            if rel < scan.rtol or (ts[i], ts[i + 1]) in passed or any(ca <= ts[i] and ts[i + 1] <= cb
+                                                                      for ca, cb in covered):
                 continue
             ra, rb = rate0 if a.kappa == 0 else a.count.kappa_rate, b.count.kappa_rate
             steady = n[i] == n[i + 1] and (b.kappa - a.kappa) * max(ra, rb) <= 0.5
@@ -496,9 +498,13 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
             else:
                 if not steady:
                     split.append(_reach(scan, ts[i], ts[i + 1], a.kappa, b.kappa, ra, rb))
+                else:
+                    passed.add((ts[i], ts[i + 1]))
                 continue
             if unsafe:
                 split.append(0.5 * (ts[i] + ts[i + 1]))
+            else:
+                passed.add((ts[i], ts[i + 1]))
         if not split:
             break
         if len(evals) + len(split) > max_evaluations:
