@@ -508,8 +508,7 @@ def _stage_limit(loaded: LoadedCase, path: Path, options: dict) -> None:
 
     d = loaded.case.design
     m0 = d.published_substeps
-    curves = [(d.weights.r, m0), *((r, m0) for r in d.limit_r), *((d.weights.r, m) for m in d.limit_substeps)]
-    names = [f"r = {r:g}" + (f", m = {m}" if d.limit_substeps else "") for r, m in curves]
+    names = [f"r = {r:g}" + (f", m = {m}" if d.limit_substeps else "") for r, m in d.limit_curves]
 
     def report(rpm, done, total, res):
         def curve(name, c):

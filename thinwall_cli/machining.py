@@ -424,9 +424,8 @@ def limit_tree(case: Case, work: Workpiece | None = None, progress=None, jobs: i
     work = work or build_workpiece(case)
     plant = plant_variant(work, "passive_arm", arm_of(case), tool_of(case))
     base = Weights(**d.weights.model_dump())
-    curves = [(base, d.published_substeps), *((dataclasses.replace(base, r=r), d.published_substeps) for r in d.limit_r),
-              *((base, m) for m in d.limit_substeps)]
-    weights, substeps = tuple(w for w, _ in curves), tuple(m for _, m in curves)
+    weights = tuple(dataclasses.replace(base, r=r) for r, _ in d.limit_curves)
+    substeps = tuple(m for _, m in d.limit_curves)
     task = LimitTask(plant, case.cutting.overlap, d.kappa, weights, substeps, d.limit_rtol)
     rpm = np.asarray(d.speeds if d.speeds is not None else speeds(case), dtype=float)
     scan = KappaScan(d.kappa.max, d.kappa.min, d.kappa.scan_points, d.kappa.rtol)

@@ -448,6 +448,14 @@ class DesignSection(Section):
         return self.target_kappa == "max"
 
     @property
+    def limit_curves(self) -> list[tuple[float, int]]:
+        """The controlled limit's rows in order, (LQR weight r, design model's steps per pass):
+        the case's weights, each of ``limit_r``, then the case's weights on each of
+        ``limit_substeps``."""
+        m, r = self.published_substeps, self.weights.r
+        return [(r, m), *((x, m) for x in self.limit_r), *((r, k) for k in self.limit_substeps)]
+
+    @property
     def published_substeps(self) -> int:
         """The design model's steps per pass of the (first) design: 1 under auto."""
         return 1 if self.design_substeps == "auto" else self.design_substeps
