@@ -479,10 +479,10 @@ def plot_settling(result: dict, key: str) -> Figure:
 
     peak = 1e3 * max(np.abs(np.asarray(g["sensor_m"])).max(), np.abs(np.asarray(g["sensor_lqg_integral_m"])).max())
 
-    def settles(v, rows=None):
-        grows = rows is not None and 1e3 * np.abs(np.asarray(rows)).max() > 3 * peak
+    def settles(v, rows):
+        top = 1e3 * np.abs(np.asarray(rows)).max()
         return (f"settles in {v:.3g} s" if np.isfinite(v) else "does not settle") + \
-            (f" (grows to {1e3 * np.abs(np.asarray(rows)).max():.2g} mm: unstable there)" if grows else "")
+            (f" (grows to {top:.2g} mm: unstable there)" if top > 3 * peak else "")
 
     middle.plot(*trace(g["sensor_lqg_integral_m"]), color="0.6", lw=0.7, label="LQG with integral action")
     middle.plot(*trace(g["sensor_m"]), color="C0", lw=0.7, label="output-derivative tuning (4.6)")

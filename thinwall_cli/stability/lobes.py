@@ -542,10 +542,11 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
     return replace(res, certified=bool(certified))
 
 
-def _stride(grid: np.ndarray, i: int, e: _Evaluation, rate0: float, scan: KappaScan, fp=None, margin: float = 0.25,
+def _stride(grid: np.ndarray, i: int, e: _Evaluation, rate0: float, scan: KappaScan, fp, margin: float = 0.25,
             ratio: float = 4.0) -> int:
     """The next grid point the initial walk counts after grid[i]: the farthest one within
-    Δκ · kappa_rate ≤ ``margin`` of ``e`` (half the steady test's 1/2, room for the rate to
+    Δκ · rate ≤ ``margin`` of ``e`` (the count's kappa_rate, or `_rate_of`'s where that falls
+    short of the point after next; half the steady test's 1/2, room for the rate to
     double on the way) and ``ratio`` × max(κ, κ_min), at least the next. The skipped points
     are not needed where the interval passes the steady test; where it does not, the rounds
     split it as any other. (The ratio, one rung of the patch ladder: a count far above κ_crit
@@ -554,7 +555,7 @@ def _stride(grid: np.ndarray, i: int, e: _Evaluation, rate0: float, scan: KappaS
     the same 0.45 s, and 4× saves more counts on the soft tube.)"""
     rate = rate0 if e.kappa == 0 else e.count.kappa_rate
     ks = scan.kappa(grid)
-    if fp is not None and e.kappa > 0 and i + 2 < len(grid) and e.kappa + margin / rate < ks[i + 2]:
+    if e.kappa > 0 and i + 2 < len(grid) and e.kappa + margin / rate < ks[i + 2]:
         rate = _rate_of(fp, e, margin / (ks[i + 2] - e.kappa))  # (to stride over the next point at least)
     reach = min(e.kappa + margin / rate if rate > 0 else np.inf, ratio * max(e.kappa, scan.kappa_min))
     return max(i + 1, int(np.searchsorted(ks, reach, side="right")) - 1)
