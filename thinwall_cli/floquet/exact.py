@@ -204,15 +204,18 @@ class FloquetProblem:
                    floor: float = 0.0, build: bool = True) -> complex:
         """The Floquet multiplier nearest ``guess`` at cutting stiffness ``kappa`` (N/m),
         by secant on g(z) = λ(Ψ(z)) − z to |g| ≤ ``tol``·max(1, |z|); NaN if it diverges or
-        settles inside |z| = ``floor`` (`multiplier_near`); ``build``: as `psi_series`.
-        From a guess outside the circle, Newton on h(w) itself first (`_zero_of_h`: one
-        sample of the count's characteristic per step), the secant where that fails."""
+        settles inside |z| = ``floor`` (`multiplier_near`); ``build`` False: on patches
+        already made only, NaN where none covers κ (a climb far above the counts: on the
+        aluminium tube a secant on products of exponentials cost 18 ms a solve, and none of
+        the 25 in one search at 1000 rpm converged). From a guess outside the circle, Newton
+        on h(w) itself first (`_zero_of_h`: one sample of the count's characteristic per
+        step), the secant where that fails."""
         if abs(guess) > 1.0:
             z = self._zero_of_h(kappa, complex(guess), build=build)
             if np.isfinite(z):
                 return z
         if not build and self._ladder(kappa, build=False) is None:
-            maxiter = min(maxiter, 20)  # (products of exponentials: a secant not there by then rarely gets there)
+            return complex(np.nan)
         return multiplier_near(lambda z: self.psi_series(kappa, z, build)[0], guess, tol, maxiter, floor)
 
     def _zero_of_h(self, kappa: float, guess: complex, tol: float = 1e-12, maxiter: int = 30,
@@ -333,8 +336,11 @@ class FloquetProblem:
                 if not build and kb not in made:
                     continue
                 half = base == 4.0 and kb > 2.0 ** int(np.ceil(np.log2(kappa * 1.001) - 1e-9))
-                try:  # (where a power of 2 half as far out would do, a 4^k patch of over 1024 terms is not worth it)
-                    C = self.patch(kb, max_terms=1024 if half else 4096)
+                cap = 1024 if half else 4096  # (where a power of 2 half as far out would do, a 4^k patch of more is not worth it)
+                if kb not in made and 2 * self._terms_expected(kb) > cap:
+                    continue
+                try:
+                    C = self.patch(kb, max_terms=cap)
                 except ArithmeticError:
                     continue
                 P = np.abs(_polyval(C, 1.0 - kappa * (1.0 - self.overlap * w) / kb)).max()
@@ -346,6 +352,19 @@ class FloquetProblem:
             cache[key] = choice
         kb = cache[key]
         return None if kb is None else (kb, self.patch(kb))
+
+    def _terms_expected(self, kb: float) -> float:
+        """The terms a patch at κ_b would need, from the nearest one made below it: a patch's
+        terms grow about in proportion to κ_b (on the aluminium tube at 500 rpm 64, 128, 256,
+        512 for κ_b = 2^18 … 2^21; 16 for every κ_b below 2^18), so this over-estimates them
+        where they stay flat. 0 without one. A patch that would need more than `patch` allows
+        is not attempted (the 1024-term attempt at 4^11 for κ = 1.26e6 failed after 0.25 s,
+        where 2^21's 512 terms serve)."""
+        made = {k: C for k, C in self.__dict__.get("_patches", {}).items() if k < kb and not isinstance(C, tuple)}
+        if not made:
+            return 0.0
+        k0 = max(made)
+        return len(made[k0]) * kb / k0
 
     def _mass(self, kb: float) -> float:
         """Σ_k |C_k| of a patch (its largest entry), cached."""

@@ -727,8 +727,8 @@ def _climb(fp: FloquetProblem, scan: KappaScan, e: _Evaluation, t0: float, t_end
     (log|z| > 2 |d log|z|/dt| L, the test `_stays_out` makes at an interval's ends; any unstable
     multiplier Newton lands on will do). Every step passes the test the search applies to an
     interval between two counts, so [t0, returned t] is certified as splitting would certify
-    it, with Newton solves in place of counts (``build`` False: on Taylor patches already made,
-    else on products of exponentials, for a climb far above the counts).
+    it, with Newton solves in place of counts (``build`` False: on Taylor patches already made
+    only, for a climb far above the counts; it ends where they end).
 
     A step whose Newton fails or whose end does not hold is halved (``tries`` − 1 times); no
     step is longer than ``max_step`` (a factor 1.65 in κ, beyond which the first-order motion
