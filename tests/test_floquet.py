@@ -294,6 +294,27 @@ def test_a_count_estimates_the_zeros_it_counts_from_its_own_samples():
     assert winding_samples(circle, 12, 40, 4000, 1.0, estimate=3)[5] == ()  # more than asked for: none
 
 
+def test_a_patch_expected_to_need_too_many_terms_is_not_attempted(monkeypatch):
+    """The same tube and speed: once the search's counts at 8e5 and 1e6 N/m have made the
+    4^10 patch (256 terms), κ = 1.26e6 N/m expects 4 × 256 terms at 4^11, more than the
+    1024 a speculative patch may have, so 4^11 is not tried; on a fresh problem it is tried
+    (and fails). A climb's Newton (``build`` False) with no patch made is NaN at once: no
+    secant on products of exponentials."""
+    case = load_case(CONFIGS / "alu_tube.yaml").case
+    plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
+    fresh, fp = (FloquetProblem.from_plant(plant, 60 / 500, 1.0) for _ in range(2))
+    calls = []
+    monkeypatch.setattr(FloquetProblem, "psi", lambda self, *a: calls.append(a) or np.eye(self.n)[None])
+    assert np.isnan(fresh.multiplier(1.1e6, 1.05 + 0.3j, build=False)) and calls == []
+    monkeypatch.undo()
+    fp._ladder(7.97e5)
+    assert fp._ladder(1.0037e6)[0] == 4.0 ** 10 and len(fp.patch(4.0 ** 10)) == 256
+    fp._ladder(1.264e6)
+    assert 4.0 ** 11 not in fp._patches
+    fresh._ladder(1.264e6)
+    assert isinstance(fresh._patches[4.0 ** 11], tuple)
+
+
 def test_a_patch_that_fails_is_not_built_again(monkeypatch):
     """The aluminium tube with the arm at 500 rpm, κ = 1.26e6 N/m: the power of 4 above
     (4^11 ≈ 4.2e6) needs more Taylor terms than a speculative patch may have (1024). The
