@@ -7,6 +7,8 @@ Case: the tube with the passive arm of fig 4.1 (configs/fig_4_1.yaml), its κ ra
    κ_crit is within 0.1 % of the exact one (any integer: its cheapest run at equal accuracy),
    both through the same certified search; warm-up excluded (one speed is run first and not
    timed), BLAS pinned to one thread.
+   Then (unless ``--crossings all``) the same with every crossing to κ_max, the count
+   function, at the same m: a second line.
 2. The old literal (2.25) reference against the reduced-history map at k = 18, same search.
 3. ``--sweep``: the wall time of the demo sweep (both variants, the case's speeds, 2 workers).
 
@@ -92,15 +94,28 @@ def main():
     print(f"{'rpm':>6} {'exact (N/m)':>12} {'t exact':>8} {'m':>3} {'k':>4} {'SDM (N/m)':>12} {'error':>8} "
           f"{'t SDM':>8} {'ratio':>7}")
     t_exact = t_sdm = 0.0
+    steps = {}
     for rpm in rpms:
         e, te = timed(exact, rpm, scan)
-        m = smallest_m(plant, mu, rpm, e.kappa_crit, args.tol, limit=256)
+        m = steps[rpm] = smallest_m(plant, mu, rpm, e.kappa_crit, args.tol, limit=256)
         s, ts = timed(SemiDiscretized(plant, mu, m), rpm, scan)
         err = s.kappa_crit / e.kappa_crit - 1
         t_exact += te
         t_sdm += ts
         print(f"{rpm:6.0f} {e.kappa_crit:12.6g} {te:8.2f} {m:3d} {18 * m:4d} {s.kappa_crit:12.6g} "
               f"{100 * err:7.3f}% {ts:8.2f} {ts / te:7.1f}")
+    if scan.crossings != "all":
+        every = dataclasses.replace(scan, crossings="all")
+        timed(exact, 1450, every)  # warm-up
+        print("\n1b. the same with every crossing to kappa.max (the count function), the same m")
+        print(f"{'rpm':>6} {'crossings':>9} {'t exact':>8} {'m':>3} {'crossings':>9} {'t SDM':>8} {'ratio':>7}")
+        ta = tb = 0.0
+        for rpm in rpms:
+            (e, te), (s, ts) = timed(exact, rpm, every), timed(SemiDiscretized(plant, mu, steps[rpm]), rpm, every)
+            ta, tb = ta + te, tb + ts
+            print(f"{rpm:6.0f} {len(e.crossings):9d} {te:8.2f} {steps[rpm]:3d} {len(s.crossings):9d} {ts:8.2f} "
+                  f"{ts / te:7.1f}")
+        print(f"count function: exact {ta:.2f} s, SDM {tb:.2f} s, ratio {tb / ta:.1f}")
 
     print("\n2. reduced-history map vs the literal (2.25) reference, k = 18, same search")
     print(f"{'rpm':>6} {'kappa_crit (N/m)':>17} {'reduced (s)':>12} {'literal (s)':>12} {'ratio':>7}")
