@@ -95,3 +95,29 @@ def test_lobe_table_stores_the_trace_and_a_rerun_reuses_it_and_exports_it(tmp_pa
     points = [r for r in rows if r[0] == "point"]
     assert np.array_equal(np.array([r[2] for r in points], dtype=float), t["branches"]["kappa"])
     assert len([r for r in rows if r[0] == "minimum"]) == len(t["minima"]["kappa"])
+
+
+def test_tube_trace_jumps_down_where_an_unstable_island_opens(fig41):  # noqa: F811
+    """fig 4.1, no arm, 1920-1950 rpm: the grid sees 5.66e4 and 3.41e4 N/m, the second on a
+    branch (θ ≈ 3.06) that does not reach 1920 rpm: an unstable island opens at a fold
+    inside the interval. The trace jumps down there, and independent searches just below
+    and above the fold speed see the traced branch and then the island's lower edge."""
+    model = Exact(fig41["no_arm"], 1.0)
+    end = speed_result(model, 1950.0, SCAN)
+    start = speed_result(model, 1920.0, SCAN)
+    tr = trace_interval(Characteristic.of(model.plant, model.overlap), 1920.0, 1950.0,
+                        (start.kappa_crit, start.theta_crit), SCAN, end=end.kappa_crit, end_theta=end.theta_crit)
+    assert not tr.gaps and all(tr.certified) and len(tr.folds) == 1
+    r_f, above, k_f, *_ = tr.folds[0]
+    assert 1920 < r_f < 1950 and k_f < 0.8 * above
+    assert tr.kappa[-1] == pytest.approx(end.kappa_crit, rel=1e-9)
+    lo, hi = (speed_result(model, r, SCAN) for r in (r_f * (1 - 1e-6), r_f * (1 + 1e-6)))
+    assert lo.kappa_crit == pytest.approx(above, rel=1e-4)
+    assert hi.kappa_crit == pytest.approx(k_f, rel=2e-2) and hi.kappa_crit < 0.8 * above
+    after = [(r, k) for r, k in zip(tr.rpm, tr.kappa) if r > r_f * (1 + 1e-4)]
+    for r, k in after[::2]:
+        assert k == pytest.approx(speed_result(model, r, SCAN).kappa_crit, rel=1e-7), r
+    (r_m, k_m, _), = tr.minima
+    assert r_f < r_m < 1950
+    dense = [speed_result(model, r, SCAN).kappa_crit for r in np.linspace(r_m - 0.5, r_m + 0.5, 5)]
+    assert min(dense) >= k_m * (1 - 1e-9) and min(dense) == pytest.approx(k_m, rel=1e-4)

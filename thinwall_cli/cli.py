@@ -463,6 +463,8 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
                      + "; "
                      f"{_count(len(t['minima']['kappa']), 'lobe minimum', 'lobe minima')}, "
                      f"{_count(len(t['cusps']['kappa']), 'cusp', 'cusps')}"
+                     + (f", {_count(len(t['folds']['kappa']), 'fold', 'folds')} (an unstable island opens below "
+                        "the curve, which jumps down there)" if len(t.get("folds", {}).get("kappa", ())) else "")
                      + (f", {gaps} spans not traced" if gaps else ""))
 
     def peak(j):

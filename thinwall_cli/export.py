@@ -74,12 +74,13 @@ def lobe_rows(table: dict) -> tuple[list[str], list[list]]:
 
 
 def traced_rows(table: dict) -> tuple[list[str], list[list]]:
-    """The traced curve's points, then its lobe minima and cusps, one row each."""
+    """The traced curve's points, then its lobe minima, cusps and folds (the fold's κ; the
+    curve jumps down to it), one row each."""
     b = table["branches"]
     names = ["kind", "speed_rpm", "kappa", "theta", "interval", "branch", "certified"]
     rows = [["point", *vals] for vals in zip(b["speed_rpm"], b["kappa"], b["theta"], b["interval"], b["branch"],
                                              b["certified"])]
-    for kind, key in (("minimum", "minima"), ("cusp", "cusps")):
+    for kind, key in (("minimum", "minima"), ("cusp", "cusps"), ("fold", "folds")):
         g = table.get(key, {})
         rows += [[kind, r, k, "", i, "", ""] for r, k, i in zip(g.get("speed_rpm", ()), g.get("kappa", ()),
                                                                 g.get("interval", ()))]

@@ -264,9 +264,10 @@ def _duration(seconds: float) -> str:
 
 
 def _stored_trace(old) -> dict | None:
-    """The traced curve of a stored table whose every speed was reused (same inputs)."""
-    if old is None or "branches" not in old or not old.get(ATTRS, {}).get("complete"):
+    """The traced curve of a stored table whose every speed was reused (same inputs); None
+    (traced again) for a trace stored before folds were located (no ``folds`` group)."""
+    if old is None or "branches" not in old or "folds" not in old or not old.get(ATTRS, {}).get("complete"):
         return None
-    keys = ("branches", "minima", "cusps", "gaps")
+    keys = ("branches", "minima", "cusps", "folds", "gaps")
     attrs = {k: v for k, v in old[ATTRS].items() if k.startswith("traced_")}
     return {**{k: old[k] for k in keys if k in old}, "@trace_attrs": attrs}

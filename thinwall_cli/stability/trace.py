@@ -108,7 +108,8 @@ class Characteristic:
         Ψ depends on κ and θ only through c = κ(1 − μe^{−iθ}) (floquet/exact.py), so one
         difference in log κ gives d log λ/dc and with it both columns (as in
         `FloquetProblem.crossing`), unless c is near 0."""
-        kappa, z, mu = np.exp(x[1]), np.exp(1j * x[2]), self.base.overlap
+        with np.errstate(over="ignore"):  # (a diverged corrector iterate: F is not finite there)
+            kappa, z, mu = np.exp(x[1]), np.exp(1j * x[2]), self.base.overlap
         c = kappa * (1 - mu / z)
         holo = abs(c) > 1e-6 * kappa
         steps = np.eye(3)[:2] if holo else np.eye(3)  # (log T, log κ) or all three
@@ -160,6 +161,7 @@ class Trace:
     cusps: list = field(default_factory=list)
     minima: list = field(default_factory=list)
     gaps: list = field(default_factory=list)  # (rpm, rpm, why) spans not traced
+    folds: list = field(default_factory=list)  # (rpm, κ above, κ of the fold, branch ids): the curve jumps down
     restarts: int = 0
     steps: int = 0
     failed: bool = False  # double precision could not follow the curve: nothing traced
@@ -272,21 +274,130 @@ def _minimum(ch: Characteristic, p: tuple, q: tuple):
 
 def trace_interval(ch: Characteristic, rpm_a: float, rpm_b: float, start: tuple[float, float],
                    scan: KappaScan, h0: float = 0.25, h_min: float = 1e-6, max_steps: int = 20000,
-                   first_minimum: bool = False, end: float | None = None) -> Trace:
+                   first_minimum: bool = False, end: float | None = None,
+                   end_theta: float | None = None) -> Trace:
     """The lobe curve κ_crit(Ω) from ``rpm_a`` (where it is ``start`` = (κ, θ), θ signed or
     not) to ``rpm_b`` > rpm_a, as a `Trace`. ``first_minimum``: stop after the first lobe
     minimum (the rest of the interval a gap), for intervals wider than many lobes. ``end``:
-    the certified κ_crit at ``rpm_b``; a trace that lands elsewhere keeps no certified point
-    after its start, no minimum and no cusp: the interval is a gap."""
+    the certified κ_crit at ``rpm_b`` and ``end_theta`` its θ; a trace that lands elsewhere
+    found a branch born inside the interval: where that branch folds inside it, the curve
+    jumps down there (`_island`), else the trace keeps no certified point after its start,
+    no minimum and no cusp: the interval is a gap."""
     out = _trace(ch, rpm_a, rpm_b, start, scan, h0, h_min, max_steps, first_minimum)
     if end is not None and out.rpm and np.isclose(out.rpm[-1], rpm_b, rtol=1e-9, atol=0) \
             and (end == 0.0 or abs(out.kappa[-1] / end - 1) > 1e-6):
-        # the curve jumped somewhere in the interval (a branch born below it, which no count
-        # at its points saw): nothing after the start is certified
-        out.certified[1:] = [False] * (len(out.certified) - 1)
-        out.minima, out.cusps = [], []
-        out.gaps = [(rpm_a, rpm_b, "landed off the next speed's kappa_crit: a jump inside")]
+        # the curve jumped somewhere in the interval: a branch born below it (an unstable
+        # island opening at a fold), which no count at its points saw
+        island = _island(ch, out, ch.a(rpm_a), end, end_theta, scan, h0, h_min) if end > 0.0 else None
+        if island is None:  # nothing after the start is certified
+            out.certified[1:] = [False] * (len(out.certified) - 1)
+            out.minima, out.cusps = [], []
+            out.gaps = [(rpm_a, rpm_b, "landed off the next speed's kappa_crit: a jump inside")]
+        else:
+            out = island
     return out
+
+
+def _island(ch: Characteristic, out: Trace, a_start: float, end: float, end_theta: float | None,
+            scan: KappaScan, h0: float, h_min: float, max_steps: int = 2000) -> Trace | None:
+    """The trace ``out`` of one grid interval landed above the certified κ_crit ``end`` of
+    its upper speed: a branch B born inside the interval lies below it there. B is followed
+    from that end toward lower speeds by the same continuation (every point's count below
+    it 0) to where it turns back in speed, its fold (located to 1e-9 in log speed by
+    bisection on the tangent's speed component): an unstable island opens there, and the
+    lobe curve jumps from the traced branch down to the fold. Returns the trace cut at the
+    fold speed, with the fold (``folds``) and B's lower half from it to the upper speed, or
+    None where B does not fold inside the interval (it reaches the lower speed, leaves
+    κ_max, a step or a count fails, or another branch is lower)."""
+    a_end = ch.a(out.rpm[-1])
+    u = np.log(end)
+    if end_theta is None:
+        return None
+    x = np.array([a_end, u, _signed_theta(ch, a_end, u, end_theta)])
+    F, J = ch.jacobian(x)
+    if not np.all(np.isfinite(J)) or np.hypot(*F) > 1e-8:
+        return None
+    t = -_tangent(J, None)  # towards longer revolutions: lower speeds
+    back = [(x, t)]
+    h, fold = h0, None
+    for _ in range(max_steps):
+        h = min(h, THETA_STEP / max(abs(t[2]), 1e-12))
+        accepted = None
+        while h >= h_min:
+            got = _correct(ch, x + h * t, t)
+            if got is not None:
+                y, ty = got[0], _tangent(got[1], t)
+                turn = np.arccos(np.clip(ty @ t, -1, 1))
+                if turn <= MAX_TURN:
+                    accepted = (y, ty)
+                    break
+            h /= 2
+        if accepted is None:
+            return None
+        y, ty = accepted
+        if y[0] >= a_start or y[1] > np.log(scan.kappa_max):
+            return None  # B is there at the lower speed too, or leaves the κ range: no island
+        if ty[0] < 0:  # past the fold: B turned back toward higher speeds
+            fold = _fold(ch, x, t, h)
+            break
+        if _count_below(ch, y[0], np.exp(y[1])) != 0:
+            return None
+        back.append((y, ty))
+        x, t = y, ty
+        h *= 2.0 if turn < MAX_TURN / 4 else 1.0
+    if fold is None or _count_below(ch, fold[0][0], np.exp(fold[0][1])) != 0:
+        return None
+    xf = fold[0]
+    # the traced branch at the fold's speed: kept up to there (it is the lowest below it)
+    keep = [i for i, r in enumerate(out.rpm) if ch.a(r) > xf[0]]
+    near = max(keep)  # (the trace's next point is past the fold speed: interpolate between them)
+    ends = [np.array([ch.a(out.rpm[i]), np.log(out.kappa[i]), out.theta[i]]) for i in (near, near + 1)]
+    w = (xf[0] - ends[0][0]) / (ends[1][0] - ends[0][0])
+    guess = (1 - w) * ends[0] + w * ends[1]
+    above = ch.solve_at(xf[0], guess[1], guess[2])
+    if above is None or above[0] <= xf[1]:
+        return None
+    cut = Trace(restarts=out.restarts, steps=out.steps + len(back))
+    for i in keep:
+        cut.rpm.append(out.rpm[i])
+        cut.kappa.append(out.kappa[i])
+        cut.theta.append(out.theta[i])
+        cut.branch.append(out.branch[i])
+        cut.certified.append(out.certified[i])
+    branch = out.branch[near]
+    cut.add(ch, np.array([xf[0], *above]), branch, _count_below(ch, xf[0], np.exp(above[0])) == 0)
+    cut.minima = [m for m in out.minima if m[0] < cut.rpm[-1]]
+    cut.cusps = [c for c in out.cusps if c[0] < cut.rpm[-1]]
+    cut.gaps = [g for g in out.gaps if g[1] <= cut.rpm[-1]]
+    cut.folds = [(ch.rpm(xf[0]), float(np.exp(above[0])), float(np.exp(xf[1])), branch, branch + 1)]
+    lower = [fold] + back[::-1]  # B's lower half in speed order
+    for (p, tp), (q, tq) in zip(lower[:-1], lower[1:]):
+        if p is not xf and (tp[1] / tp[0]) > 0 > (tq[1] / tq[0]):
+            m = _minimum(ch, (p, tp), (q, tq))
+            if m is not None:
+                cut.minima.append((ch.rpm(m[0]), float(np.exp(m[1])), branch + 1))
+    for p, _ in lower:
+        cut.add(ch, p, branch + 1, True)
+    return cut
+
+
+def _fold(ch: Characteristic, x: np.ndarray, t: np.ndarray, h: float, tol: float = 1e-9):
+    """The fold between x (tangent t, t[0] > 0) and the point a step h along t (past the
+    fold): bisection on the step length for the sign of the corrected point's tangent
+    speed component; (point, tangent) at the fold."""
+    lo, hi, best = 0.0, h, (x, t)
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        got = _correct(ch, x + mid * t, t)
+        if got is None:
+            hi = mid
+            continue
+        y, ty = got[0], _tangent(got[1], t)
+        if ty[0] > 0:
+            lo, best = mid, (y, ty)
+        else:
+            hi = mid
+    return best
 
 
 def _trace(ch, rpm_a, rpm_b, start, scan, h0, h_min, max_steps, first_minimum) -> Trace:
@@ -419,10 +530,11 @@ def _trace_task(ch: Characteristic, item: tuple, scan: KappaScan) -> Trace:
     """One grid interval (top-level, so workers can unpickle it), single-threaded BLAS."""
     from threadpoolctl import threadpool_limits
 
-    rpm_a, rpm_b, kappa, theta, first_minimum, end = item
+    rpm_a, rpm_b, kappa, theta, first_minimum, end, end_theta = item
     with threadpool_limits(limits=1):
         try:
-            return trace_interval(ch, rpm_a, rpm_b, (kappa, theta), scan, first_minimum=first_minimum, end=end)
+            return trace_interval(ch, rpm_a, rpm_b, (kappa, theta), scan, first_minimum=first_minimum, end=end,
+                                  end_theta=end_theta)
         except (ArithmeticError, ValueError, np.linalg.LinAlgError):
             return Trace(failed=True)
 
@@ -439,7 +551,9 @@ def trace_table(model, rpm, cols: dict, scan: KappaScan, jobs: int = 1, backend:
     """The traced lobe curve of an exact lobe table: every grid interval whose lower speed
     has a certified κ_crit, in parallel like the grid. Returns the groups ``branches``
     (speed_rpm, kappa, theta, interval, branch, certified: one row per traced point, in
-    order along the curve), ``cusps`` and ``minima`` (speed_rpm, kappa, interval), ``gaps``
+    order along the curve), ``cusps`` and ``minima`` (speed_rpm, kappa, interval), ``folds``
+    (speed_rpm, kappa_above, kappa, interval: where an unstable island opens below the curve,
+    which jumps down from kappa_above to the fold's kappa), ``gaps``
     (from_rpm, to_rpm, interval: spans not traced) and the attributes of the traced
     absolute limit (``@trace_attrs``)."""
     from .sweep import sweep
@@ -452,7 +566,8 @@ def trace_table(model, rpm, cols: dict, scan: KappaScan, jobs: int = 1, backend:
             for i in todo]
     ends = [float(kc[i + 1]) if status[i + 1] == 0 and certified[i + 1] else (0.0 if status[i + 1] == 1 else None)
             for i in todo]
-    items = [(float(rpm[i]), float(rpm[i + 1]), float(kc[i]), float(th[i]), m, e) for i, m, e in zip(todo, many, ends)]
+    items = [(float(rpm[i]), float(rpm[i + 1]), float(kc[i]), float(th[i]), m, e,
+              float(th[i + 1]) if e and np.isfinite(th[i + 1]) else None) for i, m, e in zip(todo, many, ends)]
     if any(many) and warn:
         wide = [i for i, m in zip(todo, many) if m]
         warn(f"trace: at {float(rpm[min(wide)]):g}-{float(rpm[max(wide) + 1]):g} rpm ({len(wide)} grid "
@@ -472,6 +587,7 @@ def trace_table(model, rpm, cols: dict, scan: KappaScan, jobs: int = 1, backend:
     pts = {k: [] for k in ("speed_rpm", "kappa", "theta", "interval", "branch", "certified")}
     minima = {k: [] for k in ("speed_rpm", "kappa", "interval")}
     cusps = {k: [] for k in ("speed_rpm", "kappa", "interval")}
+    folds = {k: [] for k in ("speed_rpm", "kappa_above", "kappa", "interval")}
     gaps = {k: [] for k in ("from_rpm", "to_rpm", "interval")}
     failed = [float(rpm[i]) for i in sorted(traces) if traces[i].failed]
     for i in sorted(traces):
@@ -491,6 +607,9 @@ def trace_table(model, rpm, cols: dict, scan: KappaScan, jobs: int = 1, backend:
                 group["speed_rpm"].append(r)
                 group["kappa"].append(k)
                 group["interval"].append(i)
+        for r, above, k, *_ in tr.folds:
+            for key, v in (("speed_rpm", r), ("kappa_above", above), ("kappa", k), ("interval", i)):
+                folds[key].append(v)
     if failed and warn:
         warn(f"trace: double precision cannot follow the curve in the intervals from {failed} rpm; "
              "not traced there (the grid's values stand)")
@@ -511,5 +630,5 @@ def trace_table(model, rpm, cols: dict, scan: KappaScan, jobs: int = 1, backend:
         return {k: np.asarray(v, dtype=np.int32 if k in ("interval", "branch") else (bool if k == "certified" else float))
                 for k, v in d.items()}
 
-    return {"branches": arrays(pts), "minima": arrays(minima), "cusps": arrays(cusps), "gaps": arrays(gaps),
-            "@trace_attrs": attrs}
+    return {"branches": arrays(pts), "minima": arrays(minima), "cusps": arrays(cusps), "folds": arrays(folds),
+            "gaps": arrays(gaps), "@trace_attrs": attrs}
