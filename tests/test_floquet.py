@@ -333,3 +333,57 @@ def test_a_patch_that_fails_is_not_built_again(monkeypatch):
     with pytest.raises(ArithmeticError, match="4096 Taylor terms"):
         fp.patch(4.0 ** 11)
     assert len(built) == 1
+
+
+def test_taylor_stops_at_the_rounding_noise_of_its_values():
+    """e^{2w} I with noise of 4e-14 of its largest coefficient on every value: the tail never
+    falls below 1e-14, but stops falling, so the coefficients are returned (to the noise),
+    not an error after 4096 terms; without the noise the same 1e-14 is reached as before."""
+    from math import factorial
+
+    from thinwall_cli.floquet.exact import taylor
+
+    rng = np.random.default_rng(1)
+    exact = np.array([2.0 ** k / factorial(k) for k in range(64)])
+
+    def f(w, noise):
+        v = np.exp(2 * w)[:, None, None] * np.eye(3)
+        return v + noise * 7.39 * (rng.standard_normal(v.shape) + 1j * rng.standard_normal(v.shape))
+
+    C = taylor(lambda w: f(w, 4e-14))
+    assert len(C) <= 64
+    assert np.abs(C[:, 0, 0] - exact[:len(C)]).max() < 1e-12 * exact.max()
+    with pytest.raises(ArithmeticError):
+        taylor(lambda w: f(w, 4e-14), plateau=0.0)
+    clean = taylor(lambda w: f(w, 0.0))
+    assert np.abs(clean[:, 0, 0] - exact[:len(clean)]).max() < 1e-15 * exact.max()
+
+
+def test_stiff_tube_speed_whose_revolution_is_noisy_is_certified():
+    """The aluminium tube with the arm at 1055 rpm: its segments' norms multiply to 5e62
+    against |Ψ| = 2.2, so Ψ's Taylor coefficients carry noise of 4e-14 at every N and every
+    count there failed (not certified: nothing reported). Now certified, and its κ_crit is
+    where a count on products of exponentials (no patch; the circle's samples refined until
+    no phase step exceeds 1 rad) goes from 0 to 2."""
+    case = load_case(CONFIGS / "alu_tube.yaml").case
+    plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
+    res = speed_result(Exact(plant, 1.0), 1055.0, KappaScan(4e6, 1e3, 40, 1e-4, crossings="first"))
+    assert res.certified and 5e5 < res.kappa_crit < 1e6
+    fp = FloquetProblem.from_plant(plant, 60 / 1055, 1.0)
+
+    def h(k, phi):
+        w = np.exp(1j * phi)
+        return np.linalg.det(np.eye(fp.n) - w[:, None, None] * fp.psi(np.full(len(w), k), 1.0 / w))
+
+    for k, n in ((res.kappa_crit * (1 - 1e-4), 0), (res.kappa_crit * (1 + 1e-4), 2)):
+        phi = np.linspace(0, np.pi, 401)
+        vals = h(k, phi)
+        for _ in range(6):
+            big = np.flatnonzero(np.abs(np.angle(vals[1:] / vals[:-1])) > 1.0)
+            if not len(big):
+                break
+            new = (phi[big, None] + (phi[big + 1] - phi[big])[:, None] * np.arange(1, 8) / 8).ravel()
+            order = np.argsort(np.concatenate([phi, new]))
+            phi, vals = np.concatenate([phi, new])[order], np.concatenate([vals, h(k, new)])[order]
+        steps = np.angle(vals[1:] / vals[:-1])
+        assert np.abs(steps).max() <= 1.0 and round(steps.sum() / np.pi) == n

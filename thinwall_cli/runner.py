@@ -74,7 +74,9 @@ def lobe_highlights(kappa_crit, best: int = 5) -> tuple[int, list[int]]:
 # Newton on h, the count's multiplier estimates and spread starts find real ones.
 # 9: the steady test holds a multiplier skimming the circle by its radial motion (`lobes._rate_of`):
 # other evaluations, the same crossings where compared.
-SEARCH_VERSION = 9
+# 10: a Taylor series stops at its values' rounding noise (`floquet.exact.taylor`): where every
+# count failed (the aluminium tube with the arm at 1052-1055 rpm), the speed is now certified.
+SEARCH_VERSION = 10
 
 
 def lobe_inputs(case) -> dict:

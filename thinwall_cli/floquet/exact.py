@@ -610,7 +610,8 @@ def rounding_floor(exponents: np.ndarray) -> np.ndarray:
     return 2 * np.finfo(float).eps * rho
 
 
-def taylor(f, tol: float = 1e-14, start: int = 32, max_terms: int = 4096, floor=0.0) -> np.ndarray:
+def taylor(f, tol: float = 1e-14, start: int = 32, max_terms: int = 4096, floor=0.0,
+           plateau: float = 1e-12) -> np.ndarray:
     """Taylor coefficients c_k (k < N/2) of an entire function w ↦ f(w) with real
     coefficients (arrays, leading axis over w) from its values at the N-th roots of unity
     (FFT; f(w̄) = conj f(w), so only the upper half is evaluated), N doubled from ``start``
@@ -620,8 +621,15 @@ def taylor(f, tol: float = 1e-14, start: int = 32, max_terms: int = 4096, floor=
     accuracy of the values themselves (`rounding_floor`): below it the coefficients are the
     rounding noise of f, whose level does not fall with N, so waiting for ``tol`` would only
     double N until the noise happens to pass (128 terms where 16 carry the function, on a
-    stiff part). Raises ArithmeticError beyond ``max_terms``."""
-    N, S = start, None
+    stiff part). The same where the tail (the upper half's largest coefficient over the
+    largest) stays below ``plateau`` and did not fall by half since the previous N: the
+    coefficients of an entire function fall faster than geometrically once past their
+    peak, so a tail that stopped falling is the values' rounding noise. (The revolution of
+    the aluminium tube with the arm at 1055 rpm: segment norms whose product is 5e62 against
+    |Ψ| = 2.2, a tail of 4e-14 at every N; with ``tol`` alone every count at that speed
+    failed with more than 4096 terms, from κ = 1e-3 N/m up.) Raises ArithmeticError beyond
+    ``max_terms``."""
+    N, S, before = start, None, None
     while N <= max_terms:
         k = np.arange(N // 2 + 1) if S is None else np.arange(1, N // 2 + 1, 2)
         new = f(np.exp(2j * np.pi * k / N))
@@ -634,8 +642,12 @@ def taylor(f, tol: float = 1e-14, start: int = 32, max_terms: int = 4096, floor=
         full = np.concatenate([S, np.conj(S[1:N // 2][::-1])])
         c = np.fft.fft(full, axis=0) / N
         size = np.abs(c).reshape(N, c.shape[1] if c.ndim > 3 else 1, -1).max(axis=2)
-        if np.all(size[N // 2:].max(axis=0) <= np.maximum(tol, floor) * size.max(axis=0)):
+        tail = size[N // 2:].max(axis=0) / size.max(axis=0)
+        if np.all(tail <= np.maximum(tol, floor)):
             return c[:N // 2].real
+        if before is not None and np.all((tail <= plateau) & (tail >= 0.5 * before)):
+            return c[:N // 2].real  # the tail stopped falling: rounding noise of the values
+        before = tail
         N *= 2
     raise ArithmeticError(f"more than {max_terms} Taylor terms needed")
 
