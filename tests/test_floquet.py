@@ -319,7 +319,8 @@ def test_a_patch_that_fails_is_not_built_again(monkeypatch):
     """The aluminium tube with the arm at 500 rpm, κ = 1.26e6 N/m: the power of 4 above
     (4^11 ≈ 4.2e6) needs more Taylor terms than a speculative patch may have (1024). The
     failure is kept: asked again for the same terms it raises at once, for more it is
-    tried again (and fails beyond 4096)."""
+    tried again (2048 terms, stopped on its values' noise: Ψ there is ~1e97-1e113, which
+    `_ladder` does not take for κ's circle)."""
     case = load_case(CONFIGS / "alu_tube.yaml").case
     plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
     fp = FloquetProblem.from_plant(plant, 60 / 500, 1.0)
@@ -330,9 +331,10 @@ def test_a_patch_that_fails_is_not_built_again(monkeypatch):
         with pytest.raises(ArithmeticError, match="1024 Taylor terms"):
             fp.patch(4.0 ** 11, max_terms=1024)
     assert built == []
-    with pytest.raises(ArithmeticError, match="4096 Taylor terms"):
-        fp.patch(4.0 ** 11)
+    assert len(fp.patch(4.0 ** 11)) == 2048 and fp._noise[4.0 ** 11] > 0
     assert len(built) == 1
+    ladder = fp._ladder(1.264e6)
+    assert ladder is None or ladder[0] != 4.0 ** 11
 
 
 def test_taylor_stops_at_the_rounding_noise_of_its_values():

@@ -162,8 +162,10 @@ class FloquetProblem:
         if kb not in cache or (isinstance(cache[kb], tuple) and cache[kb][1] < max_terms):
             try:
                 segments = self.segment_series(kb, tol)
+                info = {}
                 with np.errstate(over="ignore", invalid="ignore"):
-                    cache[kb] = taylor(lambda v: _finite(_revolution(segments(v)), kb), tol, 32, max_terms)
+                    cache[kb] = taylor(lambda v: _finite(_revolution(segments(v)), kb), tol, 32, max_terms, info=info)
+                self.__dict__.setdefault("_noise", {})[kb] = info["noise"] * len(cache[kb])
             except ArithmeticError as err:  # kept, with the terms it was allowed: `_ladder` asks for every κ of a rung
                 cache[kb] = (err, max_terms)
         if isinstance(cache[kb], tuple):
@@ -324,7 +326,8 @@ class FloquetProblem:
         Ψ on κ's circle to ~1e-11: it overflows, or Σ_k |C_k| exceeds 1e5 times the largest
         value of Ψ on the circle (the rounding of the sum is ~1e-16 of Σ_k |C_k|; measured
         on the tube: errors of 1e-15–1e-14 of max |Ψ| at ratios below 1e3, 8e-12 at 8e4,
-        7e-11 at 1e6, 1e3 at 1e16)."""
+        7e-11 at 1e6, 1e3 at 1e16), or the patch stopped on its values' noise (`taylor`) at a
+        level whose sum over its terms exceeds 1e-11 of that value."""
         cache = self.__dict__.setdefault("_ladder_choice", {})
         key = round(1000 * np.log(kappa))  # bins of 0.1 % in κ: Newton's iterates share a choice
         made = self.__dict__.setdefault("_patches", {})
@@ -344,7 +347,7 @@ class FloquetProblem:
                 except ArithmeticError:
                     continue
                 P = np.abs(_polyval(C, 1.0 - kappa * (1.0 - self.overlap * w) / kb)).max()
-                if np.isfinite(P) and self._mass(kb) <= 1e5 * P:
+                if np.isfinite(P) and self._mass(kb) <= 1e5 * P and self._noise[kb] <= 1e-11 * P:
                     choice = kb
                     break
             if choice is None and not build:
@@ -357,10 +360,11 @@ class FloquetProblem:
         """The terms a patch at κ_b would need, from the nearest one made below it: a patch's
         terms grow about in proportion to κ_b (on the aluminium tube at 500 rpm 64, 128, 256,
         512 for κ_b = 2^18 … 2^21; 16 for every κ_b below 2^18), so this over-estimates them
-        where they stay flat. 0 without one. A patch that would need more than `patch` allows
-        is not attempted (the 1024-term attempt at 4^11 for κ = 1.26e6 failed after 0.25 s,
-        where 2^21's 512 terms serve)."""
-        made = {k: C for k, C in self.__dict__.get("_patches", {}).items() if k < kb and not isinstance(C, tuple)}
+        where they stay flat; 0 (unknown) without one at κ_b/4 or above. A patch that would
+        need more than `patch` allows is not attempted (the 1024-term attempt at 4^11 for
+        κ = 1.26e6 failed after 0.25 s, where 2^21's 512 terms serve)."""
+        made = {k: C for k, C in self.__dict__.get("_patches", {}).items()
+                if kb / 4.0 <= k < kb and not isinstance(C, tuple)}
         if not made:
             return 0.0
         k0 = max(made)
@@ -611,7 +615,7 @@ def rounding_floor(exponents: np.ndarray) -> np.ndarray:
 
 
 def taylor(f, tol: float = 1e-14, start: int = 32, max_terms: int = 4096, floor=0.0,
-           plateau: float = 1e-12) -> np.ndarray:
+           plateau: float = 1e-12, info: dict | None = None) -> np.ndarray:
     """Taylor coefficients c_k (k < N/2) of an entire function w ↦ f(w) with real
     coefficients (arrays, leading axis over w) from its values at the N-th roots of unity
     (FFT; f(w̄) = conj f(w), so only the upper half is evaluated), N doubled from ``start``
@@ -627,8 +631,10 @@ def taylor(f, tol: float = 1e-14, start: int = 32, max_terms: int = 4096, floor=
     peak, so a tail that stopped falling is the values' rounding noise. (The revolution of
     the aluminium tube with the arm at 1055 rpm: segment norms whose product is 5e62 against
     |Ψ| = 2.2, a tail of 4e-14 at every N; with ``tol`` alone every count at that speed
-    failed with more than 4096 terms, from κ = 1e-3 N/m up.) Raises ArithmeticError beyond
-    ``max_terms``."""
+    failed with more than 4096 terms, from κ = 1e-3 N/m up.) ``info`` (a dict) receives
+    ``noise``: for a series stopped on its noise, the largest coefficient of the tail (an
+    absolute level; the error of the sum on |w| ≤ 1 is at most ``noise`` times the number of
+    terms), else 0. Raises ArithmeticError beyond ``max_terms``."""
     N, S, before = start, None, None
     while N <= max_terms:
         k = np.arange(N // 2 + 1) if S is None else np.arange(1, N // 2 + 1, 2)
@@ -644,9 +650,13 @@ def taylor(f, tol: float = 1e-14, start: int = 32, max_terms: int = 4096, floor=
         size = np.abs(c).reshape(N, c.shape[1] if c.ndim > 3 else 1, -1).max(axis=2)
         tail = size[N // 2:].max(axis=0) / size.max(axis=0)
         if np.all(tail <= np.maximum(tol, floor)):
+            if info is not None:
+                info["noise"] = 0.0
             return c[:N // 2].real
         if before is not None and np.all((tail <= plateau) & (tail >= 0.5 * before)):
-            return c[:N // 2].real  # the tail stopped falling: rounding noise of the values
+            if info is not None:  # the tail stopped falling: rounding noise of the values
+                info["noise"] = float(size[N // 2:].max())
+            return c[:N // 2].real
         before = tail
         N *= 2
     raise ArithmeticError(f"more than {max_terms} Taylor terms needed")
