@@ -389,3 +389,31 @@ def test_stiff_tube_speed_whose_revolution_is_noisy_is_certified():
             phi, vals = np.concatenate([phi, new])[order], np.concatenate([vals, h(k, new)])[order]
         steps = np.angle(vals[1:] / vals[:-1])
         assert np.abs(steps).max() <= 1.0 and round(steps.sum() / np.pi) == n
+
+
+def test_every_crossing_stops_below_a_bracket_double_precision_cannot_count():
+    """The 1-DOF of fig 5.6 at 900 rpm, every crossing to 2e6 N/m: a count inside a bracket
+    near 1e6 N/m is rounding noise. The search used to raise out of the speed; it now
+    reports the crossings below that bracket (counts 2, 4, 6, …), κ_crit the closed form's,
+    and ``checked_to`` the bracket's lower end, below κ_max."""
+    plant = sdof_plant(SD.mass, SD.stiffness, SD.damping_ratio)
+    res = speed_result(Exact(plant, 1.0), 900.0, KappaScan(2e6, 1e2, 60, 1e-6, crossings="all"))
+    assert res.certified
+    assert res.kappa_crit == pytest.approx(closed_form_boundary(SD, 60 / 900)[0], rel=1e-10)
+    assert res.crossings[-1] < res.checked_to < 2e6
+    assert list(res.counts_after) == list(range(2, 2 * len(res.crossings) + 1, 2))
+
+
+def test_classify_falls_back_to_counts_where_newton_loses_the_multiplier(monkeypatch, fig41):
+    """Fig 4.1 without the arm at 1950 rpm, every crossing to 6e4 N/m (an unstable island:
+    +1, −1, then +1), classified as usual and with every multiplier solve returning NaN (it
+    used to give −1 then): the same directions, from the counts at κ(1 ± 1e-5)."""
+    from thinwall_cli.floquet.exact import Crossing
+
+    res = speed_result(Exact(fig41["no_arm"], 1.0), 1950.0, KappaScan(6e4, 1e2, 40, 1e-8, crossings="all"))
+    fp = FloquetProblem.from_plant(fig41["no_arm"], 60 / 1950, 1.0)
+    cs = [Crossing(float(k), float(th), 0, 0) for k, th in zip(res.crossings, res.thetas)]
+    assert [fp.classify(c).direction for c in cs] == list(res.directions)
+    assert list(res.directions[:3]) == [1, -1, 1]
+    monkeypatch.setattr(FloquetProblem, "multiplier", lambda self, *a, **k: complex(np.nan))
+    assert [fp.classify(c).direction for c in cs] == list(res.directions)

@@ -44,7 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..sdm.steps import expm_batched
-from .exact import ESTIMATE, Count, Crossing, FloquetProblem, _polyval, winding_samples
+from .exact import ESTIMATE, Count, Crossing, FloquetProblem, _polyval, direction_of, winding_samples
 
 
 _SEGMENTS: dict = {}  # plant and speed → the augmented segments (`ClosedLoopProblem._augmented`)
@@ -479,12 +479,13 @@ class ClosedLoopProblem:
         return self.classify(c) if classify else c
 
     def classify(self, c: Crossing) -> Crossing:
-        """Direction and multiplicity of a crossing (the multiplier at κ(1 ± 1e-6))."""
+        """Direction and multiplicity of a crossing (the multiplier at κ(1 ± 1e-6), counts
+        where Newton loses it: `floquet.exact.direction_of`)."""
         theta = float(abs(np.angle(np.exp(1j * c.theta))))
         real = min(theta, abs(theta - np.pi)) < 1e-6
         if real:
             theta = 0.0 if theta < 1e-6 else np.pi
         z0 = np.exp(1j * theta)
         up, down = (abs(self.multiplier(c.kappa * (1 + s * 1e-6), z0)) for s in (1, -1))
-        return Crossing(c.kappa, theta, 1 if up > down else -1, 1 if real else 2)
+        return Crossing(c.kappa, theta, direction_of(self, c.kappa, up, down), 1 if real else 2)
 

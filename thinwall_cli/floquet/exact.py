@@ -491,7 +491,8 @@ class FloquetProblem:
         return self.classify(c)
 
     def classify(self, c: Crossing) -> Crossing:
-        """Direction and multiplicity of a crossing (multipliers at κ(1 ± 1e-6))."""
+        """Direction and multiplicity of a crossing (multipliers at κ(1 ± 1e-6), counts where
+        Newton loses them: `direction_of`)."""
         kappa, theta = c.kappa, float(np.angle(np.exp(1j * c.theta)))
         real = min(abs(theta), abs(abs(theta) - np.pi)) < 1e-6
         if real:
@@ -500,7 +501,7 @@ class FloquetProblem:
         d = 1e-6
         up = abs(self.multiplier(kappa * (1 + d), z0))
         down = abs(self.multiplier(kappa * (1 - d), z0))
-        return Crossing(kappa, abs(theta), 1 if up > down else -1, 1 if real else 2)
+        return Crossing(kappa, abs(theta), direction_of(self, kappa, up, down), 1 if real else 2)
 
     def chatter_frequency(self, kappa: float, theta: float) -> float:
         """Chatter frequency (Hz) of the Floquet solution with multiplier e^{iθ} at κ (N/m),
@@ -533,6 +534,19 @@ class FloquetProblem:
         power = np.sum(np.abs(c) ** 2, axis=1)
         l = np.fft.fftfreq(len(c), 1.0 / len(c))[np.argmax(power)]
         return float(abs(theta + 2 * np.pi * l) / (2 * np.pi * T))
+
+
+def direction_of(problem, kappa: float, up: float, down: float, d: float = 1e-5) -> int:
+    """A crossing's direction from |z| of its multiplier at κ(1 ± 1e-6) (``up``, ``down``);
+    where Newton lost it there (NaN), from the problem's counts at κ(1 ± ``d``); −1 where
+    neither tells (`_CountRefiner.verify`'s gap counts then correct it)."""
+    if np.isfinite(up) and np.isfinite(down):
+        return 1 if up > down else -1
+    try:
+        n_up, n_down = (problem.unstable_count(kappa * (1 + s * d)).count for s in (1, -1))
+    except ArithmeticError:
+        return -1
+    return 1 if n_up > n_down else -1
 
 
 def winding_samples(circle, initial: int, max_depth: int, max_samples: int, kappa: float, estimate: int = 0):

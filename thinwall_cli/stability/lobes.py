@@ -524,8 +524,12 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
             continue
         lo, hi = ev[i].kappa, ev[i + 1].kappa
         inside = []
-        refiner.refine(lo, hi, n[i], n[i + 1], [], inside)
-        inside = refiner.verify(inside, n[i], n[i + 1], hi, lo=lo)
+        try:
+            refiner.refine(lo, hi, n[i], n[i + 1], [], inside)
+            inside = refiner.verify(inside, n[i], n[i + 1], hi, lo=lo)
+        except ArithmeticError:  # a count inside the bracket double precision cannot resolve
+            top = lo  # (the 1-DOF of fig 5.6 at 900 rpm, `all`, near 1e6 N/m): nothing above is reported
+            break
         running = n[i]
         for c in refiner.polish(inside):
             running += c.direction * c.multiplicity
