@@ -372,23 +372,48 @@ def test_stiff_tube_speed_whose_revolution_is_noisy_is_certified():
     res = speed_result(Exact(plant, 1.0), 1055.0, KappaScan(4e6, 1e3, 40, 1e-4, crossings="first"))
     assert res.certified and 5e5 < res.kappa_crit < 1e6
     fp = FloquetProblem.from_plant(plant, 60 / 1055, 1.0)
+    assert direct_count(fp, res.kappa_crit * (1 - 1e-4)) == 0
+    assert direct_count(fp, res.kappa_crit * (1 + 1e-4)) == 2
 
-    def h(k, phi):
+
+def direct_count(fp: FloquetProblem, kappa: float) -> int:
+    """Unstable multipliers by the winding of h(w) = det(I − wΨ(1/w)) on products of
+    exponentials (no Taylor patch), the circle's samples refined until no phase step
+    exceeds 1 rad: an independent count."""
+    def h(phi):
         w = np.exp(1j * phi)
-        return np.linalg.det(np.eye(fp.n) - w[:, None, None] * fp.psi(np.full(len(w), k), 1.0 / w))
+        return np.linalg.det(np.eye(fp.n) - w[:, None, None] * fp.psi(np.full(len(w), kappa), 1.0 / w))
 
-    for k, n in ((res.kappa_crit * (1 - 1e-4), 0), (res.kappa_crit * (1 + 1e-4), 2)):
-        phi = np.linspace(0, np.pi, 401)
-        vals = h(k, phi)
-        for _ in range(6):
-            big = np.flatnonzero(np.abs(np.angle(vals[1:] / vals[:-1])) > 1.0)
-            if not len(big):
-                break
-            new = (phi[big, None] + (phi[big + 1] - phi[big])[:, None] * np.arange(1, 8) / 8).ravel()
-            order = np.argsort(np.concatenate([phi, new]))
-            phi, vals = np.concatenate([phi, new])[order], np.concatenate([vals, h(k, new)])[order]
-        steps = np.angle(vals[1:] / vals[:-1])
-        assert np.abs(steps).max() <= 1.0 and round(steps.sum() / np.pi) == n
+    phi = np.linspace(0, np.pi, 401)
+    vals = h(phi)
+    for _ in range(6):
+        big = np.flatnonzero(np.abs(np.angle(vals[1:] / vals[:-1])) > 1.0)
+        if not len(big):
+            break
+        new = (phi[big, None] + (phi[big + 1] - phi[big])[:, None] * np.arange(1, 8) / 8).ravel()
+        order = np.argsort(np.concatenate([phi, new]))
+        phi, vals = np.concatenate([phi, new])[order], np.concatenate([vals, h(new)])[order]
+    steps = np.angle(vals[1:] / vals[:-1])
+    assert np.abs(steps).max() <= 1.0
+    return round(steps.sum() / np.pi)
+
+
+def test_a_pair_straddling_minus_one_is_not_taken_for_rounding_noise():
+    """Fig 4.2's passive arm at 1942.3 rpm, κ = 57 326.5 N/m: a conjugate pair near −1
+    (θ ≈ 3.05) sits beside the last sample interval, [2.88, π], whose end rates (the rate at
+    π is the pair's real part only) put every zero two steps away, and the trapezoid missed
+    log h by 0.57: the count was taken for rounding noise, nothing above it was reported
+    and the speed was not certified. Halving that interval once resolves it (0, as the
+    products of exponentials say), and the speed's search is certified, its κ_crit where
+    the independent count goes from 0 to 2."""
+    case = load_case(CONFIGS / "fig_4_2.yaml").case
+    plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
+    fp = FloquetProblem.from_plant(plant, 60 / 1942.3, 1.0)
+    assert fp.unstable_count(57326.5).count == 0 == direct_count(fp, 57326.5)
+    res = speed_result(Exact(plant, 1.0), 1942.3, KappaScan(6e5, 1e2, 40, 1e-4, crossings="first"))
+    assert res.certified
+    assert direct_count(fp, res.kappa_crit * (1 - 1e-4)) == 0
+    assert direct_count(fp, res.kappa_crit * (1 + 1e-4)) == 2
 
 
 def test_every_crossing_stops_below_a_bracket_double_precision_cannot_count():

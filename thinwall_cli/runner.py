@@ -77,7 +77,8 @@ def lobe_highlights(kappa_crit, best: int = 5) -> tuple[int, list[int]]:
 # 10: a Taylor series stops at its values' rounding noise (`floquet.exact.taylor`): where every
 # count failed (the aluminium tube with the arm at 1052-1055 rpm), the speed is now certified;
 # a bracket with a count that fails ends what is reported (it raised out of the speed); a
-# crossing whose multiplier Newton loses is classified by counts (it was taken as -1).
+# crossing whose multiplier Newton loses is classified by counts (it was taken as -1); a count
+# is taken for rounding noise only where the mismatch survives a halving.
 SEARCH_VERSION = 10
 
 

@@ -561,6 +561,7 @@ def winding_samples(circle, initial: int, max_depth: int, max_samples: int, kapp
     phi = np.linspace(0.0, np.pi, initial + 1)
     sign, logabs, rate, krate = circle(phi)
     split = np.zeros(1, dtype=bool)
+    noisy = 0
     for _ in range(max_depth):
         step = np.angle(sign[1:] / sign[:-1])
         reach = np.diff(phi) * np.maximum(np.abs(rate[:-1]), np.abs(rate[1:]))
@@ -568,11 +569,18 @@ def winding_samples(circle, initial: int, max_depth: int, max_samples: int, kapp
         # h is entire: where both ends' rates put every zero two steps away, log h moves as
         # the trapezoid of its rate to a few 1e-2 (≈ (Δφ/D)³/6 per zero at distance D); a
         # mismatch of 1/2 there is rounding noise in h (Ψ beyond double precision), which no
-        # number of samples resolves
+        # number of samples resolves. The ends' rates can also understate a zero whose
+        # contributions cancel (a conjugate pair straddling φ = π: the rate at π is the pair's
+        # real part only), so such intervals alone are halved once, and the count fails only
+        # where a mismatch is still there then (a real zero's falls 8× a halving; three such
+        # rounds cost the stiff tube's failing counts 1.7× their time, one 1.1×)
         fine = (reach <= 0.5) & (np.abs(step) <= np.pi / 4)
         moved = np.diff(logabs) + 1j * step - 0.5 * np.diff(phi) * (rate[:-1] + rate[1:])
-        if np.any(np.abs(moved[fine]) > 0.5):
+        bad = fine & (np.abs(moved) > 0.5)
+        noisy = noisy + 1 if bad.any() else 0
+        if noisy > 1:
             raise ArithmeticError(f"h is rounding noise at kappa = {kappa:g} (beyond double precision)")
+        split = bad if noisy else split
         if not split.any() or len(phi) > max_samples:
             break
         mid = 0.5 * (phi[:-1] + phi[1:])[split]
