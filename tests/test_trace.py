@@ -121,3 +121,34 @@ def test_tube_trace_jumps_down_where_an_unstable_island_opens(fig41):  # noqa: F
     assert r_f < r_m < 1950
     dense = [speed_result(model, r, SCAN).kappa_crit for r in np.linspace(r_m - 0.5, r_m + 0.5, 5)]
     assert min(dense) >= k_m * (1 - 1e-9) and min(dense) == pytest.approx(k_m, rel=1e-4)
+
+
+def test_tube_trace_through_a_cusp_and_then_a_fold_inside_one_interval():
+    """Fig 4.2's passive arm, 1920-1950 rpm: between two grid speeds the lowest branch
+    (θ ≈ 2.57) is crossed by another (θ ≈ 0.75) near 1939.7 rpm, and then an unstable
+    island (θ ≈ 3.05) opens below that one near 1942.44 rpm. The trace finds the cusp, then
+    the fold, with no gap; independent searches just either side of each agree. (The fold
+    used to be taken for a cusp at the geometric mean of the two branches, 38 571 N/m, a
+    point of neither.)"""
+    from thinwall_cli.case import load_case
+    from thinwall_cli.machining import arm_of, plant_variant
+    from thinwall_cli.workpiece import build_workpiece
+
+    case = load_case(CONFIGS / "fig_4_2.yaml").case
+
+    model = Exact(plant_variant(build_workpiece(case), "passive_arm", arm_of(case)), 1.0)
+    scan = KappaScan(6e5, 1e2, 40, 1e-6, crossings="first")
+    start, end = (speed_result(model, r, scan) for r in (1920.0, 1950.0))
+    tr = trace_interval(Characteristic.of(model.plant, model.overlap), 1920.0, 1950.0,
+                        (start.kappa_crit, start.theta_crit), scan, end=end.kappa_crit, end_theta=end.theta_crit)
+    assert not tr.gaps and all(tr.certified) and len(tr.cusps) == 1 and len(tr.folds) == 1
+    r_c, k_c, *_ = tr.cusps[0]
+    r_f, above, k_f, *_ = tr.folds[0]
+    assert 1939.6 < r_c < 1939.8 < 1942.4 < r_f < 1942.45 and k_f < 0.5 * above
+    assert speed_result(model, r_c, scan).kappa_crit == pytest.approx(k_c, rel=1e-6)
+    for side in (r_c - 0.05, r_c + 0.05):  # the cusp: a local maximum of the curve
+        k = speed_result(model, side, scan).kappa_crit
+        assert k == pytest.approx(k_c, rel=2e-3) and k < k_c
+    assert speed_result(model, r_f * (1 - 1e-6), scan).kappa_crit == pytest.approx(above, rel=1e-4)
+    assert speed_result(model, r_f * (1 + 1e-5), scan).kappa_crit == pytest.approx(k_f, rel=3e-2)
+    assert tr.kappa[-1] == pytest.approx(end.kappa_crit, rel=1e-9)

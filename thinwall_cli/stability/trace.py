@@ -217,7 +217,9 @@ def _on_branch(ch: Characteristic, a: float, known: list):
 def _cusp(ch: Characteristic, A: tuple, B: tuple, a_hi: float, a_lo: float, xtol: float = 1e-8):
     """Where branch A (below at log T = a_hi) and branch B (below at a_lo < a_hi) cross:
     Brent on g(a) = u_A(a) − u_B(a) (g > 0 at a_lo; g < 0 at a_hi, or B not there), each
-    u by Newton at fixed T; (a, u, θ_A, θ_B) or None."""
+    u by Newton at fixed T; (a, u, θ_A, θ_B, False) or None. (a, u_A, θ_A, θ_B, True) where
+    B is missing at the upper end all the way down to the lower: B is born at a fold there
+    and does not cross A (`_trace` follows it back to the fold)."""
     known_a, known_b = [A], [B]
 
     def g(a):
@@ -252,7 +254,9 @@ def _cusp(ch: Characteristic, A: tuple, B: tuple, a_hi: float, a_lo: float, xtol
     sa, sb = _on_branch(ch, c, known_a), _on_branch(ch, c, known_b)
     if sa is None or sb is None:
         return None
-    return c, 0.5 * (sa[0] + sb[0]), sa[1], sb[1]
+    if not np.isfinite(g_hi):  # (the mean of the two below would be no point of either)
+        return c, sa[0], sa[1], sb[1], True
+    return c, 0.5 * (sa[0] + sb[0]), sa[1], sb[1], False
 
 
 def _minimum(ch: Characteristic, p: tuple, q: tuple):
@@ -299,27 +303,58 @@ def trace_interval(ch: Characteristic, rpm_a: float, rpm_b: float, start: tuple[
 
 
 def _island(ch: Characteristic, out: Trace, a_start: float, end: float, end_theta: float | None,
-            scan: KappaScan, h0: float, h_min: float, max_steps: int = 2000) -> Trace | None:
+            scan: KappaScan, h0: float, h_min: float) -> Trace | None:
     """The trace ``out`` of one grid interval landed above the certified κ_crit ``end`` of
     its upper speed: a branch B born inside the interval lies below it there. B is followed
-    from that end toward lower speeds by the same continuation (every point's count below
-    it 0) to where it turns back in speed, its fold (located to 1e-9 in log speed by
-    bisection on the tangent's speed component): an unstable island opens there, and the
-    lobe curve jumps from the traced branch down to the fold. Returns the trace cut at the
-    fold speed, with the fold (``folds``) and B's lower half from it to the upper speed, or
-    None where B does not fold inside the interval (it reaches the lower speed, leaves
-    κ_max, a step or a count fails, or another branch is lower)."""
+    from that end back to its fold (`_back_to_fold`): an unstable island opens there, and
+    the lobe curve jumps from the traced branch down to the fold. Returns the trace cut at
+    the fold speed, with the fold (``folds``) and B's lower half from it to the upper speed,
+    or None where B does not fold inside the interval."""
     a_end = ch.a(out.rpm[-1])
     u = np.log(end)
     if end_theta is None:
         return None
-    x = np.array([a_end, u, _signed_theta(ch, a_end, u, end_theta)])
+    found = _back_to_fold(ch, np.array([a_end, u, _signed_theta(ch, a_end, u, end_theta)]), a_start, scan, h0, h_min)
+    if found is None:
+        return None
+    xf = found[-1][0]
+    # the traced branch at the fold's speed: kept up to there (it is the lowest below it)
+    keep = [i for i, r in enumerate(out.rpm) if ch.a(r) > xf[0]]
+    near = max(keep)  # (the trace's next point is past the fold speed: interpolate between them)
+    ends = [np.array([ch.a(out.rpm[i]), np.log(out.kappa[i]), out.theta[i]]) for i in (near, near + 1)]
+    w = (xf[0] - ends[0][0]) / (ends[1][0] - ends[0][0])
+    guess = (1 - w) * ends[0] + w * ends[1]
+    above = ch.solve_at(xf[0], guess[1], guess[2])
+    if above is None or above[0] <= xf[1]:
+        return None
+    cut = Trace(restarts=out.restarts, steps=out.steps + len(found))
+    for i in keep:
+        cut.rpm.append(out.rpm[i])
+        cut.kappa.append(out.kappa[i])
+        cut.theta.append(out.theta[i])
+        cut.branch.append(out.branch[i])
+        cut.certified.append(out.certified[i])
+    cut.minima = [m for m in out.minima if m[0] < ch.rpm(xf[0])]
+    cut.cusps = [c for c in out.cusps if c[0] < ch.rpm(xf[0])]
+    cut.gaps = [g for g in out.gaps if g[1] <= ch.rpm(xf[0])]
+    _jump(ch, cut, above, found, out.branch[near])
+    return cut
+
+
+def _back_to_fold(ch: Characteristic, x: np.ndarray, a_stop: float, scan: KappaScan, h0: float, h_min: float,
+                  max_steps: int = 2000) -> list | None:
+    """The branch through x (the lowest loss of stability at its speed) followed toward
+    lower speeds by the trace's continuation (every point's count below it 0) to where it
+    turns back in speed, its fold (located to 1e-9 in log speed by bisection on the
+    tangent's speed component, `_fold`): the points (x, tangent) from x to the fold, the
+    fold last; None where it does not fold before x[0] = ``a_stop`` (it is there at that
+    lower speed too), leaves κ_max, or a step or a count fails."""
     F, J = ch.jacobian(x)
     if not np.all(np.isfinite(J)) or np.hypot(*F) > 1e-8:
         return None
     t = -_tangent(J, None)  # towards longer revolutions: lower speeds
     back = [(x, t)]
-    h, fold = h0, None
+    h = h0
     for _ in range(max_steps):
         h = min(h, THETA_STEP / max(abs(t[2]), 1e-12))
         accepted = None
@@ -335,50 +370,36 @@ def _island(ch: Characteristic, out: Trace, a_start: float, end: float, end_thet
         if accepted is None:
             return None
         y, ty = accepted
-        if y[0] >= a_start or y[1] > np.log(scan.kappa_max):
-            return None  # B is there at the lower speed too, or leaves the κ range: no island
-        if ty[0] < 0:  # past the fold: B turned back toward higher speeds
+        if y[0] >= a_stop or y[1] > np.log(scan.kappa_max):
+            return None
+        if ty[0] < 0:  # past the fold: the branch turned back toward higher speeds
             fold = _fold(ch, x, t, h)
-            break
+            if _count_below(ch, fold[0][0], np.exp(fold[0][1])) != 0:
+                return None
+            return back + [fold]
         if _count_below(ch, y[0], np.exp(y[1])) != 0:
             return None
         back.append((y, ty))
         x, t = y, ty
         h *= 2.0 if turn < MAX_TURN / 4 else 1.0
-    if fold is None or _count_below(ch, fold[0][0], np.exp(fold[0][1])) != 0:
-        return None
-    xf = fold[0]
-    # the traced branch at the fold's speed: kept up to there (it is the lowest below it)
-    keep = [i for i, r in enumerate(out.rpm) if ch.a(r) > xf[0]]
-    near = max(keep)  # (the trace's next point is past the fold speed: interpolate between them)
-    ends = [np.array([ch.a(out.rpm[i]), np.log(out.kappa[i]), out.theta[i]]) for i in (near, near + 1)]
-    w = (xf[0] - ends[0][0]) / (ends[1][0] - ends[0][0])
-    guess = (1 - w) * ends[0] + w * ends[1]
-    above = ch.solve_at(xf[0], guess[1], guess[2])
-    if above is None or above[0] <= xf[1]:
-        return None
-    cut = Trace(restarts=out.restarts, steps=out.steps + len(back))
-    for i in keep:
-        cut.rpm.append(out.rpm[i])
-        cut.kappa.append(out.kappa[i])
-        cut.theta.append(out.theta[i])
-        cut.branch.append(out.branch[i])
-        cut.certified.append(out.certified[i])
-    branch = out.branch[near]
-    cut.add(ch, np.array([xf[0], *above]), branch, _count_below(ch, xf[0], np.exp(above[0])) == 0)
-    cut.minima = [m for m in out.minima if m[0] < cut.rpm[-1]]
-    cut.cusps = [c for c in out.cusps if c[0] < cut.rpm[-1]]
-    cut.gaps = [g for g in out.gaps if g[1] <= cut.rpm[-1]]
-    cut.folds = [(ch.rpm(xf[0]), float(np.exp(above[0])), float(np.exp(xf[1])), branch, branch + 1)]
-    lower = [fold] + back[::-1]  # B's lower half in speed order
-    for (p, tp), (q, tq) in zip(lower[:-1], lower[1:]):
-        if p is not xf and (tp[1] / tp[0]) > 0 > (tq[1] / tq[0]):
+    return None
+
+
+def _jump(ch: Characteristic, out: Trace, above: tuple, found: list, branch: int) -> None:
+    """Append to ``out`` the jump at a fold: the traced branch's point ``above`` = (u, θ) at
+    the fold's speed, the fold, and the new branch's lower half from ``found``
+    (`_back_to_fold`, read in speed order), with its minima."""
+    xf = found[-1][0]
+    out.add(ch, np.array([xf[0], *above]), branch, _count_below(ch, xf[0], np.exp(above[0])) == 0)
+    out.folds.append((ch.rpm(xf[0]), float(np.exp(above[0])), float(np.exp(xf[1])), branch, branch + 1))
+    lower = found[::-1]  # the fold first
+    for (p, tp), (q, tq) in zip(lower[1:-1], lower[2:]):  # (not from the fold: its tangent is vertical)
+        if (tp[1] / tp[0]) > 0 > (tq[1] / tq[0]):
             m = _minimum(ch, (p, tp), (q, tq))
             if m is not None:
-                cut.minima.append((ch.rpm(m[0]), float(np.exp(m[1])), branch + 1))
+                out.minima.append((ch.rpm(m[0]), float(np.exp(m[1])), branch + 1))
     for p, _ in lower:
-        cut.add(ch, p, branch + 1, True)
-    return cut
+        out.add(ch, p, branch + 1, True)
 
 
 def _fold(ch: Characteristic, x: np.ndarray, t: np.ndarray, h: float, tol: float = 1e-9):
@@ -479,7 +500,16 @@ def _trace(ch, rpm_a, rpm_b, start, scan, h0, h_min, max_steps, first_minimum) -
         xb = np.array([y[0], *low])
         _, Jb = ch.jacobian(xb)
         c = _cusp(ch, (x, t), (xb, _tangent(Jb, None)), x[0], y[0])
-        if c is None or _count_below(ch, c[0], np.exp(c[1])) != 0:
+        if c is not None and c[4]:  # B born at a fold between x and y: followed back to it
+            found = _back_to_fold(ch, xb, x[0], scan, h0, h_min)
+            above = None if found is None else _on_branch(ch, found[-1][0][0], [(x, t)])
+            if above is not None and above[0] > found[-1][0][1] \
+                    and _count_below(ch, found[-1][0][0], np.exp(above[0])) == 0:  # (else a third branch: closer)
+                _jump(ch, out, above, found, branch)
+                branch += 1
+                x, t, h = xb, _tangent(Jb, None), h0
+                continue
+        if c is None or c[4] or _count_below(ch, c[0], np.exp(c[1])) != 0:
             if h > 0.05:  # not located, or a third branch is lower there: close in on it
                 h /= 4
                 continue
