@@ -78,7 +78,7 @@ def test_lobe_table_stores_the_trace_and_a_rerun_reuses_it_and_exports_it(tmp_pa
     run_lobes(case, path, progress=lambda v, d, t: calls.append(v))
     t = read_result(path, "lobes/no_arm")
     a = t["@attrs"]
-    assert {"branches", "minima", "cusps", "gaps"} <= set(t) and a["complete"]
+    assert {"branches", "minima", "cusps", "folds", "gaps"} <= set(t) and a["complete"]
     assert a["traced_intervals"] == 2
     assert a["traced_absolute_limit_kappa"] < np.nanmin(t["kappa_crit"])
     assert a["traced_absolute_limit_kappa"] == pytest.approx(t["minima"]["kappa"].min())
@@ -89,6 +89,14 @@ def test_lobe_table_stores_the_trace_and_a_rerun_reuses_it_and_exports_it(tmp_pa
     assert "no_arm trace" not in calls  # reused with the grid
     again = read_result(path, "lobes/no_arm")
     assert np.array_equal(again["branches"]["kappa"], t["branches"]["kappa"])
+    import h5py
+
+    with h5py.File(path, "r+") as f:  # as if traced by an earlier version: traced again
+        f["lobes/no_arm"].attrs["traced_version"] = 1
+    calls.clear()
+    run_lobes(case, path, progress=lambda v, d, t: calls.append(v))
+    assert "no_arm trace" in calls
+    assert read_result(path, "lobes/no_arm")["@attrs"]["traced_version"] == a["traced_version"]
     files = {p.name: p for p in export_csv(path, tmp_path / "csv")}
     with open(files["lobes_no_arm_traced.csv"], newline="") as f:
         rows = list(csv.reader(line for line in f if not line.startswith("#")))[1:]

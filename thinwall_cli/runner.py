@@ -270,8 +270,11 @@ def _duration(seconds: float) -> str:
 
 def _stored_trace(old) -> dict | None:
     """The traced curve of a stored table whose every speed was reused (same inputs); None
-    (traced again) for a trace stored before folds were located (no ``folds`` group)."""
-    if old is None or "branches" not in old or "folds" not in old or not old.get(ATTRS, {}).get("complete"):
+    (traced again) for one traced by another `trace.TRACE_VERSION`."""
+    from .stability.trace import TRACE_VERSION
+
+    if old is None or "branches" not in old or not old.get(ATTRS, {}).get("complete") \
+            or old[ATTRS].get("traced_version") != TRACE_VERSION:
         return None
     keys = ("branches", "minima", "cusps", "folds", "gaps")
     attrs = {k: v for k, v in old[ATTRS].items() if k.startswith("traced_")}

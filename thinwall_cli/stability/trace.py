@@ -45,6 +45,7 @@ from ..floquet.exact import FloquetProblem, _revolution
 from ..sdm.steps import expm_batched
 from .search import KappaScan
 
+TRACE_VERSION = 2  # raised when a stored trace would be traced otherwise now (2: folds); a stored one of another is traced again
 NO_BOUNDARY = "no certified boundary in (0, kappa_max]: unstable at kappa = 0, stable to kappa_max, or not certified"
 DELTA = 1e-5  # the count below a traced point is taken at κ(1 − DELTA)
 THETA_STEP = 2 * np.pi / 5  # most θ may turn per step
@@ -648,7 +649,8 @@ def trace_table(model, rpm, cols: dict, scan: KappaScan, jobs: int = 1, backend:
     cand += list(zip(minima["kappa"], minima["speed_rpm"]))
     cand += [(float(kc[i]), float(rpm[i])) for i in range(len(rpm)) if status[i] == 0 and certified[i]]
     cand += [(0.0, float(rpm[i])) for i in range(len(rpm)) if status[i] == 1]  # unstable without cutting
-    attrs = {"traced_intervals": len(traces) - len(failed), "traced_gaps": len(gaps["interval"]),
+    attrs = {"traced_version": TRACE_VERSION, "traced_intervals": len(traces) - len(failed),
+             "traced_gaps": len(gaps["interval"]),
              "traced_failed_intervals": len(failed),
              "traced_restarts": int(sum(t.restarts for t in traces.values())),
              "traced_steps": int(sum(t.steps for t in traces.values()))}
