@@ -465,7 +465,7 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
                      f"{_count(len(t['cusps']['kappa']), 'cusp', 'cusps')}"
                      + (f", {_count(len(t['folds']['kappa']), 'fold', 'folds')} (an unstable island opens below "
                         "the curve, which jumps down there)" if len(t.get("folds", {}).get("kappa", ())) else "")
-                     + (f", {gaps} spans not traced" if gaps else ""))
+                     + (f", {_count(gaps, 'span', 'spans')} not traced" if gaps else ""))
 
     def peak(j):
         return f"{rpm[j]:.0f} rpm: {k[j]:.4g} N/m" + (f" = {t['b_lim_mm'][j]:.3g} mm" if has_b else "")
