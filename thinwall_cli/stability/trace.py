@@ -506,6 +506,12 @@ def _trace(ch, rpm_a, rpm_b, start, scan, h0, h_min, max_steps, first_minimum) -
             above = None if found is None else _on_branch(ch, found[-1][0][0], [(x, t)])
             if above is not None and above[0] > found[-1][0][1] \
                     and _count_below(ch, found[-1][0][0], np.exp(above[0])) == 0:  # (else a third branch: closer)
+                xa = np.array([found[-1][0][0], *above])
+                ta = _tangent(ch.jacobian(xa)[1], t)
+                if (t[1] / t[0]) > 0 > (ta[1] / ta[0]):  # A passed its minimum before the fold
+                    m = _minimum(ch, (x, t), (xa, ta))
+                    if m is not None:
+                        out.minima.append((ch.rpm(m[0]), float(np.exp(m[1])), branch))
                 _jump(ch, out, above, found, branch)
                 branch += 1
                 x, t, h = xb, _tangent(Jb, None), h0
