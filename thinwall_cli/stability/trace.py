@@ -32,6 +32,12 @@ lobe as wide or wider cannot pass under it between two counts. A lobe of a much 
 chatter frequency, narrower than two steps, could: the grid speeds' own searches still see
 it where it reaches them. Where a step fails at the smallest h (a fold, a branch leaving
 κ_max), the trace restarts from the search a little further on (a gap).
+
+A branch born inside an interval (an unstable island opening below the curve at a fold of
+that branch: a count just below the curve cannot see it) shows as a lower branch that never
+reaches the last point's speed, or as a landing above the next grid speed's κ_crit. It is
+followed back from where it was found to its fold (`_back_to_fold`), and the curve jumps
+down there (`Trace.folds`).
 """
 from __future__ import annotations
 
