@@ -458,13 +458,14 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
         kt, rt = attrs["traced_absolute_limit_kappa"], attrs["traced_absolute_limit_rpm"]
         kc = attrs.get("specific_force")
         gaps = int(attrs.get("traced_gaps", 0))
+        folds = len(t.get("folds", {}).get("kappa", ()))  # (none in a trace stored before folds)
         lines.append(f"  traced lobes: absolute limit {kt:.4g} N/m" + (f" (b_lim {1e3 * kt / kc:.3g} mm)" if kc else "")
                      + f" at {rt:.1f} rpm" + (f" (the grid's is {100 * (k[i] / kt - 1):.1f} % higher)" if k[i] > 0 and kt > 0 else "")
                      + "; "
                      f"{_count(len(t['minima']['kappa']), 'lobe minimum', 'lobe minima')}, "
                      f"{_count(len(t['cusps']['kappa']), 'cusp', 'cusps')}"
-                     + (f", {_count(len(t['folds']['kappa']), 'fold', 'folds')} (an unstable island opens below "
-                        "the curve, which jumps down there)" if len(t.get("folds", {}).get("kappa", ())) else "")
+                     + (f", {_count(folds, 'fold', 'folds')} (an unstable island opens below the curve, which "
+                        "jumps down there)" if folds else "")
                      + (f", {_count(gaps, 'span', 'spans')} not traced" if gaps else ""))
 
     def peak(j):

@@ -266,6 +266,16 @@ def _cusp(ch: Characteristic, A: tuple, B: tuple, a_hi: float, a_lo: float, xtol
     return c, 0.5 * (sa[0] + sb[0]), sa[1], sb[1], False
 
 
+def _add_minimum(ch: Characteristic, out: "Trace", p: tuple, q: tuple, branch: int) -> None:
+    """Where κ has a minimum between the points p and q ((x, tangent), p at the lower speed:
+    du/da > 0 at p, < 0 at q, a = log T falling), locate it (`_minimum`) and add it to
+    ``out.minima``."""
+    if (p[1][1] / p[1][0]) > 0 > (q[1][1] / q[1][0]):
+        m = _minimum(ch, p, q)
+        if m is not None:
+            out.minima.append((ch.rpm(m[0]), float(np.exp(m[1])), branch))
+
+
 def _minimum(ch: Characteristic, p: tuple, q: tuple):
     """κ's minimum over T on the branch through the points p and q ((x, tangent), on
     either side of it): bounded Brent on u(a), each value by Newton at fixed T from the
@@ -400,11 +410,8 @@ def _jump(ch: Characteristic, out: Trace, above: tuple, found: list, branch: int
     out.add(ch, np.array([xf[0], *above]), branch, _count_below(ch, xf[0], np.exp(above[0])) == 0)
     out.folds.append((ch.rpm(xf[0]), float(np.exp(above[0])), float(np.exp(xf[1])), branch, branch + 1))
     lower = found[::-1]  # the fold first
-    for (p, tp), (q, tq) in zip(lower[1:-1], lower[2:]):  # (not from the fold: its tangent is vertical)
-        if (tp[1] / tp[0]) > 0 > (tq[1] / tq[0]):
-            m = _minimum(ch, (p, tp), (q, tq))
-            if m is not None:
-                out.minima.append((ch.rpm(m[0]), float(np.exp(m[1])), branch + 1))
+    for p, q in zip(lower[1:-1], lower[2:]):  # (not from the fold: its tangent is vertical)
+        _add_minimum(ch, out, p, q, branch + 1)
     for p, _ in lower:
         out.add(ch, p, branch + 1, True)
 
@@ -487,11 +494,7 @@ def _trace(ch, rpm_a, rpm_b, start, scan, h0, h_min, max_steps, first_minimum) -
             continue
         n = _count_below(ch, y[0], np.exp(y[1]))
         if n == 0:
-            # a minimum of κ between x and y: du/da > 0 before it, < 0 after (a = log T falls)
-            if (t[1] / t[0]) > 0 > (ty[1] / ty[0]):
-                m = _minimum(ch, (x, t), (y, ty))
-                if m is not None:
-                    out.minima.append((ch.rpm(m[0]), float(np.exp(m[1])), branch))
+            _add_minimum(ch, out, (x, t), (y, ty), branch)
             x, t = y, ty
             out.add(ch, x, branch, True)
             if first_minimum and out.minima and x[0] > a_end:
@@ -513,11 +516,7 @@ def _trace(ch, rpm_a, rpm_b, start, scan, h0, h_min, max_steps, first_minimum) -
             if above is not None and above[0] > found[-1][0][1] \
                     and _count_below(ch, found[-1][0][0], np.exp(above[0])) == 0:  # (else a third branch: closer)
                 xa = np.array([found[-1][0][0], *above])
-                ta = _tangent(ch.jacobian(xa)[1], t)
-                if (t[1] / t[0]) > 0 > (ta[1] / ta[0]):  # A passed its minimum before the fold
-                    m = _minimum(ch, (x, t), (xa, ta))
-                    if m is not None:
-                        out.minima.append((ch.rpm(m[0]), float(np.exp(m[1])), branch))
+                _add_minimum(ch, out, (x, t), (xa, _tangent(ch.jacobian(xa)[1], t)), branch)  # before the fold
                 _jump(ch, out, above, found, branch)
                 branch += 1
                 x, t, h = xb, _tangent(Jb, None), h0
@@ -534,11 +533,7 @@ def _trace(ch, rpm_a, rpm_b, start, scan, h0, h_min, max_steps, first_minimum) -
             out.add(ch, x, branch, True)
             continue
         xa = np.array([c[0], c[1], c[2]])
-        ta = _tangent(ch.jacobian(xa)[1], t)
-        if (t[1] / t[0]) > 0 > (ta[1] / ta[0]):  # A passed its minimum before the cusp
-            m = _minimum(ch, (x, t), (xa, ta))
-            if m is not None:
-                out.minima.append((ch.rpm(m[0]), float(np.exp(m[1])), branch))
+        _add_minimum(ch, out, (x, t), (xa, _tangent(ch.jacobian(xa)[1], t)), branch)  # before the cusp
         out.add(ch, xa, branch, True)
         out.cusps.append((ch.rpm(c[0]), float(np.exp(c[1])), branch, branch + 1))
         branch += 1
