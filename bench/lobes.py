@@ -31,10 +31,10 @@ from scipy.optimize import brentq
 from threadpoolctl import threadpool_limits
 
 from thinwall_cli.case import load_case
-from thinwall_cli.machining import arm_of, kappa_scan, plant_variant, speeds
-from thinwall_cli.stability.lobes import Exact, SemiDiscretized, boundary_at_speed
-from thinwall_cli.stability.sweep import sweep
-from thinwall_cli.workpiece import build_workpiece
+from thinwall_cli.studies.machining import arm_of, kappa_scan, plant_variant, speeds
+from thinwall_cli.methods.boundary import Exact, SemiDiscretized, boundary_at_speed
+from thinwall_cli.parallel.sweep import sweep
+from thinwall_cli.part.build import build_workpiece
 
 ROOT = Path(__file__).resolve().parents[1]
 

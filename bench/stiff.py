@@ -21,10 +21,10 @@ from pathlib import Path
 from threadpoolctl import threadpool_limits
 
 from thinwall_cli.case import load_case
-from thinwall_cli.machining import arm_of, plant_variant
-from thinwall_cli.stability.lobes import Exact, speed_result, steps_for
-from thinwall_cli.stability.search import KappaScan
-from thinwall_cli.workpiece import build_workpiece
+from thinwall_cli.studies.machining import arm_of, plant_variant
+from thinwall_cli.methods.boundary import Exact, speed_result, steps_for
+from thinwall_cli.methods.search import KappaScan
+from thinwall_cli.part.build import build_workpiece
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -3,7 +3,7 @@ from pathlib import Path
 import pytest
 
 from thinwall_cli.case import load_case
-from thinwall_cli.workpiece import build_workpiece
+from thinwall_cli.part.build import build_workpiece
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"

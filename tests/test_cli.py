@@ -5,7 +5,7 @@ import pytest
 from click.testing import CliRunner
 
 from thinwall_cli.cli import main
-from thinwall_cli.store import read_result, write_result
+from thinwall_cli.results.store import read_result, write_result
 
 from .conftest import CONFIGS
 
@@ -64,7 +64,7 @@ def test_write_keeps_other_groups_and_is_atomic(tmp_path, monkeypatch):
     def boom(*args, **kwargs):
         raise RuntimeError("disk full")
 
-    import thinwall_cli.store as store
+    import thinwall_cli.results.store as store
 
     monkeypatch.setattr(store, "_write_tree", boom)
     with pytest.raises(RuntimeError):
@@ -92,7 +92,7 @@ def test_validate_refine_compares_the_kept_modes_with_a_finer_mesh(tmp_path):
     import yaml
 
     from thinwall_cli.case import load_case
-    from thinwall_cli.workpiece import kept_frequencies
+    from thinwall_cli.part.build import kept_frequencies
 
     run = CliRunner().invoke(main, ["validate", str(CONFIGS / "table_3_2.yaml"), "--refine"])
     assert run.exit_code == 0, run.output

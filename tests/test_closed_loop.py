@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from thinwall_cli.design.lifted import control_model
-from thinwall_cli.design.lqg import Controller, _ClosedLoopSpeed, design_lqg, kappa_range, stable_interval
-from thinwall_cli.floquet.closed_loop import ClosedLoopProblem
-from thinwall_cli.floquet.exact import FloquetProblem
+from thinwall_cli.controllers.lifted import control_model
+from thinwall_cli.controllers.lqg import Controller, _ClosedLoopSpeed, design_lqg, kappa_range, stable_interval
+from thinwall_cli.methods.exact.closed_loop import ClosedLoopProblem
+from thinwall_cli.methods.exact.problem import FloquetProblem
 from thinwall_cli.plant.periodic import PeriodicPlant
-from thinwall_cli.stability.lobes import _ExactSpeed
-from thinwall_cli.stability.search import KappaScan
+from thinwall_cli.methods.boundary import _ExactSpeed
+from thinwall_cli.methods.search import KappaScan
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +37,7 @@ def _sd_count(plant, ctrl, rpm, kappa, m):
 def test_a_zero_controller_gives_the_open_loop_exact_characteristic(paper_work):
     """h(w) = det H(w) of a zero controller equals the open-loop det(I − wΨ̃(w)) on and
     inside the circle, and the counts agree (the passive-arm tube at 1500 rpm)."""
-    from thinwall_cli.machining import plant_variant
+    from thinwall_cli.studies.machining import plant_variant
 
     from .test_lobes import SET2
 
@@ -95,7 +95,7 @@ def test_a_search_from_an_earlier_searchs_evaluations_finds_what_a_fresh_one_doe
     own finds."""
     from dataclasses import replace
 
-    from thinwall_cli.design.lqg import plant_range
+    from thinwall_cli.controllers.lqg import plant_range
 
     rpm, target = 400, 2e4
     ctrl = design_lqg(sdof, target, 1.0, rpm)
@@ -145,8 +145,8 @@ def test_the_controlled_limit_is_certified_and_its_edge_is_real(sdof):
     than doubles the uncontrolled exact κ_crit."""
     from types import SimpleNamespace
 
-    from thinwall_cli.design.lqg import Weights, controlled_limit
-    from thinwall_cli.machining import uncontrolled_limit
+    from thinwall_cli.controllers.lqg import Weights, controlled_limit
+    from thinwall_cli.studies.machining import uncontrolled_limit
 
     scan = KappaScan(1e7, 1e1, 40, 1e-4)
     section = SimpleNamespace(max=scan.kappa_max, min=scan.kappa_min, scan_points=40, rtol=1e-4)
@@ -175,7 +175,7 @@ def test_the_resolved_design_is_the_first_whose_design_model_predicts_its_loop(s
     8 whose design-model and exact edges agree to 1 % (every earlier one does not; measured
     44, 8.9, 2.1, 0.53 %), its stored ranges are recomputed independently, and its exact
     upper edge is where the sampled loop on a plant 32 times finer loses stability."""
-    from thinwall_cli.design.lqg import edge_disagreement, plant_range, resolved_design
+    from thinwall_cli.controllers.lqg import edge_disagreement, plant_range, resolved_design
 
     rpm, target = 3000, 5e4
     scan = KappaScan(1e6, 1e1, 40, 1e-4)
@@ -197,8 +197,8 @@ def test_two_crossings_close_together_are_not_taken_for_one():
     reported the first loss of stability at 45 154.6 (unsafe side); the first-crossing
     search must report the lower one, and direct counts either side of it confirm it."""
     from thinwall_cli.case import load_case
-    from thinwall_cli.machining import arm_of, plant_variant
-    from thinwall_cli.workpiece import build_workpiece
+    from thinwall_cli.studies.machining import arm_of, plant_variant
+    from thinwall_cli.part.build import build_workpiece
 
     from .conftest import CONFIGS
 
@@ -219,9 +219,9 @@ def test_a_check_plant_that_cannot_resolve_a_stiff_part_is_warned_and_is_wrong()
     import yaml
 
     from thinwall_cli.case import load_case, parse_case
-    from thinwall_cli.design.lqg import plant_range
-    from thinwall_cli.machining import arm_of, check_plant_warnings, plant_variant
-    from thinwall_cli.workpiece import build_workpiece
+    from thinwall_cli.controllers.lqg import plant_range
+    from thinwall_cli.studies.machining import arm_of, check_plant_warnings, plant_variant
+    from thinwall_cli.part.build import build_workpiece
 
     from .conftest import CONFIGS
 

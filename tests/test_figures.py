@@ -6,7 +6,7 @@ import yaml
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from thinwall_cli.plots import figures_for
-from thinwall_cli.store import read_result
+from thinwall_cli.results.store import read_result
 
 from .conftest import CONFIGS
 

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from thinwall_cli.case import load_case
-from thinwall_cli.machining import arm_of, kappa_scan, plant_variant
-from thinwall_cli.stability.lobes import Exact, boundary_at_speed
-from thinwall_cli.tuning_stage import tune_tree
-from thinwall_cli.workpiece import build_workpiece
+from thinwall_cli.studies.machining import arm_of, kappa_scan, plant_variant
+from thinwall_cli.methods.boundary import Exact, boundary_at_speed
+from thinwall_cli.studies.tune import tune_tree
+from thinwall_cli.part.build import build_workpiece
 
 from .conftest import CONFIGS
 

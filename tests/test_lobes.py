@@ -9,12 +9,12 @@ from click.testing import CliRunner
 
 from thinwall_cli.case import LoadedCase, parse_case
 from thinwall_cli.cli import main
-from thinwall_cli.machining import plant_variant
+from thinwall_cli.studies.machining import plant_variant
 from thinwall_cli.plant.arm import ArmParameters
-from thinwall_cli.runner import run_lobes
+from thinwall_cli.studies.lobes import run_lobes
 from thinwall_cli.case import load_case
-from thinwall_cli.stability.lobes import UNSTABLE_AT_ZERO, KappaScan, SemiDiscretized, _OwnMonitor, boundary_at_speed
-from thinwall_cli.stability.search import monitor_search
+from thinwall_cli.methods.boundary import UNSTABLE_AT_ZERO, KappaScan, SemiDiscretized, _OwnMonitor, boundary_at_speed
+from thinwall_cli.methods.search import monitor_search
 
 from .conftest import CONFIGS
 
@@ -116,7 +116,7 @@ class SyntheticFloquet:
         return np.concatenate([r * np.exp(1j * th), r * np.exp(-1j * th), [0.1]])
 
     def unstable_count(self, kappa, radius=1.0, **_):
-        from thinwall_cli.floquet.exact import Count
+        from thinwall_cli.methods.exact.problem import Count
 
         z, dk = self.zs(kappa), 1e-7 * max(kappa, 1e-3)
         dz = (self.zs(kappa + dk) - self.zs(max(kappa - dk, 0.0))) / (kappa + dk - max(kappa - dk, 0.0))
@@ -137,7 +137,7 @@ class SyntheticFloquet:
         return (np.log(f(k * (1 + 1e-7))) - np.log(f(k * (1 - 1e-7)))) / (2e-7 * k)
 
     def crossing(self, kappa, theta, within=None, classify=True, **_):
-        from thinwall_cli.floquet.exact import Crossing
+        from thinwall_cli.methods.exact.problem import Crossing
 
         f, th = min(self.pairs, key=lambda p: abs(p[1] - abs(theta)))
         k = kappa
@@ -155,7 +155,7 @@ class SyntheticFloquet:
         return Crossing(k, th, int(np.sign(self._slope(f, k))) if classify else 0, 2)
 
     def classify(self, c):
-        from thinwall_cli.floquet.exact import Crossing
+        from thinwall_cli.methods.exact.problem import Crossing
 
         f, th = min(self.pairs, key=lambda p: abs(p[1] - abs(c.theta)))
         return Crossing(c.kappa, th, int(np.sign(self._slope(f, c.kappa))), 2)
@@ -165,7 +165,7 @@ def test_exact_search_finds_a_stable_window_half_a_percent_wide_above_kappa_crit
     """The same window as above on the exact path (`count_search`, counts and Newton, no
     semi-discretized monitor): the stable set's default search must not take the two
     unstable intervals around the window for one."""
-    from thinwall_cli.stability.lobes import count_search
+    from thinwall_cli.methods.boundary import count_search
 
     scan = KappaScan(100.0, 1.0, 24)
     bump = dip(30.0, 1.3, 5.0, 0.5)
@@ -195,8 +195,8 @@ def test_fig_4_1_window_below_400_rpm_is_found(fig41_passive):
 @pytest.fixture(scope="module")
 def fig41_passive():
     case = load_case(CONFIGS / "fig_4_1.yaml").case
-    from thinwall_cli.machining import arm_of
-    from thinwall_cli.workpiece import build_workpiece
+    from thinwall_cli.studies.machining import arm_of
+    from thinwall_cli.part.build import build_workpiece
 
     return plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
 
@@ -348,7 +348,7 @@ def test_first_only_gives_the_same_certified_lobe_and_stops_early(fig41_passive)
     k = 18 SDM), with the crossings checked only to just above it."""
     import dataclasses
 
-    from thinwall_cli.stability.lobes import Exact, Fixed, SemiDiscretized
+    from thinwall_cli.methods.boundary import Exact, Fixed, SemiDiscretized
 
     full = KappaScan(6e5, 1e2, 40, 1e-4, crossings="all")
     first = dataclasses.replace(full, crossings="first")
@@ -393,7 +393,7 @@ class Skimming(SyntheticFloquet):
         return complex((np.log(self.zs(kappa + dk)[i]) - np.log(self.zs(kappa - dk)[i])) / (2 * dk))
 
     def crossing(self, kappa, theta, within=None, classify=True, **_):
-        from thinwall_cli.floquet.exact import Crossing
+        from thinwall_cli.methods.exact.problem import Crossing
 
         return Crossing(50.0, 1.04, 1, 2)
 
@@ -403,7 +403,7 @@ def test_a_multiplier_skimming_the_circle_is_held_by_its_radial_motion():
     circle, not toward it, is held by its radial speed once taken out of the count's rate
     (`_rate_of`): the same certified crossing in a tenth of the counts, and a deflation at
     a wrong zero certifies nothing the exact one would not."""
-    from thinwall_cli.stability.lobes import _Evaluation, _rate_of, count_search
+    from thinwall_cli.methods.boundary import _Evaluation, _rate_of, count_search
 
     class Plain(Skimming):
         motion = None  # (the count's own rate only)

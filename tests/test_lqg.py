@@ -7,9 +7,9 @@ import yaml
 from click.testing import CliRunner
 
 from thinwall_cli.cli import main
-from thinwall_cli.design.lifted import lifted_control_model
-from thinwall_cli.design.lqg import Weights, closed_loop, cut_surface, design_lqg, kappa_range
-from thinwall_cli.stability.search import KappaScan
+from thinwall_cli.controllers.lifted import lifted_control_model
+from thinwall_cli.controllers.lqg import Weights, closed_loop, cut_surface, design_lqg, kappa_range
+from thinwall_cli.methods.search import KappaScan
 
 from .conftest import CONFIGS
 from .test_tube_dde import growth, rk4_revolutions
@@ -20,8 +20,8 @@ SCAN = KappaScan(6e5, 1e2, 40, 1e-3)
 @pytest.fixture(scope="module")
 def set1():
     from thinwall_cli.case import load_case
-    from thinwall_cli.machining import arm_of, plant_variant
-    from thinwall_cli.workpiece import build_workpiece
+    from thinwall_cli.studies.machining import arm_of, plant_variant
+    from thinwall_cli.part.build import build_workpiece
 
     case = load_case(CONFIGS / "fig_4_1.yaml").case
     return plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
@@ -151,7 +151,7 @@ def test_rk4_closed_loop_confirms_the_exact_plant_range_not_the_design_models(se
     sampled controller decays 1 % inside the exact edge and grows 1 % outside it (measured:
     0.9942 and 1.0016 per revolution) — so it grows well inside the design model's range,
     and the m = 4 check errs on the unsafe side."""
-    from thinwall_cli.design.lqg import plant_range
+    from thinwall_cli.controllers.lqg import plant_range
 
     ctrl = design_lqg(set1, 7e4, 1.0, 1500)
     edge = plant_range(set1, ctrl, 7e4, 1.0, 1500, SCAN).high
@@ -188,7 +188,7 @@ def test_the_plant_response_is_resolved_until_it_stops_changing_and_rk4_agrees(s
     readings change by < 1 %; after 100 revolutions they equal the RK4 simulation of the
     DDE with the sampled controller (no semi-discretization) to 0.5 %. At the fig's own
     κ = 7e4 the loop is unstable on the plant: the response never stops changing."""
-    from thinwall_cli.design.lqg import plant_response
+    from thinwall_cli.controllers.lqg import plant_response
 
     plain = design_lqg(set1, 7e4, 1.0, 900)
     y, u, m, change = plant_response(set1, plain, 4e4, 1.0, 900, 49.0, 100)
@@ -201,7 +201,7 @@ def test_the_plant_response_is_resolved_until_it_stops_changing_and_rk4_agrees(s
 
 @pytest.fixture(scope="module")
 def settling(set1):
-    from thinwall_cli.design.lqg import design_settling
+    from thinwall_cli.controllers.lqg import design_settling
     return design_settling(set1, 7e4, 1.0, 900)
 
 
@@ -223,7 +223,7 @@ def test_settling_gain_equals_a_direct_dare_with_the_cost_4_6_written_out(settli
     tuning.output_derivative_lqr (6.18–6.23)."""
     import scipy.linalg as sla
 
-    from thinwall_cli.design.lqg import SettlingWeights
+    from thinwall_cli.controllers.lqg import SettlingWeights
 
     w, cm = SettlingWeights(), settling.model
     M = cm.minimal
@@ -252,7 +252,7 @@ def test_settling_controller_realises_feedback_and_filter_and_its_weights_are_fo
     the state feedback and of the Kalman filter (separation), and the same design with the
     forces in units of 10 N has the same state-feedback eigenvalues (the table 4.1 weights
     are mapped to the scaled model exactly)."""
-    from thinwall_cli.design.lqg import design_settling
+    from thinwall_cli.controllers.lqg import design_settling
 
     M = settling.model.minimal
     A, C = np.asarray(M.A), np.asarray(M.C)
@@ -274,7 +274,7 @@ def test_settling_response_ends_at_the_steady_state_and_integral_action_zeroes_i
     """The simulated response from rest (`response`) converges to the lifted steady state
     (`cut_surface`): for the LQG without integral action the non-zero offsets, for the
     settling controller zero; `settling_time` reads a decaying record."""
-    from thinwall_cli.design.lqg import response, settling_time
+    from thinwall_cli.controllers.lqg import response, settling_time
 
     lqg = design_lqg(set1, 7e4, 1.0, 900)
     y, u = response(set1, lqg, 7e4, 1.0, 900, 49.0, 400)
@@ -294,8 +294,8 @@ def test_rk4_closed_loop_confirms_a_lower_edge_of_the_range():
     [3.9e4, 2.2e5]. The RK4 simulation of the DDE with the sampled controller decays 3 %
     above the lower edge and grows 3 % below it (the triangles of fig 4.2)."""
     from thinwall_cli.case import load_case
-    from thinwall_cli.machining import arm_of, plant_variant
-    from thinwall_cli.workpiece import build_workpiece
+    from thinwall_cli.studies.machining import arm_of, plant_variant
+    from thinwall_cli.part.build import build_workpiece
 
     case = load_case(CONFIGS / "fig_4_2.yaml").case
     set2 = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
@@ -343,7 +343,7 @@ def test_settling_is_tuned_until_the_plant_settles_in_time(set1):
     knobs are tried in the order R, R_d, W1-W3 and it stops once the plant settles within
     15 s; the returned weights, designed again and simulated on a plant resolved to < 1 %
     change (m up to 16, not the tuning's m = 8), settle within 15 s too."""
-    from thinwall_cli.design.lqg import SettlingWeights, design_settling, plant_response, settling_time, tune_settling
+    from thinwall_cli.controllers.lqg import SettlingWeights, design_settling, plant_response, settling_time, tune_settling
 
     revs = 600  # 40 s at 900 rpm
     res = tune_settling(set1, 7e4, 1.0, 900, SettlingWeights(), Weights(), 15.0, 49.0, revs, 0.02, substeps=4)

@@ -5,7 +5,7 @@ import control
 import numpy as np
 import pytest
 
-from thinwall_cli.design.robust import (generalized_plant, hinf_norm, hinf_synthesis, lft, mu_upper_bound,
+from thinwall_cli.controllers.robust import (generalized_plant, hinf_norm, hinf_synthesis, lft, mu_upper_bound,
                                         real_mu_of_uncertainty, reduce)
 
 
@@ -99,8 +99,8 @@ def test_generalized_plant_closed_at_delta_is_the_kappa_isolated_loop(sdof_arm, 
     sdm/isolated.closed_loop_map at that κ (same spectrum), and the κ-sweep model of the
     certificate, with a zero controller, has the multipliers of the isolated lobes' monodromy
     — with one step per pass and with the design model resolved m = 2 times finer."""
-    from thinwall_cli.design.robust import _isolated_speed
-    from thinwall_cli.sdm.isolated import closed_loop_map, isolated_lift, isolated_monodromy, isolated_steps
+    from thinwall_cli.controllers.robust import _isolated_speed
+    from thinwall_cli.methods.sdm.isolated import closed_loop_map, isolated_lift, isolated_monodromy, isolated_steps
 
     gp = generalized_plant(sdof_arm, 400, 2e4, 6e4, substeps=m)
     k = gp.nd
@@ -127,9 +127,9 @@ def test_dk_on_the_1dof_model_covers_a_range_the_lqg_does_not_and_the_sweep_conf
     model) covers the range; the real μ of the uncertainty channel predicts the edge
     κ0 + r/μ_R where the sweep finds it; the LQG designed at the range's centre does not
     cover the range (its own design model, the ch. 2 lift)."""
-    from thinwall_cli.design.lqg import design_lqg, kappa_range
-    from thinwall_cli.design.robust import certified_interval, dk_iteration
-    from thinwall_cli.stability.search import KappaScan
+    from thinwall_cli.controllers.lqg import design_lqg, kappa_range
+    from thinwall_cli.controllers.robust import certified_interval, dk_iteration
+    from thinwall_cli.methods.search import KappaScan
 
     scan = KappaScan(2e6, 1e2, 40, 1e-3)
     gp = generalized_plant(sdof_arm, 400, 0.0, 4e4)
@@ -200,12 +200,12 @@ def test_rk4_closed_loop_confirms_the_robust_controllers_converged_edge(robust_r
     import h5py
 
     from thinwall_cli.case import load_case
-    from thinwall_cli.design.lifted import control_model
-    from thinwall_cli.design.lqg import Controller
-    from thinwall_cli.design.robust import certified_interval
-    from thinwall_cli.machining import arm_of, plant_variant
-    from thinwall_cli.stability.search import KappaScan
-    from thinwall_cli.workpiece import build_workpiece
+    from thinwall_cli.controllers.lifted import control_model
+    from thinwall_cli.controllers.lqg import Controller
+    from thinwall_cli.controllers.robust import certified_interval
+    from thinwall_cli.studies.machining import arm_of, plant_variant
+    from thinwall_cli.methods.search import KappaScan
+    from thinwall_cli.part.build import build_workpiece
 
     from .conftest import CONFIGS
     from .test_lqg import simulated_closed_loop_growth
@@ -236,7 +236,7 @@ def test_robust_published_design_beside_the_resolved_one(tmp_path):
     from thinwall_cli.cli import main
     from thinwall_cli.plots import figures_for
     from thinwall_cli.plots.lobes import _robust_markers
-    from thinwall_cli.store import read_result
+    from thinwall_cli.results.store import read_result
 
     from .test_figures import layout_problems
 

@@ -4,8 +4,8 @@ import pytest
 from scipy.optimize import brentq
 
 from thinwall_cli.plant.periodic import sdof_plant
-from thinwall_cli.stability.lobes import Isolated, KappaScan, SemiDiscretized, boundary_at_speed
-from thinwall_cli.stability.sdof import Sdof, closed_form_kappa, nyquist_kappa
+from thinwall_cli.methods.boundary import Isolated, KappaScan, SemiDiscretized, boundary_at_speed
+from thinwall_cli.methods.sdof import Sdof, closed_form_kappa, nyquist_kappa
 
 SD = Sdof(1.0, 1e5, 0.02)
 PLANT = sdof_plant(1.0, 1e5, 0.02)
@@ -22,7 +22,7 @@ def test_closed_form_stops_at_the_last_lobe_that_can_be_lowest():
     """The closed form stops at the first lobe whose chatter frequency is past
     ω_n √(1 + 2ζ); the lowest of 200 lobes found one by one is the same κ, for light and
     heavy damping and speeds from 100 to 6000 rpm."""
-    from thinwall_cli.stability.sdof import _lobe_phase, closed_form_boundary
+    from thinwall_cli.methods.sdof import _lobe_phase, closed_form_boundary
 
     for zeta in (0.005, 0.02, 0.1):
         sd = Sdof(1.0, 1e5, zeta)
@@ -92,7 +92,7 @@ def test_converged_substeps_meet_their_error_estimate():
     """`substeps: auto` = Richardson on m, 2m: the stored estimate bounds the actual error
     against the closed form (within a factor 2); a tolerance the sub-step cap cannot reach
     is reported as not certified, with the estimate, instead of passing silently."""
-    from thinwall_cli.stability.lobes import Converged
+    from thinwall_cli.methods.boundary import Converged
 
     rpm = 1000
     exact = closed_form_kappa(SD, 60 / rpm)

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
-from thinwall_cli.stability.sweep import WorkerDied, sweep
+from thinwall_cli.parallel.sweep import WorkerDied, sweep
 
 from .conftest import CONFIGS, ROOT
 
@@ -63,7 +63,7 @@ def test_workers_of_a_killed_parent_exit(tmp_path):
     script.write_text(textwrap.dedent(f"""
         import os, sys, time
         sys.path.insert(0, {str(ROOT)!r})
-        from thinwall_cli.stability.sweep import sweep
+        from thinwall_cli.parallel.sweep import sweep
 
         def slow(d, rpm, scan):
             open(os.path.join(d, str(os.getpid())), "w").close()
@@ -130,7 +130,7 @@ def test_a_signal_stops_lobes_cleanly_and_the_rerun_resumes(tmp_path, sig):
 
 def slow_steps(model, rpm, scan):
     """A long "speed" that says what it is doing, as the searches do (`activity.report`)."""
-    from thinwall_cli import activity
+    from thinwall_cli.parallel import activity
 
     for k in range(8):
         activity.report(f"step {k} at {rpm:g}", force=True)

@@ -8,13 +8,13 @@ import pytest
 import yaml
 
 from thinwall_cli.case import LoadedCase, parse_case
-from thinwall_cli.export import export_csv
+from thinwall_cli.results.export import export_csv
 from thinwall_cli.plant.periodic import sdof_plant
-from thinwall_cli.runner import run_lobes
-from thinwall_cli.stability.lobes import Exact, KappaScan, speed_result
-from thinwall_cli.stability.sdof import Sdof, closed_form_boundary
-from thinwall_cli.stability.trace import Characteristic, trace_interval
-from thinwall_cli.store import read_result
+from thinwall_cli.studies.lobes import run_lobes
+from thinwall_cli.methods.boundary import Exact, KappaScan, speed_result
+from thinwall_cli.methods.sdof import Sdof, closed_form_boundary
+from thinwall_cli.methods.trace import Characteristic, trace_interval
+from thinwall_cli.results.store import read_result
 
 from .conftest import CONFIGS
 from .test_floquet import fig41  # noqa: F401  (the fig 4.1 plants, a module fixture)
@@ -139,8 +139,8 @@ def test_tube_trace_through_a_cusp_and_then_a_fold_inside_one_interval():
     used to be taken for a cusp at the geometric mean of the two branches, 38 571 N/m, a
     point of neither.)"""
     from thinwall_cli.case import load_case
-    from thinwall_cli.machining import arm_of, plant_variant
-    from thinwall_cli.workpiece import build_workpiece
+    from thinwall_cli.studies.machining import arm_of, plant_variant
+    from thinwall_cli.part.build import build_workpiece
 
     case = load_case(CONFIGS / "fig_4_2.yaml").case
 

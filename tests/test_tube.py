@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from thinwall_cli.fem.mesh import TubeGeometry, clamped_nodes, coarseness_warnings, tube_mesh
-from thinwall_cli.fem.modal import Material, natural_modes, static_full, static_modal, structural_model
-from thinwall_cli.fem.shape import rotation
-from thinwall_cli.workpiece import static_check
+from thinwall_cli.part.fem.mesh import TubeGeometry, clamped_nodes, coarseness_warnings, tube_mesh
+from thinwall_cli.part.fem.modal import Material, natural_modes, static_full, static_modal, structural_model
+from thinwall_cli.part.fem.shape import rotation
+from thinwall_cli.part.build import static_check
 
 MAT = Material(7800.0, 2.1e8, 0.3)
 
@@ -53,7 +53,7 @@ def test_modal_static_sum_converges_to_full_solve(paper_work, paper_case):
     contact = paper_work.contacts[0]
     force = np.asarray(contact.gamma_tool.T @ (8.0 * contact.radial)).ravel()
     full = static_full(s, force)
-    from thinwall_cli.fem.modal import ModalModel
+    from thinwall_cli.part.fem.modal import ModalModel
 
     every = ModalModel(w2, phi, np.zeros_like(w2))
     assert np.allclose(static_modal(every, force), full, rtol=1e-8, atol=1e-12 * np.abs(full).max())

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from thinwall_cli.case import load_case
-from thinwall_cli.machining import arm_of, plant_variant
+from thinwall_cli.studies.machining import arm_of, plant_variant
 from thinwall_cli.plant.periodic import delay_system
-from thinwall_cli.sdm.monodromy import reduced_monodromy, spectral_radius
+from thinwall_cli.methods.sdm.monodromy import reduced_monodromy, spectral_radius
 
 from .conftest import CONFIGS
 
@@ -63,7 +63,7 @@ def simulated_growth(plant, kappa, period, per_segment=100, revolutions=80, skip
 @pytest.fixture(scope="module")
 def plant():
     case = load_case(CONFIGS / "fig_4_1.yaml").case
-    from thinwall_cli.workpiece import build_workpiece
+    from thinwall_cli.part.build import build_workpiece
 
     return plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
 

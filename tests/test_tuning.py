@@ -6,9 +6,9 @@ import yaml
 from scipy.linalg import expm
 
 from thinwall_cli.case import parse_case
-from thinwall_cli.design.tuning import (continuous_lqr, delta_from_z, delta_lqr, dual_estimator, extend,
+from thinwall_cli.controllers.tuning import (continuous_lqr, delta_from_z, delta_lqr, dual_estimator, extend,
                                         output_derivative_lqr, with_integrator)
-from thinwall_cli.tuning_stage import tune_tree
+from thinwall_cli.studies.tune import tune_tree
 
 from .conftest import CONFIGS
 
@@ -175,8 +175,8 @@ def test_magnetic_bearing_trends_do_not_hinge_on_missing_row_or_dt(sixth_row, dt
 
 def test_resonator_internal_model_rejects_its_frequency():
     """With a resonator at ω the closed loop tracks r = sin ωt with no steady-state error."""
-    from thinwall_cli.design.tuning import with_resonator
-    from thinwall_cli.sdm.steps import block_exponential
+    from thinwall_cli.controllers.tuning import with_resonator
+    from thinwall_cli.methods.sdm.steps import block_exponential
 
     w = 0.5
     Aa, Ba, Ca, Br = with_resonator(A2, B2, C2, w)
@@ -198,7 +198,7 @@ def test_resonator_internal_model_rejects_its_frequency():
 
 
 def test_step_metrics_on_hand_made_responses():
-    from thinwall_cli.design.metrics import step_metrics
+    from thinwall_cli.controllers.metrics import step_metrics
 
     t = np.linspace(0, 10, 1001)
     ramp = np.clip(t / 2, 0, 1)  # 10 % at 0.2 s, 90 % at 1.8 s, then exactly 1

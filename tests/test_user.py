@@ -9,9 +9,9 @@ import yaml
 from click.testing import CliRunner
 
 from thinwall_cli.cli import lobe_summary, main
-from thinwall_cli.export import export_csv
-from thinwall_cli.runner import run_lobes
-from thinwall_cli.store import read_result, result_lock
+from thinwall_cli.results.export import export_csv
+from thinwall_cli.studies.lobes import run_lobes
+from thinwall_cli.results.store import read_result, result_lock
 
 from .conftest import CONFIGS
 from .test_lobes import loaded
@@ -112,7 +112,7 @@ def test_resume_survives_a_comment_and_is_refused_after_a_damping_change(small, 
 
 
 def test_progress_lines_on_a_pipe(small, tmp_path, monkeypatch):
-    monkeypatch.setattr("thinwall_cli.runner.SLOW", -1.0)  # the slow-table warning, on this small table too
+    monkeypatch.setattr("thinwall_cli.studies.lobes.SLOW", -1.0)  # the slow-table warning, on this small table too
     case = tmp_path / "c.yaml"
     case.write_text(small)
     run = invoke("lobes", case, "--out", tmp_path / "o", "--no-plots")
@@ -160,7 +160,7 @@ def test_summary_names_the_limit_the_best_speeds_and_a_hint_when_empty():
 
 
 def test_a_mesh_beyond_the_dof_budget_warns_with_its_memory_before_assembly(tmp_path):
-    from thinwall_cli.fem.mesh import TubeGeometry, size_warnings, tube_mesh
+    from thinwall_cli.part.fem.mesh import TubeGeometry, size_warnings, tube_mesh
 
     g = TubeGeometry(0.12, 0.006, 0.3)
     assert size_warnings(tube_mesh(g, 4, 18, 1, "hex8")) == []

@@ -11,15 +11,15 @@ from click.testing import CliRunner
 
 from thinwall_cli.case import CaseError, load_case
 from thinwall_cli.cli import main
-from thinwall_cli.fem.modal import static_modal
-from thinwall_cli.machining import arm_of, lobe_models
+from thinwall_cli.part.fem.modal import static_modal
+from thinwall_cli.studies.machining import arm_of, lobe_models
 from thinwall_cli.plant.periodic import ToolModes, tube_plant
-from thinwall_cli.stability.lobes import Exact, KappaScan, speed_result
-from thinwall_cli.stability.sdof import Sdof, closed_form_kappa
-from thinwall_cli.store import read_result
-from thinwall_cli.workpiece import build_workpiece
-from thinwall_cli.workpiece.frf import FrfFileError, read_uff, simulated_frfs, write_uff
-from thinwall_cli.workpiece.modal_file import ModalFileError, read_modal_file, write_modal_file
+from thinwall_cli.methods.boundary import Exact, KappaScan, speed_result
+from thinwall_cli.methods.sdof import Sdof, closed_form_kappa
+from thinwall_cli.results.store import read_result
+from thinwall_cli.part.build import build_workpiece
+from thinwall_cli.part.frf import FrfFileError, read_uff, simulated_frfs, write_uff
+from thinwall_cli.part.modal_file import ModalFileError, read_modal_file, write_modal_file
 
 from .conftest import CONFIGS
 
@@ -195,7 +195,7 @@ def test_the_shipped_modal_file_is_the_fig_4_1_tube(tube):
 
 def test_the_semi_discretization_takes_the_tool_states(tube):
     """SDM on the soft tube with the tool converges to the exact kappa_crit (Richardson)."""
-    from thinwall_cli.stability.lobes import Fixed, SemiDiscretized
+    from thinwall_cli.methods.boundary import Fixed, SemiDiscretized
 
     km = tube[1].kept_modes
     plant = tube_plant(km, km.tool, None, None, TOOL)
@@ -253,8 +253,8 @@ def test_contact_points_anywhere_on_a_curved_face(tmp_path):
     the ray (angle θ, the contact height), on the curved bore (radius within 1e-4 of 40 mm:
     a quadratic face spans 20° of the circle),
     the isoparametric map sends its reference point there, and γ is a partition of unity."""
-    from thinwall_cli.fem.shape import mapped_point
-    from thinwall_cli.workpiece import mesh_part
+    from thinwall_cli.part.fem.shape import mapped_point
+    from thinwall_cli.part.build import mesh_part
 
     gen = build_workpiece(load_case(CONFIGS / "alu_tube.yaml").case)
     path = _mesh_case(tmp_path, "alu_tube.yaml", _write_mesh(gen.mesh.skfem_mesh, tmp_path / "t.vtu"),
@@ -289,7 +289,7 @@ def test_quadratic_tets_are_read_and_linear_tets_refused(tube, tmp_path):
 
 
 def test_a_mesh_case_that_misses_the_part_is_refused(tube, tmp_path):
-    from thinwall_cli.workpiece import mesh_part
+    from thinwall_cli.part.build import mesh_part
 
     path = _write_mesh(tube[1].mesh.skfem_mesh, tmp_path / "t.msh")
     with pytest.raises(CaseError, match="clamp: expected nodes within"):  # 1° jaws between the nodes (20° apart)
@@ -376,7 +376,7 @@ def test_bad_tap_tests_name_what_is_missing(tube, tmp_path):
 
 
 def test_chatter_near_the_top_of_an_imported_band_is_warned():
-    from thinwall_cli.workpiece import band_warnings
+    from thinwall_cli.part.build import band_warnings
 
     case = load_case(CONFIGS / "tap_test.yaml").case  # band 30-140 Hz
     near = {"no_arm": {"chatter_frequency_hz": np.array([50.0, 131.0]), "speed_rpm": np.array([300.0, 2400.0])}}
@@ -390,8 +390,8 @@ def test_a_tool_identified_from_its_tip_frf(tube, tmp_path):
     """Two tool modes (60 Hz, k 2e5 N/m; 150 Hz, k 1e6 N/m; ζ 0.03), their driving-point
     receptance with 2 % noise as UFF, identified back through `tool.frf`: f within 0.5 %,
     ζ within 10 %, k within 3 %; the exact lobes with it within 2 % of the given tool's."""
-    from thinwall_cli.machining import tool_of
-    from thinwall_cli.workpiece.part import PartModes
+    from thinwall_cli.studies.machining import tool_of
+    from thinwall_cli.part.modes import PartModes
 
     f, k, z = np.array([60.0, 150.0]), np.array([2e5, 1e6]), np.array([0.03, 0.03])
     w2 = (2 * np.pi * f) ** 2
@@ -460,7 +460,7 @@ def test_cli_export_mesh_then_a_mesh_case(tmp_path):
 def test_the_shipped_gmsh_mesh_clamped_by_its_physical_group(tmp_path):
     """configs/parts/ringed_tube.msh has the physical group "chuck" (the end face z = 0):
     clamp.group selects exactly the nodes on that face."""
-    from thinwall_cli.workpiece import mesh_part
+    from thinwall_cli.part.build import mesh_part
 
     path = CONFIGS / "parts" / "ringed_tube.msh"
     mesh, fixed, hits = mesh_part(load_case(_mesh_case(tmp_path, "ringed_tube.yaml", path, clamp={"group": "chuck"})).case)
@@ -500,7 +500,7 @@ def test_uff_accelerance_and_reversed_directions_are_read_as_receptance(tube, tm
 
 def test_the_receptance_check_shows_a_flexible_tool(tube):
     from thinwall_cli.case.schema import ToolSection
-    from thinwall_cli.records import frf_check
+    from thinwall_cli.results.layout import frf_check
 
     case, work = tube
     tooled = case.model_copy(update={"tool": ToolSection(modes=[{"frequency_hz": 60.0, "damping_ratio": 0.03,

@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 
 from thinwall_cli.case import load_case
-from thinwall_cli.floquet import FloquetProblem
-from thinwall_cli.machining import arm_of, kappa_scan, plant_variant
-from thinwall_cli.stability.lobes import Exact, boundary_at_speed
-from thinwall_cli.workpiece import build_workpiece
+from thinwall_cli.methods.exact.problem import FloquetProblem
+from thinwall_cli.studies.machining import arm_of, kappa_scan, plant_variant
+from thinwall_cli.methods.boundary import Exact, boundary_at_speed
+from thinwall_cli.part.build import build_workpiece
 
 case = load_case(Path(__file__).resolve().parents[2] / "configs" / "fig_4_1.yaml").case
 plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))

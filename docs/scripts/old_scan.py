@@ -15,9 +15,9 @@ from scipy.optimize import brentq
 from threadpoolctl import threadpool_limits
 
 from thinwall_cli.case import load_case
-from thinwall_cli.machining import arm_of, kappa_scan, plant_variant
-from thinwall_cli.stability.lobes import SemiDiscretized, boundary_at_speed
-from thinwall_cli.workpiece import build_workpiece
+from thinwall_cli.studies.machining import arm_of, kappa_scan, plant_variant
+from thinwall_cli.methods.boundary import SemiDiscretized, boundary_at_speed
+from thinwall_cli.part.build import build_workpiece
 
 case = load_case(Path(__file__).resolve().parents[2] / "configs" / "fig_4_1.yaml").case
 work = build_workpiece(case)

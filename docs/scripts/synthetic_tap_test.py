@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from thinwall_cli.case import load_case
-from thinwall_cli.workpiece import build_workpiece
-from thinwall_cli.workpiece.frf import simulated_frfs, write_uff
+from thinwall_cli.part.build import build_workpiece
+from thinwall_cli.part.frf import simulated_frfs, write_uff
 
 case = load_case(Path(__file__).resolve().parents[2] / "configs" / "fig_4_1.yaml").case
 part = build_workpiece(case).part.truncate(7)

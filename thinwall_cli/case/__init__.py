@@ -10,9 +10,9 @@ from pathlib import Path
 import yaml
 from pydantic import ValidationError
 
-from .checks import _cross_checks, band_problem, frf_file_checks, modal_file_checks
-from .errors import CaseError, _describe, _format_error, _line_of, _relevant
-from .schema import (Arm, Calibration, Case, Checks, Clamp, Contact, Cutting, Damping, DesignSection, EstimatorSection,
+from thinwall_cli.case.checks import _cross_checks, band_problem, frf_file_checks, modal_file_checks
+from thinwall_cli.case.errors import CaseError, _describe, _format_error, _line_of, _relevant
+from thinwall_cli.case.schema import (Arm, Calibration, Case, Checks, Clamp, Contact, Cutting, Damping, DesignSection, EstimatorSection,
                      EstimatorSweep, KappaGrid, KappaValues, Lobes, LqgWeights, LqrSweep, MaterialSection, MeshSection, Modes, PbhSection, Sdm,
                      SdofSection, Section, SpeedGrid, StaticCheck, Tube, Tune, TuneModel, TuneWeights, WorkpieceSection)
 
@@ -115,9 +115,9 @@ def _resolved(base: Path | None, name: str) -> Path:
 def _with_part_file(case: Case, root, file: str, base: Path | None):
     """The case with its part file's absolute path, and the problems of the file (a modal
     file: also between the file and the case)."""
-    from ..workpiece.frf import FrfFileError, read_uff
-    from ..workpiece.mesh_file import MeshFileError, read_mesh
-    from ..workpiece.modal_file import ModalFileError, read_modal_file
+    from thinwall_cli.part.frf import FrfFileError, read_uff
+    from thinwall_cli.part.mesh_file import MeshFileError, read_mesh
+    from thinwall_cli.part.modal_file import ModalFileError, read_modal_file
 
     wp = case.workpiece
     target = _resolved(base, wp.file)
@@ -138,7 +138,7 @@ def _with_part_file(case: Case, root, file: str, base: Path | None):
 
 def _with_tool_frf(case: Case, root, file: str, base: Path | None):
     """The case with its tool-tip FRF file's absolute path, and the file's problems."""
-    from ..workpiece.frf import FrfFileError, read_uff
+    from thinwall_cli.part.frf import FrfFileError, read_uff
 
     tf = case.tool.frf
     target = _resolved(base, tf.file)

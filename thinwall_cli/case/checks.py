@@ -1,7 +1,7 @@
 """Constraints between sections of a validated case: each yields (key path, expected, found)."""
 from __future__ import annotations
 
-from .schema import Case, Tune
+from thinwall_cli.case.schema import Case, Tune
 
 
 def _tune_checks(t: Tune):

@@ -271,7 +271,7 @@ class Cutting(Section):
     @field_validator("specific_force", mode="before")
     @classmethod
     def _known_material(cls, v):
-        from ..plant.cutting import SPECIFIC_FORCE
+        from thinwall_cli.plant.cutting import SPECIFIC_FORCE
 
         if isinstance(v, str) and v not in SPECIFIC_FORCE:
             raise ValueError(f"a K_c in N/m² or one of {', '.join(SPECIFIC_FORCE)}")

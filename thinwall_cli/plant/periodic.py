@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..fem.modal import ModalModel
-from ..sdm.system import PeriodicDelaySystem
-from .arm import ArmParameters
+from thinwall_cli.part.fem.modal import ModalModel
+from thinwall_cli.plant.delay import PeriodicDelaySystem
+from thinwall_cli.plant.arm import ArmParameters
 
 VARIANTS = ("no_arm", "passive_arm")
 

@@ -1,0 +1,336 @@
+"""The frf source: measured FRFs (an impact-hammer test saved as UFF type 58) → modal model.
+
+What is read (`read_uff`): receptance FRFs H_ij (m/N; velocity and acceleration per force
+are converted) from a radial force at a tool position j (a *reference*, the hammer or a
+shaker at the tool contact) to the radial response at tool position i and, when measured,
+at arm position i. The case names the UFF node of each tool and arm position.
+
+How modes are identified (`identify`):
+
+1. poles by LSCF (sdypy-EMA) on every FRF in the case's band, orders up to ``max_order``;
+   the stabilisation chart (frequency within 1 %, damping within 5 % of the order below);
+   a mode is a cluster of stable poles (0.5 % wide) present at a quarter of the orders or
+   more: its median frequency and damping start the next step;
+2. poles refined by nonlinear least squares on all FRFs at once (variable projection; two
+   poles ending within 0.5 % of each other are merged and the fit repeated): for
+   given poles the real modal constants R_ij,r of H_ij = Σ_r R_ij,r/(ω_r² − ω² + 2iζ_rω_rω)
+   + U_ij − L_ij/ω² (upper and lower residuals) solve a linear least-squares problem (the
+   LSFD step for real, proportionally damped modes), each point weighted by 1/|H| (a
+   relative error): first the measured |H|, then, refitted once, the model's (weights from
+   the measurement correlate with its noise; with two references and 2 % noise the refit
+   lowered the largest κ_crit error from 2.0 % to 1.8 %);
+3. shapes: per pole the constants form M_ir = Σ_k φ_ik φ_jk over the references j. Its rank
+   (singular values above 5 % of the largest, and as many driving-point eigenvalues above
+   0.25 %) is the pole's multiplicity: a repeated pair of an axisymmetric part needs two
+   references or more to be seen (three, 60° apart, in configs/tap_test.yaml). Φ_R (references × multiplicity)
+   solves Φ_R Φ_Rᵀ = M_RR (the driving points), and Φ = M Φ_R (Φ_RᵀΦ_R)⁻¹: mass-normalised
+   because H is a receptance in SI units. A pole whose constants are below 1e-3 of the
+   largest pole's is a noise pole and is dropped (multiplicity 0).
+"""
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from thinwall_cli.part.modes import PartModes
+
+STABLE_FREQUENCY, STABLE_DAMPING = 0.01, 0.05
+CLUSTER_WIDTH, PERSISTENCE = 0.005, 0.25
+RANK_RATIO = 0.05
+SPURIOUS = 1e-3  # a pole whose modal constants are below this fraction of the largest pole's is noise
+_CONVERT = {8: lambda w: 1.0, 11: lambda w: 1.0 / (1j * w), 12: lambda w: -1.0 / w ** 2}  # displacement, velocity, acceleration
+
+
+class FrfFileError(ValueError):
+    """A UFF file that cannot be used; ``str()`` names the file, what was expected and found."""
+
+
+@dataclass(frozen=True)
+class FrfSet:
+    """Receptances (N, F) at ``frequency_hz`` (F,), row k from a radial force at tool
+    position ``reference[k]`` to the radial response at position ``position[k]`` of ``face[k]``
+    ("tool" or "arm"); positions 0-based."""
+
+    frequency_hz: np.ndarray
+    data: np.ndarray
+    face: tuple[str, ...]
+    position: np.ndarray
+    reference: np.ndarray
+    file: str
+
+    @property
+    def references(self) -> list[int]:
+        return sorted(set(int(r) for r in self.reference))
+
+
+def _fail(path, expected, found):
+    raise FrfFileError(f"{path}: expected {expected}; found {found}")
+
+
+def read_uff(path, tool_nodes, arm_nodes=None) -> FrfSet:
+    """Type-58 FRFs of a UFF file, the response and reference nodes mapped to the tool and
+    arm positions (``tool_nodes[i]``, ``arm_nodes[i]``: the UFF node of position i)."""
+    import pyuff
+
+    path = Path(path)
+    if not path.is_file():
+        _fail(path, "a readable UFF file", "no such file")
+    try:
+        sets = pyuff.UFF(str(path)).read_sets()
+    except Exception as exc:
+        _fail(path, "a UFF file pyuff can read", f"{type(exc).__name__}: {exc}")
+    sets = [sets] if isinstance(sets, dict) else list(sets)
+    frfs = [s for s in sets if s.get("type") == 58 and s.get("func_type") == 4]
+    if not frfs:
+        _fail(path, "type-58 datasets of function type 4 (FRF)", f"{len(sets)} other dataset(s)")
+    tool = {int(n): i for i, n in enumerate(tool_nodes)}
+    arm = {int(n): i for i, n in enumerate(arm_nodes or ())}
+    x = np.asarray(frfs[0]["x"], dtype=float)
+    rows, face, pos, ref = [], [], [], []
+    for s in frfs:
+        rn, fn = int(s["ref_node"]), int(s["rsp_node"])
+        if rn not in tool:
+            _fail(path, f"reference nodes among the tool nodes {sorted(tool)}", f"reference node {rn}")
+        if fn not in tool and fn not in arm:
+            continue  # a response the case does not use
+        if not np.array_equal(np.asarray(s["x"], dtype=float), x):
+            _fail(path, "every FRF on the same frequency lines", f"node {fn} / {rn} on other lines")
+        kind = int(s.get("ordinate_spec_data_type", 0))  # 0 (unknown) is not taken for displacement
+        if kind not in _CONVERT:
+            _fail(path, "FRFs of displacement, velocity or acceleration per force (ordinate types 8, 11, 12)",
+                  f"ordinate type {kind} (node {fn} / {rn})")
+        w = 2 * np.pi * np.where(x > 0, x, np.nan)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            H = np.asarray(s["data"], dtype=complex) * _CONVERT[kind](w)
+        sign = np.sign(s.get("rsp_dir", 1) or 1) * np.sign(s.get("ref_dir", 1) or 1)
+        rows.append(sign * H)
+        face.append("tool" if fn in tool else "arm")
+        pos.append(tool[fn] if fn in tool else arm[fn])
+        ref.append(tool[rn])
+    missing = [n for n, i in tool.items() if not any(f == "tool" and p == i for f, p in zip(face, pos))]
+    if missing:
+        _fail(path, "a response at every tool node", f"none at nodes {missing}")
+    if arm_nodes:
+        missing = [n for n, i in arm.items() if not any(f == "arm" and p == i for f, p in zip(face, pos))]
+        if missing:
+            _fail(path, "a response at every arm node", f"none at nodes {missing}")
+    for r in sorted(set(ref)):
+        if not any(f == "tool" and p == r and q == r for f, p, q in zip(face, pos, ref)):
+            _fail(path, f"the driving-point FRF of reference node {tool_nodes[r]}", "none")
+    return FrfSet(x, np.array(rows), tuple(face), np.array(pos), np.array(ref), str(path))
+
+
+def write_uff(path, frfs: FrfSet, tool_nodes, arm_nodes=None) -> Path:
+    """Write ``frfs`` as binary UFF type 58 receptances (radial direction code 2, SI),
+    atomically."""
+    import pyuff
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.unlink(missing_ok=True)
+    uff = pyuff.UFF(str(tmp))
+    for k in range(len(frfs.face)):
+        nodes = tool_nodes if frfs.face[k] == "tool" else arm_nodes
+        uff.write_sets(pyuff.prepare_58(
+            binary=1, id1=f"H {frfs.face[k]} {frfs.position[k] + 1} / tool {frfs.reference[k] + 1}",
+            func_type=4, rsp_node=int(nodes[frfs.position[k]]), rsp_dir=2, ref_node=int(tool_nodes[frfs.reference[k]]),
+            ref_dir=2, ordinate_spec_data_type=8, orddenom_spec_data_type=13, abscissa_spec_data_type=18,
+            data=frfs.data[k], x=frfs.frequency_hz), mode="add")
+    os.replace(tmp, path)
+    return path
+
+
+@dataclass(frozen=True)
+class Identification:
+    """The identified modal model and what shows how well it fits.
+
+    ``part``: the modes at the contacts (ascending frequency, a repeated pole once per
+    multiplicity); ``modal_mass`` (kg): 1/φ² at the first reference's driving point;
+    ``fit_error`` (N,): relative rms misfit of each FRF in the band; ``band_hz``,
+    ``measured`` and ``fitted`` (N, F_band) the FRFs and the model's there; ``frfs`` what was
+    read; the stabilisation chart as
+    ``chart_frequency_hz``, ``chart_order``, ``chart_stable`` of every LSCF pole in the band;
+    ``multiplicity`` per identified pole.
+    """
+
+    part: PartModes
+    modal_mass: np.ndarray
+    fit_error: np.ndarray
+    band_hz: np.ndarray
+    measured: np.ndarray
+    fitted: np.ndarray
+    frfs: FrfSet
+    chart_frequency_hz: np.ndarray
+    chart_order: np.ndarray
+    chart_stable: np.ndarray
+    multiplicity: np.ndarray
+
+
+def _lscf_start(frfs: FrfSet, band, max_order):
+    from sdypy import EMA
+    from sdypy.EMA import stabilization
+
+    lo, hi = band
+    # sdypy warns when the band's edge falls between lines and draws a progress bar in the
+    # stabilisation step: neither is for our user
+    with warnings.catch_warnings(), contextlib.redirect_stderr(io.StringIO()):
+        warnings.simplefilter("ignore")
+        model = EMA.Model(frf=frfs.data, freq=frfs.frequency_hz, lower=lo, upper=min(hi, frfs.frequency_hz.max()),
+                          pol_order_high=max_order, frf_form="receptance")
+        model.get_poles("lscf", show_progress=False)
+        fn, xi, tfn, txi = stabilization._stabilization(model.all_poles, model.n_bands * max_order,
+                                                         err_fn=STABLE_FREQUENCY, err_xi=STABLE_DAMPING)
+    order = np.broadcast_to(np.arange(fn.shape[1])[None, :], fn.shape)
+    inside = (fn >= lo) & (fn <= hi) & np.isfinite(fn)
+    stable = inside & (tfn > 0) & (txi > 0) & (xi > 0)
+    f, z = fn[stable], xi[stable]
+    idx = np.argsort(f)
+    f, z = f[idx], z[idx]
+    starts, group = [], [0] if f.size else []
+    for k in range(1, f.size + 1):
+        if k < f.size and f[k] <= f[group[0]] * (1 + CLUSTER_WIDTH):
+            group.append(k)
+            continue
+        if len(group) >= PERSISTENCE * max_order:
+            starts.append((float(np.median(f[group])), float(np.median(z[group]))))
+        group = [k]
+    return starts, (fn[inside], order[inside], stable[inside])
+
+
+def _basis(freq_hz, omega_n, zeta, lower: bool):
+    w = 2 * np.pi * freq_hz[:, None]
+    cols = [1.0 / (omega_n ** 2 - w ** 2 + 2j * zeta * omega_n * w), np.ones_like(w)]
+    if lower:
+        cols.append(-1.0 / w ** 2)
+    return np.hstack(cols)
+
+
+def _constants(D, H, weights):
+    """Real constants per FRF: min ‖W (D c − H)‖ over real c (the LSFD step)."""
+    out = np.empty((H.shape[0], D.shape[1]))
+    res = []
+    for k in range(H.shape[0]):
+        A = D * weights[k][:, None]
+        b = H[k] * weights[k]
+        Ar, br = np.vstack([A.real, A.imag]), np.concatenate([b.real, b.imag])
+        out[k] = np.linalg.lstsq(Ar, br, rcond=None)[0]
+        res.append(Ar @ out[k] - br)
+    return out, np.concatenate(res)
+
+
+def _refined_poles(f, H, weights, starts, lower: bool):
+    """Poles by variable projection from the LSCF starts; two poles that end closer than
+    CLUSTER_WIDTH are one (a repeated pole is found once, its multiplicity from the shapes):
+    they are merged and the refinement repeated."""
+    w0 = np.array([2 * np.pi * s[0] for s in starts])
+    z0 = np.array([s[1] for s in starts])
+    while True:
+        n = w0.size
+
+        def residual(x):
+            return _constants(_basis(f, np.exp(x[:n]), np.exp(x[n:]), lower), H, weights)[1]
+
+        sol = least_squares(residual, np.log(np.concatenate([w0, z0])), method="lm", x_scale=np.full(2 * n, 1e-2))
+        w, z = np.exp(sol.x[:n]), np.exp(sol.x[n:])
+        order = np.argsort(w)
+        w, z = w[order], z[order]
+        close = np.flatnonzero(np.diff(w) < CLUSTER_WIDTH * w[:-1])
+        if close.size == 0:
+            return w, z
+        k = int(close[0])
+        w0 = np.delete(w, k + 1)
+        w0[k] = 0.5 * (w[k] + w[k + 1])
+        z0 = np.delete(z, k + 1)
+
+
+def identify(frfs: FrfSet, band, positions: int, max_order: int = 40) -> Identification:
+    """Modes of ``frfs`` in ``band`` (Hz), at ``positions`` tool (and arm) positions (module
+    docstring). Raises `FrfFileError` when no pole is stable in the band."""
+    lo, hi = band
+    starts, chart = _lscf_start(frfs, band, max_order)
+    if not starts:
+        _fail(frfs.file, f"stable poles in the band {lo:g}-{hi:g} Hz (LSCF to order {max_order})", "none")
+    sel = (frfs.frequency_hz >= lo) & (frfs.frequency_hz <= hi) & (frfs.frequency_hz > 0)
+    f, H = frfs.frequency_hz[sel], frfs.data[:, sel]
+    weights = 1.0 / np.maximum(np.abs(H), 1e-3 * np.abs(H).max(axis=1, keepdims=True))
+    omega_n, zeta = _refined_poles(f, H, weights, starts, lo > 0)
+    # weights from the measured |H| correlate with its noise and bias the constants; once
+    # refined, the fit is repeated with weights from the model's |H| (one reweighting)
+    D = _basis(f, omega_n, zeta, lo > 0)
+    fitted = _constants(D, H, weights)[0] @ D.T
+    weights = 1.0 / np.maximum(np.abs(fitted), 1e-3 * np.abs(fitted).max(axis=1, keepdims=True))
+    omega_n, zeta = _refined_poles(f, H, weights, list(zip(omega_n / (2 * np.pi), zeta)), lo > 0)
+    n = omega_n.size
+    D = _basis(f, omega_n, zeta, lo > 0)
+    C, _ = _constants(D, H, weights)
+    fitted = C @ D.T
+    fit_error = np.sqrt(np.mean(np.abs(fitted - H) ** 2, axis=1) / np.mean(np.abs(H) ** 2, axis=1))
+    refs = frfs.references
+    shapes, omega, damping, mult = {"tool": [], "arm": []}, [], [], []
+    has_arm = "arm" in frfs.face
+    Ms = []
+    for r in range(n):
+        M = {face: np.full((positions, len(refs)), np.nan) for face in ("tool", "arm")}
+        for k in range(len(frfs.face)):
+            M[frfs.face[k]][frfs.position[k], refs.index(int(frfs.reference[k]))] = C[k, r]
+        if np.isnan(M["tool"]).any():
+            _fail(frfs.file, "the FRF of every tool position from every reference", "missing ones")
+        Ms.append(M)
+    size = np.array([np.linalg.norm(M["tool"], 2) for M in Ms])
+    for r in range(n):
+        M = Ms[r]
+        s = np.linalg.svd(M["tool"], compute_uv=False)
+        MRR = 0.5 * (M["tool"][refs] + M["tool"][refs].T)
+        vals, vecs = np.linalg.eigh(MRR)
+        top = np.argsort(vals)[::-1]
+        # the multiplicity: singular values of M above RANK_RATIO of the largest, and as many
+        # positive driving-point eigenvalues; none for a pole whose constants are noise
+        k_r = 0 if size[r] < SPURIOUS * size.max() else \
+            min(int(np.sum(s > RANK_RATIO * s[0])), int(np.sum(vals[top] > RANK_RATIO ** 2 * vals[top[0]])))
+        mult.append(k_r)
+        if k_r == 0:
+            continue
+        keep = top[:k_r]
+        PhiR = vecs[:, keep] * np.sqrt(vals[keep])
+        solve = PhiR @ np.linalg.inv(PhiR.T @ PhiR)
+        for face in ("tool", "arm") if has_arm else ("tool",):
+            shapes[face].append(M[face] @ solve)
+        omega += [omega_n[r]] * k_r
+        damping += [zeta[r]] * k_r
+    order = np.argsort(omega, kind="stable")
+    tool = np.hstack(shapes["tool"])[:, order]
+    arm = np.hstack(shapes["arm"])[:, order] if has_arm else None
+    part = PartModes(np.asarray(omega)[order] ** 2, np.asarray(damping)[order], tool, arm,
+                     360.0 * np.arange(positions) / positions, f"FRFs {Path(frfs.file).name}")
+    modal_mass = 1.0 / tool[refs[0]] ** 2
+    return Identification(part, modal_mass, fit_error, f, H, fitted, frfs, *chart, np.array(mult))
+
+
+def simulated_frfs(part: PartModes, references, frequency_hz, noise: float = 0.0, seed: int = 0,
+                   file: str = "simulated") -> FrfSet:
+    """The tap test of a modelled part: receptances from each reference tool position (0-based)
+    to every tool (and arm) position, H_ij = Σ_r φ_ir φ_jr/(ω_r² − ω² + 2iζ_rω_rω), times
+    (1 + noise·n) with n complex Gaussian of unit rms per line (seeded): a relative error."""
+    f = np.asarray(frequency_hz, dtype=float)
+    w = 2 * np.pi * f[:, None]
+    den = part.omega2[None, :] - w ** 2 + 1j * part.modal_damping[None, :] * w
+    rng = np.random.default_rng(seed)
+    rows, face, pos, ref = [], [], [], []
+    faces = [("tool", part.tool)] + ([("arm", part.arm)] if part.arm is not None else [])
+    for j in references:
+        for name, Phi in faces:
+            for i in range(part.positions):
+                H = (Phi[i] * part.tool[j] / den).sum(axis=1)
+                H = H * (1 + noise * (rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size)) / np.sqrt(2))
+                rows.append(H)
+                face.append(name)
+                pos.append(i)
+                ref.append(j)
+    return FrfSet(f, np.array(rows), tuple(face), np.array(pos), np.array(ref), file)
