@@ -23,8 +23,8 @@ venv: $(STAMP)
 ## demo: the default case end to end: FEM modes and checks, stability lobes without and
 ## with the passive arm, figures -> results/fig_4_1/
 demo: $(STAMP)
-	$(TW) validate configs/fig_4_1.yaml
-	$(TW) run configs/fig_4_1.yaml --jobs 2
+	$(TW) validate configs/paper/fig_4_1.yaml
+	$(TW) run configs/paper/fig_4_1.yaml --jobs 2
 
 ## test: the test suite (about 4-5 minutes on 2 cores): one test file per core (pytest-xdist),
 ## BLAS on one thread in each (two BLAS pools on two cores spin against each other: 2.8x slower)
@@ -33,13 +33,13 @@ test: $(STAMP)
 
 ## smoke: every shipped case validates; the CLI runs on the small cases (and identifies the tap test)
 smoke: $(STAMP)
-	for f in configs/*.yaml; do $(TW) validate $$f || exit 1; done
-	$(TW) modes configs/table_3_2.yaml --out $(OUT)/smoke --no-plots
+	for f in configs/*/*.yaml; do $(TW) validate $$f || exit 1; done
+	$(TW) modes configs/paper/table_3_2.yaml --out $(OUT)/smoke --no-plots
 	$(TW) plot $(OUT)/smoke/table_3_2.h5
-	$(TW) lobes configs/smoke_lobes.yaml --out $(OUT)/smoke --jobs 2 --no-resume
-	$(TW) tune configs/fig_7_3.yaml --out $(OUT)/smoke --no-plots
+	$(TW) lobes configs/examples/smoke.yaml --out $(OUT)/smoke --jobs 2 --no-resume
+	$(TW) tune configs/paper/fig_7_3.yaml --out $(OUT)/smoke --no-plots
 	$(TW) export $(OUT)/smoke/smoke_lobes.h5 --csv $(OUT)/smoke/csv
-	$(TW) identify configs/tap_test.yaml --out $(OUT)/smoke --no-plots
+	$(TW) identify configs/examples/tap_test.yaml --out $(OUT)/smoke --no-plots
 
 ## figures: every figure and table reproduced so far
 figures: fig-3.3 table-3.2 table-3.3 modes-converged fig-4.1 fig-4.2 fig-4.3 fig-4.5 fig-5.6 fig-5.9 fig-7.3 fig-7.10
@@ -49,7 +49,7 @@ fig-4.4: fig-4.3
 
 ## pbh: stabilisability map of the lifted passive-arm model (ch. 4.1; also part of fig-4.2)
 pbh: $(STAMP)
-	$(TW) pbh configs/fig_4_2.yaml
+	$(TW) pbh configs/paper/fig_4_2.yaml
 
 ## bench: the exact method against SDM at equal accuracy (prints "speedup: <ratio>" last)
 bench: $(STAMP)
@@ -72,48 +72,48 @@ bench-stiff: $(STAMP)
 	$(BIN)/python bench/stiff.py
 
 fig-3.3 table-3.3: $(STAMP)
-	$(TW) modes configs/table_3_2.yaml --out $(OUT)/table_3_2
+	$(TW) modes configs/paper/table_3_2.yaml --out $(OUT)/table_3_2
 
 table-3.2: $(STAMP)
-	$(TW) calibrate configs/table_3_2.yaml --out $(OUT)/table_3_2
-	$(TW) modes configs/table_3_2.yaml --out $(OUT)/table_3_2
+	$(TW) calibrate configs/paper/table_3_2.yaml --out $(OUT)/table_3_2
+	$(TW) modes configs/paper/table_3_2.yaml --out $(OUT)/table_3_2
 
 modes-converged: $(STAMP)
-	$(TW) modes configs/tube_converged.yaml --out $(OUT)/tube_converged
+	$(TW) modes configs/paper/tube_converged.yaml --out $(OUT)/tube_converged
 
 ## part-modal, part-mesh, part-frf, part-boring-bar: a part from a modal file; from a gmsh mesh; from a tap test; a flexible tool on the stiff tube
 part-modal: $(STAMP)
-	$(TW) run configs/modal_tube.yaml --jobs $(JOBS)
+	$(TW) run configs/examples/modal_part.yaml --jobs $(JOBS)
 
 part-mesh: $(STAMP)
-	$(TW) run configs/ringed_tube.yaml --jobs $(JOBS)
+	$(TW) run configs/examples/mesh_part.yaml --jobs $(JOBS)
 
 part-frf: $(STAMP)
-	$(TW) run configs/tap_test.yaml --jobs $(JOBS)
+	$(TW) run configs/examples/tap_test.yaml --jobs $(JOBS)
 
 part-boring-bar: $(STAMP)
-	$(TW) run configs/alu_boring_bar.yaml --jobs $(JOBS)
+	$(TW) run configs/examples/boring_bar.yaml --jobs $(JOBS)
 
 JOBS ?= 2
 
 fig-4.1 fig-4.2 fig-4.3 fig-4.5 fig-5.9: $(STAMP)
-	$(TW) run configs/$(subst .,_,$(subst -,_,$@)).yaml --jobs $(JOBS)
+	$(TW) run configs/paper/$(subst .,_,$(subst -,_,$@)).yaml --jobs $(JOBS)
 
 # fig 4.3 also as the controlled lobe diagram (the limit 26 min on 2 cores; docs/methods.md)
 fig-4.3: fig-4.3-limit
 fig-4.3-limit: $(STAMP)
-	$(TW) run configs/fig_4_3_limit.yaml --jobs $(JOBS)
+	$(TW) run configs/paper/fig_4_3_limit.yaml --jobs $(JOBS)
 
 # figs 5.5, 5.6 and 5.8 all come from the 1-DOF case
 fig-5.5 fig-5.6 fig-5.8: $(STAMP)
-	$(TW) lobes configs/fig_5_6.yaml --jobs $(JOBS)
+	$(TW) lobes configs/paper/fig_5_6.yaml --jobs $(JOBS)
 
 clean:
 	rm -rf $(OUT)/*/ .pytest_cache
 
 # figs 7.3-7.8: the two-mass benchmark; figs 7.10-7.18: the magnetic bearing (LQR and Kalman)
 fig-7.3 fig-7.4 fig-7.5 fig-7.6 fig-7.7 fig-7.8: $(STAMP)
-	$(TW) tune configs/fig_7_3.yaml
+	$(TW) tune configs/paper/fig_7_3.yaml
 
 fig-7.10 fig-7.11 fig-7.12 fig-7.13 fig-7.14 fig-7.15 fig-7.16 fig-7.17 fig-7.18: $(STAMP)
-	$(TW) tune configs/fig_7_10.yaml
+	$(TW) tune configs/paper/fig_7_10.yaml

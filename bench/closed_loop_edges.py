@@ -2,7 +2,7 @@
 closed loop on plants m = 8 and m = 16 times finer per pass, extrapolated (Richardson,
 order 2), for the controllers we ship: fig 4.3's LQG (arm set 1, 7e4 N/m) at 900, 1500,
 2100 rpm, fig 4.2's (set 2, 2e5 N/m) at 1500 and 2400 rpm, and fig 5.9's two μ controllers
-at 1450 rpm (D-K as `thinwall robust`, configs/fig_5_9.yaml). Every finite edge above 0 of
+at 1450 rpm (D-K as `thinwall robust`, configs/paper/fig_5_9.yaml). Every finite edge above 0 of
 the range around the target (LQG) or κ0 (μ) is compared. Not timed.
 
 Printed per controller: the exact range, the m = 8 and 16 ranges, the extrapolated edges

@@ -1,7 +1,7 @@
 """Benchmark (not named control.py: the script's folder comes first on sys.path and would
 shadow python-control): one controller's certified κ range on the plant, exact against today's check.
 
-The LQG of configs/fig_4_3.yaml (arm set 1, 7e4 N/m) at each speed; its stable range on
+The LQG of configs/paper/fig_4_3.yaml (arm set 1, 7e4 N/m) at each speed; its stable range on
 the exact closed loop of the plant (floquet/closed_loop.py, `design.lqg.plant_range`)
 against the check `thinwall design` runs by default: the sampled loop on the plant with
 m = 4 sub-steps per pass plus m = 2 for its Richardson error estimate (`kappa_range`), the

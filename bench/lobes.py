@@ -1,6 +1,6 @@
 """Benchmark: the default exact method against the ch. 2 semi-discretization at equal accuracy.
 
-Case: the tube with the passive arm of fig 4.1 (configs/fig_4_1.yaml), its κ range.
+Case: the tube with the passive arm of fig 4.1 (configs/paper/fig_4_1.yaml), its κ range.
 
 1. Per speed: the exact Floquet method (certified search on a predictor, Newton on the exact
    problem, exact counts) against the ch. 2 SDM at the smallest sub-step count m whose

@@ -1,8 +1,8 @@
 """Benchmark: the exact method's cost on a stiff part against the soft tube.
 
 The same search (exact lobes, first loss of stability, the case's κ settings) on the soft
-tube of fig 4.1 (configs/fig_4_1.yaml, modes 46-119 Hz) and on the aluminium tube of
-configs/alu_tube.yaml (modes 2.2-7.5 kHz), seconds per speed at 500, 1000, 3000 and 6000 rpm,
+tube of fig 4.1 (configs/paper/fig_4_1.yaml, modes 46-119 Hz) and on the aluminium tube of
+configs/examples/alu_tube.yaml (modes 2.2-7.5 kHz), seconds per speed at 500, 1000, 3000 and 6000 rpm,
 both variants, BLAS on one thread, warm-up excluded. The reference is the search it replaced:
 a semi-discretized predictor at 3 steps per period of the fastest mode, whose sub-steps (and
 a monodromy of dimension n + 2·18·m) grow with f_max·T; its sub-step count is printed, not

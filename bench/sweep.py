@@ -1,6 +1,6 @@
 """Benchmark: the traced lobe curve against independent speeds, for the absolute limit.
 
-fig 4.1's tube (configs/fig_4_1.yaml), both variants, exact method, first loss of stability,
+fig 4.1's tube (configs/paper/fig_4_1.yaml), both variants, exact method, first loss of stability,
 over a speed window (default 300-600 rpm, where its absolute limit lies), BLAS on one thread,
 one process, warm-up excluded.
 

@@ -11,7 +11,7 @@ CONFIGS = ROOT / "configs"
 
 @pytest.fixture(scope="session")
 def paper_case():
-    return load_case(CONFIGS / "table_3_2.yaml").case
+    return load_case(CONFIGS / "paper" / "table_3_2.yaml").case
 
 
 @pytest.fixture(scope="session")

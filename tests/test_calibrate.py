@@ -12,7 +12,7 @@ from .conftest import CONFIGS
 
 
 def synthetic_case(true_length, scale, fit):
-    data = yaml.safe_load((CONFIGS / "table_3_2.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "paper" / "table_3_2.yaml").read_text())
     data["tube"]["length"] = true_length
     truth = build_workpiece(parse_case(yaml.safe_dump(data))).modes.omega2[:8] * scale
     data["tube"]["length"] = 0.5  # a wrong starting value: calibration must not depend on it
@@ -38,7 +38,7 @@ def test_recovers_length_and_modulus(tmp_path):
 
 
 def test_calibrate_without_targets_is_an_input_error(tmp_path):
-    data = yaml.safe_load((CONFIGS / "table_3_2.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "paper" / "table_3_2.yaml").read_text())
     del data["calibration"]
     case = tmp_path / "c.yaml"
     case.write_text(yaml.safe_dump(data))

@@ -10,7 +10,7 @@ from thinwall_cli.cli import main
 
 from .conftest import CONFIGS
 
-GOOD = (CONFIGS / "table_3_2.yaml").read_text()
+GOOD = (CONFIGS / "paper" / "table_3_2.yaml").read_text()
 
 
 def edited(edit):
@@ -94,7 +94,7 @@ def test_missing_file_exits_2(tmp_path):
 
 
 def test_shipped_configs_are_valid():
-    for path in CONFIGS.glob("*.yaml"):
+    for path in CONFIGS.glob("*/*.yaml"):
         assert CliRunner().invoke(main, ["validate", str(path)]).exit_code == 0, path
 
 
@@ -133,7 +133,7 @@ def test_exponent_without_a_dot_is_a_number():
 def test_a_max_target_needs_explicit_targets_where_it_was_the_default(tmp_path):
     """design.target_kappa: max leaves settling.kappa and robust.lqg_target (whose default is
     the design target) without a value: exit 2 naming the key, nothing written."""
-    data = yaml.safe_load((CONFIGS / "fig_4_5.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "paper" / "fig_4_5.yaml").read_text())
     data["design"]["target_kappa"] = "max"
     data["design"]["settling"].pop("kappa", None)
     case = tmp_path / "max.yaml"

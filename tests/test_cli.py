@@ -13,7 +13,7 @@ from .conftest import CONFIGS
 @pytest.fixture(scope="module")
 def modes_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("modes")
-    result = CliRunner().invoke(main, ["modes", str(CONFIGS / "table_3_2.yaml"), "--out", str(out)])
+    result = CliRunner().invoke(main, ["modes", str(CONFIGS / "paper" / "table_3_2.yaml"), "--out", str(out)])
     assert result.exit_code == 0, result.output
     return out / "table_3_2.h5", result
 
@@ -94,10 +94,10 @@ def test_validate_refine_compares_the_kept_modes_with_a_finer_mesh(tmp_path):
     from thinwall_cli.case import load_case
     from thinwall_cli.part.build import kept_frequencies
 
-    run = CliRunner().invoke(main, ["validate", str(CONFIGS / "table_3_2.yaml"), "--refine"])
+    run = CliRunner().invoke(main, ["validate", str(CONFIGS / "paper" / "table_3_2.yaml"), "--refine"])
     assert run.exit_code == 0, run.output
     rows = [line.split() for line in run.output.splitlines() if re.match(r"^\s+\d+\s+[\d.]+\s+[\d.]+\s+-?[\d.]+%$", line)]
-    data = yaml.safe_load((CONFIGS / "table_3_2.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "paper" / "table_3_2.yaml").read_text())
     data["mesh"].update(axial=8, circumferential=36, radial=2)
     (tmp_path / "fine.yaml").write_text(yaml.safe_dump(data))
     fine = kept_frequencies(load_case(tmp_path / "fine.yaml").case)

@@ -202,7 +202,7 @@ def test_two_crossings_close_together_are_not_taken_for_one():
 
     from .conftest import CONFIGS
 
-    case = load_case(CONFIGS / "fig_4_1.yaml").case
+    case = load_case(CONFIGS / "paper" / "fig_4_1.yaml").case
     plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
     cl = ClosedLoopProblem.from_plant(plant, 0.06, 1.0, design_lqg(plant, 9e4, 1.0, 1000))
     r = stable_interval(_ExactSpeed(cl), 0.0, KappaScan(2e6, 1e2, 40, 1e-3, crossings="first"))
@@ -211,7 +211,7 @@ def test_two_crossings_close_together_are_not_taken_for_one():
 
 
 def test_a_check_plant_that_cannot_resolve_a_stiff_part_is_warned_and_is_wrong():
-    """configs/alu_tube.yaml (modes 2.2-7.5 kHz) given a design section at 1000 rpm: the
+    """configs/examples/alu_tube.yaml (modes 2.2-7.5 kHz) given a design section at 1000 rpm: the
     sampled check plant at check_substeps 4 gives under 2 steps per period of the fastest
     mode, so the design stage warns, and rightly: there an LQG for 8.8e5 N/m is stable to
     κ_max on m = 4 and loses stability at 7.3e5 N/m on the exact closed loop. fig 5.9's μ
@@ -225,7 +225,7 @@ def test_a_check_plant_that_cannot_resolve_a_stiff_part_is_warned_and_is_wrong()
 
     from .conftest import CONFIGS
 
-    data = yaml.safe_load((CONFIGS / "alu_tube.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "examples" / "alu_tube.yaml").read_text())
     data["design"] = {"target_kappa": 8.8e5, "speeds": [1000], "check_substeps": 4}
     case = parse_case(yaml.safe_dump(data))
     work = build_workpiece(case)
@@ -237,5 +237,5 @@ def test_a_check_plant_that_cannot_resolve_a_stiff_part_is_warned_and_is_wrong()
     exact, m4 = plant_range(plant, ctrl, 8.8e5, 1.0, 1000.0, scan), kappa_range(plant, ctrl, 8.8e5, 1.0, 1000.0, scan, 4)
     assert exact.certified and exact.low == 0.0 and exact.high == pytest.approx(7.302e5, rel=1e-3)
     assert m4.high > 2 * exact.high
-    fig59 = load_case(CONFIGS / "fig_5_9.yaml").case
+    fig59 = load_case(CONFIGS / "paper" / "fig_5_9.yaml").case
     assert check_plant_warnings(fig59, build_workpiece(fig59)) == []

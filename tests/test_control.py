@@ -18,7 +18,7 @@ def arm_plant():
     from thinwall_cli.studies.machining import arm_of, plant_variant
     from thinwall_cli.part.build import build_workpiece
 
-    case = load_case(CONFIGS / "fig_4_2.yaml").case
+    case = load_case(CONFIGS / "paper" / "fig_4_2.yaml").case
     return plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
 
 
@@ -57,7 +57,7 @@ def test_pbh_map_is_stable_exactly_where_the_k18_multipliers_are_inside(arm_plan
 
 
 def test_pbh_cli_writes_the_map_and_refuses_a_case_without_arm(tmp_path):
-    data = yaml.safe_load((CONFIGS / "fig_4_2.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "paper" / "fig_4_2.yaml").read_text())
     data.pop("lobes", None)
     data["pbh"] = {"speed": {"start": 900, "stop": 1800, "count": 2}, "kappa": {"start": 1e4, "stop": 3e5, "count": 3}}
     case = tmp_path / "p.yaml"

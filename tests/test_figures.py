@@ -86,23 +86,23 @@ def _run(tmp_path, name, data, command):
 def results(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("figures")
     out = {}
-    data = yaml.safe_load((CONFIGS / "table_3_2.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "paper" / "table_3_2.yaml").read_text())
     out["modes"] = _run(tmp, "modes", data, "modes")
-    data = yaml.safe_load((CONFIGS / "smoke_lobes.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "examples" / "smoke.yaml").read_text())
     data["lobes"].update(methods=["exact", "sdm"], crossings="first", speed={"start": 1300, "stop": 1500, "count": 3})
     out["lobes"] = _run(tmp, "lobes", data, "lobes")
-    data = yaml.safe_load((CONFIGS / "fig_5_6.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "paper" / "fig_5_6.yaml").read_text())
     data["sdof"]["steps"] = [18]
     data["lobes"]["speed"]["count"] = 12
     out["sdof"] = _run(tmp, "sdof", data, "lobes")
-    data = yaml.safe_load((CONFIGS / "fig_4_2.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "paper" / "fig_4_2.yaml").read_text())
     data.pop("lobes")
     data.pop("design")
     data["pbh"]["speed"]["count"] = 4
     data["pbh"]["kappa"]["count"] = 5
     out["pbh"] = _run(tmp, "pbh", data, "pbh")
-    out["tune"] = _run(tmp, "tune", yaml.safe_load((CONFIGS / "fig_7_3.yaml").read_text()), "tune")
-    data = yaml.safe_load((CONFIGS / "fig_4_3.yaml").read_text())
+    out["tune"] = _run(tmp, "tune", yaml.safe_load((CONFIGS / "paper" / "fig_7_3.yaml").read_text()), "tune")
+    data = yaml.safe_load((CONFIGS / "paper" / "fig_4_3.yaml").read_text())
     data.pop("lobes")
     data["design"].update(speeds=[2000], check_substeps=2, kappa={"max": 3e5, "rtol": 1e-3})
     data["design"].pop("settling", None)

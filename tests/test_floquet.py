@@ -22,7 +22,7 @@ SD = Sdof(1.0, 1e5, 0.02)
 
 @pytest.fixture(scope="module")
 def fig41():
-    case = load_case(CONFIGS / "fig_4_1.yaml").case
+    case = load_case(CONFIGS / "paper" / "fig_4_1.yaml").case
     work = build_workpiece(case)
     return {v: plant_variant(work, v, arm_of(case)) for v in ("no_arm", "passive_arm")}
 
@@ -205,7 +205,7 @@ def test_count_on_a_smaller_circle_counts_the_multipliers_beyond_its_radius():
 
 
 def test_stable_set_to_twenty_times_the_stiffness_is_certified_on_the_1dof_model():
-    """The 1-DOF model of configs/fig_5_6.yaml, κ to 2e6 = 20 k: above κ_crit up to 20
+    """The 1-DOF model of configs/paper/fig_5_6.yaml, κ to 2e6 = 20 k: above κ_crit up to 20
     multipliers are unstable. The stable-set search needs only that the count cannot return
     to 0 there (counts on smaller circles, or Newton's unstable multipliers); an earlier
     version of it, with Newton alone, ran out of evaluations and left the speed uncertified.
@@ -226,7 +226,7 @@ def test_segment_series_of_a_stiff_part_stop_at_the_rounding_floor_and_keep_its_
     from thinwall_cli.methods.exact.problem import rounding_floor
     from thinwall_cli.methods.sdm.steps import expm_batched
 
-    case = load_case(CONFIGS / "alu_tube.yaml").case
+    case = load_case(CONFIGS / "examples" / "alu_tube.yaml").case
     plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
     fp = FloquetProblem.from_plant(plant, 60 / 500, 1.0)
     for kb in (256.0, 65536.0):
@@ -300,7 +300,7 @@ def test_a_patch_expected_to_need_too_many_terms_is_not_attempted(monkeypatch):
     1024 a speculative patch may have, so 4^11 is not tried; on a fresh problem it is tried
     (and fails). A climb's Newton (``build`` False) with no patch made is NaN at once: no
     secant on products of exponentials."""
-    case = load_case(CONFIGS / "alu_tube.yaml").case
+    case = load_case(CONFIGS / "examples" / "alu_tube.yaml").case
     plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
     fresh, fp = (FloquetProblem.from_plant(plant, 60 / 500, 1.0) for _ in range(2))
     calls = []
@@ -321,7 +321,7 @@ def test_a_patch_that_fails_is_not_built_again(monkeypatch):
     failure is kept: asked again for the same terms it raises at once, for more it is
     tried again (2048 terms, stopped on its values' noise: Ψ there is ~1e97-1e113, which
     `_ladder` does not take for κ's circle)."""
-    case = load_case(CONFIGS / "alu_tube.yaml").case
+    case = load_case(CONFIGS / "examples" / "alu_tube.yaml").case
     plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
     fp = FloquetProblem.from_plant(plant, 60 / 500, 1.0)
     fp._ladder(1.264e6)
@@ -367,7 +367,7 @@ def test_stiff_tube_speed_whose_revolution_is_noisy_is_certified():
     count there failed (not certified: nothing reported). Now certified, and its κ_crit is
     where a count on products of exponentials (no patch; the circle's samples refined until
     no phase step exceeds 1 rad) goes from 0 to 2."""
-    case = load_case(CONFIGS / "alu_tube.yaml").case
+    case = load_case(CONFIGS / "examples" / "alu_tube.yaml").case
     plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
     res = speed_result(Exact(plant, 1.0), 1055.0, KappaScan(4e6, 1e3, 40, 1e-4, crossings="first"))
     assert res.certified and 5e5 < res.kappa_crit < 1e6
@@ -406,7 +406,7 @@ def test_a_pair_straddling_minus_one_is_not_taken_for_rounding_noise():
     and the speed was not certified. Halving that interval once resolves it (0, as the
     products of exponentials say), and the speed's search is certified, its κ_crit where
     the independent count goes from 0 to 2."""
-    case = load_case(CONFIGS / "fig_4_2.yaml").case
+    case = load_case(CONFIGS / "paper" / "fig_4_2.yaml").case
     plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
     fp = FloquetProblem.from_plant(plant, 60 / 1942.3, 1.0)
     assert fp.unstable_count(57326.5).count == 0 == direct_count(fp, 57326.5)

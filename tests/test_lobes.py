@@ -194,7 +194,7 @@ def test_fig_4_1_window_below_400_rpm_is_found(fig41_passive):
 
 @pytest.fixture(scope="module")
 def fig41_passive():
-    case = load_case(CONFIGS / "fig_4_1.yaml").case
+    case = load_case(CONFIGS / "paper" / "fig_4_1.yaml").case
     from thinwall_cli.studies.machining import arm_of
     from thinwall_cli.part.build import build_workpiece
 
@@ -225,7 +225,7 @@ def test_refining_the_scan_does_not_change_the_boundary(paper_work):
 
 @pytest.fixture(scope="module")
 def smoke():
-    text = (CONFIGS / "smoke_lobes.yaml").read_text()
+    text = (CONFIGS / "examples" / "smoke.yaml").read_text()
     data = yaml.safe_load(text)
     data["lobes"]["methods"] = ["sdm"]
     data["lobes"]["speed"] = {"start": 900, "stop": 1500, "count": 6}
@@ -298,7 +298,7 @@ def test_dask_local_cluster_equals_local_run_and_leaves_no_scratch(smoke, tmp_pa
 
 
 def test_lobes_cli_on_sdof_case(tmp_path):
-    data = yaml.safe_load((CONFIGS / "fig_5_6.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "paper" / "fig_5_6.yaml").read_text())
     data["sdof"]["steps"] = [18, 36]
     del data["name"]
     data["lobes"]["speed"] = {"start": 1000, "stop": 2000, "count": 4}
@@ -316,7 +316,7 @@ def test_lobes_cli_on_sdof_case(tmp_path):
 
 
 def test_lobes_without_section_is_an_input_error(tmp_path):
-    run = CliRunner().invoke(main, ["lobes", str(CONFIGS / "table_3_2.yaml"), "--out", str(tmp_path / "x")])
+    run = CliRunner().invoke(main, ["lobes", str(CONFIGS / "paper" / "table_3_2.yaml"), "--out", str(tmp_path / "x")])
     assert run.exit_code == 2 and "lobes" in run.output and not (tmp_path / "x").exists()
 
 

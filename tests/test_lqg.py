@@ -23,7 +23,7 @@ def set1():
     from thinwall_cli.studies.machining import arm_of, plant_variant
     from thinwall_cli.part.build import build_workpiece
 
-    case = load_case(CONFIGS / "fig_4_1.yaml").case
+    case = load_case(CONFIGS / "paper" / "fig_4_1.yaml").case
     return plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
 
 
@@ -67,7 +67,7 @@ def test_a_controller_the_k18_model_flatters_is_reported_on_the_converged_plant(
 
 
 def test_design_cli_writes_controllers_and_controlled_ranges(tmp_path):
-    data = yaml.safe_load((CONFIGS / "fig_4_1.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "paper" / "fig_4_1.yaml").read_text())
     data.pop("lobes")
     data["design"] = {"target_kappa": 7e4, "speeds": [2000], "check_modes": 10, "check_substeps": 2,
                       "kappa": {"max": 3e5, "rtol": 1e-3}}
@@ -297,7 +297,7 @@ def test_rk4_closed_loop_confirms_a_lower_edge_of_the_range():
     from thinwall_cli.studies.machining import arm_of, plant_variant
     from thinwall_cli.part.build import build_workpiece
 
-    case = load_case(CONFIGS / "fig_4_2.yaml").case
+    case = load_case(CONFIGS / "paper" / "fig_4_2.yaml").case
     set2 = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
     ctrl = design_lqg(set2, 2e5, 1.0, 1800)
     r = kappa_range(set2, ctrl, 2e5, 1.0, 1800, SCAN, substeps=4)
@@ -312,7 +312,7 @@ def test_the_controlled_limit_flushes_and_resumes_its_finished_speeds(tmp_path):
     unfinished in the file, as an interrupted run leaves it), with the same numbers."""
     import h5py
 
-    data = yaml.safe_load((CONFIGS / "fig_4_3_limit.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "paper" / "fig_4_3_limit.yaml").read_text())
     data.pop("lobes")
     data["design"].update(speeds=[1500, 2400], limit_r=[], limit_rtol=0.2)
     case = tmp_path / "lim.yaml"
@@ -362,7 +362,7 @@ def test_the_controlled_limit_on_a_resolved_design_model_is_its_own_curve(tmp_pa
     (the limit is the uncontrolled κ_crit); on the resolved model it holds about 3× deeper."""
     import h5py
 
-    data = yaml.safe_load((CONFIGS / "fig_4_3_limit.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "paper" / "fig_4_3_limit.yaml").read_text())
     data.pop("lobes")
     data["design"].update(speeds=[300], limit_r=[], limit_substeps=[4], limit_rtol=0.05)
     case = tmp_path / "lim.yaml"

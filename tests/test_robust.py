@@ -165,7 +165,7 @@ def _small_robust_case(tmp, lobes: dict | None = None, **robust):
 
     from .conftest import CONFIGS
 
-    data = yaml.safe_load((CONFIGS / "fig_5_9.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "paper" / "fig_5_9.yaml").read_text())
     data.pop("lobes")
     if lobes:
         data["lobes"] = lobes
@@ -210,7 +210,7 @@ def test_rk4_closed_loop_confirms_the_robust_controllers_converged_edge(robust_r
     from .conftest import CONFIGS
     from .test_lqg import simulated_closed_loop_growth
 
-    case = load_case(CONFIGS / "fig_5_9.yaml").case
+    case = load_case(CONFIGS / "paper" / "fig_5_9.yaml").case
     plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
     with h5py.File(robust_run[1]) as f:
         g = f["robust/1450/range_0"]

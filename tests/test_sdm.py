@@ -398,7 +398,7 @@ def test_the_stable_set_among_many_multipliers_near_the_circle_is_certified():
     2e6 N/m: at high κ many step multipliers lie near the circle, so the rate is high
     throughout long intervals; split only from their faster end, those took more than the
     search's 200 rounds and the speed was left uncertified (found on such a variant of
-    configs/fig_5_6.yaml). Certified, with the first-crossing search's κ_crit."""
+    configs/paper/fig_5_6.yaml). Certified, with the first-crossing search's κ_crit."""
     from dataclasses import replace
 
     from thinwall_cli.plant.periodic import sdof_plant

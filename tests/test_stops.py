@@ -90,7 +90,7 @@ def test_workers_of_a_killed_parent_exit(tmp_path):
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_stops_lobes_cleanly_and_the_rerun_resumes(tmp_path, sig):
-    data = yaml.safe_load((CONFIGS / "smoke_lobes.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "examples" / "smoke.yaml").read_text())
     data["name"] = "stop"
     data["lobes"]["methods"] = ["sdm"]
     data["lobes"]["variants"] = ["no_arm"]

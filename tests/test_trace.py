@@ -69,7 +69,7 @@ def test_tube_trace_finds_the_minimum_between_grid_speeds(fig41):  # noqa: F811
 
 
 def test_lobe_table_stores_the_trace_and_a_rerun_reuses_it_and_exports_it(tmp_path):
-    data = yaml.safe_load((CONFIGS / "fig_4_1.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "paper" / "fig_4_1.yaml").read_text())
     data["lobes"].update(variants=["no_arm"], methods=["exact"], speed={"start": 300, "stop": 360, "count": 3})
     text = yaml.safe_dump(data)
     case = LoadedCase(parse_case(text, str(tmp_path / "c.yaml")), tmp_path / "c.yaml", text)
@@ -142,7 +142,7 @@ def test_tube_trace_through_a_cusp_and_then_a_fold_inside_one_interval():
     from thinwall_cli.studies.machining import arm_of, plant_variant
     from thinwall_cli.part.build import build_workpiece
 
-    case = load_case(CONFIGS / "fig_4_2.yaml").case
+    case = load_case(CONFIGS / "paper" / "fig_4_2.yaml").case
 
     model = Exact(plant_variant(build_workpiece(case), "passive_arm", arm_of(case)), 1.0)
     scan = KappaScan(6e5, 1e2, 40, 1e-6, crossings="first")

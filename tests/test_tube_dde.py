@@ -62,7 +62,7 @@ def simulated_growth(plant, kappa, period, per_segment=100, revolutions=80, skip
 
 @pytest.fixture(scope="module")
 def plant():
-    case = load_case(CONFIGS / "fig_4_1.yaml").case
+    case = load_case(CONFIGS / "paper" / "fig_4_1.yaml").case
     from thinwall_cli.part.build import build_workpiece
 
     return plant_variant(build_workpiece(case), "passive_arm", arm_of(case))

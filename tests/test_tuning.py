@@ -37,9 +37,9 @@ def test_zero_W_is_standard_lqr_continuous():
 
 def test_zero_W_is_standard_lqr_delta():
     """Delta domain, W = 0: the gain of python-control's dlqr on the z-domain equivalent."""
-    Az = np.array(yaml.safe_load((CONFIGS / "fig_7_10.yaml").read_text())["tune"]["model"]["A"])
-    Bz = np.array(yaml.safe_load((CONFIGS / "fig_7_10.yaml").read_text())["tune"]["model"]["B"])
-    Cz = np.array(yaml.safe_load((CONFIGS / "fig_7_10.yaml").read_text())["tune"]["model"]["C"])
+    Az = np.array(yaml.safe_load((CONFIGS / "paper" / "fig_7_10.yaml").read_text())["tune"]["model"]["A"])
+    Bz = np.array(yaml.safe_load((CONFIGS / "paper" / "fig_7_10.yaml").read_text())["tune"]["model"]["B"])
+    Cz = np.array(yaml.safe_load((CONFIGS / "paper" / "fig_7_10.yaml").read_text())["tune"]["model"]["C"])
     dt = 1e-3
     A, B = delta_from_z(Az, Bz, dt)
     g = output_derivative_lqr(A, B, Cz, np.eye(6), [2.0], 0.5, np.zeros(3), 2, 1, dt)
@@ -100,7 +100,7 @@ def test_delta_design_converges_to_continuous_design():
 
 
 def test_dual_estimator_equals_dlqe():
-    data = yaml.safe_load((CONFIGS / "fig_7_10.yaml").read_text())["tune"]
+    data = yaml.safe_load((CONFIGS / "paper" / "fig_7_10.yaml").read_text())["tune"]
     A, C = np.array(data["model"]["A"]), np.array(data["model"]["C"])
     B1, D21 = np.array(data["estimator"]["B1"]), np.array(data["estimator"]["D21"])
     for W in ([1.0, 1.0, 1.0], [10.0, 0.5, 2.0]):
@@ -125,7 +125,7 @@ def increasing(x, slack=0.01):
 
 
 def test_two_mass_trends():
-    tree = tune_tree(parse_case((CONFIGS / "fig_7_3.yaml").read_text()).tune)
+    tree = tune_tree(parse_case((CONFIGS / "paper" / "fig_7_3.yaml").read_text()).tune)
     s = {k.rsplit("/", 1)[1]: v for k, v in tree.items() if "/sweeps/" in k}
     assert decreasing(s["fig_7_3_W1"]["overshoot"])  # W1 up → overshoot down
     assert increasing(s["fig_7_4_W2"]["rise_time"])  # W2 up → rise time up
@@ -142,7 +142,7 @@ def test_two_mass_trends():
 
 
 def magnetic_bearing(sixth_row=None, dt=None):
-    data = yaml.safe_load((CONFIGS / "fig_7_10.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "paper" / "fig_7_10.yaml").read_text())
     t = data["tune"]
     if sixth_row is not None:
         t["model"]["B"][5] = sixth_row

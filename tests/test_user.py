@@ -20,7 +20,7 @@ from .test_lobes import loaded
 @pytest.fixture(scope="module")
 def small():
     """The smoke case, k = 18 SDM only, 3 speeds: a few seconds."""
-    data = yaml.safe_load((CONFIGS / "smoke_lobes.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "examples" / "smoke.yaml").read_text())
     data["lobes"]["methods"] = ["sdm"]
     data["lobes"]["variants"] = ["no_arm"]
     return yaml.safe_dump(data)
@@ -166,7 +166,7 @@ def test_a_mesh_beyond_the_dof_budget_warns_with_its_memory_before_assembly(tmp_
     assert size_warnings(tube_mesh(g, 4, 18, 1, "hex8")) == []
     (w,) = size_warnings(tube_mesh(g, 40, 180, 4, "hex8"))  # 41 × 180 × 5 = 36 900 nodes, 110 700 DOF
     assert "110700 DOF" in w and "GB" in w
-    data = yaml.safe_load((CONFIGS / "table_3_2.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "paper" / "table_3_2.yaml").read_text())
     data["mesh"].update(axial=40, circumferential=180, radial=4)
     case = tmp_path / "big.yaml"
     case.write_text(yaml.safe_dump(data))

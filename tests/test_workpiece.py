@@ -37,14 +37,14 @@ def _part_case(tmp_path, config, name, source, file, drop, **changes):
 
 
 def _modal_case(tmp_path, file, **changes):
-    """configs/fig_4_1.yaml with its tube replaced by the modal ``file``."""
+    """configs/paper/fig_4_1.yaml with its tube replaced by the modal ``file``."""
     drop = ("tube", "material", "mesh", "clamp", "damping", "calibration", "checks")
-    return _part_case(tmp_path, "fig_4_1.yaml", "modal", "modal", file, drop, **changes)
+    return _part_case(tmp_path, "paper/fig_4_1.yaml", "modal", "modal", file, drop, **changes)
 
 
 @pytest.fixture(scope="module")
 def tube():
-    loaded = load_case(CONFIGS / "fig_4_1.yaml")
+    loaded = load_case(CONFIGS / "paper" / "fig_4_1.yaml")
     return loaded.case, build_workpiece(loaded.case)
 
 
@@ -81,7 +81,7 @@ def test_tool_receptance_at_zero_is_the_static_modal_compliance(tube):
 
 
 def test_cli_export_modal_then_a_modal_case(tmp_path):
-    run = CliRunner().invoke(main, ["modes", str(CONFIGS / "table_3_2.yaml"), "--out", str(tmp_path), "--no-plots"])
+    run = CliRunner().invoke(main, ["modes", str(CONFIGS / "paper" / "table_3_2.yaml"), "--out", str(tmp_path), "--no-plots"])
     assert run.exit_code == 0, run.output
     res = tmp_path / "table_3_2.h5"
     out = CliRunner().invoke(main, ["export", str(res), "--modal", str(tmp_path / "part.csv")])
@@ -186,11 +186,11 @@ def test_a_soft_tool_on_a_stiff_wall_drops_the_lobes_to_the_tools(tube):
 
 
 def test_the_shipped_modal_file_is_the_fig_4_1_tube(tube):
-    part = read_modal_file(CONFIGS / "parts" / "paper_tube.csv")
+    part = read_modal_file(CONFIGS / "examples" / "parts" / "paper_tube.csv")
     ref = tube[1].part
     for key in ("omega2", "tool", "arm"):
         assert np.allclose(getattr(part, key), getattr(ref, key), rtol=1e-8, atol=1e-8 * np.abs(getattr(ref, key)).max())
-    assert load_case(CONFIGS / "modal_tube.yaml").case.workpiece.file == str((CONFIGS / "parts" / "paper_tube.csv").resolve())
+    assert load_case(CONFIGS / "examples" / "modal_part.yaml").case.workpiece.file == str((CONFIGS / "examples" / "parts" / "paper_tube.csv").resolve())
 
 
 def test_the_semi_discretization_takes_the_tool_states(tube):
@@ -221,7 +221,7 @@ def _write_mesh(skfem_mesh, path):
     return path
 
 
-@pytest.mark.parametrize("config, suffixes", [("fig_4_1.yaml", (".msh", ".vtu", ".inp")), ("alu_tube.yaml", (".msh", ".vtu"))])
+@pytest.mark.parametrize("config, suffixes", [("paper/fig_4_1.yaml", (".msh", ".vtu", ".inp")), ("examples/alu_tube.yaml", (".msh", ".vtu"))])
 def test_the_generated_tube_read_back_from_a_mesh_file(tmp_path, config, suffixes):
     """hex8 (Gmsh, VTK, Abaqus) and hex27 (Gmsh, VTK): the same clamp, ω² to 1e-10, modal rows
     to 1e-10 of their largest, the tool points where the generated tube has them."""
@@ -239,7 +239,7 @@ def test_the_generated_tube_read_back_from_a_mesh_file(tmp_path, config, suffixe
 
 def test_lobes_from_the_mesh_file_equal_the_generated_tube(tube, tmp_path):
     case, work = tube
-    meshed = load_case(_mesh_case(tmp_path, "fig_4_1.yaml", _write_mesh(work.mesh.skfem_mesh, tmp_path / "t.msh").name)).case
+    meshed = load_case(_mesh_case(tmp_path, "paper/fig_4_1.yaml", _write_mesh(work.mesh.skfem_mesh, tmp_path / "t.msh").name)).case
     scan = KappaScan(6e5, 1e2, 40, 1e-4, crossings="first")
     gen, mod = lobe_models(case, work), lobe_models(meshed.model_copy(update={"lobes": case.lobes}))
     for name in ("no_arm", "passive_arm"):
@@ -256,8 +256,8 @@ def test_contact_points_anywhere_on_a_curved_face(tmp_path):
     from thinwall_cli.part.fem.shape import mapped_point
     from thinwall_cli.part.build import mesh_part
 
-    gen = build_workpiece(load_case(CONFIGS / "alu_tube.yaml").case)
-    path = _mesh_case(tmp_path, "alu_tube.yaml", _write_mesh(gen.mesh.skfem_mesh, tmp_path / "t.vtu"),
+    gen = build_workpiece(load_case(CONFIGS / "examples" / "alu_tube.yaml").case)
+    path = _mesh_case(tmp_path, "examples/alu_tube.yaml", _write_mesh(gen.mesh.skfem_mesh, tmp_path / "t.vtu"),
                       contact={"positions": 18, "first_deg": -83.0})
     case = load_case(path).case
     mesh, fixed, hits = mesh_part(case)
@@ -276,7 +276,7 @@ def test_quadratic_tets_are_read_and_linear_tets_refused(tube, tmp_path):
     import skfem
 
     tet = tube[1].mesh.skfem_mesh.to_meshtet()
-    work = build_workpiece(load_case(_mesh_case(tmp_path, "fig_4_1.yaml",
+    work = build_workpiece(load_case(_mesh_case(tmp_path, "paper/fig_4_1.yaml",
                                                 _write_mesh(skfem.MeshTet2.from_mesh(tet), tmp_path / "t10.msh"))).case)
     assert work.mesh.element == "tet10" and work.part.tool.shape == (18, 10)
     # quadratic tets on the paper's 4 x 18 x 1 grid do not lock: the first ω² is that of hex27
@@ -284,7 +284,7 @@ def test_quadratic_tets_are_read_and_linear_tets_refused(tube, tmp_path):
     case, _ = tube
     hex27 = build_workpiece(case.model_copy(update={"mesh": case.mesh.model_copy(update={"element": "hex27"})}))
     assert work.part.omega2[0] == pytest.approx(hex27.part.omega2[0], rel=0.1)
-    msg = _error(_mesh_case(tmp_path, "fig_4_1.yaml", _write_mesh(tet, tmp_path / "t4.msh")))
+    msg = _error(_mesh_case(tmp_path, "paper/fig_4_1.yaml", _write_mesh(tet, tmp_path / "t4.msh")))
     assert "meshed.yaml: workpiece.file" in msg and "linear tetrahedra (tetra) lock in bending" in msg, msg
 
 
@@ -293,19 +293,19 @@ def test_a_mesh_case_that_misses_the_part_is_refused(tube, tmp_path):
 
     path = _write_mesh(tube[1].mesh.skfem_mesh, tmp_path / "t.msh")
     with pytest.raises(CaseError, match="clamp: expected nodes within"):  # 1° jaws between the nodes (20° apart)
-        mesh_part(load_case(_mesh_case(tmp_path, "fig_4_1.yaml", path.name, clamp={
+        mesh_part(load_case(_mesh_case(tmp_path, "paper/fig_4_1.yaml", path.name, clamp={
             "jaws": 3, "first_jaw_deg": -90.0, "jaw_width_deg": 1.0})).case)
     with pytest.raises(CaseError, match="expected a clamp .* rigid-body modes"):
-        mesh_part(load_case(_mesh_case(tmp_path, "fig_4_1.yaml", path.name, clamp={"jaws": 0})).case)
+        mesh_part(load_case(_mesh_case(tmp_path, "paper/fig_4_1.yaml", path.name, clamp={"jaws": 0})).case)
     with pytest.raises(CaseError, match="contact: expected the ray from the axis"):  # the tube's axis is z, not x
-        mesh_part(load_case(_mesh_case(tmp_path, "fig_4_1.yaml", path.name, workpiece={
+        mesh_part(load_case(_mesh_case(tmp_path, "paper/fig_4_1.yaml", path.name, workpiece={
             "source": "mesh", "file": path.name, "axis": "x"})).case)
     with pytest.raises(CaseError, match="contact: expected the ray from the axis"):
-        mesh_part(load_case(_mesh_case(tmp_path, "fig_4_1.yaml", path.name, contact={"distance_from_free_end": 1.0})).case)
-    msg = _error(_mesh_case(tmp_path, "fig_4_1.yaml", path.name, tube={"inner_radius": 0.1, "thickness": 0.01,
+        mesh_part(load_case(_mesh_case(tmp_path, "paper/fig_4_1.yaml", path.name, contact={"distance_from_free_end": 1.0})).case)
+    msg = _error(_mesh_case(tmp_path, "paper/fig_4_1.yaml", path.name, tube={"inner_radius": 0.1, "thickness": 0.01,
                                                                        "length": 0.3}))
     assert "meshed.yaml: tube" in msg and "ignored" in msg
-    out = CliRunner().invoke(main, ["validate", str(_mesh_case(tmp_path, "fig_4_1.yaml", path.name,
+    out = CliRunner().invoke(main, ["validate", str(_mesh_case(tmp_path, "paper/fig_4_1.yaml", path.name,
                                                                contact={"distance_from_free_end": 1.0}))])
     assert out.exit_code == 2 and "contact: expected the ray" in out.output
 
@@ -317,7 +317,7 @@ LINES = np.arange(30.0, 140.0001, 0.2)
 
 
 def _tap_case(tmp_path, uff, **workpiece):
-    data = yaml.safe_load((CONFIGS / "tap_test.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "examples" / "tap_test.yaml").read_text())
     data["name"] = "tap"
     data["workpiece"] = {**data["workpiece"], "file": str(uff), **workpiece}
     data.pop("lobes")
@@ -355,7 +355,7 @@ def test_modes_identified_from_noisy_frfs_give_the_fe_lobes(tube, tmp_path):
 
 
 def test_the_shipped_tap_test_is_its_script(tube):
-    shipped = read_uff(CONFIGS / "parts" / "paper_tube_tap.uff", range(1, 19), range(101, 119))
+    shipped = read_uff(CONFIGS / "examples" / "parts" / "paper_tube_tap.uff", range(1, 19), range(101, 119))
     fresh = simulated_frfs(tube[1].part.truncate(7), REFERENCES, LINES, noise=0.02, seed=0)
     assert np.allclose(shipped.data, fresh.data, rtol=1e-6, atol=1e-6 * np.abs(fresh.data).max())
 
@@ -371,19 +371,19 @@ def test_bad_tap_tests_name_what_is_missing(tube, tmp_path):
     text = path.read_text() + "damping: {ratio: 0.02}\n"
     path.write_text(text)
     assert "tap.yaml: damping" in _error(path)
-    out = CliRunner().invoke(main, ["identify", str(CONFIGS / "fig_4_1.yaml")])
+    out = CliRunner().invoke(main, ["identify", str(CONFIGS / "paper" / "fig_4_1.yaml")])
     assert out.exit_code == 2 and "workpiece.source: expected frf" in out.output
 
 
 def test_chatter_near_the_top_of_an_imported_band_is_warned():
     from thinwall_cli.part.build import band_warnings
 
-    case = load_case(CONFIGS / "tap_test.yaml").case  # band 30-140 Hz
+    case = load_case(CONFIGS / "examples" / "tap_test.yaml").case  # band 30-140 Hz
     near = {"no_arm": {"chatter_frequency_hz": np.array([50.0, 131.0]), "speed_rpm": np.array([300.0, 2400.0])}}
     inside = {"no_arm": {"chatter_frequency_hz": np.array([50.0, np.nan]), "speed_rpm": np.array([300.0, 2400.0])}}
     msg = band_warnings(case, near)
     assert len(msg) == 1 and "131 Hz (2400 rpm)" in msg[0] and "workpiece.band (140 Hz)" in msg[0]
-    assert band_warnings(case, inside) == [] and band_warnings(load_case(CONFIGS / "fig_4_1.yaml").case, near) == []
+    assert band_warnings(case, inside) == [] and band_warnings(load_case(CONFIGS / "paper" / "fig_4_1.yaml").case, near) == []
 
 
 def test_a_tool_identified_from_its_tip_frf(tube, tmp_path):
@@ -398,7 +398,7 @@ def test_a_tool_identified_from_its_tip_frf(tube, tmp_path):
     tip = PartModes(w2, z, np.sqrt(w2 / k)[None, :], None, np.zeros(1))
     uff = write_uff(tmp_path / "tip.uff", simulated_frfs(tip, (0,), np.arange(20.0, 250.0001, 0.2), 0.02, seed=3),
                     [7])
-    data = yaml.safe_load((CONFIGS / "fig_4_1.yaml").read_text())
+    data = yaml.safe_load((CONFIGS / "paper" / "fig_4_1.yaml").read_text())
     data["tool"] = {"frf": {"file": uff.name, "band": [30.0, 240.0], "node": 7}}
     (tmp_path / "bar.yaml").write_text(yaml.safe_dump(data))
     case = load_case(tmp_path / "bar.yaml").case
@@ -430,39 +430,39 @@ def test_a_mesh_clamped_by_a_named_set_and_contacted_at_listed_points(tube, tmp_
     m.cell_sets = {"chuck_row": [row]}
     meshio.write(tmp_path / "t.inp", m)
     points = [[float(v) for v in c.tool_point] for c in work.contacts]
-    got = build_workpiece(load_case(_mesh_case(tmp_path, "fig_4_1.yaml", "t.inp", clamp={"group": "jaws"},
+    got = build_workpiece(load_case(_mesh_case(tmp_path, "paper/fig_4_1.yaml", "t.inp", clamp={"group": "jaws"},
                                                contact={"points": points})).case)
     assert np.array_equal(got.fixed_nodes, work.fixed_nodes)
     assert np.max(np.abs(got.part.tool - work.part.tool)) < 1e-10 * np.abs(work.part.tool).max()
-    ring = build_workpiece(load_case(_mesh_case(tmp_path, "fig_4_1.yaml", "t.inp", clamp={"group": "chuck_row"})).case)
+    ring = build_workpiece(load_case(_mesh_case(tmp_path, "paper/fig_4_1.yaml", "t.inp", clamp={"group": "chuck_row"})).case)
     assert np.array_equal(ring.fixed_nodes, np.unique(work.mesh.cells[row]))
-    msg = _error(_mesh_case(tmp_path, "fig_4_1.yaml", "t.inp", clamp={"group": "jaws", "jaws": 3}))
+    msg = _error(_mesh_case(tmp_path, "paper/fig_4_1.yaml", "t.inp", clamp={"group": "jaws", "jaws": 3}))
     assert "clamp" in msg and "a clamp group replaces the jaws: jaws would be ignored" in msg, msg
     with pytest.raises(CaseError, match="a named set 'chuck'.*found the sets chuck_row, jaws"):
-        build_workpiece(load_case(_mesh_case(tmp_path, "fig_4_1.yaml", "t.inp", clamp={"group": "chuck"})).case)
-    data = yaml.safe_load((CONFIGS / "fig_4_1.yaml").read_text())
+        build_workpiece(load_case(_mesh_case(tmp_path, "paper/fig_4_1.yaml", "t.inp", clamp={"group": "chuck"})).case)
+    data = yaml.safe_load((CONFIGS / "paper" / "fig_4_1.yaml").read_text())
     data["contact"] = {"points": points}
     (tmp_path / "gen.yaml").write_text(yaml.safe_dump(data))
     assert "gen.yaml: contact.points" in _error(tmp_path / "gen.yaml")
 
 
 def test_cli_export_mesh_then_a_mesh_case(tmp_path):
-    run = CliRunner().invoke(main, ["modes", str(CONFIGS / "fig_4_1.yaml"), "--out", str(tmp_path), "--no-plots"])
+    run = CliRunner().invoke(main, ["modes", str(CONFIGS / "paper" / "fig_4_1.yaml"), "--out", str(tmp_path), "--no-plots"])
     assert run.exit_code == 0, run.output
     out = CliRunner().invoke(main, ["export", str(tmp_path / "fig_4_1.h5"), "--mesh", str(tmp_path / "t.msh")])
     assert out.exit_code == 0 and (tmp_path / "t.msh").exists(), out.output
-    work = build_workpiece(load_case(_mesh_case(tmp_path, "fig_4_1.yaml", "t.msh")).case)
+    work = build_workpiece(load_case(_mesh_case(tmp_path, "paper/fig_4_1.yaml", "t.msh")).case)
     assert np.array_equal(work.part.omega2, read_result(tmp_path / "fig_4_1.h5")["modes"]["omega2"])
     bad = CliRunner().invoke(main, ["export", str(tmp_path / "fig_4_1.h5"), "--mesh", str(tmp_path / "t.xyz")])
     assert bad.exit_code == 2 and "--mesh" in bad.output and not (tmp_path / "t.xyz").exists()
 
 
 def test_the_shipped_gmsh_mesh_clamped_by_its_physical_group(tmp_path):
-    """configs/parts/ringed_tube.msh has the physical group "chuck" (the end face z = 0):
+    """configs/examples/parts/ringed_tube.msh has the physical group "chuck" (the end face z = 0):
     clamp.group selects exactly the nodes on that face."""
     from thinwall_cli.part.build import mesh_part
 
-    path = CONFIGS / "parts" / "ringed_tube.msh"
+    path = CONFIGS / "examples" / "parts" / "ringed_tube.msh"
     mesh, fixed, hits = mesh_part(load_case(_mesh_case(tmp_path, "ringed_tube.yaml", path, clamp={"group": "chuck"})).case)
     on_face = np.flatnonzero(np.abs(mesh.points[:, 2]) < 1e-12)
     assert fixed.size > 100 and np.array_equal(fixed, on_face)

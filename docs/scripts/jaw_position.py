@@ -1,4 +1,4 @@
-"""How the jaw position of configs/table_3_2.yaml was chosen (docs/assumptions.md).
+"""How the jaw position of configs/paper/table_3_2.yaml was chosen (docs/assumptions.md).
 
 The dissertation does not say which elements the three jaws hold relative to element 1.
 Rotating the clamp leaves the eigenvalues unchanged (the mesh is 18-fold symmetric), but it

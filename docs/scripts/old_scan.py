@@ -1,6 +1,6 @@
 """How often the old fixed 80-point κ scan (before the certified search) was wrong.
 
-For the k = 18 SDM lobes of configs/fig_4_1.yaml (both variants, 271 speeds 300–3000 rpm):
+For the k = 18 SDM lobes of configs/paper/fig_4_1.yaml (both variants, 271 speeds 300–3000 rpm):
 the old search — ρ(κ) − 1 at κ = 0 and 80 geometric points from 1e2 to 1e7 N/m, Brent on
 each sign change, the first stable → unstable one reported — against the certified search
 of stability/search.py on the same model. Prints the speeds where they differ by more than

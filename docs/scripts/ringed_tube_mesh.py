@@ -1,5 +1,5 @@
-"""The ringed tube of configs/ringed_tube.yaml: an aluminium sleeve (bore 80 mm, wall 3 mm,
-length 120 mm, the configs/alu_tube.yaml tube) with an outer stiffening ring (to radius 50 mm,
+"""The ringed tube of configs/examples/mesh_part.yaml: an aluminium sleeve (bore 80 mm, wall 3 mm,
+length 120 mm, the configs/examples/alu_tube.yaml tube) with an outer stiffening ring (to radius 50 mm,
 10 mm wide, centred 55 mm from the chuck end), a part the generated tube cannot make.
 Meshed with the gmsh Python API in quadratic tetrahedra (tetra10), written as Gmsh 4.1,
 with the physical groups "part" (the volume) and "chuck" (the end face at z = 0, for
@@ -7,7 +7,7 @@ with the physical groups "part" (the volume) and "chuck" (the end face at z = 0,
 
 Run (gmsh is not a thinwall dependency: ``.venv/bin/pip install gmsh``):
 
-    .venv/bin/python docs/scripts/ringed_tube_mesh.py 0.004 configs/parts/ringed_tube.msh
+    .venv/bin/python docs/scripts/ringed_tube_mesh.py 0.004 configs/examples/parts/ringed_tube.msh
 
 The first argument is the target element size (m); the shipped mesh is 4 mm. The note of
 issue 19 gives the modes at 6, 4 and 3 mm (`thinwall modes` on a copy of the case).

@@ -1,6 +1,6 @@
 """Exact κ_crit against an independent RK4 simulation of the DDE at 6 points.
 
-For each (variant, speed) of configs/fig_4_1.yaml: the exact κ_crit, then the growth per
+For each (variant, speed) of configs/paper/fig_4_1.yaml: the exact κ_crit, then the growth per
 revolution of a direct RK4 time simulation (tests/test_tube_dde.py; no semi-discretization)
 at 0.99 and 1.01 κ_crit, beside the exact spectral radius there.
 

@@ -1,6 +1,6 @@
 """How the ch. 2 SDM lobe approaches the exact one with the sub-steps m (k = 18·m).
 
-Critical κ of the no-arm tube of configs/fig_4_1.yaml at a few speeds for m = 1, 2, 4, 8, 16,
+Critical κ of the no-arm tube of configs/paper/fig_4_1.yaml at a few speeds for m = 1, 2, 4, 8, 16,
 against the exact Floquet value (the default method), in % above exact.
 
 Run: .venv/bin/python docs/scripts/substeps.py

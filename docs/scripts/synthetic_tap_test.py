@@ -1,5 +1,5 @@
-"""The tap test of configs/tap_test.yaml: the fig 4.1 tube's first 7 FE modes measured as a
-user would on the machine, written as UFF type 58 (configs/parts/paper_tube_tap.uff).
+"""The tap test of configs/examples/tap_test.yaml: the fig 4.1 tube's first 7 FE modes measured as a
+user would on the machine, written as UFF type 58 (configs/examples/parts/paper_tube_tap.uff).
 
 A hammer at tool positions 1, 4 and 7 (0°, 60°, 120° from position 1: three references see
 both modes of every repeated pair of the axisymmetric part; two 60° apart leave the 59 Hz
@@ -7,7 +7,7 @@ pair's second mode at 12 % of the first and κ_crit 2-4 % off), responses radial
 positions (UFF nodes 1-18) and the 18 arm positions (nodes 101-118), 30-140 Hz every 0.2 Hz,
 2 % relative noise (seed 0).
 
-Run: .venv/bin/python docs/scripts/synthetic_tap_test.py configs/parts/paper_tube_tap.uff
+Run: .venv/bin/python docs/scripts/synthetic_tap_test.py configs/examples/parts/paper_tube_tap.uff
 """
 import sys
 from pathlib import Path

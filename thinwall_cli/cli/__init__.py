@@ -167,7 +167,7 @@ def validate(case, refine):
     """Check a case file without running anything (with --refine: also whether the mesh is
     converged for the modes the case keeps).
 
-    Example: thinwall validate configs/table_3_2.yaml --refine
+    Example: thinwall validate configs/paper/table_3_2.yaml --refine
     """
     from thinwall_cli.part.fem.mesh import coarseness_warnings, size_warnings
     from thinwall_cli.part.build import build_mesh
@@ -806,7 +806,7 @@ def modes(case, out, plots):
     receptance. For an imported mesh the same without the tube's figures; for a modal file
     or measured FRFs /modes, /contacts, /checks/frf (and /identification).
 
-    Example: thinwall modes configs/table_3_2.yaml --out results/table_3_2
+    Example: thinwall modes configs/paper/table_3_2.yaml --out results/table_3_2
     """
     _run_stages(_tube_case(case), ["modes"], out, plots)
 
@@ -824,7 +824,7 @@ def identify(case, out, plots):
     Writes /modes, /contacts, /checks/frf and /identification, and the figures: the
     stabilisation chart, measured against fitted FRFs, the tool receptance.
 
-    Example: thinwall identify configs/tap_test.yaml
+    Example: thinwall identify configs/examples/tap_test.yaml
     """
     loaded = load_case(case)
     if loaded.case.workpiece.source != "frf":
@@ -842,7 +842,7 @@ def calibrate(case, out):
     Uses calibration.target_omega2 and calibration.fit; writes /calibration to the case's
     result file and prints the residual per mode.
 
-    Example: thinwall calibrate configs/table_3_2.yaml
+    Example: thinwall calibrate configs/paper/table_3_2.yaml
     """
     loaded = _tube_case(case)
     _run_stages(loaded, ["calibration"], out, False)
@@ -880,7 +880,7 @@ def lobes(case, out, plots, **options):
     speeds are flushed to the result file as they complete; rerunning resumes. Prints the
     absolute limit and the best speeds per variant.
 
-    Example: thinwall lobes configs/fig_4_1.yaml --jobs 2
+    Example: thinwall lobes configs/paper/fig_4_1.yaml --jobs 2
     """
     _run_stages(load_case(case), ["lobes"], out, plots, **options)
 
@@ -891,7 +891,7 @@ def lobes(case, out, plots, **options):
 def run(case, out, plots, **options):
     """Every stage the case asks for: modes (tube cases), calibration, lobes, tuning, then the figures.
 
-    Example: thinwall run configs/fig_5_6.yaml --no-plots
+    Example: thinwall run configs/paper/fig_5_6.yaml --no-plots
     """
     _run_stages(load_case(case), [s.name for s in STAGES], out, plots, **options)
 
@@ -907,7 +907,7 @@ def pbh(case, out, plots, quiet):
     over the speed x kappa grid of the case's pbh section: stable / stabilisable / not,
     the PBH measure, and the lifted model's realisation sizes; writes /pbh and a PNG map.
 
-    Example: thinwall pbh configs/fig_4_2.yaml
+    Example: thinwall pbh configs/paper/fig_4_2.yaml
     """
     _run_stages(load_case(case), ["pbh"], out, plots, quiet=quiet)
 
@@ -929,7 +929,7 @@ def design(case, out, plots, jobs):
     target whose LQG holds [0, target] on the exact closed loop (/lobes/controlled_limit,
     /design/limit/<rpm>); its speeds run on --jobs workers.
 
-    Example: thinwall design configs/fig_4_3.yaml
+    Example: thinwall design configs/paper/fig_4_3.yaml
     """
     _run_stages(load_case(case), ["design"], out, plots, jobs=jobs)
 
@@ -946,7 +946,7 @@ def robust(case, out, plots):
     plant, before and after order reduction, beside the LQG controller; writes
     /robust/<rpm> and the lobe figure gains the ranges.
 
-    Example: thinwall robust configs/fig_5_9.yaml
+    Example: thinwall robust configs/paper/fig_5_9.yaml
     """
     _run_stages(load_case(case), ["robust"], out, plots)
 
@@ -963,7 +963,7 @@ def tune(case, out, plots):
     settling time and ripple) and every estimator sweep (estimation-error impulse responses),
     and writes /tune to the result file.
 
-    Example: thinwall tune configs/fig_7_3.yaml
+    Example: thinwall tune configs/paper/fig_7_3.yaml
     """
     _run_stages(load_case(case), ["tune"], out, plots)
 

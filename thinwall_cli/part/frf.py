@@ -22,7 +22,7 @@ How modes are identified (`identify`):
 3. shapes: per pole the constants form M_ir = Σ_k φ_ik φ_jk over the references j. Its rank
    (singular values above 5 % of the largest, and as many driving-point eigenvalues above
    0.25 %) is the pole's multiplicity: a repeated pair of an axisymmetric part needs two
-   references or more to be seen (three, 60° apart, in configs/tap_test.yaml). Φ_R (references × multiplicity)
+   references or more to be seen (three, 60° apart, in configs/examples/tap_test.yaml). Φ_R (references × multiplicity)
    solves Φ_R Φ_Rᵀ = M_RR (the driving points), and Φ = M Φ_R (Φ_RᵀΦ_R)⁻¹: mass-normalised
    because H is a receptance in SI units. A pole whose constants are below 1e-3 of the
    largest pole's is a noise pole and is dropped (multiplicity 0).

@@ -1,6 +1,6 @@
 name: alu_boring_bar
 description: >
-  A flexible tool on a stiff part: the aluminium tube of configs/alu_tube.yaml (wall modes
+  A flexible tool on a stiff part: the aluminium tube of configs/examples/alu_tube.yaml (wall modes
   2.2-7.5 kHz) cut by a boring bar whose first radial mode (700 Hz) is below the wall's. The
   chip follows the relative tool-wall displacement; the lobes drop towards the bar's own
   1-DOF lobes (minimum 2 k zeta (1 + zeta) = 2.04e5 N/m) where the rigid-tool lobes of

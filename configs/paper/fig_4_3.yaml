@@ -1,12 +1,13 @@
-name: fig_4_1
+name: fig_4_3
 description: >
-  Fig 4.1: stability lobes for inside turning of the thin-walled tube without an arm and with
-  the passive robot arm of parameter set 1 (stiff robot, soft well-damped contact: the arm
-  helps only slightly). The dissertation's k = 18 (one step per element pass, substeps 1).
+  Fig 4.3: the tube with the robot arm of parameter set 1, LQG controllers in the lifted
+  domain designed for kappa = 7e4 N/m at every 300 rpm, and the kappa range each keeps
+  stable on the 7-mode k = 18 design model (x), on the 10-mode plant (o) and on the plant
+  semi-discretized 4 times finer with the same 18 samples per revolution (the converged plant).
 tube:
   inner_radius: 0.12     # m; table 3.1
   thickness: 0.006       # m; table 3.1
-  length: 0.3191         # m; ASSUMPTION: fitted to table 3.2 (configs/table_3_2.yaml)
+  length: 0.3191         # m; ASSUMPTION: fitted to table 3.2 (configs/paper/table_3_2.yaml)
 material:
   density: 7800          # kg/m^3; table 3.1
   youngs_modulus: 2.1e8  # Pa; table 3.1, as printed
@@ -38,4 +39,10 @@ lobes:
   methods: [exact, sdm]   # exact Floquet (the model's answer) and the ch. 2 k = 18 "as published"
   speed: {start: 300, stop: 3000, count: 91}    # rpm, every 30 rpm; ASSUMPTION: no range is given
   kappa: {max: 6.0e5, min: 1.0e2, scan_points: 40, rtol: 1.0e-4}   # ASSUMPTION: every kappa_crit (exact and k = 18) is below 4e5 N/m here; crossings are reported up to max
-  crossings: first        # the lobe (first loss of stability) is what fig 4.1 shows; "edges" (the default) the stable set up to kappa.max, "all" every crossing
+design:                   # ch. 4: LQG per design speed (thinwall design)
+  target_kappa: 7.0e4      # N/m, the dissertation's target for set 1
+  speeds: [300, 600, 900, 1200, 1500, 1800, 2100, 2400, 2700, 3000]   # rpm; ASSUMPTION: not listed in the dissertation
+  weights: {q_y: 1.0, q_x: 1.0e-6, r: 1.0e-2, w: 1.0, v: 1.0e-2}     # ASSUMPTION: the dissertation gives no stability-design weights
+  kappa: {max: 2.0e6, min: 1.0e2, scan_points: 40, rtol: 1.0e-3}     # range search of the closed loop
+  check_modes: 10          # spillover check (fig 4.3 circles)
+  check_substeps: 4        # the converged plant: 4 sub-steps per element pass, same 18 samples

@@ -9,7 +9,7 @@ description: >
 tube:
   inner_radius: 0.12     # m; table 3.1
   thickness: 0.006       # m; table 3.1
-  length: 0.3191         # m; ASSUMPTION: fitted to table 3.2 (configs/table_3_2.yaml)
+  length: 0.3191         # m; ASSUMPTION: fitted to table 3.2 (configs/paper/table_3_2.yaml)
 material:
   density: 7800          # kg/m^3; table 3.1
   youngs_modulus: 2.1e8  # Pa; table 3.1, as printed

@@ -1,10 +1,12 @@
-name: smoke_lobes
+name: fig_4_1
 description: >
-  CI smoke case: the fig 4.1 tube on a small speed grid, both variants and all three methods.
+  Fig 4.1: stability lobes for inside turning of the thin-walled tube without an arm and with
+  the passive robot arm of parameter set 1 (stiff robot, soft well-damped contact: the arm
+  helps only slightly). The dissertation's k = 18 (one step per element pass, substeps 1).
 tube:
   inner_radius: 0.12     # m; table 3.1
   thickness: 0.006       # m; table 3.1
-  length: 0.3191         # m; ASSUMPTION: fitted to table 3.2 (configs/table_3_2.yaml)
+  length: 0.3191         # m; ASSUMPTION: fitted to table 3.2 (configs/paper/table_3_2.yaml)
 material:
   density: 7800          # kg/m^3; table 3.1
   youngs_modulus: 2.1e8  # Pa; table 3.1, as printed
@@ -29,10 +31,11 @@ cutting:
   static_force: 49.0     # N, F_c0 of fig 4.4 (no effect on stability)
   specific_force: steel_1045  # K_c = 2000 N/mm^2; ASSUMPTION: not in the dissertation (density 7800: a steel); lobes also as b_lim = kappa_crit / K_c
 sdm:
-  substeps: 1            # the dissertation's k = 18 steps per revolution
+  substeps: 1            # the dissertation's k = 18 steps per revolution (method sdm, "as published")
   weights: [0.5, 0.5]    # (2.22)
 lobes:
   variants: [no_arm, passive_arm]
-  methods: [exact, sdm, isolated]
-  speed: {start: 800, stop: 1600, count: 3}   # rpm; ASSUMPTION: no range is given
-  kappa: {max: 6.0e5, min: 1.0e2, scan_points: 40, rtol: 1.0e-4}
+  methods: [exact, sdm]   # exact Floquet (the model's answer) and the ch. 2 k = 18 "as published"
+  speed: {start: 300, stop: 3000, count: 91}    # rpm, every 30 rpm; ASSUMPTION: no range is given
+  kappa: {max: 6.0e5, min: 1.0e2, scan_points: 40, rtol: 1.0e-4}   # ASSUMPTION: every kappa_crit (exact and k = 18) is below 4e5 N/m here; crossings are reported up to max
+  crossings: first        # the lobe (first loss of stability) is what fig 4.1 shows; "edges" (the default) the stable set up to kappa.max, "all" every crossing

@@ -1,6 +1,6 @@
 name: tube_converged
 description: >
-  The same tube, clamp and checks as configs/table_3_2.yaml on a refined quadratic mesh
+  The same tube, clamp and checks as configs/paper/table_3_2.yaml on a refined quadratic mesh
   (8 x 36 x 1 hex27, about 10k DOF), to show how far the paper's locking hex8 mesh is from
   the converged answer.
 tube:

@@ -1,13 +1,13 @@
-name: fig_4_3
+name: fig_4_5
 description: >
-  Fig 4.3: the tube with the robot arm of parameter set 1, LQG controllers in the lifted
-  domain designed for kappa = 7e4 N/m at every 300 rpm, and the kappa range each keeps
-  stable on the 7-mode k = 18 design model (x), on the 10-mode plant (o) and on the plant
-  semi-discretized 4 times finer with the same 18 samples per revolution (the converged plant).
+  Figs 4.4 and 4.5 at 900 rpm, kappa = 7e4 N/m, F_c0 = 49 N, arm parameter set 1: the
+  cut surface of the LQG controller without and with integral action, and the settling
+  of the sensor readings with the output-derivative tuning of table 4.1 (cost (4.6)),
+  on the k = 18 design model and on the converged plant.
 tube:
   inner_radius: 0.12     # m; table 3.1
   thickness: 0.006       # m; table 3.1
-  length: 0.3191         # m; ASSUMPTION: fitted to table 3.2 (configs/table_3_2.yaml)
+  length: 0.3191         # m; ASSUMPTION: fitted to table 3.2 (configs/paper/table_3_2.yaml)
 material:
   density: 7800          # kg/m^3; table 3.1
   youngs_modulus: 2.1e8  # Pa; table 3.1, as printed
@@ -34,15 +34,22 @@ cutting:
 sdm:
   substeps: 1            # the dissertation's k = 18 steps per revolution (method sdm, "as published")
   weights: [0.5, 0.5]    # (2.22)
-lobes:
-  variants: [no_arm, passive_arm]
-  methods: [exact, sdm]   # exact Floquet (the model's answer) and the ch. 2 k = 18 "as published"
-  speed: {start: 300, stop: 3000, count: 91}    # rpm, every 30 rpm; ASSUMPTION: no range is given
-  kappa: {max: 6.0e5, min: 1.0e2, scan_points: 40, rtol: 1.0e-4}   # ASSUMPTION: every kappa_crit (exact and k = 18) is below 4e5 N/m here; crossings are reported up to max
 design:                   # ch. 4: LQG per design speed (thinwall design)
   target_kappa: 7.0e4      # N/m, the dissertation's target for set 1
-  speeds: [300, 600, 900, 1200, 1500, 1800, 2100, 2400, 2700, 3000]   # rpm; ASSUMPTION: not listed in the dissertation
+  speeds: [900]            # rpm: the speed of figs 4.4 and 4.5
   weights: {q_y: 1.0, q_x: 1.0e-6, r: 1.0e-2, w: 1.0, v: 1.0e-2}     # ASSUMPTION: the dissertation gives no stability-design weights
   kappa: {max: 2.0e6, min: 1.0e2, scan_points: 40, rtol: 1.0e-3}     # range search of the closed loop
   check_modes: 10          # spillover check (fig 4.3 circles)
   check_substeps: 4        # the converged plant: 4 sub-steps per element pass, same 18 samples
+  settling:                # ch. 4.3, fig 4.5: output-derivative LQR with integral action, cost (4.6)
+    speed: 900             # rpm
+    W1: 6.0e5              # on y (m^2); table 4.1
+    W2: 2.0e-2             # on dy/dt; table 4.1
+    W3: 2.0e-3             # on d2y/dt2; table 4.1
+    R: 1.0e-4              # on u (N^2); table 4.1
+    R_d: 1.0e-4            # on du/dt; table 4.1
+    q_i: 2.1e9             # on the integrator of y; table 4.1
+    duration: 40.0         # s of response from rest (the dissertation: settled within 15 s)
+    band: 0.02             # settled: every reading within 2 % of its peak
+    target_s: 15.0         # beside table 4.1: R, R_d, W1-W3 tuned until the plant settles within the dissertation's
+                           #   "less than 15 seconds" (design/lqg.tune_settling; table 4.1 kept as published above)

@@ -2,7 +2,7 @@ name: modal_tube
 description: >
   A part from a modal file (workpiece.source: modal): the fig 4.1 tube's 10 modes, damping
   and tool/arm radial rows at the 18 contact positions, as any FE code could write them
-  (configs/parts/paper_tube.csv, exported by `thinwall export --modal`). Its exact lobes equal
+  (configs/examples/parts/paper_tube.csv, exported by `thinwall export --modal`). Its exact lobes equal
   fig 4.1's (tests/test_workpiece.py); replace the file by your own part's.
 workpiece:
   source: modal

@@ -1,7 +1,7 @@
 name: ringed_tube
 description: >
   A part the generated tube cannot make, from a mesh file (workpiece.source: mesh): the
-  aluminium sleeve of configs/alu_tube.yaml (bore 80 mm, wall 3 mm, length 120 mm) with an
+  aluminium sleeve of configs/examples/alu_tube.yaml (bore 80 mm, wall 3 mm, length 120 mm) with an
   outer stiffening ring (to radius 50 mm, 10 mm wide, 50-60 mm from the chuck end), meshed in
   quadratic tetrahedra with the gmsh Python API (docs/scripts/ringed_tube_mesh.py, 6 mm
   elements, 41 472 DOF). Clamp, contact path, damping, arm and cutting law as alu_tube.
