@@ -7,6 +7,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from thinwall_cli.case.materials import SPECIFIC_FORCE
+
 __all__ = [
     "Section",
     "WorkpieceSection",
@@ -261,7 +263,7 @@ class Cutting(Section):
     """Cutting law (2.15): overlap μ ∈ [0, 1] and static force F_c0 (N). ``static_force``
     enters the cut-surface simulation of the control stage (ch. 4.3); the lobes do not
     depend on it. ``specific_force``: K_c (N/m²) or a material name of
-    `plant.cutting.SPECIFIC_FORCE`; with it the lobes are also given as the limiting width
+    `case.materials.SPECIFIC_FORCE`; with it the lobes are also given as the limiting width
     of cut b_lim = κ_crit / K_c (mm)."""
 
     overlap: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = 1.0
@@ -271,8 +273,6 @@ class Cutting(Section):
     @field_validator("specific_force", mode="before")
     @classmethod
     def _known_material(cls, v):
-        from thinwall_cli.plant.cutting import SPECIFIC_FORCE
-
         if isinstance(v, str) and v not in SPECIFIC_FORCE:
             raise ValueError(f"a K_c in N/m² or one of {', '.join(SPECIFIC_FORCE)}")
         return v

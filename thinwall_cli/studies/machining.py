@@ -8,6 +8,7 @@ import numpy as np
 
 from thinwall_cli.case import Case
 from thinwall_cli.plant.arm import ArmParameters
+from thinwall_cli.plant.cutting import specific_force
 from thinwall_cli.plant.periodic import PeriodicPlant, ToolModes, sdof_plant, tube_plant
 from thinwall_cli.methods.boundary import Converged, Exact, Fixed, Isolated, KappaScan, SdofExact, SemiDiscretized, steps_for
 from thinwall_cli.methods.sdof import Sdof, closed_form_lobes, nyquist_curve, nyquist_kappa
@@ -62,10 +63,7 @@ def kappa_scan(case: Case) -> KappaScan:
 
 def specific_force_of(case: Case) -> float | None:
     """K_c (N/m²) of ``cutting.specific_force`` (a number or a material name), or None."""
-    from thinwall_cli.plant.cutting import SPECIFIC_FORCE
-
-    kc = case.cutting.specific_force
-    return SPECIFIC_FORCE[kc] if isinstance(kc, str) else kc
+    return specific_force(case.cutting.specific_force)
 
 
 def speeds(case: Case) -> np.ndarray:
