@@ -40,6 +40,7 @@ smoke: $(STAMP)
 	$(TW) tune configs/paper/fig_7_3.yaml --out $(OUT)/smoke --no-plots
 	$(TW) export $(OUT)/smoke/smoke_lobes.h5 --csv $(OUT)/smoke/csv
 	$(TW) identify configs/examples/tap_test.yaml --out $(OUT)/smoke --no-plots
+	$(TW) run configs/examples/modal_part.yaml --out $(OUT)/smoke --jobs 2
 
 ## figures: every figure and table reproduced so far
 figures: fig-3.3 table-3.2 table-3.3 modes-converged fig-4.1 fig-4.2 fig-4.3 fig-4.5 fig-5.6 fig-5.9 fig-7.3 fig-7.10

@@ -19,12 +19,18 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from thinwall_cli.case import load_case
 from thinwall_cli.controllers.lqg import Weights, design_lqg, kappa_range, plant_range
-from thinwall_cli.controllers.robust import RobustWeights, certified_interval, dk_iteration, generalized_plant, reduce
-from thinwall_cli.studies.machining import arm_of, plant_variant
+from thinwall_cli.controllers.robust import (
+    RobustWeights,
+    certified_interval,
+    dk_iteration,
+    generalized_plant,
+    reduce,
+)
 from thinwall_cli.methods.search import KappaScan
 from thinwall_cli.part.build import build_workpiece
+from thinwall_cli.part.files import load_case
+from thinwall_cli.plant.adapters import arm_of, plant_variant
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -2,7 +2,7 @@
 shadow python-control): one controller's certified κ range on the plant, exact against today's check.
 
 The LQG of configs/paper/fig_4_3.yaml (arm set 1, 7e4 N/m) at each speed; its stable range on
-the exact closed loop of the plant (floquet/closed_loop.py, `design.lqg.plant_range`)
+the exact closed loop of the plant (methods/exact/closed_loop.py, `controllers.lqg.plant_range`)
 against the check `thinwall design` runs by default: the sampled loop on the plant with
 m = 4 sub-steps per pass plus m = 2 for its Richardson error estimate (`kappa_range`), the
 same certified search settings, BLAS on one thread, warm-up excluded. Printed per speed:
@@ -27,11 +27,12 @@ from pathlib import Path
 
 from threadpoolctl import threadpool_limits
 
-from thinwall_cli.case import load_case
 from thinwall_cli.controllers.lqg import design_lqg, kappa_range, plant_range
-from thinwall_cli.studies.machining import arm_of, plant_variant, uncontrolled_limit
 from thinwall_cli.methods.search import KappaScan
 from thinwall_cli.part.build import build_workpiece
+from thinwall_cli.part.files import load_case
+from thinwall_cli.plant.adapters import arm_of, plant_variant
+from thinwall_cli.studies.common import uncontrolled_limit
 
 ROOT = Path(__file__).resolve().parents[1]
 

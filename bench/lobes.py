@@ -30,11 +30,14 @@ import numpy as np
 from scipy.optimize import brentq
 from threadpoolctl import threadpool_limits
 
-from thinwall_cli.case import load_case
-from thinwall_cli.studies.machining import arm_of, kappa_scan, plant_variant, speeds
-from thinwall_cli.methods.boundary import Exact, SemiDiscretized, boundary_at_speed
+from thinwall_cli.methods.boundary import boundary_at_speed, speed_boundary
+from thinwall_cli.methods.exact.search import Exact
+from thinwall_cli.methods.sdm.lobes import SemiDiscretized
 from thinwall_cli.parallel.sweep import sweep
 from thinwall_cli.part.build import build_workpiece
+from thinwall_cli.part.files import load_case
+from thinwall_cli.plant.adapters import arm_of, plant_variant
+from thinwall_cli.studies.lobes import kappa_scan, speeds
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -131,7 +134,7 @@ def main():
         t0 = time.perf_counter()
         for variant in case.lobes.variants:
             model = Exact(plant_variant(work, variant, arm_of(case)), mu)
-            dict(sweep(model, rpm_all, range(len(rpm_all)), scan, jobs=2))
+            dict(sweep(model, rpm_all, range(len(rpm_all)), scan, jobs=2, fn=speed_boundary))
         print(f"\n3. demo sweep (exact, {len(case.lobes.variants)} variants x {len(rpm_all)} speeds, 2 workers): "
               f"{time.perf_counter() - t0:.0f} s")
     print(f"\ntotal over {len(rpms)} speeds: exact {t_exact:.2f} s, SDM at equal accuracy {t_sdm:.2f} s")

@@ -20,11 +20,12 @@ from pathlib import Path
 
 from threadpoolctl import threadpool_limits
 
-from thinwall_cli.case import load_case
-from thinwall_cli.studies.machining import arm_of, plant_variant
-from thinwall_cli.methods.boundary import Exact, speed_result, steps_for
+from thinwall_cli.methods.boundary import speed_result, steps_for
+from thinwall_cli.methods.exact.search import Exact
 from thinwall_cli.methods.search import KappaScan
 from thinwall_cli.part.build import build_workpiece
+from thinwall_cli.part.files import load_case
+from thinwall_cli.plant.adapters import arm_of, plant_variant
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -5,7 +5,7 @@ over a speed window (default 300-600 rpm, where its absolute limit lies), BLAS o
 one process, warm-up excluded.
 
 - traced: the case's 30 rpm grid (independent certified searches) plus the trace between its
-  speeds (stability/trace.py); its absolute limit is the lowest traced lobe minimum.
+  speeds (methods/trace.py); its absolute limit is the lowest traced lobe minimum.
 - independent: the straightforward way to the same curve, a uniform grid of independent
   certified searches, halved in spacing (from 30 rpm) until every traced lobe minimum is
   matched to ``--tol`` (0.1 %) by the grid's lowest κ_crit within one spacing of it (the
@@ -26,12 +26,13 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from thinwall_cli.case import load_case
-from thinwall_cli.studies.machining import arm_of, plant_variant
-from thinwall_cli.methods.boundary import Exact, speed_result
+from thinwall_cli.methods.boundary import speed_result
+from thinwall_cli.methods.exact.search import Exact
 from thinwall_cli.methods.search import KappaScan
 from thinwall_cli.methods.trace import Characteristic, trace_interval
 from thinwall_cli.part.build import build_workpiece
+from thinwall_cli.part.files import load_case
+from thinwall_cli.plant.adapters import arm_of, plant_variant
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -2,8 +2,8 @@ from pathlib import Path
 
 import pytest
 
-from thinwall_cli.case import load_case
 from thinwall_cli.part.build import build_workpiece
+from thinwall_cli.part.files import load_case
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"

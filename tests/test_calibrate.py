@@ -4,9 +4,9 @@ import pytest
 import yaml
 from click.testing import CliRunner
 
-from thinwall_cli.case import parse_case
 from thinwall_cli.cli import main
 from thinwall_cli.part.build import build_workpiece, calibrate_case
+from thinwall_cli.part.files import parse_case
 
 from .conftest import CONFIGS
 

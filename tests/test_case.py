@@ -5,8 +5,9 @@ import pytest
 import yaml
 from click.testing import CliRunner
 
-from thinwall_cli.case import CaseError, parse_case
 from thinwall_cli.cli import main
+from thinwall_cli.errors import CaseError
+from thinwall_cli.part.files import parse_case
 
 from .conftest import CONFIGS
 
@@ -125,7 +126,7 @@ def test_yaml_constructs_a_loader_would_reinterpret_are_errors(text, expected):
 def test_exponent_without_a_dot_is_a_number():
     """YAML 1.1 reads 1e5 as the string '1e5'; the case loader reads it as the number, as
     YAML 1.2 does (a quoted "1e5" stays a string)."""
-    from thinwall_cli.case import _CaseLoader
+    from thinwall_cli.case.load import _CaseLoader
 
     assert yaml.load("a: 1e5\nb: '1e5'\n", Loader=_CaseLoader) == {"a": 1e5, "b": "1e5"}
 

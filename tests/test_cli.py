@@ -91,8 +91,8 @@ def test_validate_refine_compares_the_kept_modes_with_a_finer_mesh(tmp_path):
 
     import yaml
 
-    from thinwall_cli.case import load_case
     from thinwall_cli.part.build import kept_frequencies
+    from thinwall_cli.part.files import load_case
 
     run = CliRunner().invoke(main, ["validate", str(CONFIGS / "paper" / "table_3_2.yaml"), "--refine"])
     assert run.exit_code == 0, run.output

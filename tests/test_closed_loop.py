@@ -1,15 +1,21 @@
-"""The exact closed loop of the plant and a sampled lifted controller (floquet/closed_loop.py)."""
+"""The exact closed loop of the plant and a sampled lifted controller (methods/exact/closed_loop.py)."""
 
 import numpy as np
 import pytest
 
 from thinwall_cli.controllers.lifted import control_model
-from thinwall_cli.controllers.lqg import Controller, _ClosedLoopSpeed, design_lqg, kappa_range, stable_interval
+from thinwall_cli.controllers.lqg import (
+    Controller,
+    _ClosedLoopSpeed,
+    design_lqg,
+    kappa_range,
+    stable_interval,
+)
 from thinwall_cli.methods.exact.closed_loop import ClosedLoopProblem
 from thinwall_cli.methods.exact.problem import FloquetProblem
-from thinwall_cli.plant.periodic import PeriodicPlant
-from thinwall_cli.methods.boundary import _ExactSpeed
+from thinwall_cli.methods.exact.search import ExactSpeed
 from thinwall_cli.methods.search import KappaScan
+from thinwall_cli.plant.periodic import PeriodicPlant
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +35,7 @@ def _controller(plant, rpm, A, B, C, D, kappa=1e4):
 
 def _sd_count(plant, ctrl, rpm, kappa, m):
     """Unstable multipliers of the sampled closed loop with the plant semi-discretized m times
-    finer per pass (design/lqg.py, the check plant of today)."""
+    finer per pass (controllers/lqg.py, the check plant of today)."""
     z = _ClosedLoopSpeed(plant, ctrl, 1.0, rpm, m).multipliers([kappa])[0]
     return int(np.sum(np.abs(z) > 1.0))
 
@@ -37,7 +43,7 @@ def _sd_count(plant, ctrl, rpm, kappa, m):
 def test_a_zero_controller_gives_the_open_loop_exact_characteristic(paper_work):
     """h(w) = det H(w) of a zero controller equals the open-loop det(I − wΨ̃(w)) on and
     inside the circle, and the counts agree (the passive-arm tube at 1500 rpm)."""
-    from thinwall_cli.studies.machining import plant_variant
+    from thinwall_cli.plant.adapters import plant_variant
 
     from .test_lobes import SET2
 
@@ -80,7 +86,7 @@ def test_exact_closed_loop_edges_are_the_limit_of_the_sampled_plant(sdof):
     rpm, target = 2000, 3e4
     ctrl = design_lqg(sdof, target, 1.0, rpm)
     scan = KappaScan(2e5, 1e2, 24, 1e-7)
-    ex = stable_interval(_ExactSpeed(ClosedLoopProblem.from_plant(sdof, 60.0 / rpm, 1.0, ctrl)), target, scan)
+    ex = stable_interval(ExactSpeed(ClosedLoopProblem.from_plant(sdof, 60.0 / rpm, 1.0, ctrl)), target, scan)
     assert ex.stable_at_target and ex.certified and np.isfinite(ex.high)
     sd = {m: kappa_range(sdof, ctrl, target, 1.0, rpm, scan, m) for m in (4, 8, 16)}
     limit = sd[16].high + (sd[16].high - sd[8].high) / 3
@@ -91,7 +97,7 @@ def test_exact_closed_loop_edges_are_the_limit_of_the_sampled_plant(sdof):
 def test_a_search_from_an_earlier_searchs_evaluations_finds_what_a_fresh_one_does(sdof):
     """The LQG for 2e4 N/m at 400 rpm holds only [0, 7554] on the exact plant, so
     `plant_range` runs the stable set up to the target after its first-crossing search, on
-    that search's evaluations (`_ExactSpeed.memo`): it finds the stable set a search of its
+    that search's evaluations (`ExactSpeed.memo`): it finds the stable set a search of its
     own finds."""
     from dataclasses import replace
 
@@ -101,7 +107,7 @@ def test_a_search_from_an_earlier_searchs_evaluations_finds_what_a_fresh_one_doe
     ctrl = design_lqg(sdof, target, 1.0, rpm)
     scan = KappaScan(2e5, 1e2, 24, 1e-6)
     shared = plant_range(sdof, ctrl, target, 1.0, rpm, scan)
-    fresh = stable_interval(_ExactSpeed(ClosedLoopProblem.from_plant(sdof, 60.0 / rpm, 1.0, ctrl)), target,
+    fresh = stable_interval(ExactSpeed(ClosedLoopProblem.from_plant(sdof, 60.0 / rpm, 1.0, ctrl)), target,
                             replace(scan, kappa_max=target))
     assert shared.certified and fresh.certified and not shared.stable_at_target
     assert len(shared.stable) == len(fresh.stable) == 1 and shared.stable[0][0] == fresh.stable[0][0] == 0.0
@@ -146,7 +152,7 @@ def test_the_controlled_limit_is_certified_and_its_edge_is_real(sdof):
     from types import SimpleNamespace
 
     from thinwall_cli.controllers.lqg import Weights, controlled_limit
-    from thinwall_cli.studies.machining import uncontrolled_limit
+    from thinwall_cli.studies.common import uncontrolled_limit
 
     scan = KappaScan(1e7, 1e1, 40, 1e-4)
     section = SimpleNamespace(max=scan.kappa_max, min=scan.kappa_min, scan_points=40, rtol=1e-4)
@@ -175,7 +181,11 @@ def test_the_resolved_design_is_the_first_whose_design_model_predicts_its_loop(s
     8 whose design-model and exact edges agree to 1 % (every earlier one does not; measured
     44, 8.9, 2.1, 0.53 %), its stored ranges are recomputed independently, and its exact
     upper edge is where the sampled loop on a plant 32 times finer loses stability."""
-    from thinwall_cli.controllers.lqg import edge_disagreement, plant_range, resolved_design
+    from thinwall_cli.controllers.lqg import (
+        edge_disagreement,
+        plant_range,
+        resolved_design,
+    )
 
     rpm, target = 3000, 5e4
     scan = KappaScan(1e6, 1e1, 40, 1e-4)
@@ -196,16 +206,16 @@ def test_two_crossings_close_together_are_not_taken_for_one():
     lone crossing at c(1 ± 10 rtol), took both into one crossing of multiplicity 4 and
     reported the first loss of stability at 45 154.6 (unsafe side); the first-crossing
     search must report the lower one, and direct counts either side of it confirm it."""
-    from thinwall_cli.case import load_case
-    from thinwall_cli.studies.machining import arm_of, plant_variant
     from thinwall_cli.part.build import build_workpiece
+    from thinwall_cli.part.files import load_case
+    from thinwall_cli.plant.adapters import arm_of, plant_variant
 
     from .conftest import CONFIGS
 
     case = load_case(CONFIGS / "paper" / "fig_4_1.yaml").case
     plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
     cl = ClosedLoopProblem.from_plant(plant, 0.06, 1.0, design_lqg(plant, 9e4, 1.0, 1000))
-    r = stable_interval(_ExactSpeed(cl), 0.0, KappaScan(2e6, 1e2, 40, 1e-3, crossings="first"))
+    r = stable_interval(ExactSpeed(cl), 0.0, KappaScan(2e6, 1e2, 40, 1e-3, crossings="first"))
     assert r.certified and r.low == 0.0 and r.high == pytest.approx(44882.6, rel=1e-5)
     assert [cl.unstable_count(k).count for k in (0.999 * r.high, 1.001 * r.high, 45300.0)] == [0, 2, 4]
 
@@ -218,10 +228,11 @@ def test_a_check_plant_that_cannot_resolve_a_stiff_part_is_warned_and_is_wrong()
     stage at 1450 rpm (the soft tube) is not warned."""
     import yaml
 
-    from thinwall_cli.case import load_case, parse_case
     from thinwall_cli.controllers.lqg import plant_range
-    from thinwall_cli.studies.machining import arm_of, check_plant_warnings, plant_variant
     from thinwall_cli.part.build import build_workpiece
+    from thinwall_cli.part.files import load_case, parse_case
+    from thinwall_cli.plant.adapters import arm_of, plant_variant
+    from thinwall_cli.studies.common import check_plant_warnings
 
     from .conftest import CONFIGS
 

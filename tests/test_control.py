@@ -6,17 +6,22 @@ import yaml
 from click.testing import CliRunner
 
 from thinwall_cli.cli import main
-from thinwall_cli.controllers.lifted import STABLE, control_model, minimal_realisation, pbh_map
-from thinwall_cli.methods.boundary import SemiDiscretized
+from thinwall_cli.controllers.lifted import (
+    STABLE,
+    control_model,
+    minimal_realisation,
+    pbh_map,
+)
+from thinwall_cli.methods.sdm.lobes import SemiDiscretized
 
 from .conftest import CONFIGS
 
 
 @pytest.fixture(scope="module")
 def arm_plant():
-    from thinwall_cli.case import load_case
-    from thinwall_cli.studies.machining import arm_of, plant_variant
     from thinwall_cli.part.build import build_workpiece
+    from thinwall_cli.part.files import load_case
+    from thinwall_cli.plant.adapters import arm_of, plant_variant
 
     case = load_case(CONFIGS / "paper" / "fig_4_2.yaml").case
     return plant_variant(build_workpiece(case), "passive_arm", arm_of(case))

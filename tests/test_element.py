@@ -5,7 +5,12 @@ import pytest
 import skfem
 
 from thinwall_cli.part.fem.mesh import TubeGeometry, clamped_nodes, tube_mesh
-from thinwall_cli.part.fem.modal import Material, assemble, natural_modes, structural_model
+from thinwall_cli.part.fem.modal import (
+    Material,
+    assemble,
+    natural_modes,
+    structural_model,
+)
 
 E, RHO, L, H = 2e11, 7800.0, 1.0, 0.05
 BETA = np.array([1.875104068711961, 4.694091132974175])  # cos β cosh β = −1

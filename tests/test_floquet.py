@@ -5,13 +5,19 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from thinwall_cli.case import load_case
-from thinwall_cli.methods.exact.problem import FloquetProblem, multiplier_near, smooth_psi
-from thinwall_cli.studies.machining import arm_of, plant_variant
-from thinwall_cli.plant.periodic import sdof_plant
-from thinwall_cli.methods.boundary import Exact, KappaScan, SemiDiscretized, boundary_at_speed, speed_result
+from thinwall_cli.methods.boundary import KappaScan, boundary_at_speed, speed_result
+from thinwall_cli.methods.exact.problem import (
+    FloquetProblem,
+    multiplier_near,
+    smooth_psi,
+)
+from thinwall_cli.methods.exact.search import Exact
+from thinwall_cli.methods.sdm.lobes import SemiDiscretized
 from thinwall_cli.methods.sdof import Sdof, closed_form_boundary
 from thinwall_cli.part.build import build_workpiece
+from thinwall_cli.part.files import load_case
+from thinwall_cli.plant.adapters import arm_of, plant_variant
+from thinwall_cli.plant.periodic import sdof_plant
 
 from .conftest import CONFIGS
 from .test_sdm import MATHIEU_RHO
@@ -224,7 +230,7 @@ def test_segment_series_of_a_stiff_part_stop_at_the_rounding_floor_and_keep_its_
     took 128), and on the patch's circle they still give the segment exponentials to within
     a few times that floor of the largest entry."""
     from thinwall_cli.methods.exact.problem import rounding_floor
-    from thinwall_cli.methods.sdm.steps import expm_batched
+    from thinwall_cli.methods.linalg import expm_batched
 
     case = load_case(CONFIGS / "examples" / "alu_tube.yaml").case
     plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
@@ -276,7 +282,7 @@ def test_a_count_estimates_the_zeros_it_counts_from_its_own_samples():
     """h(w) = e^{2w} Π (1 − w/w_i) with zeros 0.5 e^{±i}, −0.3 and 0.9 inside the unit circle
     (one 0.1 from it) and 1.6 outside: the count's adaptive samples give the four inside to
     2 % (`zeros_inside`: moments of d log h, then Newton's identities), the one outside not."""
-    from thinwall_cli.methods.exact.problem import winding_samples
+    from thinwall_cli.methods.counting import winding_samples
 
     inside = np.array([0.5 * np.exp(1j), 0.5 * np.exp(-1j), -0.3, 0.9])
     roots = np.concatenate([inside, [1.6]])
@@ -433,7 +439,7 @@ def test_classify_falls_back_to_counts_where_newton_loses_the_multiplier(monkeyp
     """Fig 4.1 without the arm at 1950 rpm, every crossing to 6e4 N/m (an unstable island:
     +1, −1, then +1), classified as usual and with every multiplier solve returning NaN (it
     used to give −1 then): the same directions, from the counts at κ(1 ± 1e-5)."""
-    from thinwall_cli.methods.exact.problem import Crossing
+    from thinwall_cli.methods.counting import Crossing
 
     res = speed_result(Exact(fig41["no_arm"], 1.0), 1950.0, KappaScan(6e4, 1e2, 40, 1e-8, crossings="all"))
     fp = FloquetProblem.from_plant(fig41["no_arm"], 60 / 1950, 1.0)

@@ -5,11 +5,13 @@ as computed on 2026-12-15 by thinwall 0.1 (numpy/scipy of pyproject.toml)."""
 import numpy as np
 import pytest
 
-from thinwall_cli.case import load_case
-from thinwall_cli.studies.machining import arm_of, kappa_scan, plant_variant
-from thinwall_cli.methods.boundary import Exact, boundary_at_speed
-from thinwall_cli.studies.tune import tune_tree
+from thinwall_cli.methods.boundary import boundary_at_speed
+from thinwall_cli.methods.exact.search import Exact
 from thinwall_cli.part.build import build_workpiece
+from thinwall_cli.part.files import load_case
+from thinwall_cli.plant.adapters import arm_of, plant_variant
+from thinwall_cli.studies.lobes import kappa_scan
+from thinwall_cli.studies.tune import tune_tree
 
 from .conftest import CONFIGS
 
@@ -42,7 +44,7 @@ def test_fig_4_1_exact_kappa_crit(rpm):
 
 
 def test_fig_7_3_base_gain():
-    from thinwall_cli.case import parse_case
+    from thinwall_cli.part.files import parse_case
 
     K = tune_tree(parse_case((CONFIGS / "paper" / "fig_7_3.yaml").read_text()).tune)["tune/base"]["K"]
     assert np.allclose(K.ravel(), K_BASE, rtol=1e-9, atol=1e-12)

@@ -4,24 +4,26 @@ import h5py
 import numpy as np
 import pytest
 import yaml
-from scipy.optimize import brentq
 from click.testing import CliRunner
+from scipy.optimize import brentq
 
-from thinwall_cli.case import LoadedCase, parse_case
+from thinwall_cli.case import LoadedCase
 from thinwall_cli.cli import main
-from thinwall_cli.studies.machining import plant_variant
+from thinwall_cli.methods.boundary import UNSTABLE_AT_ZERO, KappaScan, boundary_at_speed
+from thinwall_cli.methods.monitored import OwnMonitor
+from thinwall_cli.methods.sdm.lobes import SemiDiscretized
+from thinwall_cli.methods.search import monitor_search
+from thinwall_cli.part.files import load_case, parse_case
+from thinwall_cli.plant.adapters import plant_variant
 from thinwall_cli.plant.arm import ArmParameters
 from thinwall_cli.studies.lobes import run_lobes
-from thinwall_cli.case import load_case
-from thinwall_cli.methods.boundary import UNSTABLE_AT_ZERO, KappaScan, SemiDiscretized, _OwnMonitor, boundary_at_speed
-from thinwall_cli.methods.search import monitor_search
 
 from .conftest import CONFIGS
 
 SET2 = ArmParameters(20.0, 0.5, 3e4, 1e6, 5e6, 1.0, 89.44, 31.62, 1e-3)
 
 
-class Synthetic(_OwnMonitor):
+class Synthetic(OwnMonitor):
     """A monitor with designed multiplier moduli r_i(κ) (complex pairs at angle 1 rad)."""
 
     def __init__(self, *moduli):
@@ -116,7 +118,7 @@ class SyntheticFloquet:
         return np.concatenate([r * np.exp(1j * th), r * np.exp(-1j * th), [0.1]])
 
     def unstable_count(self, kappa, radius=1.0, **_):
-        from thinwall_cli.methods.exact.problem import Count
+        from thinwall_cli.methods.counting import Count
 
         z, dk = self.zs(kappa), 1e-7 * max(kappa, 1e-3)
         dz = (self.zs(kappa + dk) - self.zs(max(kappa - dk, 0.0))) / (kappa + dk - max(kappa - dk, 0.0))
@@ -137,7 +139,7 @@ class SyntheticFloquet:
         return (np.log(f(k * (1 + 1e-7))) - np.log(f(k * (1 - 1e-7)))) / (2e-7 * k)
 
     def crossing(self, kappa, theta, within=None, classify=True, **_):
-        from thinwall_cli.methods.exact.problem import Crossing
+        from thinwall_cli.methods.counting import Crossing
 
         f, th = min(self.pairs, key=lambda p: abs(p[1] - abs(theta)))
         k = kappa
@@ -155,7 +157,7 @@ class SyntheticFloquet:
         return Crossing(k, th, int(np.sign(self._slope(f, k))) if classify else 0, 2)
 
     def classify(self, c):
-        from thinwall_cli.methods.exact.problem import Crossing
+        from thinwall_cli.methods.counting import Crossing
 
         f, th = min(self.pairs, key=lambda p: abs(p[1] - abs(c.theta)))
         return Crossing(c.kappa, th, int(np.sign(self._slope(f, c.kappa))), 2)
@@ -165,7 +167,7 @@ def test_exact_search_finds_a_stable_window_half_a_percent_wide_above_kappa_crit
     """The same window as above on the exact path (`count_search`, counts and Newton, no
     semi-discretized monitor): the stable set's default search must not take the two
     unstable intervals around the window for one."""
-    from thinwall_cli.methods.boundary import count_search
+    from thinwall_cli.methods.exact.search import count_search
 
     scan = KappaScan(100.0, 1.0, 24)
     bump = dip(30.0, 1.3, 5.0, 0.5)
@@ -195,8 +197,8 @@ def test_fig_4_1_window_below_400_rpm_is_found(fig41_passive):
 @pytest.fixture(scope="module")
 def fig41_passive():
     case = load_case(CONFIGS / "paper" / "fig_4_1.yaml").case
-    from thinwall_cli.studies.machining import arm_of
     from thinwall_cli.part.build import build_workpiece
+    from thinwall_cli.plant.adapters import arm_of
 
     return plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
 
@@ -348,7 +350,9 @@ def test_first_only_gives_the_same_certified_lobe_and_stops_early(fig41_passive)
     k = 18 SDM), with the crossings checked only to just above it."""
     import dataclasses
 
-    from thinwall_cli.methods.boundary import Exact, Fixed, SemiDiscretized
+    from thinwall_cli.methods.boundary import Fixed
+    from thinwall_cli.methods.exact.search import Exact
+    from thinwall_cli.methods.sdm.lobes import SemiDiscretized
 
     full = KappaScan(6e5, 1e2, 40, 1e-4, crossings="all")
     first = dataclasses.replace(full, crossings="first")
@@ -393,7 +397,7 @@ class Skimming(SyntheticFloquet):
         return complex((np.log(self.zs(kappa + dk)[i]) - np.log(self.zs(kappa - dk)[i])) / (2 * dk))
 
     def crossing(self, kappa, theta, within=None, classify=True, **_):
-        from thinwall_cli.methods.exact.problem import Crossing
+        from thinwall_cli.methods.counting import Crossing
 
         return Crossing(50.0, 1.04, 1, 2)
 
@@ -403,7 +407,7 @@ def test_a_multiplier_skimming_the_circle_is_held_by_its_radial_motion():
     circle, not toward it, is held by its radial speed once taken out of the count's rate
     (`_rate_of`): the same certified crossing in a tenth of the counts, and a deflation at
     a wrong zero certifies nothing the exact one would not."""
-    from thinwall_cli.methods.boundary import _Evaluation, _rate_of, count_search
+    from thinwall_cli.methods.exact.search import Evaluation, _rate_of, count_search
 
     class Plain(Skimming):
         motion = None  # (the count's own rate only)
@@ -413,9 +417,9 @@ def test_a_multiplier_skimming_the_circle_is_held_by_its_radial_motion():
     assert held.certified and plain.certified
     assert list(held.crossings) == list(plain.crossings) == [50.0]
     assert held.evaluations < plain.evaluations / 5
-    e = _Evaluation(25.0, Skimming().unstable_count(25.0))
+    e = Evaluation(25.0, Skimming().unstable_count(25.0))
     exact = _rate_of(Skimming(), e, 0.1)
     radial = abs(Skimming().motion(25.0, Skimming().zs(25.0)[0]).real) / 0.001  # |d log|z|/dκ| / |log|z||
     assert exact == pytest.approx(radial, rel=0.02) and exact < e.count.kappa_rate / 10
-    missed = _rate_of(Skimming(offset=3e-4j), _Evaluation(25.0, e.count), 0.1)
+    missed = _rate_of(Skimming(offset=3e-4j), Evaluation(25.0, e.count), 0.1)
     assert missed > 3 * exact

@@ -8,7 +8,13 @@ from click.testing import CliRunner
 
 from thinwall_cli.cli import main
 from thinwall_cli.controllers.lifted import lifted_control_model
-from thinwall_cli.controllers.lqg import Weights, closed_loop, cut_surface, design_lqg, kappa_range
+from thinwall_cli.controllers.lqg import (
+    Weights,
+    closed_loop,
+    cut_surface,
+    design_lqg,
+    kappa_range,
+)
 from thinwall_cli.methods.search import KappaScan
 
 from .conftest import CONFIGS
@@ -19,9 +25,9 @@ SCAN = KappaScan(6e5, 1e2, 40, 1e-3)
 
 @pytest.fixture(scope="module")
 def set1():
-    from thinwall_cli.case import load_case
-    from thinwall_cli.studies.machining import arm_of, plant_variant
     from thinwall_cli.part.build import build_workpiece
+    from thinwall_cli.part.files import load_case
+    from thinwall_cli.plant.adapters import arm_of, plant_variant
 
     case = load_case(CONFIGS / "paper" / "fig_4_1.yaml").case
     return plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
@@ -147,7 +153,7 @@ def simulated_closed_loop(plant, ctrl, kappa, rpm, static_force=0.0, per_segment
 def test_rk4_closed_loop_confirms_the_exact_plant_range_not_the_design_models(set1):
     """1500 rpm, arm set 1, designed for 7e4 N/m: on the k = 18 design model the loop is
     stable to 8.1e4, on the converged plant (m = 4) to 7.16e4, on the exact closed loop of
-    the plant (floquet/closed_loop.py) to 7.089e4. The RK4 simulation of the DDE with the
+    the plant (methods/exact/closed_loop.py) to 7.089e4. The RK4 simulation of the DDE with the
     sampled controller decays 1 % inside the exact edge and grows 1 % outside it (measured:
     0.9942 and 1.0016 per revolution) — so it grows well inside the design model's range,
     and the m = 4 check errs on the unsafe side."""
@@ -293,9 +299,9 @@ def test_rk4_closed_loop_confirms_a_lower_edge_of_the_range():
     """Arm set 2 at 1800 rpm, designed for 2e5 N/m: the converged plant (m = 4) is stable on
     [3.9e4, 2.2e5]. The RK4 simulation of the DDE with the sampled controller decays 3 %
     above the lower edge and grows 3 % below it (the triangles of fig 4.2)."""
-    from thinwall_cli.case import load_case
-    from thinwall_cli.studies.machining import arm_of, plant_variant
     from thinwall_cli.part.build import build_workpiece
+    from thinwall_cli.part.files import load_case
+    from thinwall_cli.plant.adapters import arm_of, plant_variant
 
     case = load_case(CONFIGS / "paper" / "fig_4_2.yaml").case
     set2 = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
@@ -343,7 +349,13 @@ def test_settling_is_tuned_until_the_plant_settles_in_time(set1):
     knobs are tried in the order R, R_d, W1-W3 and it stops once the plant settles within
     15 s; the returned weights, designed again and simulated on a plant resolved to < 1 %
     change (m up to 16, not the tuning's m = 8), settle within 15 s too."""
-    from thinwall_cli.controllers.lqg import SettlingWeights, design_settling, plant_response, settling_time, tune_settling
+    from thinwall_cli.controllers.lqg import (
+        SettlingWeights,
+        design_settling,
+        plant_response,
+        settling_time,
+        tune_settling,
+    )
 
     revs = 600  # 40 s at 900 rpm
     res = tune_settling(set1, 7e4, 1.0, 900, SettlingWeights(), Weights(), 15.0, 49.0, revs, 0.02, substeps=4)

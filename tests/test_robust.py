@@ -5,8 +5,14 @@ import control
 import numpy as np
 import pytest
 
-from thinwall_cli.controllers.robust import (generalized_plant, hinf_norm, hinf_synthesis, lft, mu_upper_bound,
-                                        real_mu_of_uncertainty, reduce)
+from thinwall_cli.controllers.robust import (
+    generalized_plant,
+    hinf_norm,
+    hinf_synthesis,
+    lft,
+    mu_upper_bound,
+    reduce,
+)
 
 
 def _random(rng, n, m=None):
@@ -96,11 +102,16 @@ def sdof_arm():
 @pytest.mark.parametrize("m", [1, 2])
 def test_generalized_plant_closed_at_delta_is_the_kappa_isolated_loop(sdof_arm, m):
     """u_δ = −δ y_δ gives κ = κ0 + rδ: the state matrix equals the κ-isolated closed loop of
-    sdm/isolated.closed_loop_map at that κ (same spectrum), and the κ-sweep model of the
+    sdm.isolated.closed_loop_map at that κ (same spectrum), and the κ-sweep model of the
     certificate, with a zero controller, has the multipliers of the isolated lobes' monodromy
     — with one step per pass and with the design model resolved m = 2 times finer."""
     from thinwall_cli.controllers.robust import _isolated_speed
-    from thinwall_cli.methods.sdm.isolated import closed_loop_map, isolated_lift, isolated_monodromy, isolated_steps
+    from thinwall_cli.methods.sdm.isolated import (
+        closed_loop_map,
+        isolated_lift,
+        isolated_monodromy,
+        isolated_steps,
+    )
 
     gp = generalized_plant(sdof_arm, 400, 2e4, 6e4, substeps=m)
     k = gp.nd
@@ -199,13 +210,13 @@ def test_rk4_closed_loop_confirms_the_robust_controllers_converged_edge(robust_r
     import control
     import h5py
 
-    from thinwall_cli.case import load_case
     from thinwall_cli.controllers.lifted import control_model
     from thinwall_cli.controllers.lqg import Controller
     from thinwall_cli.controllers.robust import certified_interval
-    from thinwall_cli.studies.machining import arm_of, plant_variant
     from thinwall_cli.methods.search import KappaScan
     from thinwall_cli.part.build import build_workpiece
+    from thinwall_cli.part.files import load_case
+    from thinwall_cli.plant.adapters import arm_of, plant_variant
 
     from .conftest import CONFIGS
     from .test_lqg import simulated_closed_loop_growth

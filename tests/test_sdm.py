@@ -3,14 +3,25 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from thinwall_cli.studies.machining import plant_variant
-from thinwall_cli.plant.arm import ArmParameters
-from thinwall_cli.plant.periodic import delay_system
-from thinwall_cli.methods.sdm.isolated import closed_loop_map, isolated_lift, isolated_monodromy, isolated_steps
+from thinwall_cli.methods.linalg import block_exponential
+from thinwall_cli.methods.sdm.isolated import (
+    closed_loop_map,
+    isolated_lift,
+    isolated_monodromy,
+    isolated_steps,
+)
 from thinwall_cli.methods.sdm.lifting import lifted_system
-from thinwall_cli.methods.sdm.monodromy import literal_monodromy, literal_step_matrices, reduced_monodromy, spectral_radius
-from thinwall_cli.methods.sdm.steps import block_exponential, step_maps
+from thinwall_cli.methods.sdm.monodromy import (
+    literal_monodromy,
+    literal_step_matrices,
+    reduced_monodromy,
+    spectral_radius,
+)
+from thinwall_cli.methods.sdm.steps import step_maps
+from thinwall_cli.plant.adapters import plant_variant
+from thinwall_cli.plant.arm import ArmParameters
 from thinwall_cli.plant.delay import PeriodicDelaySystem
+from thinwall_cli.plant.periodic import delay_system
 
 MATHIEU_RHO = 0.6129923199095035  # ẍ + ẋ + (1 + 0.1 cos πt) x = 0.5 x(t − 2), Insperger & Stépán
 ARM = ArmParameters(20.0, 0.5, 3e4, 1e6, 5e6, 1.0, 89.44, 31.62, 1e-3)
@@ -42,7 +53,7 @@ def test_reduced_and_literal_monodromy_agree_on_mathieu():
 
 
 def test_batched_exponential_matches_scipy():
-    from thinwall_cli.methods.sdm.steps import expm_batched
+    from thinwall_cli.methods.linalg import expm_batched
 
     rng = np.random.default_rng(3)
     stack = rng.normal(size=(6, 9, 9)) * np.array([0.01, 0.3, 1, 3, 5, 8])[:, None, None]
@@ -68,9 +79,12 @@ def test_compact_monodromy_has_the_reduced_ones_nonzero_spectrum(tube_plants):
     """Fewer history slots where b_j = a_j (inside an element pass; everywhere for the 1-DOF
     model): the same non-zero eigenvalues as the reduced form, on the tube at m = 1 (no slot
     saved) and m = 3, and on the 1-DOF at k = 72."""
-    from thinwall_cli.plant.periodic import sdof_plant
-    from thinwall_cli.methods.sdm.monodromy import compact_monodromies, reduced_monodromies
+    from thinwall_cli.methods.sdm.monodromy import (
+        compact_monodromies,
+        reduced_monodromies,
+    )
     from thinwall_cli.methods.sdm.steps import step_maps
+    from thinwall_cli.plant.periodic import sdof_plant
 
     cases = [(delay_system(tube_plants["passive_arm"], 4e4, 1.0, 60 / 900, m), 18 + 18 * m + 17)
              for m in (1, 3)]
@@ -237,7 +251,7 @@ def test_vectorised_scan_equals_one_kappa_at_a_time(tube_plants, substeps):
     """The batched, chunked monitor equals the monodromy of `delay_system` one κ at a time."""
     from dataclasses import replace
 
-    from thinwall_cli.methods.boundary import SemiDiscretized
+    from thinwall_cli.methods.sdm.lobes import SemiDiscretized
 
     plant = tube_plants["passive_arm"]
     speed = SemiDiscretized(plant, 1.0, substeps).at_speed(1200)
@@ -252,7 +266,7 @@ def test_vectorised_scan_equals_one_kappa_at_a_time(tube_plants, substeps):
 def test_vectorised_isolated_scan_equals_one_kappa_at_a_time(tube_plants):
     from dataclasses import replace
 
-    from thinwall_cli.methods.boundary import Isolated
+    from thinwall_cli.methods.sdm.lobes import Isolated
 
     p = tube_plants["passive_arm"]
     speed = replace(Isolated(p, 1.0, 2).at_speed(1450), max_elements=2 * (18 + 36) ** 2)
@@ -279,7 +293,7 @@ def test_pbh_tests_the_whole_eigenspace_of_a_repeated_eigenvalue():
     assert pbh_stabilizable(A, Q[:, :2]).stabilizable
 
 
-# --- the time-invariant plant: counts on the step characteristic (sdm/invariant.py) -------
+# --- the time-invariant plant: counts on the step characteristic (methods/sdm/invariant.py) -------
 
 def _one_step_roots(kind, kappa, k, rpm):
     """The step roots λ of the 1-DOF semi-discretizations, from the dense one-step maps
@@ -308,8 +322,8 @@ def test_invariant_counts_equal_the_one_step_eigenvalues(kind, k, rpm):
     """The argument principle on u = A − λ^{−k}B counts the step roots outside |λ| = 1 and
     outside |λ| = 0.8^{−1/k} (|z| > 1.25) as the dense one-step eigenvalues do, from below
     the first crossing to 2e6 N/m (up to 68 of 146 roots unstable)."""
-    from thinwall_cli.plant.periodic import sdof_plant
     from thinwall_cli.methods.sdm.invariant import InvariantProblem
+    from thinwall_cli.plant.periodic import sdof_plant
 
     p = sdof_plant(1.0, 1e5, 0.02)
     make = InvariantProblem.sdm if kind == "sdm" else InvariantProblem.isolated
@@ -324,8 +338,8 @@ def test_invariant_counts_equal_the_one_step_eigenvalues(kind, k, rpm):
 def test_invariant_step_roots_are_the_compact_monodromy_multipliers():
     """z = λ^k: the k-th powers of the one-step roots are the production (compact) monodromy's
     multipliers at moderate κ (where the dense product is well conditioned)."""
+    from thinwall_cli.methods.sdm.lobes import SemiDiscretized
     from thinwall_cli.plant.periodic import sdof_plant
-    from thinwall_cli.methods.boundary import SemiDiscretized
 
     p = sdof_plant(1.0, 1e5, 0.02)
     k, rpm, kappa = 36, 900, 2e4
@@ -340,9 +354,9 @@ def test_invariant_step_roots_are_the_compact_monodromy_multipliers():
 def test_invariant_search_equals_the_monitored_search(kind):
     """The count search on the characteristic and the dense-multiplier monitor find the same
     first loss of stability (rtol 1e-6) and multiplier angle, k = 18 and 36."""
-    from thinwall_cli.plant.periodic import sdof_plant
-    from thinwall_cli.methods.boundary import Isolated, SemiDiscretized
+    from thinwall_cli.methods.sdm.lobes import Isolated, SemiDiscretized
     from thinwall_cli.methods.search import KappaScan
+    from thinwall_cli.plant.periodic import sdof_plant
 
     p = sdof_plant(1.0, 1e5, 0.02)
     scan = KappaScan(2e6, 1e2, 60, 1e-6, crossings="first")
@@ -359,9 +373,9 @@ def test_invariant_search_equals_the_monitored_search(kind):
 def test_invariant_stable_set_and_count_function_agree_with_one_step_counts():
     """``crossings: edges`` and ``all`` at k = 72, 500 rpm: between consecutive reported
     crossings the one-step eigenvalues count what the search says."""
-    from thinwall_cli.plant.periodic import sdof_plant
-    from thinwall_cli.methods.boundary import SemiDiscretized
+    from thinwall_cli.methods.sdm.lobes import SemiDiscretized
     from thinwall_cli.methods.search import KappaScan
+    from thinwall_cli.plant.periodic import sdof_plant
 
     p = sdof_plant(1.0, 1e5, 0.02)
     k, rpm = 72, 500
@@ -381,8 +395,8 @@ def test_invariant_stable_set_and_count_function_agree_with_one_step_counts():
 
 
 def test_complex_step_kappa_derivative_of_the_sdm_characteristic():
-    from thinwall_cli.plant.periodic import sdof_plant
     from thinwall_cli.methods.sdm.invariant import InvariantProblem
+    from thinwall_cli.plant.periodic import sdof_plant
 
     p = sdof_plant(1.0, 1e5, 0.02)
     prob = InvariantProblem.sdm(p.A0[0], p.e[0], p.f[0], 1.0, 60 / 1000 / 72, 72, (0.5, 0.5))
@@ -401,9 +415,10 @@ def test_the_stable_set_among_many_multipliers_near_the_circle_is_certified():
     configs/paper/fig_5_6.yaml). Certified, with the first-crossing search's κ_crit."""
     from dataclasses import replace
 
-    from thinwall_cli.plant.periodic import sdof_plant
-    from thinwall_cli.methods.boundary import Fixed, SemiDiscretized, speed_result
+    from thinwall_cli.methods.boundary import Fixed, speed_result
+    from thinwall_cli.methods.sdm.lobes import SemiDiscretized
     from thinwall_cli.methods.search import KappaScan
+    from thinwall_cli.plant.periodic import sdof_plant
 
     model = SemiDiscretized(sdof_plant(2.0, 3e5, 0.03), 1.0, Fixed(18), weights=(0.5, 0.5))
     scan = KappaScan(2e6, 1e2, 60, 1e-6)

@@ -3,9 +3,10 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from thinwall_cli.plant.periodic import sdof_plant
-from thinwall_cli.methods.boundary import Isolated, KappaScan, SemiDiscretized, boundary_at_speed
+from thinwall_cli.methods.boundary import KappaScan, boundary_at_speed
+from thinwall_cli.methods.sdm.lobes import Isolated, SemiDiscretized
 from thinwall_cli.methods.sdof import Sdof, closed_form_kappa, nyquist_kappa
+from thinwall_cli.plant.periodic import sdof_plant
 
 SD = Sdof(1.0, 1e5, 0.02)
 PLANT = sdof_plant(1.0, 1e5, 0.02)

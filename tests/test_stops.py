@@ -145,7 +145,7 @@ def test_the_heartbeat_says_what_a_long_speed_is_doing(jobs):
     terminal."""
     import click
 
-    from thinwall_cli.cli import _Progress
+    from thinwall_cli.cli.common import Progress
 
     beats = []
     out = list(sweep(None, [500.0, 700.0], [0, 1], None, jobs, fn=slow_steps, heartbeat=beats.append, every=0.3))
@@ -154,7 +154,7 @@ def test_the_heartbeat_says_what_a_long_speed_is_doing(jobs):
     assert any(label == "500 rpm" and seconds > 0.8 and text.startswith("step ") and text.endswith("at 500")
                for label, seconds, text in seen), seen
     lines = []
-    printer = _Progress(quiet=False, every=0.0)
+    printer = Progress(quiet=False, every=0.0)
     printer.tty = False
     original = click.echo
     click.echo = lambda message, **kw: lines.append(message)  # noqa: E731

@@ -1,4 +1,4 @@
-"""The lobe curve traced between grid speeds (stability/trace.py) against the 1-DOF closed
+"""The lobe curve traced between grid speeds (methods/trace.py) against the 1-DOF closed
 form (every lobe's minimum is 2kζ(1 + ζ)) and against independent per-speed searches on the
 tube: its points, a lobe minimum between two grid speeds 30 rpm apart, and a cusp."""
 import csv
@@ -7,14 +7,16 @@ import numpy as np
 import pytest
 import yaml
 
-from thinwall_cli.case import LoadedCase, parse_case
-from thinwall_cli.results.export import export_csv
-from thinwall_cli.plant.periodic import sdof_plant
-from thinwall_cli.studies.lobes import run_lobes
-from thinwall_cli.methods.boundary import Exact, KappaScan, speed_result
+from thinwall_cli.case import LoadedCase
+from thinwall_cli.methods.boundary import KappaScan, speed_result
+from thinwall_cli.methods.exact.search import Exact
 from thinwall_cli.methods.sdof import Sdof, closed_form_boundary
 from thinwall_cli.methods.trace import Characteristic, trace_interval
+from thinwall_cli.part.files import parse_case
+from thinwall_cli.plant.periodic import sdof_plant
+from thinwall_cli.results.export import export_csv
 from thinwall_cli.results.store import read_result
+from thinwall_cli.studies.lobes import run_lobes
 
 from .conftest import CONFIGS
 from .test_floquet import fig41  # noqa: F401  (the fig 4.1 plants, a module fixture)
@@ -138,9 +140,9 @@ def test_tube_trace_through_a_cusp_and_then_a_fold_inside_one_interval():
     the fold, with no gap; independent searches just either side of each agree. (The fold
     used to be taken for a cusp at the geometric mean of the two branches, 38 571 N/m, a
     point of neither.)"""
-    from thinwall_cli.case import load_case
-    from thinwall_cli.studies.machining import arm_of, plant_variant
     from thinwall_cli.part.build import build_workpiece
+    from thinwall_cli.part.files import load_case
+    from thinwall_cli.plant.adapters import arm_of, plant_variant
 
     case = load_case(CONFIGS / "paper" / "fig_4_2.yaml").case
 

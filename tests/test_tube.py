@@ -2,10 +2,21 @@
 import numpy as np
 import pytest
 
-from thinwall_cli.part.fem.mesh import TubeGeometry, clamped_nodes, coarseness_warnings, tube_mesh
-from thinwall_cli.part.fem.modal import Material, natural_modes, static_full, static_modal, structural_model
-from thinwall_cli.part.fem.shape import rotation
 from thinwall_cli.part.build import static_check
+from thinwall_cli.part.fem.mesh import (
+    TubeGeometry,
+    clamped_nodes,
+    coarseness_warnings,
+    tube_mesh,
+)
+from thinwall_cli.part.fem.modal import (
+    Material,
+    natural_modes,
+    static_full,
+    static_modal,
+    structural_model,
+)
+from thinwall_cli.part.fem.shape import rotation
 
 MAT = Material(7800.0, 2.1e8, 0.3)
 

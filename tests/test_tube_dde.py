@@ -5,10 +5,10 @@ revolution must match the spectral radius of the converged monodromy."""
 import numpy as np
 import pytest
 
-from thinwall_cli.case import load_case
-from thinwall_cli.studies.machining import arm_of, plant_variant
-from thinwall_cli.plant.periodic import delay_system
 from thinwall_cli.methods.sdm.monodromy import reduced_monodromy, spectral_radius
+from thinwall_cli.part.files import load_case
+from thinwall_cli.plant.adapters import arm_of, plant_variant
+from thinwall_cli.plant.periodic import delay_system
 
 from .conftest import CONFIGS
 

@@ -5,9 +5,16 @@ import pytest
 import yaml
 from scipy.linalg import expm
 
-from thinwall_cli.case import parse_case
-from thinwall_cli.controllers.tuning import (continuous_lqr, delta_from_z, delta_lqr, dual_estimator, extend,
-                                        output_derivative_lqr, with_integrator)
+from thinwall_cli.controllers.tuning import (
+    continuous_lqr,
+    delta_from_z,
+    delta_lqr,
+    dual_estimator,
+    extend,
+    output_derivative_lqr,
+    with_integrator,
+)
+from thinwall_cli.part.files import parse_case
 from thinwall_cli.studies.tune import tune_tree
 
 from .conftest import CONFIGS
@@ -176,7 +183,7 @@ def test_magnetic_bearing_trends_do_not_hinge_on_missing_row_or_dt(sixth_row, dt
 def test_resonator_internal_model_rejects_its_frequency():
     """With a resonator at ω the closed loop tracks r = sin ωt with no steady-state error."""
     from thinwall_cli.controllers.tuning import with_resonator
-    from thinwall_cli.methods.sdm.steps import block_exponential
+    from thinwall_cli.methods.linalg import block_exponential
 
     w = 0.5
     Aa, Ba, Ca, Br = with_resonator(A2, B2, C2, w)

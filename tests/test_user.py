@@ -8,10 +8,11 @@ import pytest
 import yaml
 from click.testing import CliRunner
 
-from thinwall_cli.cli import lobe_summary, main
+from thinwall_cli.cli import main
+from thinwall_cli.cli.lobes import lobe_summary
 from thinwall_cli.results.export import export_csv
-from thinwall_cli.studies.lobes import run_lobes
 from thinwall_cli.results.store import read_result, result_lock
+from thinwall_cli.studies.lobes import run_lobes
 
 from .conftest import CONFIGS
 from .test_lobes import loaded

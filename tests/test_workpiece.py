@@ -9,19 +9,28 @@ import pytest
 import yaml
 from click.testing import CliRunner
 
-from thinwall_cli.case import CaseError, load_case
 from thinwall_cli.cli import main
-from thinwall_cli.part.fem.modal import static_modal
-from thinwall_cli.studies.machining import arm_of, lobe_models
-from thinwall_cli.plant.periodic import ToolModes, tube_plant
-from thinwall_cli.methods.boundary import Exact, KappaScan, speed_result
+from thinwall_cli.errors import CaseError
+from thinwall_cli.methods.boundary import KappaScan, speed_result
+from thinwall_cli.methods.exact.search import Exact
 from thinwall_cli.methods.sdof import Sdof, closed_form_kappa
-from thinwall_cli.results.store import read_result
 from thinwall_cli.part.build import build_workpiece
+from thinwall_cli.part.fem.modal import static_modal
+from thinwall_cli.part.files import load_case
 from thinwall_cli.part.frf import FrfFileError, read_uff, simulated_frfs, write_uff
-from thinwall_cli.part.modal_file import ModalFileError, read_modal_file, write_modal_file
+from thinwall_cli.part.modal_file import (
+    ModalFileError,
+    read_modal_file,
+    write_modal_file,
+)
+from thinwall_cli.part.modes import ToolModes
+from thinwall_cli.plant.adapters import arm_of
+from thinwall_cli.plant.periodic import tube_plant
+from thinwall_cli.results.store import read_result
+from thinwall_cli.studies.lobes import lobe_models
 
 from .conftest import CONFIGS
+
 
 def _part_case(tmp_path, config, name, source, file, drop, **changes):
     """``config`` with the sections ``drop`` removed and its part from ``file`` (``source``);
@@ -195,7 +204,8 @@ def test_the_shipped_modal_file_is_the_fig_4_1_tube(tube):
 
 def test_the_semi_discretization_takes_the_tool_states(tube):
     """SDM on the soft tube with the tool converges to the exact kappa_crit (Richardson)."""
-    from thinwall_cli.methods.boundary import Fixed, SemiDiscretized
+    from thinwall_cli.methods.boundary import Fixed
+    from thinwall_cli.methods.sdm.lobes import SemiDiscretized
 
     km = tube[1].kept_modes
     plant = tube_plant(km, km.tool, None, None, TOOL)
@@ -253,8 +263,8 @@ def test_contact_points_anywhere_on_a_curved_face(tmp_path):
     the ray (angle θ, the contact height), on the curved bore (radius within 1e-4 of 40 mm:
     a quadratic face spans 20° of the circle),
     the isoparametric map sends its reference point there, and γ is a partition of unity."""
-    from thinwall_cli.part.fem.shape import mapped_point
     from thinwall_cli.part.build import mesh_part
+    from thinwall_cli.part.fem.shape import mapped_point
 
     gen = build_workpiece(load_case(CONFIGS / "examples" / "alu_tube.yaml").case)
     path = _mesh_case(tmp_path, "examples/alu_tube.yaml", _write_mesh(gen.mesh.skfem_mesh, tmp_path / "t.vtu"),
@@ -390,8 +400,8 @@ def test_a_tool_identified_from_its_tip_frf(tube, tmp_path):
     """Two tool modes (60 Hz, k 2e5 N/m; 150 Hz, k 1e6 N/m; ζ 0.03), their driving-point
     receptance with 2 % noise as UFF, identified back through `tool.frf`: f within 0.5 %,
     ζ within 10 %, k within 3 %; the exact lobes with it within 2 % of the given tool's."""
-    from thinwall_cli.studies.machining import tool_of
     from thinwall_cli.part.modes import PartModes
+    from thinwall_cli.plant.adapters import tool_of
 
     f, k, z = np.array([60.0, 150.0]), np.array([2e5, 1e6]), np.array([0.03, 0.03])
     w2 = (2 * np.pi * f) ** 2

@@ -6,7 +6,7 @@ description: >
   fig 4.1's (tests/test_workpiece.py); replace the file by your own part's.
 workpiece:
   source: modal
-  file: parts/paper_tube.csv   # relative to this file; the format is docs/file-format.md "Modal file"
+  file: parts/paper_tube.csv   # relative to this file; the format is docs/result-file.md "Modal file"
 modes: {keep: 7}               # the first 7 of the file's 10 modes (modes.compute: all of the file)
 arm:                     # ASSUMPTION: parameter set 1 of fig 4.1
   m2: 20.0

@@ -46,7 +46,7 @@ design:
                            #   r = 1e4's at 1000 rpm; smaller r is where the design changes)
   limit_substeps: [4]      # and r = 1e-2 on the design model resolved 4 steps per pass (the k = 18 model is
                            #   stable at the targets at low speed, so its LQG does nothing there: 300 rpm
-                           #   2.03e4 N/m on m = 1, 6.8e4 on m = 4; docs/methods.md)
+                           #   2.03e4 N/m on m = 1, 6.8e4 on m = 4; docs/methods/lqg.md)
   limit_rtol: 0.01         # the bracket on each limit: 1 %
   weights: {q_y: 1.0, q_x: 1.0e-6, r: 1.0e-2, w: 1.0, v: 1.0e-2}     # fig 4.3's (ASSUMPTION there)
   kappa: {max: 2.0e6, min: 1.0e2, scan_points: 40, rtol: 1.0e-3}     # the closed loop's certified search

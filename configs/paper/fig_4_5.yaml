@@ -52,4 +52,4 @@ design:                   # ch. 4: LQG per design speed (thinwall design)
     duration: 40.0         # s of response from rest (the dissertation: settled within 15 s)
     band: 0.02             # settled: every reading within 2 % of its peak
     target_s: 15.0         # beside table 4.1: R, R_d, W1-W3 tuned until the plant settles within the dissertation's
-                           #   "less than 15 seconds" (design/lqg.tune_settling; table 4.1 kept as published above)
+                           #   "less than 15 seconds" (controllers.lqg.tune_settling; table 4.1 kept as published above)

@@ -9,11 +9,13 @@ from pathlib import Path
 
 import numpy as np
 
-from thinwall_cli.case import load_case
+from thinwall_cli.methods.boundary import boundary_at_speed
 from thinwall_cli.methods.exact.problem import FloquetProblem
-from thinwall_cli.studies.machining import arm_of, kappa_scan, plant_variant
-from thinwall_cli.methods.boundary import Exact, boundary_at_speed
+from thinwall_cli.methods.exact.search import Exact
 from thinwall_cli.part.build import build_workpiece
+from thinwall_cli.part.files import load_case
+from thinwall_cli.plant.adapters import arm_of, plant_variant
+from thinwall_cli.studies.lobes import kappa_scan
 
 case = load_case(Path(__file__).resolve().parents[2] / "configs" / "fig_4_1.yaml").case
 plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))

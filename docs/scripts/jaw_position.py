@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from thinwall_cli.case import load_case
 from thinwall_cli.part.build import build_workpiece, static_check
+from thinwall_cli.part.files import load_case
 
 case = load_case(Path(__file__).resolve().parents[2] / "configs" / "table_3_2.yaml").case
 print(f"{'offset':>6} {'first_jaw_deg':>13} {'jaw elements':>14} {'correlation':>11} {'y1 ours/paper':>14}")

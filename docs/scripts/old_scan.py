@@ -3,7 +3,7 @@
 For the k = 18 SDM lobes of configs/paper/fig_4_1.yaml (both variants, 271 speeds 300–3000 rpm):
 the old search — ρ(κ) − 1 at κ = 0 and 80 geometric points from 1e2 to 1e7 N/m, Brent on
 each sign change, the first stable → unstable one reported — against the certified search
-of stability/search.py on the same model. Prints the speeds where they differ by more than
+of methods/search.py on the same model. Prints the speeds where they differ by more than
 0.1 % and the worst case.
 
 Run: .venv/bin/python docs/scripts/old_scan.py
@@ -14,10 +14,12 @@ import numpy as np
 from scipy.optimize import brentq
 from threadpoolctl import threadpool_limits
 
-from thinwall_cli.case import load_case
-from thinwall_cli.studies.machining import arm_of, kappa_scan, plant_variant
-from thinwall_cli.methods.boundary import SemiDiscretized, boundary_at_speed
+from thinwall_cli.methods.boundary import boundary_at_speed
+from thinwall_cli.methods.sdm.lobes import SemiDiscretized
 from thinwall_cli.part.build import build_workpiece
+from thinwall_cli.part.files import load_case
+from thinwall_cli.plant.adapters import arm_of, plant_variant
+from thinwall_cli.studies.lobes import kappa_scan
 
 case = load_case(Path(__file__).resolve().parents[2] / "configs" / "fig_4_1.yaml").case
 work = build_workpiece(case)

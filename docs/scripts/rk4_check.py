@@ -15,11 +15,13 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 from tests.test_tube_dde import simulated_growth  # noqa: E402
-from thinwall_cli.case import load_case  # noqa: E402
+from thinwall_cli.methods.boundary import speed_result
 from thinwall_cli.methods.exact.problem import FloquetProblem  # noqa: E402
-from thinwall_cli.studies.machining import arm_of, kappa_scan, plant_variant  # noqa: E402
-from thinwall_cli.methods.boundary import Exact, speed_result  # noqa: E402
+from thinwall_cli.methods.exact.search import Exact
 from thinwall_cli.part.build import build_workpiece  # noqa: E402
+from thinwall_cli.part.files import load_case  # noqa: E402
+from thinwall_cli.plant.adapters import arm_of, plant_variant
+from thinwall_cli.studies.lobes import kappa_scan
 
 case = load_case(ROOT / "configs" / "fig_4_1.yaml").case
 work = build_workpiece(case)

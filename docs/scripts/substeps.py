@@ -7,10 +7,13 @@ Run: .venv/bin/python docs/scripts/substeps.py
 """
 from pathlib import Path
 
-from thinwall_cli.case import load_case
-from thinwall_cli.studies.machining import kappa_scan, plant_variant
-from thinwall_cli.methods.boundary import Exact, SemiDiscretized, boundary_at_speed
+from thinwall_cli.methods.boundary import boundary_at_speed
+from thinwall_cli.methods.exact.search import Exact
+from thinwall_cli.methods.sdm.lobes import SemiDiscretized
 from thinwall_cli.part.build import build_workpiece
+from thinwall_cli.part.files import load_case
+from thinwall_cli.plant.adapters import plant_variant
+from thinwall_cli.studies.lobes import kappa_scan
 
 case = load_case(Path(__file__).resolve().parents[2] / "configs" / "fig_4_1.yaml").case
 plant = plant_variant(build_workpiece(case), "no_arm", None)

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from thinwall_cli.case import load_case
 from thinwall_cli.part.build import build_workpiece
+from thinwall_cli.part.files import load_case
 from thinwall_cli.part.frf import simulated_frfs, write_uff
 
 case = load_case(Path(__file__).resolve().parents[2] / "configs" / "fig_4_1.yaml").case

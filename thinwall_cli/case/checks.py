@@ -40,7 +40,7 @@ def _tune_checks(t: Tune):
         yield (("tune", "sweeps"), "an estimator section for observer-based sweeps", "none")
 
 
-def _cross_checks(case: Case):
+def cross_checks(case: Case):
     """Constraints between sections: yields (key path, expected, found)."""
     if case.tune is not None:
         yield from _tune_checks(case.tune)

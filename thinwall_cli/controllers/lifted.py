@@ -18,9 +18,10 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from thinwall_cli.plant.periodic import PeriodicPlant, delay_system
-from thinwall_cli.methods.sdm.lifting import lifted_matrices
+from thinwall_cli.errors import DesignFailed
 from thinwall_cli.methods.pbh import pbh_stabilizable
+from thinwall_cli.methods.sdm.lifting import lifted_matrices
+from thinwall_cli.plant.periodic import PeriodicPlant, delay_system
 
 # minimal realisation: SLICOT TB01PD with its own balancing (equil="S": A, B and C of the lift
 # differ by 1e9 in size even after scaling the inputs and outputs, because the states are
@@ -102,14 +103,14 @@ def control_model(plant: PeriodicPlant, kappa: float, overlap: float, rpm: float
 
     Raises
     ------
-    ArithmeticError
+    DesignFailed
         If the realisation removed an eigenvalue on or outside the unit circle.
     """
     G = lifted_control_model(plant, kappa, overlap, rpm, substeps, force_scale)
     M = minimal_realisation(G, tol)
     removed = _removed(np.linalg.eigvals(G.A), np.linalg.eigvals(M.A))
     if removed.size and np.abs(removed).max() >= 1.0:
-        raise ArithmeticError(f"the minimal realisation removed unstable eigenvalues {removed[np.abs(removed) >= 1]}")
+        raise DesignFailed(f"the minimal realisation removed unstable eigenvalues {removed[np.abs(removed) >= 1]}")
     k = G.ninputs
     return ControlModel(G, M, force_scale, output_scale(plant, force_scale), (k + 1) * plant.n, removed,
                         _response_error(G, M))

@@ -27,10 +27,16 @@ import control
 import numpy as np
 import scipy.linalg as sla
 
-from thinwall_cli.plant.periodic import PeriodicPlant
-from thinwall_cli.methods.boundary import _ExactSpeed, _OwnMonitor
+from thinwall_cli.controllers.lifted import (
+    ControlModel,
+    control_model,
+    lifted_control_model,
+)
+from thinwall_cli.errors import DesignFailed, NoSteadyState
+from thinwall_cli.methods.exact.search import ExactSpeed
+from thinwall_cli.methods.monitored import OwnMonitor
 from thinwall_cli.methods.search import KappaScan
-from thinwall_cli.controllers.lifted import ControlModel, control_model, lifted_control_model
+from thinwall_cli.plant.periodic import PeriodicPlant
 
 
 @dataclass(frozen=True)
@@ -106,7 +112,7 @@ def design_lqg(plant: PeriodicPlant, kappa: float, overlap: float, rpm: float,
 
     Raises
     ------
-    ArithmeticError
+    DesignFailed
         If the designed closed loop is not stable (ρ ≥ 1) or a Riccati residual is large.
     """
     cm = control_model(plant, kappa, overlap, rpm, substeps)
@@ -144,7 +150,7 @@ def _kalman(A, B, C, weights: Weights):
 def _checked(ctrl: Controller, what: str, rpm: float, kappa: float, r1: float, r2: float) -> Controller:
     rho = float(np.abs(np.linalg.eigvals(closed_loop(ctrl.model.minimal, ctrl))).max())
     if rho >= 1.0 or max(r1, r2) > 1e-6:
-        raise ArithmeticError(f"{what} design at {rpm:g} rpm, kappa = {kappa:g}: closed-loop rho = {rho:.6f}, "
+        raise DesignFailed(f"{what} design at {rpm:g} rpm, kappa = {kappa:g}: closed-loop rho = {rho:.6f}, "
                               f"Riccati residuals {r1:.1e}, {r2:.1e}")
     return replace(ctrl, design_rho=rho, riccati_residual=max(r1, r2))
 
@@ -176,7 +182,11 @@ def design_settling(plant: PeriodicPlant, kappa: float, overlap: float, rpm: flo
     (W_j s_y², R s_u², q_i s_y²). The law is v = −K̃ [x̂(i|i); x_i; u], u⁺ = u + Δv: the force
     of a revolution is fixed one revolution ahead (u is a state of (4.6)), so the controller
     has D = 0 and state [ξ = x̂(i|i−1); x_i; u]."""
-    from thinwall_cli.controllers.tuning import delta_from_z, output_derivative_lqr, with_integrator
+    from thinwall_cli.controllers.tuning import (
+        delta_from_z,
+        output_derivative_lqr,
+        with_integrator,
+    )
 
     cm = control_model(plant, kappa, overlap, rpm, substeps, force_scale)
     G = cm.minimal
@@ -210,7 +220,7 @@ def closed_loop(plant_lift: control.StateSpace, ctrl: Controller) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class _ClosedLoopSpeed(_OwnMonitor):
+class _ClosedLoopSpeed(OwnMonitor):
     """The closed loop at one speed as a `search.SpeedModel`: its own monodromy (the
     closed-loop map over a revolution) is the monitor, refined like the SDM's."""
 
@@ -248,7 +258,7 @@ class KappaRange:
         return bool(self.stable_at_target and self.low <= lo and self.high >= hi)
 
     def group(self, **attrs) -> dict:
-        """The result-file group of the range (docs/file-format.md)."""
+        """The result-file group of the range (docs/result-file.md)."""
         return {"low": self.low, "high": self.high, "crossings": self.crossings, "directions": self.directions,
                 "stable_set": np.array(self.stable, dtype=float).reshape(-1, 2),
                 "@attrs": {"stable_at_target": self.stable_at_target, "certified": self.certified, **attrs}}
@@ -264,16 +274,16 @@ def kappa_range(plant: PeriodicPlant, ctrl: Controller, target: float, overlap: 
 def plant_range(plant: PeriodicPlant, ctrl, target: float, overlap: float, rpm: float,
                 scan: KappaScan) -> KappaRange:
     """The stable κ interval of the fixed controller on the plant itself: the exact closed
-    loop of the DDE and the sampled lifted controller (floquet/closed_loop.py: no
+    loop of the DDE and the sampled lifted controller (methods/exact/closed_loop.py: no
     discretization of the plant; the readings at the start of each pass and the forces held
     over it, as in the design model), by the exact method's certified count search.
     ``ctrl`` has A, B, C, D in scaled signals and ``model`` (or y_scale, force_scale)."""
     from thinwall_cli.methods.exact.closed_loop import ClosedLoopProblem
 
-    speed = _ExactSpeed(ClosedLoopProblem.from_plant(plant, 60.0 / rpm, overlap, ctrl))  # the exact lobes' count search
+    speed = ExactSpeed(ClosedLoopProblem.from_plant(plant, 60.0 / rpm, overlap, ctrl))  # the exact lobes' count search
     if scan.crossings == "first" or not 0 < target < scan.kappa_max:
         return stable_interval(speed, target, scan)
-    # A count here is ~4x an open-loop one (floquet/closed_loop.py), so the search covers only what the range needs:
+    # A count here is ~4x an open-loop one (methods/exact/closed_loop.py), so the search covers only what the range needs:
     # stable from 0 to a first loss of stability above the target (the common case: the
     # first-crossing search certifies it); else the stable set up to the target, which fixes
     # the range when the loop is unstable at the target (the highest stable interval below
@@ -289,7 +299,7 @@ def plant_range(plant: PeriodicPlant, ctrl, target: float, overlap: float, rpm: 
 
 def stable_interval(speed, target: float, scan: KappaScan) -> KappaRange:
     """`KappaRange` around ``target`` from the certified search on any closed loop offering
-    `search.SpeedModel` with its own monitor (`stability.lobes._OwnMonitor`, which
+    `search.SpeedModel` with its own monitor (`monitored.OwnMonitor`, which
     narrows every bracket to 5 %: either edge of the range can be any crossing)."""
     res = speed.search(scan)
     ks, counts = np.asarray(res.crossings, dtype=float), np.asarray(res.counts_after, dtype=int)
@@ -370,7 +380,7 @@ def resolved_design(plant: PeriodicPlant, target: float, overlap: float, rpm: fl
         if dis <= tol:
             break
     if best is None:
-        raise ArithmeticError(f"LQG design at {rpm:g} rpm, kappa = {target:g}: no resolution {list(ladder)} gives a design")
+        raise DesignFailed(f"LQG design at {rpm:g} rpm, kappa = {target:g}: no resolution {list(ladder)} gives a design")
     dis, m, ctrl, model, exact = best
     return ResolvedDesign(m, ctrl, model, exact, bool(dis <= tol), np.array(rows, dtype=float), tol)
 
@@ -393,7 +403,7 @@ def cut_surface(plant: PeriodicPlant, ctrl: Controller, kappa: float, overlap: f
     G, A, b = _forced_loop(plant, ctrl, kappa, overlap, rpm, static_force, substeps)
     rho = np.abs(np.linalg.eigvals(A)).max()
     if rho >= 1:
-        raise ArithmeticError(f"the closed loop is unstable at kappa = {kappa:g} (rho = {rho:.4f}): no steady cut")
+        raise NoSteadyState(f"the closed loop is unstable at kappa = {kappa:g} (rho = {rho:.4f}): no steady cut")
     z = np.linalg.solve(np.eye(A.shape[0]) - A, b)
     return np.asarray(G.C) @ z[:G.nstates] * ctrl.model.output_scale
 
@@ -458,7 +468,7 @@ def tune_settling(plant: PeriodicPlant, kappa: float, overlap: float, rpm: float
     on the plant (the response on the plant with ``plant_substeps`` sub-steps per pass, the
     controller designed on ``substeps``) meets ``target_s``. One knob at a time in the order
     R, R_d, W1, W2, W3 (cheaper force first: on our arm the slow mode is the force building up,
-    docs/methods.md), each tried at ``factors`` × its current value and set to the best;
+    docs/methods/lqg.md), each tried at ``factors`` × its current value and set to the best;
     stops as soon as the target is met, else returns the best reached."""
     T = 60.0 / rpm
     t = np.arange(revolutions + 1) * T
@@ -542,7 +552,7 @@ def controlled_limit(plant: PeriodicPlant, overlap: float, rpm: float, scan: Kap
     local maximum of the targets tried: a lower bound of what the family can do, each value
     certified, not a proof that no other target does better."""
     from thinwall_cli.methods.exact.closed_loop import ClosedLoopProblem
-    from thinwall_cli.methods.boundary import _ExactSpeed
+    from thinwall_cli.methods.exact.search import ExactSpeed
 
     tried, designs, bounded = {}, {}, []
     first = replace(scan, crossings="first")
@@ -571,7 +581,7 @@ def controlled_limit(plant: PeriodicPlant, overlap: float, rpm: float, scan: Kap
             if unstable_at(problem, 0.0):  # unstable in free air: no cut is safe to start
                 tried[kt] = 0.0
                 return 0.0
-            speed = _ExactSpeed(problem)
+            speed = ExactSpeed(problem)
             r = stable_interval(speed, 0.0, first)
             tried[kt] = float(r.high) if r.certified and r.low == 0.0 and r.stable_at_target else 0.0
             designs[kt] = (ctrl, speed)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from thinwall_cli.controllers.tuning import DualEstimator, TunedGain
-from thinwall_cli.methods.sdm.steps import block_exponential
+from thinwall_cli.methods.linalg import block_exponential
 
 
 def regulator_step(gain: TunedGain, B_ref: np.ndarray, t_final: float, samples: int = 2001,

@@ -1,12 +1,12 @@
 """Robust chatter suppression by μ-synthesis (ch. 5): a controller for a whole κ range.
 
-**Generalised plant (5.17, fig 5.2).** The κ-isolated lift of sdm/isolated.py at one speed
+**Generalised plant (5.17, fig 5.2).** The κ-isolated lift of methods/sdm/isolated.py at one speed
 (k = 18 samples per revolution): X⁺ = A_r X + B_1r F̃_a + B_2r f̃, ỹ = C_r X + D_1r F̃_a +
 D_2r f̃, where f̃ is the cutting force of each pass. With κ = κ₀ + r δ, δ ∈ [−1, 1], the
 nominal is folded into the plant and the uncertainty is the channel y_δ = r z̃ → u_δ = −δ y_δ,
 z̃ = ỹ_i − μ ỹ_{i−1}, so f̃ = −κ z̃ + w_p (w_p: the performance input, a cutting-force
 disturbance on every pass). Signals are scaled (forces in N, displacements in units of the
-largest static tool compliance, design/lifted.output_scale), so κ enters as κ s_y.
+largest static tool compliance, controllers.lifted.output_scale), so κ enters as κ s_y.
 
 * state [X; ỹ_{i−1}] (the readings of the revolution just completed);
 * inputs [u_δ (k), w_p (k), w_n (k), F̃_a (k)]: w_n sensor noise (weight ``noise``) — the
@@ -14,8 +14,8 @@ largest static tool compliance, design/lifted.output_scale), so κ enters as κ 
 * outputs [y_δ (k), e = (ỹ_i, 0.1 λ̃, 0.1 F̃_a) (3k), y_m = ỹ_{i−1} + noise·w_n (k)].
 
 The controller reads the readings of the revolution just completed and returns the forces
-of this one, the timing of design/lqg.py, so it closes on the ch. 2 lift
-(design/lifted.lifted_control_model) unchanged: the converged-plant check.
+of this one, the timing of controllers/lqg.py, so it closes on the ch. 2 lift
+(controllers.lifted.lifted_control_model) unchanged: the converged-plant check.
 
 **Discrete H∞ throughout.** SLICOT SB10DD (discrete, fixed γ) inside a bisection on γ;
 every γ is verified (closed-loop spectral radius < 1, ‖·‖∞ ≤ γ by AB13DD), because SB10DD
@@ -43,10 +43,11 @@ import control
 import numpy as np
 import scipy.linalg as sla
 
-from thinwall_cli.plant.periodic import PeriodicPlant
-from thinwall_cli.methods.sdm.isolated import isolated_lift, isolated_steps
-from thinwall_cli.methods.boundary import _OwnMonitor
 from thinwall_cli.controllers.lifted import output_scale
+from thinwall_cli.errors import DesignFailed
+from thinwall_cli.methods.monitored import OwnMonitor
+from thinwall_cli.methods.sdm.isolated import isolated_lift, isolated_steps
+from thinwall_cli.plant.periodic import PeriodicPlant
 
 
 @dataclass(frozen=True)
@@ -185,7 +186,7 @@ def hinf_synthesis(P: control.StateSpace, nmeas: int, ncon: int, gamma_start: fl
 
     Raises
     ------
-    ArithmeticError
+    DesignFailed
         If no γ up to ``gamma_max`` is achieved."""
     from slycot import sb10dd, tb01id
 
@@ -212,7 +213,7 @@ def hinf_synthesis(P: control.StateSpace, nmeas: int, ncon: int, gamma_start: fl
     lo, best, gamma = 0.0, None, gamma_start
     while best is None:
         if gamma > gamma_max:
-            raise ArithmeticError(f"H-infinity synthesis: no stabilising controller with norm below {gamma_max:g}")
+            raise DesignFailed(f"H-infinity synthesis: no stabilising controller with norm below {gamma_max:g}")
         best = attempt(gamma)
         if best is None:
             lo, gamma = gamma, 10 * gamma
@@ -376,7 +377,7 @@ def dk_iteration(gp: GeneralizedPlant, iterations: int = 4, thetas: np.ndarray |
 # -- certificate: the κ sweep of the closed loop -------------------------------------------
 
 @dataclass(frozen=True)
-class _IsolatedClosedLoop(_OwnMonitor):
+class _IsolatedClosedLoop(OwnMonitor):
     """The κ-isolated plant (k = 18) with the controller in the loop as a `search.SpeedModel`:
     per κ the closed-loop revolution map of [X; ỹ_{i−1}; ξ], built by stepping through the
     passes (no (I + κD₂)⁻¹: its entries grow like (κ‖D‖)^k). The controller reads the scaled
@@ -418,12 +419,17 @@ def _isolated_speed(plant: PeriodicPlant, rpm: float, K: control.StateSpace, ove
 def certified_interval(plant: PeriodicPlant, rpm: float, K: control.StateSpace, target: float, scan,
                        overlap: float = 1.0, substeps: int | str | None = None, design_substeps: int = 1):
     """The stable κ interval around ``target`` of the closed loop with controller K, by the
-    certified search (design/lqg.stable_interval): on the κ-isolated design model with
+    certified search (controllers.lqg.stable_interval): on the κ-isolated design model with
     ``design_substeps`` (``substeps`` None), on the ch. 2 lift semi-discretized ``substeps`` times finer with
-    the same 18 samples (the converged plant: design/lqg.kappa_range), or, with ``substeps="exact"``, on
-    the exact closed loop of the plant (design/lqg.plant_range)."""
-    from thinwall_cli.controllers.lqg import Controller, kappa_range, plant_range, stable_interval
+    the same 18 samples (the converged plant: controllers.lqg.kappa_range), or, with ``substeps="exact"``, on
+    the exact closed loop of the plant (controllers.lqg.plant_range)."""
     from thinwall_cli.controllers.lifted import control_model
+    from thinwall_cli.controllers.lqg import (
+        Controller,
+        kappa_range,
+        plant_range,
+        stable_interval,
+    )
 
     if substeps is None:
         return stable_interval(_isolated_speed(plant, rpm, K, overlap, design_substeps), target, scan)
@@ -449,7 +455,7 @@ class Reduction:
 
 
 def reduce(G: control.StateSpace, tol: float = 1e-8, order: int | None = None) -> Reduction:
-    """Minimal realisation (design/lifted.minimal_realisation) and discrete balanced
+    """Minimal realisation (controllers.lifted.minimal_realisation) and discrete balanced
     truncation of the stable part (ordered real Schur form, the unstable part kept whole):
     the stable states whose Hankel singular value is below ``tol`` × the largest go, or the
     stable part is cut to leave ``order`` states in all."""

@@ -2,7 +2,7 @@
 
 The semi-discretized methods and the controllers' closed loops offer, at a speed, a
 *monitor*: the multipliers of their own monodromy for a batch of κ (the exact method has its
-own monitor of exact counts, `stability.lobes.count_search`). The search walks
+own monitor of exact counts, `exact.search.count_search`). The search walks
 κ ∈ [0, κ_max] in the parameter t = asinh(κ/κ_min) (linear near 0, logarithmic above κ_min)
 and keeps an interval [t_a, t_b] only when
 

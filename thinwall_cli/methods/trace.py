@@ -2,7 +2,7 @@
 
 A boundary branch is a curve of (T, κ, θ), T = 60/Ω the revolution, on which e^{iθ} is a
 multiplier: F(T, κ, θ) = log(λ e^{−iθ}) = 0, λ the eigenvalue of Ψ_{T,κ}(e^{iθ}) nearest
-e^{iθ} (floquet/exact.py; the segment durations are T/P). Two real equations in three
+e^{iθ} (methods/exact/problem.py; the segment durations are T/P). Two real equations in three
 unknowns: a curve, followed by pseudo-arclength continuation in x = (100 log T, log κ, θ)
 (a unit of the first is a 1 % change of speed, so that a lobe of the soft tube, a few %
 wide, or of a stiff part, 0.2 %, is not a needle in these variables):
@@ -46,10 +46,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
-from thinwall_cli.parallel import activity
-from thinwall_cli.methods.exact.problem import FloquetProblem, _revolution
-from thinwall_cli.methods.sdm.steps import expm_batched
+from thinwall_cli.methods.exact.problem import FloquetProblem, revolution_product
+from thinwall_cli.methods.linalg import expm_batched
 from thinwall_cli.methods.search import KappaScan
+from thinwall_cli.parallel import activity
 
 TRACE_VERSION = 2  # raised when a stored trace would be traced otherwise now (2: folds); a stored one of another is traced again
 NO_BOUNDARY = "no certified boundary in (0, kappa_max]: unstable at kappa = 0, stable to kappa_max, or not certified"
@@ -101,7 +101,7 @@ class Characteristic:
         z = np.exp(1j * th)
         M = self.base.exponents(np.exp(u), 1.0 / z) * np.exp(a / self.scale)[:, None, None, None]
         with np.errstate(over="ignore", invalid="ignore"):
-            Psi = _revolution(expm_batched(M))
+            Psi = revolution_product(expm_batched(M))
         ok = np.all(np.isfinite(Psi), axis=(1, 2))
         if ok.any():
             lam = np.linalg.eigvals(Psi[ok])
@@ -112,7 +112,7 @@ class Characteristic:
 
     def jacobian(self, x: np.ndarray, h: float = 1e-7) -> tuple[np.ndarray, np.ndarray]:
         """(F(x) as 2 reals, the 2 × 3 real Jacobian) by forward differences, one batch.
-        Ψ depends on κ and θ only through c = κ(1 − μe^{−iθ}) (floquet/exact.py), so one
+        Ψ depends on κ and θ only through c = κ(1 − μe^{−iθ}) (methods/exact/problem.py), so one
         difference in log κ gives d log λ/dc and with it both columns (as in
         `FloquetProblem.crossing`), unless c is near 0."""
         with np.errstate(over="ignore"):  # (a diverged corrector iterate: F is not finite there)
@@ -196,7 +196,7 @@ def _count_below(ch: Characteristic, a: float, kappa: float):
 
 def _lowest(ch: Characteristic, a: float, scan: KappaScan):
     """The lowest loss of stability at T = e^a by the certified search: (u, θ) or None."""
-    from thinwall_cli.methods.boundary import count_search
+    from thinwall_cli.methods.exact.search import count_search
 
     res = count_search(ch.problem(a), replace(scan, crossings="first"))
     if res.count_at_zero > 0 or not np.isfinite(res.kappa_crit) or not res.certified:

@@ -1,6 +1,6 @@
 """What a worker is doing inside one long speed, for the progress lines.
 
-A sweep (stability/sweep.py) gives each task a directory; while the task runs, the search
+A sweep (parallel/sweep.py) gives each task a directory; while the task runs, the search
 code calls `report` with a short text ("exact count of unstable multipliers at kappa =
 6.457e+05 N/m (count 45)"), which is
 written (at most once a second, atomically) to ``<dir>/<pid>.txt`` with the speed and the

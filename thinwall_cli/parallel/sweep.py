@@ -20,25 +20,10 @@ import tempfile
 import threading
 from typing import Iterable, Iterator
 
-from threadpoolctl import threadpool_limits
-
+from thinwall_cli.errors import WorkerDied
 from thinwall_cli.parallel import activity
 
-from thinwall_cli.methods.boundary import Boundary, KappaScan, SdofExact, boundary_at_speed, sdof_boundary
-
 BACKENDS = ("loky", "dask")
-
-
-class WorkerDied(RuntimeError):
-    """A worker process died twice on the same speeds."""
-
-
-def evaluate(model, rpm: float, scan: KappaScan) -> Boundary:
-    """One speed, single-threaded BLAS (top-level, so workers can unpickle it)."""
-    with threadpool_limits(limits=1):
-        if isinstance(model, SdofExact):
-            return sdof_boundary(model, rpm)
-        return boundary_at_speed(model, rpm, scan)
 
 
 _WATCHED: list[int] = []
@@ -66,7 +51,6 @@ def _watch_parent(interval: float = 0.5) -> None:
     threading.Thread(target=watch, name="thinwall-parent-watch", daemon=True).start()
 
 
-
 def _indexed(fn, model, index, rpm, scan, where=None):
     _watch_parent()
     activity.begin(where, _label(rpm))
@@ -76,21 +60,21 @@ def _indexed(fn, model, index, rpm, scan, where=None):
         activity.end()
 
 
-def sweep(model, speeds, indices: Iterable[int], scan: KappaScan, jobs: int = 1,
-          backend: str = "loky", scheduler: str | None = None, fn=evaluate,
-          warn=None, heartbeat=None, every: float = 5.0) -> Iterator[tuple[int, Boundary]]:
-    """The boundaries at ``speeds[index]`` for ``index`` in ``indices``, as they complete.
+def sweep(model, speeds, indices: Iterable[int], scan, jobs: int = 1,
+          backend: str = "loky", scheduler: str | None = None, fn=None,
+          warn=None, heartbeat=None, every: float = 5.0) -> Iterator[tuple[int, object]]:
+    """``fn(model, speeds[index], scan)`` for ``index`` in ``indices``, as they complete.
 
     Parameters
     ----------
-    model : StabilityModel or SdofExact
-        Picklable; evaluated per speed with BLAS pinned to one thread.
+    model : object
+        Picklable; passed to ``fn`` per speed (a stability model, a trace's characteristic).
     speeds : array_like
         Spindle speeds (rev/min).
     indices : iterable of int
         Which speeds to compute (a resumed sweep passes the missing ones).
-    scan : KappaScan
-        κ range (N/m) and search settings.
+    scan : object
+        Passed to ``fn`` (a `methods.search.KappaScan`).
     jobs : int
         Worker processes (loky) or LocalCluster workers (dask).
     backend : {"loky", "dask"}
@@ -98,7 +82,8 @@ def sweep(model, speeds, indices: Iterable[int], scan: KappaScan, jobs: int = 1,
         ``tcp://host:8786``), or on a LocalCluster of ``jobs`` single-threaded worker
         processes when no address is given.
     fn : callable
-        ``fn(model, rpm, scan)`` per speed (`evaluate`; tests pass others).
+        ``fn(model, rpm, scan)`` per speed, a top-level function (so workers can unpickle it),
+        e.g. `methods.boundary.speed_boundary`.
     warn : callable, optional
         Gets the message when a dead worker's speeds are retried.
     heartbeat : callable, optional
@@ -107,9 +92,9 @@ def sweep(model, speeds, indices: Iterable[int], scan: KappaScan, jobs: int = 1,
 
     Yields
     ------
-    (int, Boundary)
-        The index and its boundary, in completion order; bit-identical for any ``jobs`` and
-        backend.
+    (int, object)
+        The index and ``fn``'s result, in completion order; bit-identical for any ``jobs``
+        and backend.
 
     Raises
     ------

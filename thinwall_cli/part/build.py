@@ -15,10 +15,18 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
-from thinwall_cli.case import Case, CaseError
+from thinwall_cli.case import Case
+from thinwall_cli.errors import CaseError
 from thinwall_cli.part.fem.calibrate import CalibrationResult, calibrate_length
-from thinwall_cli.part.fem.mesh import (TubeGeometry, TubeMesh, clamped_nodes, clamped_points, coarseness_warnings, size_warnings,
-                        tube_mesh)
+from thinwall_cli.part.fem.mesh import (
+    TubeGeometry,
+    TubeMesh,
+    clamped_nodes,
+    clamped_points,
+    coarseness_warnings,
+    size_warnings,
+    tube_mesh,
+)
 from thinwall_cli.part.fem.modal import (
     Material,
     ModalModel,
@@ -29,12 +37,24 @@ from thinwall_cli.part.fem.modal import (
     static_modal,
     structural_model,
 )
-from thinwall_cli.part.fem.shape import Contact, contact_positions, mapped_point, rotation, shape_matrix
+from thinwall_cli.part.fem.shape import (
+    Contact,
+    contact_positions,
+    mapped_point,
+    rotation,
+    shape_matrix,
+)
 from thinwall_cli.part.frf import FrfFileError, Identification, identify, read_uff
-from thinwall_cli.part.mesh_file import MeshFileError, aspect_warnings, boundary_faces, group_nodes, read_mesh, surface_points
+from thinwall_cli.part.mesh_file import (
+    MeshFileError,
+    aspect_warnings,
+    boundary_faces,
+    group_nodes,
+    read_mesh,
+    surface_points,
+)
 from thinwall_cli.part.modal_file import read_modal_file
-from thinwall_cli.part.modes import PartModes
-from thinwall_cli.plant.periodic import ToolModes
+from thinwall_cli.part.modes import PartModes, ToolModes
 
 
 @dataclass(frozen=True)
@@ -163,7 +183,7 @@ def modal_workpiece(case: Case) -> Workpiece:
 def frf_workpiece(case: Case) -> Workpiece:
     """The part of a ``workpiece.source: frf`` case: the modes identified from its UFF file
     (frf.py), the first ``modes.compute`` of them (default: all)."""
-    from thinwall_cli.case import frf_nodes
+    from thinwall_cli.part.files import frf_nodes
 
     wp = case.workpiece
     nodes = frf_nodes(case)

@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
+from thinwall_cli.errors import FrfFileError
 from thinwall_cli.part.modes import PartModes
 
 STABLE_FREQUENCY, STABLE_DAMPING = 0.01, 0.05
@@ -46,10 +47,6 @@ CLUSTER_WIDTH, PERSISTENCE = 0.005, 0.25
 RANK_RATIO = 0.05
 SPURIOUS = 1e-3  # a pole whose modal constants are below this fraction of the largest pole's is noise
 _CONVERT = {8: lambda w: 1.0, 11: lambda w: 1.0 / (1j * w), 12: lambda w: -1.0 / w ** 2}  # displacement, velocity, acceleration
-
-
-class FrfFileError(ValueError):
-    """A UFF file that cannot be used; ``str()`` names the file, what was expected and found."""
 
 
 @dataclass(frozen=True)

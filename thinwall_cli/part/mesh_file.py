@@ -20,6 +20,8 @@ from pathlib import Path
 import numpy as np
 import skfem
 
+from thinwall_cli.errors import MeshFileError
+
 # meshio cell type → our element name, scikit-fem scalar element, integration order
 ELEMENTS = {"hexahedron": ("hex8", skfem.ElementHex1), "hexahedron27": ("hex27", skfem.ElementHex2),
             "tetra10": ("tet10", skfem.ElementTetP2)}
@@ -33,11 +35,6 @@ REFUSED = {
 }
 UNITS = {"m": 1.0, "mm": 1e-3}
 _AXES = {"z": (0, 1, 2), "x": (1, 2, 0), "y": (2, 0, 1)}  # new (x, y, z) = old columns: the axis becomes z
-
-
-class MeshFileError(ValueError):
-    """A mesh file or contact path that cannot be used; ``str()`` names the file, what was
-    expected and what was found."""
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""The modal file: a part's modal model at the contacts, from any FE code (docs/file-format.md,
+"""The modal file: a part's modal model at the contacts, from any FE code (docs/result-file.md,
 "Modal file"). NPZ, HDF5 (datasets at the root) or CSV (one row per mode), SI units:
 
 ==================  ========  ===================================================================
@@ -29,16 +29,12 @@ from pathlib import Path
 
 import numpy as np
 
+from thinwall_cli.errors import ModalFileError
 from thinwall_cli.part.modes import PartModes
 
 KEYS = ("omega2", "frequency_hz", "damping_ratio", "tool_radial", "arm_radial", "angle_deg")
 SUFFIXES = (".npz", ".h5", ".hdf5", ".csv")
 UNITS = {"mode": "-", "frequency_hz": "Hz", "omega2": "rad^2/s^2", "damping_ratio": "-"}
-
-
-class ModalFileError(ValueError):
-    """A modal file that cannot be used; ``str()`` names the file, the key, what was expected
-    and what was found."""
 
 
 def _fail(path, key, expected, found):
@@ -105,7 +101,7 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
                 _fail(path, f"{face}_<i>", f"columns {face}_1 … {face}_{len(idx)}", f"{face}_{idx}")
             out[f"{face}_radial"] = np.array([cols.pop(f"{face}_{i}") for i in idx])
     if cols:
-        _fail(path, ", ".join(cols), "only the columns of docs/file-format.md (Modal file)", "other columns")
+        _fail(path, ", ".join(cols), "only the columns of docs/result-file.md (Modal file)", "other columns")
     if angles:
         try:
             out["angle_deg"] = np.array([float(a) for a in angles[0].split(",")])
@@ -218,7 +214,7 @@ def write_modal_file(path, part: PartModes) -> Path:
 
 def _csv_text(part: PartModes, data: dict) -> str:
     buf = io.StringIO()
-    buf.write(f"# thinwall modal file ({part.source}); one row per mode, SI units; docs/file-format.md\n")
+    buf.write(f"# thinwall modal file ({part.source}); one row per mode, SI units; docs/result-file.md\n")
     buf.write("# tool_i / arm_i: radial (outward) mass-normalised mode value at contact position i (1/sqrt(kg))\n")
     buf.write(f"{ANGLES} {', '.join(repr(float(a)) for a in part.angle_deg)}\n")
     w = csv.writer(buf, lineterminator="\n")

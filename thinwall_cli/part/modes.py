@@ -60,3 +60,23 @@ class PartModes(Damped):
         w = 2 * np.pi * np.asarray(frequency_hz, dtype=float)[:, None]
         phi2 = self.tool[position] ** 2
         return (phi2 / (self.omega2 - w ** 2 + 1j * self.modal_damping * w)).sum(axis=1)
+
+
+@dataclass(frozen=True)
+class ToolModes:
+    """A flexible tool's radial tool-tip modes (a boring bar): natural frequencies (Hz),
+    damping ratios and modal stiffnesses k_j (N/m), receptance Σ 1/(k_j(1 − r_j² + 2iζ_j r_j)),
+    r_j = ω/ω_j. Each is a mass m_j = k_j/ω_j² in series with the wall at the cutting point."""
+
+    frequency_hz: np.ndarray
+    damping_ratio: np.ndarray
+    stiffness: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return len(self.stiffness)
+
+    def receptance(self, frequency_hz: np.ndarray) -> np.ndarray:
+        """The tool tip's radial receptance (m/N) at ``frequency_hz``."""
+        r = np.asarray(frequency_hz, dtype=float)[:, None] / self.frequency_hz[None, :]
+        return (1.0 / (self.stiffness * (1 - r ** 2 + 2j * self.damping_ratio * r))).sum(axis=1)

@@ -17,8 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from thinwall_cli.part.fem.modal import ModalModel
-from thinwall_cli.plant.delay import PeriodicDelaySystem
+from thinwall_cli.part.modes import ToolModes
 from thinwall_cli.plant.arm import ArmParameters
+from thinwall_cli.plant.delay import PeriodicDelaySystem
 
 VARIANTS = ("no_arm", "passive_arm")
 
@@ -88,26 +89,6 @@ def cutting_segments(A0: np.ndarray, e: np.ndarray, f: np.ndarray, kappa, overla
     A = A0 - kappa[..., None, None, None] * ef
     E = (kappa * overlap)[..., None, None, None] * e[:, :, None]
     return A, E, f[:, :, None]
-
-
-@dataclass(frozen=True)
-class ToolModes:
-    """A flexible tool's radial tool-tip modes (a boring bar): natural frequencies (Hz),
-    damping ratios and modal stiffnesses k_j (N/m), receptance Σ 1/(k_j(1 − r_j² + 2iζ_j r_j)),
-    r_j = ω/ω_j. Each is a mass m_j = k_j/ω_j² in series with the wall at the cutting point."""
-
-    frequency_hz: np.ndarray
-    damping_ratio: np.ndarray
-    stiffness: np.ndarray
-
-    @property
-    def count(self) -> int:
-        return len(self.stiffness)
-
-    def receptance(self, frequency_hz: np.ndarray) -> np.ndarray:
-        """The tool tip's radial receptance (m/N) at ``frequency_hz``."""
-        r = np.asarray(frequency_hz, dtype=float)[:, None] / self.frequency_hz[None, :]
-        return (1.0 / (self.stiffness * (1 - r ** 2 + 2j * self.damping_ratio * r))).sum(axis=1)
 
 
 def tube_plant(modes: ModalModel, tool_rows: np.ndarray, arm_rows: np.ndarray | None,

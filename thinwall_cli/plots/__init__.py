@@ -6,9 +6,25 @@ package does not change the backend.
 """
 from __future__ import annotations
 
-from thinwall_cli.plots.lobes import fixed_designs, plot_cut_surface, plot_nyquist, plot_pbh, plot_settling, plot_sdof_convergence, plot_sdof_exact, plot_tube_lobes
-from thinwall_cli.plots.modes import (plot_calibration, plot_eigenvalues, plot_frf_fit, plot_mode_shapes, plot_stabilisation,
-                    plot_static_check, plot_tool_frf)
+from thinwall_cli.plots.lobes import (
+    fixed_designs,
+    plot_cut_surface,
+    plot_nyquist,
+    plot_pbh,
+    plot_sdof_convergence,
+    plot_sdof_exact,
+    plot_settling,
+    plot_tube_lobes,
+)
+from thinwall_cli.plots.modes import (
+    plot_calibration,
+    plot_eigenvalues,
+    plot_frf_fit,
+    plot_mode_shapes,
+    plot_stabilisation,
+    plot_static_check,
+    plot_tool_frf,
+)
 from thinwall_cli.plots.tuning import tuning_figures
 
 __all__ = ["figures_for", "plot_tube_lobes", "plot_nyquist", "plot_sdof_exact", "plot_sdof_convergence", "plot_pbh", "plot_cut_surface", "plot_settling",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from thinwall_cli.studies.tune import sweep_title
+from thinwall_cli.results.layout import sweep_title
 
 
 def _label(attrs, v):

@@ -2,7 +2,7 @@
 part's modal model as a modal file (`export_modal`) that a `workpiece.source: modal` case reads.
 
 One CSV per lobe table (`lobes_<variant>.csv`: one row per speed, the per-speed columns of
-docs/file-format.md with the crossings spread over numbered columns), per traced lobe table
+docs/result-file.md with the crossings spread over numbered columns), per traced lobe table
 (`lobes_<variant>_traced.csv`: one row per traced point, minimum and cusp, with its kind) and
 per tuning sweep
 (`tune_<sweeps|estimator_sweeps>_<name>.csv`: one row per swept value with its metrics).
@@ -149,7 +149,7 @@ def export_csv(result_file, out_dir) -> list[Path]:
 
 
 def export_modal(result_file, target) -> Path:
-    """The part of a `thinwall modes` result as a modal file (docs/file-format.md, "Modal
+    """The part of a `thinwall modes` result as a modal file (docs/result-file.md, "Modal
     file"): every computed mode, its damping ratio and the tool and arm radial rows.
 
     Parameters

@@ -1,6 +1,6 @@
-"""Result-file trees of each stage (the layout of docs/file-format.md).
+"""Result-file trees of each stage (the layout of docs/result-file.md).
 
-Stage outputs (and, for /checks, the model checks of workpiece.py) as the dict trees
+Stage outputs (and, for /checks, the model checks of part/build.py) as the dict trees
 `store.write_result` writes; no I/O here.
 """
 from __future__ import annotations
@@ -8,9 +8,9 @@ from __future__ import annotations
 import numpy as np
 
 from thinwall_cli.case import Case
+from thinwall_cli.part.build import Workpiece, orthonormality_check, static_check
 from thinwall_cli.part.fem.calibrate import CalibrationResult
 from thinwall_cli.results.store import ATTRS
-from thinwall_cli.part.build import Workpiece, orthonormality_check, static_check
 
 DOF_ORDER = ("free DOFs of the mesh, ascending node index, components x, y, z per node; "
              "row j is node dof_node[j], component dof_component[j]")
@@ -123,7 +123,7 @@ def frf_check(work: Workpiece, case: Case, points: int = 2000) -> dict:
     the highest kept mode (the chatter frequencies of the lobes lie near the kept modes);
     with a flexible tool also the tool's own and the relative one the chip sees (their sum),
     to twice the highest of all modes."""
-    from thinwall_cli.studies.machining import tool_of
+    from thinwall_cli.plant.adapters import tool_of
 
     part, tool = work.kept_modes, tool_of(case)
     top = part.omega[-1] / (2 * np.pi) if tool is None else max(part.omega[-1] / (2 * np.pi), tool.frequency_hz.max())
@@ -152,3 +152,11 @@ def calibration_tree(result: CalibrationResult, case: Case) -> dict:
             ATTRS: {"fit": ",".join(case.calibration.fit), "rms_log_error": result.rms_log_error},
         }
     }
+
+
+def sweep_title(name: str) -> str:
+    """fig_7_15_Wp → "fig 7.15: Wp sweep" (a name not of that form is kept, spaced)."""
+    parts = name.split("_")
+    if len(parts) >= 4 and parts[0] == "fig" and parts[1].isdigit() and parts[2].isdigit():
+        return f"fig {parts[1]}.{parts[2]}: {' '.join(parts[3:])} sweep"
+    return name.replace("_", " ")

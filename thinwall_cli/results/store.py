@@ -1,4 +1,4 @@
-"""HDF5 result files (layout: docs/file-format.md).
+"""HDF5 result files (layout: docs/result-file.md).
 
 A result is a tree of plain dicts: a key holding an array (or number) is a dataset, a key
 holding a dict is a group, and the key ``"@attrs"`` holds a group's attributes. Writes are
@@ -20,6 +20,8 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+
+from thinwall_cli.errors import ResultFileError, ResultLocked
 
 ATTRS = "@attrs"
 
@@ -97,10 +99,6 @@ def _umask() -> int:
     return mask
 
 
-class ResultLocked(Exception):
-    """Another live process holds the lock of a result file."""
-
-
 @contextlib.contextmanager
 def result_lock(path):
     """Hold ``<result>.lock`` (O_EXCL, with our pid) while a command writes ``path``: a
@@ -151,10 +149,6 @@ def _read(obj):
     return out
 
 
-class ResultFileError(ValueError):
-    """A file that is not a readable thinwall result: not HDF5, damaged, or not ours."""
-
-
 def check_result(path, hint: str | None = None) -> None:
     """Raise `ResultFileError` (one sentence naming the file, what is wrong and ``hint``)
     unless ``path`` is an HDF5 file that opens and that thinwall wrote."""
@@ -185,7 +179,7 @@ def read_result(path, group: str | None = None) -> dict | None:
     Parameters
     ----------
     path : path
-        A thinwall HDF5 result (docs/file-format.md).
+        A thinwall HDF5 result (docs/result-file.md).
     group : str, optional
         One group path (``"lobes/no_arm"``); None reads the whole file.
 

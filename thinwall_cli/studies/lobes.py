@@ -9,24 +9,51 @@ text, so comments, the
 description or a tuning section do not void it — and the same speed grid: only speeds whose
 ``status`` is still −1 are computed. b_lim is derived when the table is written, so a new
 ``specific_force`` reuses everything. An exact table is then traced between its speeds
-(stability/trace.py, ``lobes.trace``); the table is ``complete`` once traced, and a rerun
+(methods/trace.py, ``lobes.trace``); the table is ``complete`` once traced, and a rerun
 that reuses every speed reuses the trace too (a stop during the trace retraces).
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import time
 from pathlib import Path
 
 import numpy as np
 
-from thinwall_cli.case import LoadedCase
-from thinwall_cli.studies.machining import discretization_warnings, kappa_scan, lobe_models, sdof_reference_tree, specific_force_of, speeds
-from thinwall_cli.methods.boundary import STATUS_TEXT, Converged, Fixed
-from thinwall_cli.parallel.sweep import sweep
+from thinwall_cli.case import Case, LoadedCase
+from thinwall_cli.methods.boundary import (
+    STATUS_TEXT,
+    Converged,
+    Fixed,
+    KappaScan,
+    SdofExact,
+    speed_boundary,
+    steps_for,
+)
+from thinwall_cli.methods.exact.search import Exact
+from thinwall_cli.methods.sdm.lobes import Isolated, SemiDiscretized
+from thinwall_cli.methods.sdof import (
+    Sdof,
+    closed_form_lobes,
+    nyquist_curve,
+    nyquist_kappa,
+)
 from thinwall_cli.methods.trace import trace_table
+from thinwall_cli.part.build import (
+    Workpiece,
+    build_workpiece,
+    tool_inputs,
+    workpiece_inputs,
+)
+from thinwall_cli.plant.adapters import (
+    arm_of,
+    plant_variant,
+    specific_force_of,
+    tool_of,
+)
+from thinwall_cli.plant.periodic import sdof_plant
 from thinwall_cli.results.store import ATTRS, read_result, write_result
+from thinwall_cli.studies.resume import SEARCH_VERSION, changed, digest, duration, resumable_sweep, spread
 
 PENDING = -1
 
@@ -57,29 +84,6 @@ def lobe_highlights(kappa_crit, best: int = 5) -> tuple[int, list[int]]:
     return int(np.argmin(np.where(finite, k, np.inf))), sorted(peaks, key=lambda j: -k[j])[:best]
 
 
-# Raised whenever the search can report other crossings for the same inputs, so that a table
-# stored by an earlier version is recomputed, not resumed. 2: gaps between crossings checked
-# by counts (an earlier exact search could miss a loss and a gain of stability that cancel).
-# 3: the exact method monitored by exact counts (no SDM predictor); the stable set (edges) by default.
-# 4: a lone crossing classified by counts at c(1 ± rtol), not ± 10 rtol (two crossings 0.6 % apart
-# were merged and the first loss of stability reported at the second).
-# 5: the discretized tables of a time-invariant plant (1-DOF) counted on their step
-# characteristic (the dense κ-isolated monodromy miscounted at high κ, docs/methods.md).
-# 6: the initial walk strides over grid points the rates certify, splits toward the faster end,
-# and unstable intervals may be certified by Newton continuation (other evaluations, so other
-# intervals the certificate covers).
-# 7: (edges) climbs from the walk's unstable counts toward kappa_max; counts whose h is rounding
-# noise fail early (the stable set may be certified higher up).
-# 8: a stalled multiplier secant is no multiplier (version 7 held counts with its last iterate);
-# Newton on h, the count's multiplier estimates and spread starts find real ones.
-# 9: the steady test holds a multiplier skimming the circle by its radial motion (`lobes._rate_of`):
-# other evaluations, the same crossings where compared.
-# 10: a Taylor series stops at its values' rounding noise (`floquet.exact.taylor`): where every
-# count failed (the aluminium tube with the arm at 1052-1055 rpm), the speed is now certified;
-# a bracket with a count that fails ends what is reported (it raised out of the speed); a
-# crossing whose multiplier Newton loses is classified by counts (it was taken as -1); a count
-# is taken for rounding noise only where the mismatch survives a halving.
-SEARCH_VERSION = 10
 
 
 def lobe_inputs(case) -> dict:
@@ -91,7 +95,6 @@ def lobe_inputs(case) -> dict:
     out["crossings"] = case.lobes.crossings
     out["trace"] = case.lobes.trace
     out["search"] = SEARCH_VERSION
-    from thinwall_cli.part.build import tool_inputs, workpiece_inputs
 
     if case.tool is not None:
         out["tool"] = tool_inputs(case)
@@ -100,16 +103,8 @@ def lobe_inputs(case) -> dict:
     return out
 
 
-def _digest(inputs: dict) -> str:
-    return hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
 
 
-def _changed(old_json: str, inputs: dict) -> list[str]:
-    try:
-        old = json.loads(old_json)
-    except (TypeError, ValueError):
-        return ["(no stored inputs)"]
-    return sorted(k for k in set(old) | set(inputs) if old.get(k) != inputs.get(k))
 
 
 def _table(variant, model, cols, scan, complete, inputs=None, specific_force=None):
@@ -128,7 +123,7 @@ def _table(variant, model, cols, scan, complete, inputs=None, specific_force=Non
     elif method == "exact":
         attrs["substeps_rule"] = "exact Floquet (no discretization)"
     if inputs is not None:
-        attrs["inputs_sha256"], attrs["inputs"] = _digest(inputs), json.dumps(inputs, sort_keys=True)
+        attrs["inputs_sha256"], attrs["inputs"] = digest(inputs), json.dumps(inputs, sort_keys=True)
     table = {"speed_rpm": cols["speed_rpm"], **{name: cols[name] for name, _, _ in COLUMNS},
              "crossings": _padded(cols["crossings"], width, np.nan, float),
              "crossing_direction": _padded(cols["directions"], width, 0, np.int8), ATTRS: attrs}
@@ -142,14 +137,6 @@ def _table(variant, model, cols, scan, complete, inputs=None, specific_force=Non
     return table
 
 
-def _spread(indices: np.ndarray) -> list[int]:
-    """The indices in bit-reversed order of their position (0, n/2, n/4, 3n/4, …): the
-    first few finished speeds sample the whole range, so the work estimate is fair and a
-    stopped sweep has a coarse diagram over the range instead of its low end."""
-    n = len(indices)
-    bits = max(1, int(np.ceil(np.log2(max(n, 2)))))
-    rev = [int(format(k, f"0{bits}b")[::-1], 2) for k in range(n)]
-    return [int(indices[k]) for k in np.argsort(rev, kind="stable")]
 
 
 SLOW = 180.0  # s: a table expected to take longer gets a warning with what makes it cheaper
@@ -165,7 +152,7 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
     case = loaded.case
     note = note or (lambda message: None)
     inputs = lobe_inputs(case)
-    digest = _digest(inputs)
+    inputs_digest = digest(inputs)
     kc = specific_force_of(case)
     rpm = speeds(case)
     scan = kappa_scan(case)
@@ -185,9 +172,9 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
         stored = (old or {}).get(ATTRS, {})
         if old is None:
             pass
-        elif stored.get("inputs_sha256") != digest:
+        elif stored.get("inputs_sha256") != inputs_digest:
             note(f"lobes {variant}: inputs changed since the stored table "
-                 f"({', '.join(_changed(stored.get('inputs'), inputs))}); computing all {n} speeds")
+                 f"({', '.join(changed(stored.get('inputs'), inputs))}); computing all {n} speeds")
         elif not np.array_equal(old["speed_rpm"], rpm):
             note(f"lobes {variant}: speed grid changed; computing all {n} speeds")
         elif not all(name in old for name, _, _ in COLUMNS):
@@ -202,7 +189,7 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
                 c = old["crossings"][i]
                 cols["crossings"][i] = c[~np.isnan(c)]
                 cols["directions"][i] = old["crossing_direction"][i][:len(cols["crossings"][i])]
-        todo = _spread(np.flatnonzero(cols["status"] == PENDING))
+        todo = spread(np.flatnonzero(cols["status"] == PENDING))
 
         def flush(complete):
             table = _table(variant, model, cols, scan, complete, inputs, kc)
@@ -211,45 +198,40 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
 
         if progress:
             progress(variant, n - len(todo), n)
-        last = start = time.monotonic()
-        told = False
-        try:
-            beat = (lambda items, v=variant: busy(v, items)) if busy else None
-            for count, (i, b) in enumerate(sweep(model, rpm, todo, scan, jobs, backend, scheduler, warn=warn,
-                                                 heartbeat=beat), start=1):
-                for name, attr, _ in COLUMNS:
-                    cols[name][i] = getattr(b, attr)
-                cols["crossings"][i], cols["directions"][i] = b.crossings, b.directions
-                if progress:
-                    progress(variant, int(np.sum(cols["status"] >= 0)), n)
-                elapsed = time.monotonic() - start
-                if count == jobs:
-                    warm = elapsed  # every worker started and finished one speed
-                # the work estimate once 5 % of the speeds (and two per worker) are done: the
-                # first speed alone also pays for starting the workers and over-predicted 4-6x,
-                # so the rate is taken after each worker's first speed; the speeds are computed
-                # spread over the range (`_spread`), so 5 % is a fair sample. (Timed probes before
-                # the sweep over-predicted 10-15x on a stiff part: a probe's kappa is not the
-                # search's.)
-                if not told and count >= max(2 * jobs, 0.05 * len(todo)) and count < len(todo):
-                    told = True
-                    left = (elapsed - warm) * (len(todo) - count) / (count - jobs)
-                    if left >= 10:
-                        note(f"lobes {variant} ({model.method}): {count} of {len(todo)} speeds in {elapsed:.0f} s "
-                             f"on {jobs} worker(s); about {_duration(left)} to go")
-                    if left > SLOW and warn:
-                        warn(f"lobes {variant}: about {_duration(left)} to go; cheaper: "
-                             + ("the exact method (lobes.methods: [exact]), whose cost does not grow with the "
-                                "part's frequencies; " if model.method != "exact" else "")
-                             + ("lobes.crossings: first (only the lobe); " if scan.crossings != "first" else "")
-                             + "fewer speeds, a lower lobes.kappa.max, or more --jobs (stopped now, a rerun "
-                               "resumes the finished speeds)")
-                if time.monotonic() - last > flush_seconds:
-                    flush(False)
-                    last = time.monotonic()
-        except BaseException:  # a signal, a dead worker, an error: keep the finished speeds
-            flush(False)
-            raise
+        start = time.monotonic()
+        state = {"told": False, "warm": 0.0}
+
+        def finished(count, i, b, variant=variant, model=model, cols=cols, todo=todo, n=n):
+            for name, attr, _ in COLUMNS:
+                cols[name][i] = getattr(b, attr)
+            cols["crossings"][i], cols["directions"][i] = b.crossings, b.directions
+            if progress:
+                progress(variant, int(np.sum(cols["status"] >= 0)), n)
+            elapsed = time.monotonic() - start
+            if count == jobs:
+                state["warm"] = elapsed  # every worker started and finished one speed
+            # the work estimate once 5 % of the speeds (and two per worker) are done: a
+            # worker's first speed also pays for starting it, so the rate is taken after each
+            # worker's first speed; the speeds are computed spread over the range
+            # (`resume.spread`), so 5 % is a fair sample of the rest. The estimate is from
+            # measured work only: a timed probe's κ is not the search's.
+            if not state["told"] and count >= max(2 * jobs, 0.05 * len(todo)) and count < len(todo):
+                state["told"] = True
+                left = (elapsed - state["warm"]) * (len(todo) - count) / (count - jobs)
+                if left >= 10:
+                    note(f"lobes {variant} ({model.method}): {count} of {len(todo)} speeds in {elapsed:.0f} s "
+                         f"on {jobs} worker(s); about {duration(left)} to go")
+                if left > SLOW and warn:
+                    warn(f"lobes {variant}: about {duration(left)} to go; cheaper: "
+                         + ("the exact method (lobes.methods: [exact]), whose cost does not grow with the "
+                            "part's frequencies; " if model.method != "exact" else "")
+                         + ("lobes.crossings: first (only the lobe); " if scan.crossings != "first" else "")
+                         + "fewer speeds, a lower lobes.kappa.max, or more --jobs (stopped now, a rerun "
+                           "resumes the finished speeds)")
+
+        beat = (lambda items, v=variant: busy(v, items)) if busy else None
+        resumable_sweep(model, rpm, todo, scan, jobs, backend, scheduler, speed_boundary, finished,
+                        lambda: flush(False), flush_seconds, warn=warn, heartbeat=beat)
         if case.lobes.trace != "none" and model.method == "exact":
             cols["trace"] = _stored_trace(old) if not len(todo) else None
             if cols["trace"] is None:
@@ -262,10 +244,6 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
     return out
 
 
-def _duration(seconds: float) -> str:
-    if seconds < 120:
-        return f"{seconds:.0f} s"
-    return f"{seconds / 60:.0f} min" if seconds < 7200 else f"{seconds / 3600:.1f} h"
 
 
 def _stored_trace(old) -> dict | None:
@@ -279,3 +257,100 @@ def _stored_trace(old) -> dict | None:
     keys = ("branches", "minima", "cusps", "folds", "gaps")
     attrs = {k: v for k, v in old[ATTRS].items() if k.startswith("traced_")}
     return {**{k: old[k] for k in keys if k in old}, "@trace_attrs": attrs}
+
+
+def kappa_scan(case: Case) -> KappaScan:
+    k = case.lobes.kappa
+    return KappaScan(k.max, k.min, k.scan_points, k.rtol, crossings=case.lobes.crossings)
+
+
+def speeds(case: Case) -> np.ndarray:
+    s = case.lobes.speed
+    return np.linspace(s.start, s.stop, s.count)
+
+
+def substeps_of(case: Case) -> Fixed | Converged:
+    """``sdm.substeps``: a number is `Fixed`, "auto" is `Converged` (Richardson)."""
+    sd = case.sdm
+    if sd.substeps == "auto":
+        return Converged(sd.tolerance, sd.max_substeps)
+    return Fixed(int(sd.substeps))
+
+
+def variant_name(variant: str, method: str) -> str:
+    """`/lobes/<name>`: the exact method keeps the plain variant name."""
+    return variant if method == "exact" else f"{variant}_{method}"
+
+
+def lobe_models(case: Case, work: Workpiece | None = None) -> dict[str, object]:
+    """Evaluator per result variant name (the `/lobes/<variant>` tables of the case)."""
+    mu = case.cutting.overlap
+    wa, wb = case.sdm.weights
+    sub = substeps_of(case)
+    models = {}
+    if case.sdof is not None:
+        sd = case.sdof
+        ref = Sdof(sd.mass, sd.stiffness, sd.damping_ratio)
+        plant = sdof_plant(sd.mass, sd.stiffness, sd.damping_ratio)
+        if mu == 1.0:
+            models["sdof_exact"] = SdofExact(ref, "closed_form")
+        models["sdof_nyquist"] = SdofExact(ref, "nyquist", mu)
+        models["sdof_floquet"] = Exact(plant, mu)
+        for k in sd.steps:
+            # the 1-DOF plant has two identical segments: k steps = k/2 sub-steps each
+            models[f"sdof_sdm_k{k}"] = SemiDiscretized(plant, mu, Fixed(max(k // 2, 1)), weights=(wa, wb))
+            models[f"sdof_isolated_k{k}"] = Isolated(plant, mu, Fixed(max(k // 2, 1)))
+        return models
+    work = work or build_workpiece(case)
+    arm = arm_of(case)
+    for variant in case.lobes.variants:
+        plant = plant_variant(work, variant, arm, tool_of(case))
+        for method in case.lobes.methods:
+            name = variant_name(variant, method)
+            if method == "exact":
+                models[name] = Exact(plant, mu)
+            elif method == "sdm":
+                models[name] = SemiDiscretized(plant, mu, sub, weights=(wa, wb))
+            else:
+                models[name] = Isolated(plant, mu, sub)
+    return models
+
+
+def discretization_warnings(case: Case, models: dict) -> list[str]:
+    """Warn, before a run, when a fixed discretization is coarser than the plant's fastest
+    mode (fewer than 2 steps per period at the lowest speed): its lobes are then far from
+    the model's answer (k = 18 is 7x too high at 300 rpm on the paper tube)."""
+    out = []
+    if case.lobes is None:
+        return out
+    slowest = 60.0 / case.lobes.speed.start
+    for name, model in models.items():
+        sub = getattr(model, "substeps", None)
+        if isinstance(sub, Fixed):
+            need = steps_for(model.plant.fastest_rate(), slowest, model.plant.positions)
+            if sub.m < need:
+                out.append(f"lobes/{name}: {sub.m} sub-step(s) per element pass resolve the plant's fastest "
+                           f"mode ({model.plant.fastest_rate():.0f} rad/s) with fewer than 2 steps per period at "
+                           f"{case.lobes.speed.start:g} rpm (needs >= {need}); this {model.method} table is not "
+                           "converged (use the default exact method, or substeps: auto)")
+    return out
+
+
+def sdof_reference_tree(case: Case, lobes: int = 8, points: int = 400) -> dict:
+    """/sdof: the Nyquist curve at ``sdof.nyquist_rpm`` (fig 5.5) and the individual
+    closed-form lobes j = 0 … lobes−1 (fig 5.6)."""
+    sd = case.sdof
+    ref = Sdof(sd.mass, sd.stiffness, sd.damping_ratio)
+    T = 60.0 / sd.nyquist_rpm
+    w = np.linspace(1e-3, 4.0, 20000) * ref.omega_n
+    L = nyquist_curve(ref, T, case.cutting.overlap, w)
+    tree = {"nyquist": {"omega": w, "real": L.real, "imag": L.imag,
+                        "kappa_crit": np.array(nyquist_kappa(ref, T, case.cutting.overlap)),
+                        "@attrs": {"speed_rpm": sd.nyquist_rpm}},
+            "@attrs": {"mass": sd.mass, "stiffness": sd.stiffness, "damping_ratio": sd.damping_ratio,
+                       "minimum_kappa": ref.minimum_kappa()}}
+    wl = ref.omega_n * (1 + np.geomspace(1e-4, 3.0, points))
+    for j in range(lobes):
+        rpm, kappa = closed_form_lobes(ref, j, wl)
+        tree[f"lobe_{j}"] = {"speed_rpm": rpm, "kappa": kappa}
+    return tree

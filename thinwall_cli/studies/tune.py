@@ -3,10 +3,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from thinwall_cli.case import LqrSweep, Tune
+from thinwall_cli.case.schema import LqrSweep, Tune
 from thinwall_cli.controllers.metrics import decay_metrics, step_metrics
-from thinwall_cli.controllers.tuning import delta_from_z, dual_estimator, output_derivative_lqr, with_integrator
-from thinwall_cli.controllers.responses import estimation_error_impulse, observer_step, regulator_step
+from thinwall_cli.controllers.responses import (
+    estimation_error_impulse,
+    observer_step,
+    regulator_step,
+)
+from thinwall_cli.controllers.tuning import (
+    delta_from_z,
+    dual_estimator,
+    output_derivative_lqr,
+    with_integrator,
+)
+from thinwall_cli.results.layout import sweep_title
 from thinwall_cli.results.store import ATTRS
 
 
@@ -65,14 +75,6 @@ def _step(tune, gain, B_ref, dt, observer):
     x0 = np.array(tune.observer_initial_state if tune.observer_initial_state is not None else np.zeros(len(m.A)))
     t, y = observer_step(gain, base_estimator(tune), m.A, m.B, m.C, m.dt, tune.t_final, x0, j)
     return t, y[:, j]
-
-
-def sweep_title(name: str) -> str:
-    """fig_7_15_Wp → "fig 7.15: Wp sweep" (a name not of that form is kept, spaced)."""
-    parts = name.split("_")
-    if len(parts) >= 4 and parts[0] == "fig" and parts[1].isdigit() and parts[2].isdigit():
-        return f"fig {parts[1]}.{parts[2]}: {' '.join(parts[3:])} sweep"
-    return name.replace("_", " ")
 
 
 def _stacked(rows: list[dict]) -> dict:

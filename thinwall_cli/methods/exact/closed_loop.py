@@ -2,7 +2,7 @@
 
 The controller of ch. 4/5 reads the tool sensor once per element pass, at the start of pass
 j, y_j = f_jᵀX, and holds the actuator force u_j over the pass. It is an LTI system over
-revolutions in the design model's indexing (design/lifted.py, sdm/lifting.py): the lifted
+revolutions in the design model's indexing (controllers/lifted.py, methods/sdm/lifting.py): the lifted
 plant's output at revolution r is the readings of revolution r − 1, so
 
     ξ_{r+1} = A_c ξ_r + B_c ỹ_r,   u_r = C_c ξ_r + D_c ỹ_r,   ỹ_r = readings of revolution r − 1,
@@ -26,7 +26,7 @@ h(0) = 1, real coefficients; its zeros in |w| < 1 are the closed-loop multiplier
 |z| > 1, an unstable A_c eigenvalue included (with no coupling h = det(I − wΦ) det(I − wA_c)).
 A zero controller gives h = det(I − wΦ), the open-loop exact characteristic.
 
-The count is the argument principle on |w| = ρ as in floquet/exact.py. The pass
+The count is the argument principle on |w| = ρ as in methods/exact/problem.py. The pass
 exponentials come from Taylor series in c (about κ_b, the power of 4 above κ, as the open
 loop's segments), d log h/dw and ∂ log h/∂κ from tr(H⁻¹ dH) with dH from the series'
 derivative, and H is balanced by one diagonal similarity (`_balance`). Away from
@@ -34,7 +34,7 @@ w = 1/λ(A_c) the controller's state is eliminated (the Schur complement H_r, n 
 times det(I − wA_c), `_controller_factor`), so a count costs about 4 open-loop counts on
 the tube (0.065 s against 0.016 s, fig 4.3's LQG at 1500 rpm; ~20 with the full H,
 n + n_c + P = 88 wide for a 52-state LQG). The object
-offers the interface `stability.lobes.count_search` needs (unstable_count, multiplier,
+offers the interface `exact.search.count_search` needs (unstable_count, multiplier,
 crossing, classify), so the closed loop gets the same certified search (`_ExactSpeed`).
 """
 from __future__ import annotations
@@ -43,9 +43,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from thinwall_cli.methods.sdm.steps import expm_batched
-from thinwall_cli.methods.exact.problem import ESTIMATE, Count, Crossing, FloquetProblem, _polyval, direction_of, winding_samples
-
+from thinwall_cli.errors import PrecisionLimit
+from thinwall_cli.methods.counting import (
+    ESTIMATE,
+    Count,
+    Crossing,
+    direction_of,
+    winding_samples,
+)
+from thinwall_cli.methods.exact.problem import FloquetProblem
+from thinwall_cli.methods.linalg import expm_batched, polyval
 
 _SEGMENTS: dict = {}  # plant and speed → the augmented segments (`ClosedLoopProblem._augmented`)
 
@@ -70,7 +77,7 @@ class ClosedLoopProblem:
 
     @classmethod
     def from_plant(cls, plant, period: float, overlap: float, ctrl) -> "ClosedLoopProblem":
-        """``ctrl``: a `design.lqg.Controller` (its ``model`` gives the scales) or anything
+        """``ctrl``: a `controllers.lqg.Controller` (its ``model`` gives the scales) or anything
         with A, B, C, D and ``y_scale``/``force_scale`` attributes."""
         P = plant.positions
         ys = getattr(ctrl, "y_scale", None) or ctrl.model.output_scale
@@ -137,7 +144,7 @@ class ClosedLoopProblem:
                 # just outside |v| = 1 (a Newton iterate with |z| slightly < 1) the dropped
                 # terms, below 1e-14 of the largest, grow at most 10-fold
                 if np.abs(v).max() <= 10.0 ** (1.0 / len(C)):
-                    X, dX = np.moveaxis(_polyval(C, v), 1, 0)
+                    X, dX = np.moveaxis(polyval(C, v), 1, 0)
                     return X, -dX / kb
             except ArithmeticError:
                 pass
@@ -358,12 +365,12 @@ class ClosedLoopProblem:
         for mask, reduced in self._groups(w):
             H, Hw, Hk = self.matrix(kappa[mask], w[mask], derivatives=True, reduced=reduced)
             if not np.all(np.isfinite(H)) or not np.all(np.isfinite(Hw)) or not np.all(np.isfinite(Hk)):
-                raise ArithmeticError(f"the closed-loop characteristic is not finite at kappa = {float(np.max(kappa)):g}")
+                raise PrecisionLimit(f"the closed-loop characteristic is not finite at kappa = {float(np.max(kappa)):g}")
             sign, logabs = np.linalg.slogdet(H)
             try:
                 Hi = np.linalg.inv(H)  # tr(H⁻¹ dH) = Σ_ij (H⁻¹)_ij dH_ji: N² per derivative after one inverse
             except np.linalg.LinAlgError:
-                raise ArithmeticError(f"a closed-loop multiplier on the circle at kappa = {float(np.max(kappa)):g}") from None
+                raise PrecisionLimit(f"a closed-loop multiplier on the circle at kappa = {float(np.max(kappa)):g}") from None
             dw, dk = np.einsum("kij,kji->k", Hi, Hw), np.einsum("kij,kji->k", Hi, Hk)
             if reduced:
                 lc, dlc = self._controller_factor(w[mask])
@@ -407,7 +414,7 @@ class ClosedLoopProblem:
         smallest singular vector of H there, on the full H (entire in w). It converges to the
         zero near the guess, where Newton on det H is pulled by all of them; NaN if it does
         not converge or, after ``settle`` steps, is inside |z| = ``floor``
-        (`floquet.exact.multiplier_near`). ``build`` is the open loop's (the series of a
+        (`exact.problem.multiplier_near`). ``build`` is the open loop's (the series of a
         power of 4 are made either way: a few matrix exponentials per pass)."""
         w = 1.0 / complex(guess)
         v = i = None
@@ -480,7 +487,7 @@ class ClosedLoopProblem:
 
     def classify(self, c: Crossing) -> Crossing:
         """Direction and multiplicity of a crossing (the multiplier at κ(1 ± 1e-6), counts
-        where Newton loses it: `floquet.exact.direction_of`)."""
+        where Newton loses it: `counting.direction_of`)."""
         theta = float(abs(np.angle(np.exp(1j * c.theta))))
         real = min(theta, abs(theta - np.pi)) < 1e-6
         if real:

@@ -33,50 +33,20 @@ exponentials. Newton's crossings are polished on the product itself (`crossing`)
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from thinwall_cli.errors import PrecisionLimit
+from thinwall_cli.methods.counting import (
+    ESTIMATE,
+    Count,
+    Crossing,
+    direction_of,
+    winding_samples,
+)
+from thinwall_cli.methods.linalg import expm_batched, polyval
 from thinwall_cli.plant.periodic import cutting_segments
-from thinwall_cli.methods.sdm.steps import expm_batched
-
-
-@dataclass(frozen=True)
-class Count:
-    """Unstable multipliers at one κ: ``count`` (|z| > 1), ``samples`` of the circle used,
-    ``closest`` = min |1 − μ_k| over the samples (0 would be a multiplier on the circle),
-    ``near`` the angles of the (at most 3) deepest local minima of min_k |1 − μ_k| below 0.5,
-    where multipliers pass near the circle: seeds for `FloquetProblem.crossing`;
-    ``kappa_rate`` the largest |∂ log h/∂κ| over the samples: near a zero of h at distance ρ
-    from the circle moving at |dw/dκ| it is ≈ |dw/dκ|/ρ, so Δκ · kappa_rate < 1/2 at both
-    ends of an interval means no multiplier reaches the circle inside it, to first order."""
-
-    count: int
-    samples: int
-    closest: float
-    closest_theta: float = float("nan")
-    near: tuple = ()
-    kappa_rate: float = 0.0  # max over the samples of |d log h/dκ| (1/(N/m)): step control in κ
-    zeros: tuple = ()  # estimates of the multipliers counted (`zeros_inside`; up to ESTIMATE of them)
-    # the samples φ of a count on the unit circle, d log h/dφ and ∂ log h/∂κ there (`lobes._rate_of`)
-    phi: np.ndarray | None = field(default=None, compare=False, repr=False)
-    rates: np.ndarray | None = field(default=None, compare=False, repr=False)
-    krates: np.ndarray | None = field(default=None, compare=False, repr=False)
-
-
-ESTIMATE = 8  # the most multipliers a count estimates from its samples (`zeros_inside`)
-
-
-@dataclass(frozen=True)
-class Crossing:
-    """A multiplier e^{iθ} on the unit circle at κ; ``direction`` +1 when it leaves the disk
-    with growing κ (loss of stability), −1 when it enters; ``multiplicity`` 2 for a complex
-    pair (θ ∉ {0, π}), 1 for a real multiplier."""
-
-    kappa: float
-    theta: float
-    direction: int
-    multiplicity: int
 
 
 @dataclass(frozen=True)
@@ -129,7 +99,7 @@ class FloquetProblem:
         kappa, z = np.broadcast_arrays(np.atleast_1d(np.asarray(kappa, dtype=float)),
                                        np.atleast_1d(np.asarray(z, dtype=complex)))
         with np.errstate(over="ignore", invalid="ignore"):  # callers test for non-finite Ψ
-            return _revolution(expm_batched(self.exponents(kappa, 1.0 / z)))
+            return revolution_product(expm_batched(self.exponents(kappa, 1.0 / z)))
 
     def psi_series(self, kappa, z, build: bool = True) -> np.ndarray:
         """Ψ(z) like `psi`, from a Taylor patch of Φ (module docstring) wherever the points
@@ -149,7 +119,7 @@ class FloquetProblem:
         v = 1.0 - kappa * (1.0 - self.overlap / z) / kb
         if np.abs(v).max() > 1.0 + 1e-3:
             return self.psi(kappa, z)
-        return _polyval(C, v)
+        return polyval(C, v)
 
     def patch(self, kb: float, tol: float = 1e-14, max_terms: int = 4096) -> np.ndarray:
         """Taylor coefficients C_k of the entire v ↦ Φ(κ_b(1 − v)) = Σ_k C_k v^k (cached).
@@ -164,12 +134,12 @@ class FloquetProblem:
                 segments = self.segment_series(kb, tol)
                 info = {}
                 with np.errstate(over="ignore", invalid="ignore"):
-                    cache[kb] = taylor(lambda v: _finite(_revolution(segments(v)), kb), tol, 32, max_terms, info=info)
+                    cache[kb] = taylor(lambda v: _finite(revolution_product(segments(v)), kb), tol, 32, max_terms, info=info)
                 self.__dict__.setdefault("_noise", {})[kb] = info["noise"] * len(cache[kb])
             except ArithmeticError as err:  # kept, with the terms it was allowed: `_ladder` asks for every κ of a rung
                 cache[kb] = (err, max_terms)
         if isinstance(cache[kb], tuple):
-            raise ArithmeticError(str(cache[kb][0]))
+            raise PrecisionLimit(str(cache[kb][0]))
         return cache[kb]
 
     def segment_series(self, kb: float, tol: float = 1e-14):
@@ -182,12 +152,12 @@ class FloquetProblem:
         with np.errstate(over="ignore", invalid="ignore"):
             for k0 in sorted(k for k in cache if k >= kb):
                 C0, mass = cache[k0]
-                probe = _polyval(C0, 1.0 - kb * (1.0 - np.exp(1j * np.linspace(0, np.pi, 5))) / k0)
+                probe = polyval(C0, 1.0 - kb * (1.0 - np.exp(1j * np.linspace(0, np.pi, 5))) / k0)
                 if np.all(np.isfinite(probe)) and mass <= 1e3 * np.abs(probe).max():
-                    return lambda v, C0=C0, k0=k0: _polyval(C0, 1.0 - kb * (1.0 - v) / k0)
+                    return lambda v, C0=C0, k0=k0: polyval(C0, 1.0 - kb * (1.0 - v) / k0)
             C = self.segment_coefficients(kb, tol)
         cache[kb] = (C, float(np.abs(C).sum(axis=0).max()))
-        return lambda v: _polyval(C, v)
+        return lambda v: polyval(C, v)
 
     def segment_coefficients(self, kb: float, tol: float = 1e-14) -> np.ndarray:
         """Taylor coefficients in v of the segment exponentials at c = κ_b(1 − v), (N, P, n, n),
@@ -261,7 +231,7 @@ class FloquetProblem:
         ladder = self._ladder(kappa, build=False)
         v = None if ladder is None else 1.0 - c / ladder[0]
         if v is not None and abs(v) <= 1.0 + 1e-3:
-            P, dPv = _polyval(self._with_derivative(ladder[0]), np.array([v]))[0]
+            P, dPv = polyval(self._with_derivative(ladder[0]), np.array([v]))[0]
             dP = -dPv / ladder[0]
         else:  # (Ψ depends on κ and z through c alone: c(1 ± ε) is κ(1 ± ε) at this z)
             P, up, down = self.psi(kappa * np.array([1.0, 1.0 + eps, 1.0 - eps]), z)
@@ -300,7 +270,7 @@ class FloquetProblem:
 
         Raises
         ------
-        ArithmeticError
+        PrecisionLimit
             When double precision cannot resolve the count (Ψ overflows, or the sampling
             does not converge: a multiplier on the circle, or a monodromy spanning > 1e20).
         """
@@ -346,7 +316,7 @@ class FloquetProblem:
                     C = self.patch(kb, max_terms=cap)
                 except ArithmeticError:
                     continue
-                P = np.abs(_polyval(C, 1.0 - kappa * (1.0 - self.overlap * w) / kb)).max()
+                P = np.abs(polyval(C, 1.0 - kappa * (1.0 - self.overlap * w) / kb)).max()
                 if np.isfinite(P) and self._mass(kb) <= 1e5 * P and self._noise[kb] <= 1e-11 * P:
                     choice = kb
                     break
@@ -400,7 +370,7 @@ class FloquetProblem:
         else:
             kb, _ = self._ladder(kappa) or (kappa, self.patch(kappa))  # else κ's own circle
             both = self._with_derivative(kb)
-            P, dPv = np.moveaxis(_polyval(both, 1.0 - kappa * (1.0 - self.overlap * w) / kb), 1, 0)
+            P, dPv = np.moveaxis(polyval(both, 1.0 - kappa * (1.0 - self.overlap * w) / kb), 1, 0)
             dP = dPv * (kappa * self.overlap / kb)
             dPk = -dPv * ((1.0 - self.overlap * w) / kb)[:, None, None]
         G = np.eye(self.n) - _finite(w[:, None, None] * P, kappa)
@@ -408,7 +378,7 @@ class FloquetProblem:
         try:
             X = np.linalg.solve(G, np.concatenate([P + w[:, None, None] * dP, dPk], axis=2))
         except np.linalg.LinAlgError:
-            raise ArithmeticError(f"a multiplier on the unit circle at kappa = {kappa:g}") from None
+            raise PrecisionLimit(f"a multiplier on the unit circle at kappa = {kappa:g}") from None
         n = self.n
         rate = -1j * w * np.trace(X[:, :, :n], axis1=1, axis2=2)
         krate = -w * np.trace(X[:, :, n:], axis1=1, axis2=2)
@@ -536,96 +506,6 @@ class FloquetProblem:
         return float(abs(theta + 2 * np.pi * l) / (2 * np.pi * T))
 
 
-def direction_of(problem, kappa: float, up: float, down: float, d: float = 1e-5) -> int:
-    """A crossing's direction from |z| of its multiplier at κ(1 ± 1e-6) (``up``, ``down``);
-    where Newton lost it there (NaN), from the problem's counts at κ(1 ± ``d``); −1 where
-    neither tells (`_CountRefiner.verify`'s gap counts then correct it)."""
-    if np.isfinite(up) and np.isfinite(down):
-        return 1 if up > down else -1
-    try:
-        n_up, n_down = (problem.unstable_count(kappa * (1 + s * d)).count for s in (1, -1))
-    except ArithmeticError:
-        return -1
-    return 1 if n_up > n_down else -1
-
-
-def winding_samples(circle, initial: int, max_depth: int, max_samples: int, kappa: float, estimate: int = 0):
-    """The adaptive samples of φ ∈ [0, π] for the argument principle: ``circle(φ)`` gives
-    h's phase factor, log|h|, d log h/dφ and ∂ log h/∂κ; an interval is halved while its
-    phase step exceeds π/4 or, to first order from either end, log h moves by more than 1
-    across it. Returns φ, the winding number over the whole circle (h(w̄) = conj h(w)), the
-    indices of the (at most 3) local minima of |h|, nearest zero first (distance ≈
-    1/|d log h/dφ|): where multipliers pass near the circle, d log h/dφ and ∂ log h/∂κ at
-    the samples, and, where the winding number is 1 … ``estimate``, estimates of the zeros
-    inside in the variable e^{iφ} (`zeros_inside`; else ()). ArithmeticError if unresolved."""
-    phi = np.linspace(0.0, np.pi, initial + 1)
-    sign, logabs, rate, krate = circle(phi)
-    split = np.zeros(1, dtype=bool)
-    noisy = 0
-    for _ in range(max_depth):
-        step = np.angle(sign[1:] / sign[:-1])
-        reach = np.diff(phi) * np.maximum(np.abs(rate[:-1]), np.abs(rate[1:]))
-        split = (np.abs(step) > np.pi / 4) | (reach > 1.0)
-        # h is entire: where both ends' rates put every zero two steps away, log h moves as
-        # the trapezoid of its rate to a few 1e-2 (≈ (Δφ/D)³/6 per zero at distance D); a
-        # mismatch of 1/2 there is rounding noise in h (Ψ beyond double precision), which no
-        # number of samples resolves. The ends' rates can also understate a zero whose
-        # contributions cancel (a conjugate pair straddling φ = π: the rate at π is the pair's
-        # real part only), so such intervals alone are halved once, and the count fails only
-        # where a mismatch is still there then (a real zero's falls 8× a halving; three such
-        # rounds cost the stiff tube's failing counts 1.7× their time, one 1.1×)
-        fine = (reach <= 0.5) & (np.abs(step) <= np.pi / 4)
-        moved = np.diff(logabs) + 1j * step - 0.5 * np.diff(phi) * (rate[:-1] + rate[1:])
-        bad = fine & (np.abs(moved) > 0.5)
-        noisy = noisy + 1 if bad.any() else 0
-        if noisy > 1:
-            raise ArithmeticError(f"h is rounding noise at kappa = {kappa:g} (beyond double precision)")
-        split = bad if noisy else split
-        if not split.any() or len(phi) > max_samples:
-            break
-        mid = 0.5 * (phi[:-1] + phi[1:])[split]
-        order = np.argsort(np.concatenate([phi, mid]), kind="stable")
-        phi = np.concatenate([phi, mid])[order]
-        sign, logabs, rate, krate = (np.concatenate([x, y])[order]
-                                     for x, y in zip((sign, logabs, rate, krate), circle(mid)))
-    if split.any():
-        raise ArithmeticError(f"argument principle did not resolve at kappa = {kappa:g} "
-                              "(a multiplier on the unit circle?)")
-    steps = np.angle(sign[1:] / sign[:-1])
-    count = int(round(float(np.sum(steps)) / np.pi))
-    pad = np.concatenate([[np.inf], logabs, [np.inf]])
-    minima = np.flatnonzero((logabs <= pad[:-2]) & (logabs <= pad[2:]))
-    zeros = ()
-    if 0 < count <= estimate:
-        zeros = zeros_inside(phi, logabs + 1j * np.concatenate([[0.0], np.cumsum(steps)]), rate, count)
-    return phi, count, minima[np.argsort(-np.abs(rate[minima]))][:3], rate, krate, zeros
-
-
-def zeros_inside(phi: np.ndarray, logh: np.ndarray, rate: np.ndarray, count: int) -> tuple:
-    """Estimates of the ``count`` zeros inside |ŵ| < 1 of an entire h with real coefficients
-    from its samples on ŵ = e^{iφ}, φ ∈ [0, π] (log h continuous, up to a constant, and
-    d log h/dφ): the power sums s_p = Σ ŵ_i^p = (1/2πi)∮ ŵ^p d log h = Im(I_p)/π with
-    I_p = ∫_0^π ŵ^p d log h = [ŵ^p log h]_0^π − ∫_0^π ipŵ^p log h dφ (by parts: log h is
-    smooth where d log h/dφ peaks, near a zero by the circle), the last integral by the
-    trapezoid rule with its end-derivative correction (fourth order), then the zeros as
-    roots of the polynomial Newton's identities give. Starting points for Newton, not
-    results: a few per cent off where the samples are coarse (the count's own), worse as
-    the count grows (the identities amplify the sums' errors)."""
-    w, d = np.exp(1j * phi), np.diff(phi)
-    s = []
-    for p in range(1, count + 1):
-        wp = w ** p
-        F, dF = 1j * p * wp * logh, 1j * p * wp * (1j * p * logh + rate)
-        J = np.sum(0.5 * d * (F[1:] + F[:-1]) + d ** 2 / 12 * (dF[:-1] - dF[1:]))
-        s.append(float((wp[-1] * logh[-1] - wp[0] * logh[0] - J).imag) / np.pi)
-    e = [1.0]  # elementary symmetric functions: k e_k = Σ_{i ≤ k} (−1)^{i−1} e_{k−i} s_i
-    for k in range(1, count + 1):
-        e.append(sum((-1) ** (i - 1) * e[k - i] * s[i - 1] for i in range(1, k + 1)) / k)
-    with np.errstate(all="ignore"):
-        roots = np.roots([(-1) ** k * e[k] for k in range(count + 1)])
-    return tuple(complex(r) for r in roots if np.isfinite(r) and 0 < abs(r) < 1)
-
-
 def rounding_floor(exponents: np.ndarray) -> np.ndarray:
     """Per segment, the relative accuracy its computed exponentials can have: 2ε times the
     largest spectral radius of its exponents M_jT_j over the stack (K, P, n, n) given (the
@@ -681,30 +561,21 @@ def taylor(f, tol: float = 1e-14, start: int = 32, max_terms: int = 4096, floor=
             return c[:N // 2].real
         before = tail
         N *= 2
-    raise ArithmeticError(f"more than {max_terms} Taylor terms needed")
+    raise PrecisionLimit(f"more than {max_terms} Taylor terms needed")
 
 
 def _finite(X: np.ndarray, kappa: float) -> np.ndarray:
     if not np.all(np.isfinite(X)):
-        raise ArithmeticError(f"the monodromy overflows double precision at kappa = {kappa:g}")
+        raise PrecisionLimit(f"the monodromy overflows double precision at kappa = {kappa:g}")
     return X
 
 
-def _revolution(E: np.ndarray) -> np.ndarray:
+def revolution_product(E: np.ndarray) -> np.ndarray:
     """The product over a revolution of the segment maps E (K, P, n, n), later segments left."""
     out = E[:, 0]
     for j in range(1, E.shape[1]):
         out = E[:, j] @ out
     return out
-
-
-def _polyval(c: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Σ_k c_k w^k for each w (one matrix product: Vandermonde × coefficients; real
-    coefficients at complex points as two real products)."""
-    V = np.vander(np.asarray(w), len(c), increasing=True)
-    flat = c.reshape(len(c), -1)
-    out = V.real @ flat + 1j * (V.imag @ flat) if np.isrealobj(flat) and np.iscomplexobj(V) else V @ flat
-    return out.reshape(len(V), *c.shape[1:])
 
 
 def multiplier_near(psi, guess: complex, tol: float = 1e-13, maxiter: int = 60, floor: float = 0.0,

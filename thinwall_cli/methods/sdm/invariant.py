@@ -23,7 +23,7 @@ of order k at 0): the argument principle on n-term polynomials, O(n) work per sa
 instead of the (n + k)³ dense eigenvalues — a count at k = 144 in about a millisecond.
 
 `InvariantProblem` offers this characteristic through the interface of the exact method's
-search (`stability.lobes.count_search`): counts, Newton for a root and for a crossing,
+search (`exact.search.count_search`): counts, Newton for a root and for a crossing,
 classification. Its 'multipliers' are the step roots λ and its angles φ = arg λ: the
 search's tests (a multiplier's log-distance to the circle against its speed, counts on
 nested circles) are the same in λ, since log|z| = k log|λ|. `z_angle` turns φ into the
@@ -35,8 +35,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from thinwall_cli.methods.exact.problem import Count, Crossing, winding_samples
-from thinwall_cli.methods.sdm.steps import block_exponential
+from thinwall_cli.errors import PrecisionLimit
+from thinwall_cli.methods.counting import Count, Crossing, winding_samples
+from thinwall_cli.methods.linalg import block_exponential
 
 
 def _faddeev(P: np.ndarray):
@@ -147,13 +148,13 @@ class InvariantProblem:
         lam = R * np.exp(1j * phi)
         u, du, uk = self.evaluate(kappa, lam)
         if np.any(u == 0) or not np.all(np.isfinite(u)):
-            raise ArithmeticError(f"a step root on the circle at kappa = {kappa:g}")
+            raise PrecisionLimit(f"a step root on the circle at kappa = {kappa:g}")
         return u / np.abs(u), np.log(np.abs(u)), 1j * lam * du / u, uk / u
 
     def unstable_count(self, kappa: float, initial: int = 12, max_depth: int = 40, max_samples: int = 40000,
                        radius: float = 1.0) -> Count:
         """Multipliers with |z| > 1/radius: roots λ with |λ| > radius^{−1/k}, by the argument
-        principle on u (adaptive sampling of `floquet.exact.winding_samples`)."""
+        principle on u (adaptive sampling of `counting.winding_samples`)."""
         R = radius ** (-1.0 / self.k)
         initial = max(initial, 2 * self.k)  # λ^{−k} turns k times around the circle
         phi, wind, minima, rate, krate, _ = winding_samples(lambda p: self._circle(kappa, p, R), initial,
@@ -168,7 +169,7 @@ class InvariantProblem:
                    floor: float = 0.0, settle: int = 3, build: bool = True) -> complex:
         """The step root λ nearest ``guess`` by Newton on u; NaN if it does not converge or,
         after ``settle`` steps, is inside |λ| = ``floor``^{1/k} (|z| = ``floor``). ``build``
-        is the exact method's (`floquet.exact.FloquetProblem.multiplier`); nothing is built here."""
+        is the exact method's (`exact.problem.FloquetProblem.multiplier`); nothing is built here."""
         lam, low = complex(guess), floor ** (1.0 / self.k)
         for it in range(maxiter):
             u, du, _ = self.at(kappa, lam)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from thinwall_cli.methods.sdm.steps import block_exponential
+from thinwall_cli.methods.linalg import block_exponential
 
 
 @dataclass(frozen=True)

@@ -5,11 +5,7 @@ from __future__ import annotations
 import yaml
 
 
-class CaseError(Exception):
-    """A case file that cannot be used; ``str()`` is the message for the user."""
-
-
-def _line_of(root, path) -> int | None:
+def line_of(root, path) -> int | None:
     """1-based line of the YAML node at key path ``path`` (None when unknown)."""
     node = root
     line = None
@@ -30,7 +26,7 @@ def _line_of(root, path) -> int | None:
     return line
 
 
-def _describe(value) -> str:
+def describe(value) -> str:
     if isinstance(value, dict):
         return "a mapping" if value else "an empty mapping"
     if value is None:
@@ -56,7 +52,7 @@ def _expected(msg: str) -> str:
     return rest[0].lower() + rest[1:] if rest else rest
 
 
-def _relevant(errors: list[dict]) -> list[dict]:
+def relevant(errors: list[dict]) -> list[dict]:
     """One error per key path; for a union (number or list) keep the most specific member,
     and where the members fail at the same depth (a number or "max") name every one."""
     paths = [_key_path(e) for e in errors]
@@ -71,15 +67,15 @@ def _relevant(errors: list[dict]) -> list[dict]:
     return list(keep.values())
 
 
-def _format_error(file: str, root, err: dict) -> str:
+def format_error(file: str, root, err: dict) -> str:
     loc = _key_path(err)
     path = ".".join(str(p) for p in loc) or "(top level)"
-    line = _line_of(root, loc) if root is not None else None
+    line = line_of(root, loc) if root is not None else None
     where = f"{file}: {path}" + (f" (line {line})" if line else "")
     kind = err["type"]
     if kind == "missing":
         return f"{where}: expected a value, found nothing (key missing)"
     if kind == "extra_forbidden":
-        return f"{where}: expected no such key (unknown key), found {_describe(err['input'])}"
+        return f"{where}: expected no such key (unknown key), found {describe(err['input'])}"
     expected = " or ".join(dict.fromkeys(_expected(a["msg"]) for a in err.get("alternatives", [err])))
-    return f"{where}: expected {expected}; found {_describe(err['input'])}"
+    return f"{where}: expected {expected}; found {describe(err['input'])}"

@@ -1,0 +1,118 @@
+"""`thinwall lobes`: the lobe tables of a case and what a user reads off them (absolute limit,
+best speeds, traced curve, counts of uncertified speeds)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+import numpy as np
+
+from thinwall_cli.case import LoadedCase
+from thinwall_cli.cli.common import (
+    Progress,
+    Stage,
+    input_errors,
+    plural,
+    run_stages,
+    sweep_options,
+    warn,
+)
+from thinwall_cli.part.files import load_case
+
+
+def stage_lobes(loaded: LoadedCase, path: Path, options: dict) -> None:
+    from thinwall_cli.studies.lobes import run_lobes
+
+    progress = Progress(options["quiet"])
+    tables = run_lobes(loaded, path, options["jobs"], options["backend"], options["scheduler"],
+                       options["resume"], progress, warn=lambda m: warn([m]), note=progress.note, busy=progress.busy)
+    kappa_max = loaded.case.lobes.kappa.max
+    for variant, t in tables.items():
+        for line in lobe_summary(variant, t, kappa_max):
+            click.echo(line)
+    from thinwall_cli.part.build import band_warnings
+
+    warn(band_warnings(loaded.case, tables))
+
+
+def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list[str]:
+    """What a user reads off a lobe table: the absolute limit (lowest κ_crit, with b_lim and
+    the chatter frequency there), the best speeds (the highest lobe peaks), the counts of
+    speeds unstable at κ = 0 or not certified, and a hint when nothing was found."""
+    from thinwall_cli.plots.lobes import known
+    from thinwall_cli.studies.lobes import lobe_highlights
+
+    rpm, done, ok = t["speed_rpm"], np.asarray(t["status"]) >= 0, known(t)
+    k = np.where(ok, np.asarray(t["kappa_crit"], dtype=float), np.nan)  # only what was computed and certified
+    has_b = "b_lim_mm" in t
+    zeros = int(np.sum(ok & (t["status"] == 1)))
+    uncertified = int(np.sum(done & ~ok))
+    flags = ((f", unstable at kappa = 0 at {zeros} speeds" if zeros else "")
+             + (f", NOT certified at {uncertified} speeds (left out)" if uncertified else ""))
+    head = f"{variant} ({t['@attrs']['method']}): {len(k)} speeds"
+    if not done.all():
+        head = (f"{variant} ({t['@attrs']['method']}): INCOMPLETE, over {int(done.sum())} of {len(k)} speeds "
+                "(the rest not computed: rerun the command to resume)")
+    finite = np.isfinite(k)
+    if not finite.any():
+        if not ok.any():
+            return [f"{head}: no speed computed and certified{flags}"]
+        return [f"{head}: stable up to kappa.max = {kappa_max:g} N/m at every {'certified ' if not ok.all() else ''}speed{flags}; "
+                "raise lobes.kappa.max to find the boundary"]
+    i, peaks = lobe_highlights(k, best)
+
+    def value(j):
+        text = f"{k[j]:.4g} N/m"
+        if has_b:
+            text += f" (b_lim {t['b_lim_mm'][j]:.3g} mm)"
+        f = t["chatter_frequency_hz"][j]
+        return text + (f", chatter {f:.1f} Hz" if np.isfinite(f) else "")
+
+    lines = [f"{head}, absolute limit {value(i)} at {rpm[i]:.0f} rpm{flags}"]
+    attrs = t["@attrs"]
+    if "traced_absolute_limit_kappa" in attrs:  # the lobe curve between the grid speeds
+        kt, rt = attrs["traced_absolute_limit_kappa"], attrs["traced_absolute_limit_rpm"]
+        kc = attrs.get("specific_force")
+        gaps = int(attrs.get("traced_gaps", 0))
+        folds = len(t.get("folds", {}).get("kappa", ()))  # (none in a trace stored before folds)
+        lines.append(f"  traced lobes: absolute limit {kt:.4g} N/m" + (f" (b_lim {1e3 * kt / kc:.3g} mm)" if kc else "")
+                     + f" at {rt:.1f} rpm" + (f" (the grid's is {100 * (k[i] / kt - 1):.1f} % higher)" if k[i] > 0 and kt > 0 else "")
+                     + "; "
+                     f"{plural(len(t['minima']['kappa']), 'lobe minimum', 'lobe minima')}, "
+                     f"{plural(len(t['cusps']['kappa']), 'cusp', 'cusps')}"
+                     + (f", {plural(folds, 'fold', 'folds')} (an unstable island opens below the curve, which "
+                        "jumps down there)" if folds else "")
+                     + (f", {plural(gaps, 'span', 'spans')} not traced" if gaps else ""))
+
+    def peak(j):
+        return f"{rpm[j]:.0f} rpm: {k[j]:.4g} N/m" + (f" = {t['b_lim_mm'][j]:.3g} mm" if has_b else "")
+
+    if peaks:
+        lines.append("  best speeds (highest lobe peaks): " + "; ".join(peak(j) for j in peaks))
+    stable = int(np.sum(ok & np.isinf(t["kappa_crit"])))
+    if stable:
+        lines.append(f"  stable to kappa.max = {kappa_max:g} N/m at {stable} speeds")
+    return lines
+
+
+LOBES = Stage("lobes", lambda c: c.lobes is not None, stage_lobes, "a lobes section (speed grid, variants)",
+              resumable=True)
+
+
+@click.command()
+@sweep_options
+@input_errors
+def lobes(case, out, plots, **options):
+    """Stability lobes: critical cutting stiffness against spindle speed, per variant.
+
+    For a tube case: the variants (no_arm, passive_arm) x methods (exact: Floquet, the
+    default; sdm: ch. 2 discretization; isolated: ch. 5) of the lobes section, each by the
+    certified search: every crossing up to kappa.max with its direction, the lowest as
+    kappa_crit, the chatter frequency there. For a 1-DOF case (sdof section): the closed-form,
+    Nyquist and exact lobes and the semi-discretized ones for every k in sdof.steps. Finished
+    speeds are flushed to the result file as they complete; rerunning resumes. Prints the
+    absolute limit and the best speeds per variant.
+
+    Example: thinwall lobes configs/paper/fig_4_1.yaml --jobs 2
+    """
+    run_stages(load_case(case), [LOBES], out, plots, **options)

@@ -1,0 +1,78 @@
+"""Loading a case with the files it names read and checked: the part's mesh, modal
+or UFF file and a tool-tip UFF (`check_part_files`, passed to `case.load.parse_case`)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from thinwall_cli.case import load as case_load
+from thinwall_cli.case.checks import band_problem, frf_file_checks, modal_file_checks
+from thinwall_cli.case.load import LoadedCase
+from thinwall_cli.case.schema import Case
+from thinwall_cli.errors import PartFileError
+from thinwall_cli.part.frf import read_uff
+from thinwall_cli.part.mesh_file import read_mesh
+from thinwall_cli.part.modal_file import read_modal_file
+
+
+def frf_nodes(case: Case) -> list[int]:
+    """The UFF node of each tool position (``workpiece.tool_nodes``, default 1 … P)."""
+    return case.workpiece.tool_nodes or list(range(1, case.contact.positions + 1))
+
+
+def check_part_files(case: Case, base: Path | None, where) -> tuple[Case, list[str]]:
+    """The case with the absolute paths of the files it names, and their problems as
+    messages (``where(key_path)`` names the file, key path and line)."""
+    problems = []
+    if not case.generated:
+        case, problems = _with_part_file(case, base, where)
+    if not problems and case.tool is not None and case.tool.frf is not None:
+        case, problems = _with_tool_frf(case, base, where)
+    return case, problems
+
+
+def _resolved(base: Path | None, name: str) -> Path:
+    return (Path(base) if base is not None else Path.cwd()) / name
+
+
+def _with_part_file(case: Case, base: Path | None, where):
+    """The case with its part file's absolute path, and the problems of the file (a modal
+    file: also between the file and the case)."""
+    wp = case.workpiece
+    target = _resolved(base, wp.file)
+    case = case.model_copy(update={"workpiece": wp.model_copy(update={"file": str(target.resolve())})})
+    try:
+        if wp.source == "mesh":
+            read_mesh(target, wp.units, wp.axis)
+            return case, []
+        if wp.source == "frf":
+            checks = frf_file_checks(case, read_uff(target, frf_nodes(case), wp.arm_nodes))
+        else:
+            checks = modal_file_checks(case, read_modal_file(target, None if case.damping is None else case.damping.ratio))
+        problems = [f"{where(path)}: expected {expected}; found {found}" for path, expected, found in checks]
+    except PartFileError as exc:
+        return case, [f"{where(('workpiece', 'file'))}: {exc}"]
+    return case, problems
+
+
+def _with_tool_frf(case: Case, base: Path | None, where):
+    """The case with its tool-tip FRF file's absolute path, and the file's problems."""
+    tf = case.tool.frf
+    target = _resolved(base, tf.file)
+    tool = case.tool.model_copy(update={"frf": tf.model_copy(update={"file": str(target.resolve())})})
+    case = case.model_copy(update={"tool": tool})
+    try:
+        problem = band_problem(tf.band, read_uff(target, [tf.node]).frequency_hz)
+    except PartFileError as exc:
+        return case, [f"{where(('tool', 'frf', 'file'))}: {exc}"]
+    return case, [f"{where(('tool', 'frf', 'band'))}: expected {problem[0]}; found {problem[1]}"] if problem else []
+
+
+def parse_case(text: str, file: str = "<case>", base: Path | None = None) -> Case:
+    """`case.load.parse_case` with the files the case names read and checked."""
+    return case_load.parse_case(text, file, base, check_part_files)
+
+
+def load_case(path) -> LoadedCase:
+    """`case.load.load_case` with the files the case names read and checked: what every
+    command loads (`thinwall_cli.load_case`)."""
+    return case_load.load_case(path, check_part_files)
