@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 TW     := $(BIN)/thinwall
 OUT    := results
 
-.PHONY: venv demo test smoke figures bench bench-sweep bench-stiff bench-control bench-edges pbh clean fig-3.3 table-3.2 table-3.3 modes-converged \
+.PHONY: venv demo test lint smoke figures bench bench-sweep bench-stiff bench-control bench-edges pbh clean fig-3.3 table-3.2 table-3.3 modes-converged \
         part-modal part-mesh part-frf part-boring-bar \
         fig-4.1 fig-4.2 fig-4.3 fig-4.3-limit fig-4.4 fig-4.5 fig-5.5 fig-5.6 fig-5.8 fig-5.9 \
         fig-7.3 fig-7.4 fig-7.5 fig-7.6 fig-7.7 fig-7.8 \
@@ -30,6 +30,11 @@ demo: $(STAMP)
 ## BLAS on one thread in each (two BLAS pools on two cores spin against each other: 2.8x slower)
 test: $(STAMP)
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 $(BIN)/python -m pytest -q -n auto --dist loadfile
+
+## lint: ruff, and the import contracts of docs/architecture.md (layers, no cycle, the numerical core free of I/O)
+lint: $(STAMP)
+	$(BIN)/ruff check thinwall_cli tests bench docs/scripts
+	$(BIN)/lint-imports
 
 ## smoke: every shipped case validates; the CLI runs on the small cases (and identifies the tap test)
 smoke: $(STAMP)

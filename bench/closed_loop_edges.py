@@ -1,4 +1,4 @@
-"""Benchmark of accuracy (issue 18): the exact closed loop's κ edges against the sampled
+"""Benchmark of accuracy: the exact closed loop's κ edges against the sampled
 closed loop on plants m = 8 and m = 16 times finer per pass, extrapolated (Richardson,
 order 2), for the controllers we ship: fig 4.3's LQG (arm set 1, 7e4 N/m) at 900, 1500,
 2100 rpm, fig 4.2's (set 2, 2e5 N/m) at 1500 and 2400 rpm, and fig 5.9's two μ controllers
@@ -6,8 +6,8 @@ at 1450 rpm (D-K as `thinwall robust`, configs/paper/fig_5_9.yaml). Every finite
 the range around the target (LQG) or κ0 (μ) is compared. Not timed.
 
 Printed per controller: the exact range, the m = 8 and 16 ranges, the extrapolated edges
-and their relative gap to the exact ones; last line ``max relative gap: <g>`` (issue 18's
-target: ≤ 1e-4).
+and their relative gap to the exact ones; last line ``max relative gap: <g>`` (the target:
+≤ 1e-4).
 
 Run:  .venv/bin/python bench/closed_loop_edges.py   (about 10 min on one core)
 """
@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _setup(name):
-    case = load_case(ROOT / "configs" / f"{name}.yaml").case
+    case = load_case(next((ROOT / "configs").glob(f"*/{name}.yaml"))).case
     return case, plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
 
 

@@ -40,12 +40,12 @@ ROOT = Path(__file__).resolve().parents[1]
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--rpm", type=float, nargs="+", default=[900, 1500, 2100])
-    ap.add_argument("--case", default="fig_4_3", help="a case in configs/ (alu_tube: the stiff part)")
+    ap.add_argument("--case", default="fig_4_3", help="a case in configs/paper or configs/examples (alu_tube: the stiff part)")
     ap.add_argument("--factor", type=float, default=1.2,
                     help="a case without a design section: the target is this times the uncontrolled exact kappa_crit")
     args = ap.parse_args()
     pin = threadpool_limits(limits=1)
-    case = load_case(ROOT / "configs" / f"{args.case}.yaml").case
+    case = load_case(next((ROOT / "configs").glob(f"*/{args.case}.yaml"))).case
     d, mu = case.design, case.cutting.overlap
     plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
     if d is not None:

@@ -82,7 +82,7 @@ def main():
     ap.add_argument("--crossings", default="edges", choices=["edges", "all", "first"],
                     help="what both searches resolve (default: the stable set's edges)")
     args = ap.parse_args()
-    case = load_case(ROOT / "configs" / "fig_4_1.yaml").case
+    case = load_case(ROOT / "configs" / "paper" / "fig_4_1.yaml").case
     work = build_workpiece(case)
     plant = plant_variant(work, "passive_arm", arm_of(case))
     scan = dataclasses.replace(kappa_scan(case), crossings=args.crossings)  # whatever the case says

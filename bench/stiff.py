@@ -38,7 +38,7 @@ def main():
     pin = threadpool_limits(limits=1)
     totals = {}
     for name in ("fig_4_1", "alu_tube"):
-        case = load_case(ROOT / "configs" / f"{name}.yaml").case
+        case = load_case(next((ROOT / "configs").glob(f"*/{name}.yaml"))).case
         work = build_workpiece(case)
         k = case.lobes.kappa
         scan = KappaScan(k.max, k.min, k.scan_points, k.rtol, crossings=args.crossings)

@@ -44,7 +44,7 @@ def main():
     ap.add_argument("--tol", type=float, default=1e-3)
     args = ap.parse_args()
     pin = threadpool_limits(limits=1)
-    case = load_case(ROOT / "configs" / "fig_4_1.yaml").case
+    case = load_case(ROOT / "configs" / "paper" / "fig_4_1.yaml").case
     work = build_workpiece(case)
     k = case.lobes.kappa
     scan = KappaScan(k.max, k.min, k.scan_points, k.rtol, crossings="first")

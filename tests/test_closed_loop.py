@@ -202,9 +202,9 @@ def test_the_resolved_design_is_the_first_whose_design_model_predicts_its_loop(s
 
 def test_two_crossings_close_together_are_not_taken_for_one():
     """The LQG for 9e4 N/m at 1000 rpm (arm set 1): on the exact closed loop the count goes
-    0 → 2 at 44 882.6 and 2 → 4 at 45 154.6, 0.6 % apart. The count refiner used to probe a
-    lone crossing at c(1 ± 10 rtol), took both into one crossing of multiplicity 4 and
-    reported the first loss of stability at 45 154.6 (unsafe side); the first-crossing
+    0 → 2 at 44 882.6 and 2 → 4 at 45 154.6, 0.6 % apart. Probing a lone crossing at c(1 ± 10 rtol)
+    would take both into one crossing of multiplicity 4 and report the first loss of
+    stability at 45 154.6 (unsafe side); the first-crossing
     search must report the lower one, and direct counts either side of it confirm it."""
     from thinwall_cli.part.build import build_workpiece
     from thinwall_cli.part.files import load_case

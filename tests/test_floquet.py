@@ -99,8 +99,8 @@ def test_exact_boundary_separates_decay_from_growth_in_time_simulation(fig41, va
 
 def test_exact_counts_find_the_boundary_a_coarse_semi_discretization_ranks_wrong(fig41):
     """Passive arm, 800 rpm: the k = 18 SDM puts its first crossing at 5.3e4 N/m, on a branch
-    whose exact crossing is not the first (an earlier exact search used such a predictor to
-    place crossings). The count monitor needs no predictor: its κ_crit is certified by exact
+    whose exact crossing is not the first (a search led by such a predictor would
+    place crossings there). The count monitor needs no predictor: its κ_crit is certified by exact
     counts just below and above it, and agrees with the multipliers there."""
     plant, scan = fig41["passive_arm"], KappaScan(3e5, 1e2, 24, 1e-6, crossings="first")
     first_predicted = boundary_at_speed(SemiDiscretized(plant, 1.0, 1), 800, scan).kappa_crit
@@ -128,9 +128,8 @@ def test_taylor_patches_of_psi_equal_the_direct_product(fig41):
 def test_every_crossing_to_kappa_max_agrees_with_a_dense_exact_count(fig41):
     """Passive arm, 1500 rpm, κ to 6e5: the k = 18-like predictor puts the tube's
     near-degenerate crossing pairs into single brackets, 7–20 % high, and Newton from them
-    alone misses half of the crossings (an earlier version reported 2 of 7 and two above
-    κ_max). At 40 κ spread over the range, the exact count equals the count at κ = 0 plus
-    the stored crossings below it, each with its direction and multiplicity."""
+    alone misses half of the crossings (2 of 7, and two above κ_max). At 40 κ spread over
+    the range, the exact count equals the count at κ = 0 plus the stored crossings below it, each with its direction and multiplicity."""
     r = speed_result(Exact(fig41["passive_arm"]), 1500, KappaScan(6e5, 1e2, 40, 1e-4, crossings="all"))
     assert r.certified and r.checked_to == 6e5 and len(r.crossings) >= 7 and r.count_at_zero == 0
     fp = FloquetProblem.from_plant(fig41["passive_arm"], 60 / 1500, 1.0)
@@ -213,8 +212,8 @@ def test_count_on_a_smaller_circle_counts_the_multipliers_beyond_its_radius():
 def test_stable_set_to_twenty_times_the_stiffness_is_certified_on_the_1dof_model():
     """The 1-DOF model of configs/paper/fig_5_6.yaml, κ to 2e6 = 20 k: above κ_crit up to 20
     multipliers are unstable. The stable-set search needs only that the count cannot return
-    to 0 there (counts on smaller circles, or Newton's unstable multipliers); an earlier
-    version of it, with Newton alone, ran out of evaluations and left the speed uncertified.
+    to 0 there (counts on smaller circles, or Newton's unstable multipliers); with Newton
+    alone it runs out of evaluations and leaves the speed uncertified.
     Its one edge equals the closed form."""
     scan = KappaScan(2e6, 1e2, 60, 1e-6)
     for rpm in (300, 1500):
@@ -424,7 +423,7 @@ def test_a_pair_straddling_minus_one_is_not_taken_for_rounding_noise():
 
 def test_every_crossing_stops_below_a_bracket_double_precision_cannot_count():
     """The 1-DOF of fig 5.6 at 900 rpm, every crossing to 2e6 N/m: a count inside a bracket
-    near 1e6 N/m is rounding noise. The search used to raise out of the speed; it now
+    near 1e6 N/m is rounding noise. The search does not raise out of the speed: it
     reports the crossings below that bracket (counts 2, 4, 6, …), κ_crit the closed form's,
     and ``checked_to`` the bracket's lower end, below κ_max."""
     plant = sdof_plant(SD.mass, SD.stiffness, SD.damping_ratio)
@@ -437,8 +436,8 @@ def test_every_crossing_stops_below_a_bracket_double_precision_cannot_count():
 
 def test_classify_falls_back_to_counts_where_newton_loses_the_multiplier(monkeypatch, fig41):
     """Fig 4.1 without the arm at 1950 rpm, every crossing to 6e4 N/m (an unstable island:
-    +1, −1, then +1), classified as usual and with every multiplier solve returning NaN (it
-    used to give −1 then): the same directions, from the counts at κ(1 ± 1e-5)."""
+    +1, −1, then +1), classified as usual and with every multiplier solve returning NaN (not
+    taken as −1): the same directions, from the counts at κ(1 ± 1e-5)."""
     from thinwall_cli.methods.counting import Crossing
 
     res = speed_result(Exact(fig41["no_arm"], 1.0), 1950.0, KappaScan(6e4, 1e2, 40, 1e-8, crossings="all"))

@@ -1,7 +1,7 @@
 """Golden regression values: a refactor that stays self-consistent but changes an answer
 fails here. These are not proofs of correctness (those are the closed-form, published-number,
 RK4 and second-implementation tests elsewhere); they pin answers that those tests verified,
-as computed on 2026-12-15 by thinwall 0.1 (numpy/scipy of pyproject.toml)."""
+as thinwall 0.1 computes them (numpy/scipy of pyproject.toml)."""
 import numpy as np
 import pytest
 

@@ -93,7 +93,7 @@ def test_lobe_table_stores_the_trace_and_a_rerun_reuses_it_and_exports_it(tmp_pa
     assert np.array_equal(again["branches"]["kappa"], t["branches"]["kappa"])
     import h5py
 
-    with h5py.File(path, "r+") as f:  # as if traced by an earlier version: traced again
+    with h5py.File(path, "r+") as f:  # as if traced by another TRACE_VERSION: traced again
         f["lobes/no_arm"].attrs["traced_version"] = 1
     calls.clear()
     run_lobes(case, path, progress=lambda v, d, t: calls.append(v))
@@ -137,8 +137,8 @@ def test_tube_trace_through_a_cusp_and_then_a_fold_inside_one_interval():
     """Fig 4.2's passive arm, 1920-1950 rpm: between two grid speeds the lowest branch
     (θ ≈ 2.57) is crossed by another (θ ≈ 0.75) near 1939.7 rpm, and then an unstable
     island (θ ≈ 3.05) opens below that one near 1942.44 rpm. The trace finds the cusp, then
-    the fold, with no gap; independent searches just either side of each agree. (The fold
-    used to be taken for a cusp at the geometric mean of the two branches, 38 571 N/m, a
+    the fold, with no gap; independent searches just either side of each agree. (Bisection
+    alone would put a cusp at the geometric mean of the two branches, 38 571 N/m, a
     point of neither.)"""
     from thinwall_cli.part.build import build_workpiece
     from thinwall_cli.part.files import load_case

@@ -177,8 +177,8 @@ def test_a_mesh_beyond_the_dof_budget_warns_with_its_memory_before_assembly(tmp_
 
 def test_a_partial_sweep_is_drawn_summarised_and_exported_as_partial(small, tmp_path):
     """A sweep stopped after 2 of 5 speeds: the summary says "over 2 of 5", the figure marks
-    the 3 speeds not computed and shades nothing over them (it used to shade them stable up
-    to kappa.max), the CSV says INCOMPLETE."""
+    the 3 speeds not computed and shades nothing over them (not stable up to kappa.max),
+    the CSV says INCOMPLETE."""
     from matplotlib.collections import PolyCollection
 
     from thinwall_cli.plots.lobes import plot_tube_lobes

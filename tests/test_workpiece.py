@@ -1,4 +1,4 @@
-"""Workpiece sources (issue 19): a modal file and a mesh file round trip give the generated
+"""Workpiece sources: a modal file and a mesh file round trip give the generated
 tube's numbers; modes identified from noisy FRFs give its lobes to 2 %; bad files and cases
 that mix a part file with a tube are clear errors; a flexible tool in series with the wall
 gives the 1-DOF closed form where it must."""
@@ -163,7 +163,7 @@ def test_the_cli_reports_a_bad_modal_case_with_exit_code_2(tmp_path):
     assert not (tmp_path / "r" / "modal.h5").exists()
 
 
-# --- a flexible tool (issue 19, item 5) ---
+# --- a flexible tool ---
 
 TOOL = ToolModes(np.array([60.0]), np.array([0.03]), np.array([2e5]))  # a soft boring bar: 60 Hz, k 2e5 N/m
 TOOL_ALONE = Sdof(2e5 / (2 * np.pi * 60.0) ** 2, 2e5, 0.03)
@@ -199,7 +199,8 @@ def test_the_shipped_modal_file_is_the_fig_4_1_tube(tube):
     ref = tube[1].part
     for key in ("omega2", "tool", "arm"):
         assert np.allclose(getattr(part, key), getattr(ref, key), rtol=1e-8, atol=1e-8 * np.abs(getattr(ref, key)).max())
-    assert load_case(CONFIGS / "examples" / "modal_part.yaml").case.workpiece.file == str((CONFIGS / "examples" / "parts" / "paper_tube.csv").resolve())
+    shipped = CONFIGS / "examples" / "parts" / "paper_tube.csv"
+    assert load_case(CONFIGS / "examples" / "modal_part.yaml").case.workpiece.file == str(shipped.resolve())
 
 
 def test_the_semi_discretization_takes_the_tool_states(tube):
@@ -215,7 +216,7 @@ def test_the_semi_discretization_takes_the_tool_states(tube):
     assert abs(k16 / exact - 1) < 0.5 * abs(k8 / exact - 1) + 1e-6 and abs(k16 / exact - 1) < 5e-3, (exact, k8, k16)
 
 
-# --- a mesh file (issue 19, item 2) ---
+# --- a mesh file ---
 
 def _mesh_case(tmp_path, config, file, **changes):
     """``config`` with its tube replaced by the mesh ``file`` (no lobes or design)."""
@@ -231,7 +232,8 @@ def _write_mesh(skfem_mesh, path):
     return path
 
 
-@pytest.mark.parametrize("config, suffixes", [("paper/fig_4_1.yaml", (".msh", ".vtu", ".inp")), ("examples/alu_tube.yaml", (".msh", ".vtu"))])
+@pytest.mark.parametrize("config, suffixes", [("paper/fig_4_1.yaml", (".msh", ".vtu", ".inp")),
+                                              ("examples/alu_tube.yaml", (".msh", ".vtu"))])
 def test_the_generated_tube_read_back_from_a_mesh_file(tmp_path, config, suffixes):
     """hex8 (Gmsh, VTK, Abaqus) and hex27 (Gmsh, VTK): the same clamp, ω² to 1e-10, modal rows
     to 1e-10 of their largest, the tool points where the generated tube has them."""
@@ -249,7 +251,8 @@ def test_the_generated_tube_read_back_from_a_mesh_file(tmp_path, config, suffixe
 
 def test_lobes_from_the_mesh_file_equal_the_generated_tube(tube, tmp_path):
     case, work = tube
-    meshed = load_case(_mesh_case(tmp_path, "paper/fig_4_1.yaml", _write_mesh(work.mesh.skfem_mesh, tmp_path / "t.msh").name)).case
+    mesh_file = _write_mesh(work.mesh.skfem_mesh, tmp_path / "t.msh").name
+    meshed = load_case(_mesh_case(tmp_path, "paper/fig_4_1.yaml", mesh_file)).case
     scan = KappaScan(6e5, 1e2, 40, 1e-4, crossings="first")
     gen, mod = lobe_models(case, work), lobe_models(meshed.model_copy(update={"lobes": case.lobes}))
     for name in ("no_arm", "passive_arm"):
@@ -320,7 +323,7 @@ def test_a_mesh_case_that_misses_the_part_is_refused(tube, tmp_path):
     assert out.exit_code == 2 and "contact: expected the ray" in out.output
 
 
-# --- measured FRFs (issue 19, item 4) ---
+# --- measured FRFs ---
 
 REFERENCES = (0, 3, 6)  # hammer at tool positions 1, 4, 7
 LINES = np.arange(30.0, 140.0001, 0.2)

@@ -17,7 +17,7 @@ from thinwall_cli.part.files import load_case
 from thinwall_cli.plant.adapters import arm_of, plant_variant
 from thinwall_cli.studies.lobes import kappa_scan
 
-case = load_case(Path(__file__).resolve().parents[2] / "configs" / "fig_4_1.yaml").case
+case = load_case(Path(__file__).resolve().parents[2] / "configs" / "paper" / "fig_4_1.yaml").case
 plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
 scan = kappa_scan(case)
 for rpm in (300, 370, 450, 800):

@@ -16,7 +16,7 @@ import numpy as np
 from thinwall_cli.part.build import build_workpiece, static_check
 from thinwall_cli.part.files import load_case
 
-case = load_case(Path(__file__).resolve().parents[2] / "configs" / "table_3_2.yaml").case
+case = load_case(Path(__file__).resolve().parents[2] / "configs" / "paper" / "table_3_2.yaml").case
 print(f"{'offset':>6} {'first_jaw_deg':>13} {'jaw elements':>14} {'correlation':>11} {'y1 ours/paper':>14}")
 for offset in range(6):
     angle = case.mesh.first_element_deg + 20.0 * offset

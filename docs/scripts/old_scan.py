@@ -21,7 +21,7 @@ from thinwall_cli.part.files import load_case
 from thinwall_cli.plant.adapters import arm_of, plant_variant
 from thinwall_cli.studies.lobes import kappa_scan
 
-case = load_case(Path(__file__).resolve().parents[2] / "configs" / "fig_4_1.yaml").case
+case = load_case(Path(__file__).resolve().parents[2] / "configs" / "paper" / "fig_4_1.yaml").case
 work = build_workpiece(case)
 scan = kappa_scan(case)
 grid = np.concatenate([[0.0], np.geomspace(1e2, 1e7, 80)])

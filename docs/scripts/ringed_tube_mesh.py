@@ -9,8 +9,8 @@ Run (gmsh is not a thinwall dependency: ``.venv/bin/pip install gmsh``):
 
     .venv/bin/python docs/scripts/ringed_tube_mesh.py 0.004 configs/examples/parts/ringed_tube.msh
 
-The first argument is the target element size (m); the shipped mesh is 4 mm. The note of
-issue 19 gives the modes at 6, 4 and 3 mm (`thinwall modes` on a copy of the case).
+The first argument is the target element size (m); the shipped mesh is 4 mm. docs/methods/parts.md
+gives the modes at 6, 4 and 3 mm (`thinwall modes` on a copy of the case).
 """
 import sys
 

@@ -15,15 +15,15 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 from tests.test_tube_dde import simulated_growth  # noqa: E402
-from thinwall_cli.methods.boundary import speed_result
+from thinwall_cli.methods.boundary import speed_result  # noqa: E402
 from thinwall_cli.methods.exact.problem import FloquetProblem  # noqa: E402
-from thinwall_cli.methods.exact.search import Exact
+from thinwall_cli.methods.exact.search import Exact  # noqa: E402
 from thinwall_cli.part.build import build_workpiece  # noqa: E402
 from thinwall_cli.part.files import load_case  # noqa: E402
-from thinwall_cli.plant.adapters import arm_of, plant_variant
-from thinwall_cli.studies.lobes import kappa_scan
+from thinwall_cli.plant.adapters import arm_of, plant_variant  # noqa: E402
+from thinwall_cli.studies.lobes import kappa_scan  # noqa: E402
 
-case = load_case(ROOT / "configs" / "fig_4_1.yaml").case
+case = load_case(ROOT / "configs" / "paper" / "fig_4_1.yaml").case
 work = build_workpiece(case)
 scan = kappa_scan(case)
 print(f"{'variant':>12} {'rpm':>5} {'kappa_crit':>11} {'f_chatter':>9}   {'rho/RK4 at 0.99':>20}   {'rho/RK4 at 1.01':>20}")

@@ -15,7 +15,7 @@ from thinwall_cli.part.files import load_case
 from thinwall_cli.plant.adapters import plant_variant
 from thinwall_cli.studies.lobes import kappa_scan
 
-case = load_case(Path(__file__).resolve().parents[2] / "configs" / "fig_4_1.yaml").case
+case = load_case(Path(__file__).resolve().parents[2] / "configs" / "paper" / "fig_4_1.yaml").case
 plant = plant_variant(build_workpiece(case), "no_arm", None)
 scan = kappa_scan(case)
 ms = (1, 2, 4, 8, 16)

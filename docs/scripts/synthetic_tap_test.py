@@ -18,7 +18,7 @@ from thinwall_cli.part.build import build_workpiece
 from thinwall_cli.part.files import load_case
 from thinwall_cli.part.frf import simulated_frfs, write_uff
 
-case = load_case(Path(__file__).resolve().parents[2] / "configs" / "fig_4_1.yaml").case
+case = load_case(Path(__file__).resolve().parents[2] / "configs" / "paper" / "fig_4_1.yaml").case
 part = build_workpiece(case).part.truncate(7)
 frfs = simulated_frfs(part, (0, 3, 6), np.arange(30.0, 140.0001, 0.2), noise=0.02, seed=0)
 write_uff(sys.argv[1], frfs, range(1, 19), range(101, 119))

@@ -20,6 +20,7 @@ from thinwall_cli.cli.common import (
     warn,
 )
 from thinwall_cli.part.files import load_case
+from thinwall_cli.results.queries import absolute_limit
 from thinwall_cli.studies.events import DesignDone, DesignStarted, LimitDone
 
 
@@ -60,20 +61,20 @@ def stage_limit(loaded: LoadedCase, path: Path, options: dict) -> None:
     write_result(path, tree, loaded.text, str(loaded.path))
     t = tree["lobes/controlled_limit"]
     free, rpm = t["uncontrolled_kappa_crit"], t["speed_rpm"]
-    i0 = int(np.nanargmin(np.where(np.isfinite(free), free, np.nan)))
+    i0 = absolute_limit(np.where(np.isfinite(free), free, np.nan))
     click.echo(f"absolute limit without control: {free[i0]:.4g} N/m at {rpm[i0]:g} rpm")
     for j, name in enumerate(names):
         k = t["kappa_limit"][j]
         if np.isnan(k).all():
             click.echo(f"with control ({name}): no target holds at any speed")
             continue
-        i1, g = int(np.nanargmin(k)), int(np.nanargmax(t["ratio"][j]))
+        i1, g = absolute_limit(k), int(np.nanargmax(t["ratio"][j]))
         click.echo(f"with control ({name}): absolute limit {k[i1]:.4g} N/m at {rpm[i1]:g} rpm; control gains "
                    f"most at {rpm[g]:g} rpm ({t['ratio'][j][g]:.2f}x: {free[g]:.4g} -> {k[g]:.4g} N/m)")
     if len(names) > 1:
         e = t["envelope_kappa"]
-        click.echo(f"envelope over {'; '.join(names)}: absolute limit {np.nanmin(e):.4g} N/m "
-                   f"at {rpm[int(np.nanargmin(e))]:g} rpm")
+        ie = absolute_limit(e)
+        click.echo(f"envelope over {'; '.join(names)}: absolute limit {e[ie]:.4g} N/m at {rpm[ie]:g} rpm")
 
 
 def stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
@@ -97,7 +98,8 @@ def stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
             text = f"[{r.low:.4g}, {r.high:.4g}]"
             return text if r.stable_at_target else text + " (NOT stable at the target)"
         published = " as published (k = 18)" if d.design_substeps == "auto" else ""
-        click.echo(f"design {rpm:g} rpm ({done}/{total}, designed in {seconds:.2f} s):{published} controlled, stable for kappa in "
+        click.echo(f"design {rpm:g} rpm ({done}/{total}, designed in {seconds:.2f} s):{published} controlled, "
+                   "stable for kappa in "
                    + (f"{show(ranges['plant'])} on the plant (exact closed loop; with integral action "
                       f"{show(ranges['plant_integral'])}), " if "plant" in ranges else "")
                    + f"{show(ranges['converged'])} on the converged plant (m = {d.check_substeps}), "

@@ -40,7 +40,7 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
     the chatter frequency there), the best speeds (the highest lobe peaks), the counts of
     speeds unstable at κ = 0 or not certified, and a hint when nothing was found."""
     from thinwall_cli.plots.lobes import known
-    from thinwall_cli.studies.lobes import lobe_highlights
+    from thinwall_cli.results.queries import lobe_highlights
 
     rpm, done, ok = t["speed_rpm"], np.asarray(t["status"]) >= 0, known(t)
     k = np.where(ok, np.asarray(t["kappa_crit"], dtype=float), np.nan)  # only what was computed and certified
@@ -57,7 +57,8 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
     if not finite.any():
         if not ok.any():
             return [f"{head}: no speed computed and certified{flags}"]
-        return [f"{head}: stable up to kappa.max = {kappa_max:g} N/m at every {'certified ' if not ok.all() else ''}speed{flags}; "
+        every = "every certified" if not ok.all() else "every"
+        return [f"{head}: stable up to kappa.max = {kappa_max:g} N/m at {every} speed{flags}; "
                 "raise lobes.kappa.max to find the boundary"]
     i, peaks = lobe_highlights(k, best)
 
@@ -76,7 +77,8 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
         gaps = int(attrs.get("traced_gaps", 0))
         folds = len(t.get("folds", {}).get("kappa", ()))  # (none in a trace stored before folds)
         lines.append(f"  traced lobes: absolute limit {kt:.4g} N/m" + (f" (b_lim {1e3 * kt / kc:.3g} mm)" if kc else "")
-                     + f" at {rt:.1f} rpm" + (f" (the grid's is {100 * (k[i] / kt - 1):.1f} % higher)" if k[i] > 0 and kt > 0 else "")
+                     + f" at {rt:.1f} rpm"
+                     + (f" (the grid's is {100 * (k[i] / kt - 1):.1f} % higher)" if k[i] > 0 and kt > 0 else "")
                      + "; "
                      f"{plural(len(t['minima']['kappa']), 'lobe minimum', 'lobe minima')}, "
                      f"{plural(len(t['cusps']['kappa']), 'cusp', 'cusps')}"

@@ -536,7 +536,7 @@ class ControlledLimit:
 def controlled_limit(plant: PeriodicPlant, overlap: float, rpm: float, scan: KappaScan, start: float,
                      weights: Weights = Weights(), substeps: int = 1, rtol: float = 0.01,
                      factor: float = 1.5, whole: bool = True) -> ControlledLimit:
-    """The controlled lobe at one speed (issue 18): how deep the LQG family (``weights``,
+    """The controlled lobe at one speed: how deep the LQG family (``weights``,
     design model ``substeps`` steps per pass, one controller per target κ_t) lets a user cut
     with the controller switched on before the tool touches the part. Each target tried
     gives E(κ_t), the first loss of stability from κ = 0 of its controller on the exact

@@ -26,7 +26,8 @@ on the 1-DOF plant, where SB10DD succeeds.
 
 **μ and D-K.** The block structure is {δ I_k (repeated scalar), Δ_p (full complex, from the
 3k performance outputs to the 2k disturbances w_p, w_n)}. The upper bound is inf over D of
-σ̄(D_L M D_R⁻¹) with D_L = blkdiag(T, I_3k), D_R = blkdiag(T, I_2k), T invertible (it commutes with δ I_k; the full block's scalar is
+σ̄(D_L M D_R⁻¹) with D_L = blkdiag(T, I_3k), D_R = blkdiag(T, I_2k), T invertible (it commutes with δ I_k;
+the full block's scalar is
 normalised to 1). Any T gives a valid upper bound; T is improved by a gradient method on
 the smooth maximum of σ̄ (`mu_upper_bound`). D-K uses **constant** real scales T (the
 frequency-wise optimum is not fitted by a rational D(z)): the K step is H∞ synthesis on

@@ -1,1 +1,2 @@
-"""Stability methods: the certified kappa search and its building blocks, the exact Floquet method, semi-discretization, continuation of lobe curves, the 1-DOF references and PBH."""
+"""Stability methods: the certified kappa search and its building blocks, the exact Floquet
+method, semi-discretization, continuation of lobe curves, the 1-DOF references and PBH."""

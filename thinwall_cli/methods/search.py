@@ -1,4 +1,4 @@
-"""Certified boundary search in κ at one spindle speed (DESIGN §3 "Boundaries, not grids").
+"""Certified boundary search in κ at one spindle speed.
 
 The semi-discretized methods and the controllers' closed loops offer, at a speed, a
 *monitor*: the multipliers of their own monodromy for a batch of κ (the exact method has its

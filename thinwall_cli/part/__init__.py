@@ -1,1 +1,2 @@
-"""The part: where its modes come from (generated tube, mesh file, modal file, tap test), its FEM, and the tool's modes."""
+"""The part: where its modes come from (generated tube, mesh file, modal file, tap test), its
+FEM, and the tool's modes."""

@@ -1,1 +1,2 @@
-"""The machining plant: robot arm, cutting law, the time-periodic delayed state space, and the case -> plant adapters."""
+"""The machining plant: robot arm, cutting law, the time-periodic delayed state space, and the
+case -> plant adapters."""

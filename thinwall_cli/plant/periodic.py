@@ -21,8 +21,6 @@ from thinwall_cli.part.modes import ToolModes
 from thinwall_cli.plant.arm import ArmParameters
 from thinwall_cli.plant.delay import PeriodicDelaySystem
 
-VARIANTS = ("no_arm", "passive_arm")
-
 
 @dataclass(frozen=True)
 class PeriodicPlant:

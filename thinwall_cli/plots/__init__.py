@@ -27,8 +27,9 @@ from thinwall_cli.plots.modes import (
 )
 from thinwall_cli.plots.tuning import tuning_figures
 
-__all__ = ["figures_for", "plot_tube_lobes", "plot_nyquist", "plot_sdof_exact", "plot_sdof_convergence", "plot_pbh", "plot_cut_surface", "plot_settling",
-           "plot_mode_shapes", "plot_tool_frf", "plot_stabilisation", "plot_frf_fit", "plot_eigenvalues", "plot_static_check", "plot_calibration", "tuning_figures"]
+__all__ = ["figures_for", "plot_tube_lobes", "plot_nyquist", "plot_sdof_exact", "plot_sdof_convergence", "plot_pbh",
+           "plot_cut_surface", "plot_settling", "plot_mode_shapes", "plot_tool_frf", "plot_stabilisation", "plot_frf_fit",
+           "plot_eigenvalues", "plot_static_check", "plot_calibration", "tuning_figures"]
 
 
 def figures_for(result: dict) -> dict:

@@ -6,6 +6,8 @@ from matplotlib import colormaps
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
+from thinwall_cli.results.queries import absolute_limit
+
 STYLE = {"no_arm": dict(color="k", ls="-", label="no arm (exact)"),
          "passive_arm": dict(color="C3", ls="-", label="passive arm (exact)"),
          "no_arm_sdm": dict(color="0.5", ls=":", label="no arm, ch. 2 SDM"),
@@ -166,7 +168,7 @@ def _controlled_limit(ax, lim):
     if len(rs) > 1:
         ax.plot(rpm, lim["envelope_kappa"], "--", color="C1", lw=1.0, label="envelope over " + "; ".join(names))
     if np.isfinite(k[0]).any():
-        i = int(np.nanargmin(k[0]))
+        i = absolute_limit(k[0])
         ax.axhline(k[0][i], color="C1", lw=0.8, ls=":", label=f"absolute limit with control {k[0][i]:.4g} N/m "
                    f"at {rpm[i]:g} rpm")
 
@@ -248,7 +250,7 @@ def plot_tube_lobes(result: dict) -> Figure:
         ax.fill_between(r, floor, kk, where=np.isfinite(kk), **shade)
     finite = np.isfinite(first["kappa_crit"]) & known(first)
     if finite.any():
-        i = int(np.nanargmin(np.where(finite, first["kappa_crit"], np.nan)))
+        i = absolute_limit(np.where(finite, first["kappa_crit"], np.nan))
         kmin, at = float(first["kappa_crit"][i]), float(rpm[i])
         attrs = first["@attrs"]
         if "traced_absolute_limit_kappa" in attrs:

@@ -1,1 +1,2 @@
-"""Result files: the store (atomic, locked, provenance), the layout of every tree, lobe-table queries and export."""
+"""Result files: the store (atomic, locked, provenance), the layout of every tree, lobe-table
+queries and export."""

@@ -1,1 +1,2 @@
-"""Studies: one module per study, case -> result tree, no printing; the resumable sweep they share."""
+"""Studies: one module per study, case -> result tree, no printing; the resumable sweep they
+share."""

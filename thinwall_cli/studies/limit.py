@@ -88,7 +88,7 @@ def limit_inputs(case: Case) -> dict:
 def limit_tree(case: Case, work: Workpiece | None = None, progress=None, jobs: int = 1, backend: str = "loky",
                scheduler: str | None = None, stored: dict | None = None, flush=None, flush_seconds: float = 10.0,
                note=None) -> dict:
-    """The controlled lobe diagram (``design.target_kappa: max``, issue 18): at every design
+    """The controlled lobe diagram (``design.target_kappa: max``): at every design
     speed (default: the lobe grid) the highest target κ_t whose LQG (the case's weights, and
     each of ``design.limit_r`` as the control weight r, on the design model of
     ``design_substeps``; then the case's weights on each of ``design.limit_substeps``) is

@@ -73,19 +73,6 @@ def _padded(rows, width, fill, dtype):
     return out
 
 
-def lobe_highlights(kappa_crit, best: int = 5) -> tuple[int, list[int]]:
-    """Index of the absolute limit (the lowest finite κ_crit) and of the ``best`` highest
-    lobe peaks (local maxima of the finite κ_crit over the speed grid), highest first."""
-    k = np.asarray(kappa_crit, dtype=float)
-    finite = np.isfinite(k)
-    kk = np.where(finite, k, np.inf)
-    last = len(k) - 1
-    peaks = [j for j in range(len(k)) if finite[j] and kk[j] >= kk[max(j - 1, 0)] and kk[j] >= kk[min(j + 1, last)]]
-    return int(np.argmin(np.where(finite, k, np.inf))), sorted(peaks, key=lambda j: -k[j])[:best]
-
-
-
-
 def lobe_inputs(case) -> dict:
     """The parsed case content the lobe tables depend on, section by section (JSON-able)."""
     sections = ("tube", "material", "mesh", "clamp", "contact", "modes", "damping", "arm", "sdm", "sdof")
@@ -101,10 +88,6 @@ def lobe_inputs(case) -> dict:
     if not case.generated:  # a part file's content, not its path
         out["workpiece"] = workpiece_inputs(case)
     return out
-
-
-
-
 
 
 def _table(variant, model, cols, scan, complete, inputs=None, specific_force=None):
@@ -135,8 +118,6 @@ def _table(variant, model, cols, scan, complete, inputs=None, specific_force=Non
         table["b_lim_mm"] = 1e3 * np.asarray(cols["kappa_crit"], dtype=float) / specific_force
         attrs["specific_force"] = specific_force
     return table
-
-
 
 
 SLOW = 180.0  # s: a table expected to take longer gets a warning with what makes it cheaper
@@ -242,8 +223,6 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
                                             heartbeat=(lambda items, v=variant: busy(f"{v} trace", items)) if busy else None)
         out[variant] = flush(True)
     return out
-
-
 
 
 def _stored_trace(old) -> dict | None:

@@ -1,1 +1,2 @@
-"""The exact Floquet method for delay = period: the characteristic, its counts and search, and the exact closed loop with a sampled controller."""
+"""The exact Floquet method for delay = period: the characteristic, its counts and search, and
+the exact closed loop with a sampled controller."""

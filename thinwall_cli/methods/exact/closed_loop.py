@@ -1,4 +1,4 @@
-"""Exact stability of the cutting DDE under a sampled lifted controller (issue 18).
+"""Exact stability of the cutting DDE under a sampled lifted controller.
 
 The controller of ch. 4/5 reads the tool sensor once per element pass, at the start of pass
 j, y_j = f_jᵀX, and holds the actuator force u_j over the pass. It is an LTI system over

@@ -1,1 +1,2 @@
-"""Finite element model of the generated tube and of meshes: mesh, modal model, shape functions, calibration."""
+"""Finite element model of the generated tube and of meshes: mesh, modal model, shape
+functions, calibration."""

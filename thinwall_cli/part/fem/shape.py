@@ -8,7 +8,8 @@ hex8 face this is the paper's β matrix (3.1): ¼ on each of the face's four nod
 The tool works on the inner face and the robot arm on the outer face of the same element of
 the free-end row (fig 3.5). Each contact position i has a rotation R_i whose columns are the
 element's local axes in global coordinates: x = −e_θ (tangential), y = e_r (radial,
-outward), z = e_z (axial), a proper rotation about the tube axis; so a radial force f_r acts as F = γ_iᵀ R_i [0, f_r, 0]ᵀ and the radial
+outward), z = e_z (axial), a proper rotation about the tube axis; so a radial force f_r acts as
+F = γ_iᵀ R_i [0, f_r, 0]ᵀ and the radial
 displacement is [R_iᵀ γ_i D]_y. The radial rows c_i = (R_i e_y)ᵀ γ_i used by the plant follow.
 Sign convention: positive radial force and displacement point outward.
 """
