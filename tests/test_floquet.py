@@ -129,7 +129,8 @@ def test_every_crossing_to_kappa_max_agrees_with_a_dense_exact_count(fig41):
     """Passive arm, 1500 rpm, κ to 6e5: the k = 18-like predictor puts the tube's
     near-degenerate crossing pairs into single brackets, 7–20 % high, and Newton from them
     alone misses half of the crossings (2 of 7, and two above κ_max). At 40 κ spread over
-    the range, the exact count equals the count at κ = 0 plus the stored crossings below it, each with its direction and multiplicity."""
+    the range, the exact count equals the count at κ = 0 plus the stored crossings below it,
+    each with its direction and multiplicity."""
     r = speed_result(Exact(fig41["passive_arm"]), 1500, KappaScan(6e5, 1e2, 40, 1e-4, crossings="all"))
     assert r.certified and r.checked_to == 6e5 and len(r.crossings) >= 7 and r.count_at_zero == 0
     fp = FloquetProblem.from_plant(fig41["passive_arm"], 60 / 1500, 1.0)
