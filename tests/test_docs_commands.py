@@ -16,11 +16,11 @@ from pathlib import Path
 
 from click.testing import CliRunner
 
-from thinwall_cli.case import load_case
+from thinwall_cli import load_case
 from thinwall_cli.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
 
 # (command, case) pairs fast enough to run here; validate and --help of anything are fast too
 FAST_CASES = {
@@ -157,3 +157,15 @@ def test_doc_commands_run(tmp_path, monkeypatch):
         done.add(tuple(args))
         result = runner.invoke(main, args)
         assert result.exit_code == 0, f"{where}: thinwall {shlex.join(argv)} -> {result.exit_code}\n{result.output}"
+
+
+def test_every_relative_link_of_the_docs_resolves():
+    """A link in README.md, CHANGELOG.md or docs/ to a file of the repository points at one
+    that exists."""
+    missing = []
+    for path in [*DOCS, ROOT / "CHANGELOG.md"]:
+        for m in re.finditer(r"\]\(([^)#\s]+)(#[^)]*)?\)", path.read_text(encoding="utf-8")):
+            target = m.group(1)
+            if not target.startswith(("http://", "https://", "mailto:")) and not (path.parent / target).exists():
+                missing.append(f"{path.relative_to(ROOT)}: {target}")
+    assert not missing, "links to files that do not exist:\n" + "\n".join(missing)
