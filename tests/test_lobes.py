@@ -323,7 +323,7 @@ def test_lobes_without_section_is_an_input_error(tmp_path):
 
 
 def test_stage_needs_its_section(tmp_path):
-    for command, case in (("modes", "fig_7_3.yaml"), ("calibrate", "fig_5_6.yaml"), ("tune", "table_3_2.yaml")):
+    for command, case in (("modes", "paper/fig_7_3.yaml"), ("calibrate", "paper/fig_5_6.yaml"), ("tune", "paper/table_3_2.yaml")):
         run = CliRunner().invoke(main, [command, str(CONFIGS / case), "--out", str(tmp_path / command)])
         assert run.exit_code == 2 and "expected" in run.output, (command, run.output)
         assert not (tmp_path / command).exists()

@@ -476,7 +476,7 @@ def test_the_shipped_gmsh_mesh_clamped_by_its_physical_group(tmp_path):
     from thinwall_cli.part.build import mesh_part
 
     path = CONFIGS / "examples" / "parts" / "ringed_tube.msh"
-    mesh, fixed, hits = mesh_part(load_case(_mesh_case(tmp_path, "ringed_tube.yaml", path, clamp={"group": "chuck"})).case)
+    mesh, fixed, hits = mesh_part(load_case(_mesh_case(tmp_path, "examples/mesh_part.yaml", path, clamp={"group": "chuck"})).case)
     on_face = np.flatnonzero(np.abs(mesh.points[:, 2]) < 1e-12)
     assert fixed.size > 100 and np.array_equal(fixed, on_face)
 

@@ -35,7 +35,7 @@ class ExactSpeed:
     interface)."""
 
     problem: FloquetProblem
-    memo: dict = field(default_factory=dict, compare=False, repr=False)  # `count_search`'s, between searches
+    memo: SearchMemo = field(default_factory=lambda: SearchMemo(), compare=False, repr=False)  # between searches
 
     def search(self, scan: KappaScan) -> SpeedResult:
         return count_search(self.problem, scan, memo=self.memo)
@@ -60,8 +60,40 @@ class Evaluation:
     deflated: float | None = None  # the count's kappa_rate with the multipliers near the circle taken out (`_rate_of`)
 
 
+@dataclass
+class SearchLevel:
+    """What the searches of one problem at one (κ_min, rtol) share: the evaluations by t,
+    the refiner (its counts and Newton tries), the t-intervals climbs certified unstable,
+    and the lowest t a climb failed to reach (no later climb aims that high)."""
+
+    shared: dict
+    refiner: CountRefiner
+    covered: list = field(default_factory=list)
+    failed: float = np.inf
+
+
+@dataclass
+class SearchMemo:
+    """What the searches of one problem share between calls (`ExactSpeed.memo`): a
+    `SearchLevel` per (κ_min, rtol) and the rate of log h near κ = 0 per κ_min."""
+
+    levels: dict = field(default_factory=dict)
+    rates: dict = field(default_factory=dict)
+
+    def level(self, fp, scan: KappaScan) -> SearchLevel:
+        key = (scan.kappa_min, scan.rtol)
+        if key not in self.levels:
+            self.levels[key] = SearchLevel({}, CountRefiner(fp, scan))
+        return self.levels[key]
+
+    def rate_near_zero(self, fp, scan: KappaScan) -> float:
+        if scan.kappa_min not in self.rates:
+            self.rates[scan.kappa_min] = _rate_near_zero(fp, scan)
+        return self.rates[scan.kappa_min]
+
+
 def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bracket_width: float = 0.05,
-                 max_evaluations: int = 600, memo: dict | None = None, ratio: float = 4.0) -> SpeedResult:
+                 max_evaluations: int = 600, memo: SearchMemo | None = None, ratio: float = 4.0) -> SpeedResult:
     """The certified search of the exact problem at one speed, monitored by exact counts.
 
     The search walks t = asinh(κ/κ_min) over [0, κ_max] like `search.monitor_search`, but
@@ -92,71 +124,84 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
     points the last count's rate already covers (`_stride`), and stops at the first count
     double precision cannot resolve (ArithmeticError): nothing above it is reported
     (``checked_to``); ``first``: it also stops at the first count change. With ``memo`` (a
-    dict kept by the caller for one problem) a later search starts from the evaluations of
+    `SearchMemo` kept by the caller for one problem) a later search starts from the evaluations of
     the earlier ones below its κ_max (the rounds then test and split them as any others)."""
-    memo = {} if memo is None else memo
-    shared, refiner = memo.setdefault((scan.kappa_min, scan.rtol), ({}, CountRefiner(fp, scan)))
-    t_max = float(scan.parameter(scan.kappa_max))
-    evals: dict[float, Evaluation] = {t: e for t, e in shared.items() if t <= t_max}
-    seeded = len(evals) > 1
-    climbs = not scan.every and not scan.first_only
+    search = _CountSearch(fp, scan, SearchMemo() if memo is None else memo, ratio)
+    search.walk()
+    resolved = search.rounds(max_rounds, bracket_width, max_evaluations)
+    return search.result(resolved)
 
-    def evaluate(t: float) -> Evaluation:
+
+class _CountSearch:
+    """One `count_search`: its evaluations by t = asinh(κ/κ_min), the initial walk, the
+    rounds that test and split intervals, and the edges found in the brackets."""
+
+    def __init__(self, fp: FloquetProblem, scan: KappaScan, memo: SearchMemo, ratio: float):
+        self.fp, self.scan, self.ratio = fp, scan, ratio
+        self.level = memo.level(fp, scan)
+        self.shared, self.refiner = self.level.shared, self.level.refiner
+        self.t_max = float(scan.parameter(scan.kappa_max))
+        self.evals: dict[float, Evaluation] = {t: e for t, e in self.shared.items() if t <= self.t_max}
+        self.seeded = len(self.evals) > 1
+        self.climbs = not scan.every and not scan.first_only
+        self.rate0 = memo.rate_near_zero(fp, scan)
+        # (edges) t-intervals up to t_max where a climb certified the count above 0
+        self.covered = self.level.covered if self.climbs else []
+        self.grid = np.linspace(0.0, self.t_max, max(scan.points, 2))
+
+    def evaluate(self, t: float) -> Evaluation:
+        evals, shared = self.evals, self.shared
         if t not in evals:
             if t not in shared:
-                k = float(scan.kappa(t))
+                k = float(self.scan.kappa(t))
                 try:
-                    c = refiner.count(k)
+                    c = self.refiner.count(k)
                 except ArithmeticError:
                     c = None
                 shared[t] = Evaluation(k, c)
             evals[t] = shared[t]
         return evals[t]
 
-    if ("rate0", scan.kappa_min) not in memo:
-        memo["rate0", scan.kappa_min] = _rate_near_zero(fp, scan)
-    rate0 = memo["rate0", scan.kappa_min]
-    # (edges) t-intervals up to t_max where a climb certified the count above 0
-    covered = memo.setdefault(("covered", scan.kappa_min, scan.rtol), []) if climbs else []
-    failed = memo.setdefault(("climb failed", scan.kappa_min, scan.rtol), [np.inf])  # the lowest failed end
-
-    def on_grid(t: float) -> float:
+    def on_grid(self, t: float) -> float:
         """The walk's grid point at or below t."""
+        grid = self.grid
         return float(grid[max(int(np.searchsorted(grid, t * (1 + 1e-12), side="right")) - 1, 0)])
 
-    def junction(t: float) -> Evaluation | None:
+    def junction(self, t: float) -> Evaluation | None:
         """A count where a climb stopped, kept only where it resolves (a climb may stop on a
         crossing between unstable counts; a failure there is not the walk's to stop at)."""
+        evals = self.evals
         if t not in evals:
-            k = float(scan.kappa(t))
+            k = float(self.scan.kappa(t))
             try:
-                c = refiner.count(k)
+                c = self.refiner.count(k)
             except ArithmeticError:
                 return None
-            evals[t] = shared.setdefault(t, Evaluation(k, c))
+            evals[t] = self.shared.setdefault(t, Evaluation(k, c))
         return evals[t] if evals[t].count is not None else None  # (the walk's own count there failed)
 
-    def climbed(t: float, e: Evaluation) -> float:
+    def climbed(self, t: float, e: Evaluation) -> float:
         """How far climbs from the unstable ``e`` (at t) certify the count above 0 (kept in
         ``covered``; t: not at all), each at most ``ratio`` × in κ and ending at a count on the
         walk's grid, from whose multipliers the next one starts. A climb to a count that does
         not resolve certifies nothing (nothing is certified above a count that does not
         resolve, and a multiplier of a revolution beyond double precision is not trusted), and
         no later climb aims that high."""
+        fp, scan, evals, t_max = self.fp, self.scan, self.evals, self.t_max
         stuck = None
-        while climbs and t < t_max and e.count.count > 0 and e.kappa > 0:
+        while self.climbs and t < t_max and e.count.count > 0 and e.kappa > 0:
             if e.climb is None:  # (once per evaluation: a later search on the memo reuses it)
                 ts_, ev_ = _counted(evals)
                 near = _hints(ev_, ts_.index(t)) if t in ts_ else []
                 _stays_out(fp, scan, e, t, t_max - t, ([stuck] if stuck else []) + near)  # every one found at e
-                top = on_grid(min(t_max, float(scan.parameter(ratio * e.kappa)), failed[0]))
+                top = self.on_grid(min(t_max, float(scan.parameter(self.ratio * e.kappa)), self.level.failed))
                 r, stuck = _climb(fp, scan, e, t, top, links=64, build=False) if top > t else (t, None)
-                r = on_grid(r)  # (counts on the walk's grid: the patches the walk would make)
-                e.climb = r if r > t and junction(r) is not None else t
+                r = self.on_grid(r)  # (counts on the walk's grid: the patches the walk would make)
+                e.climb = r if r > t and self.junction(r) is not None else t
                 if e.climb > t:
-                    covered.append((t, e.climb))
+                    self.covered.append((t, e.climb))
                 elif r > t:  # no climb aims that high again (a stiff part's count there costs seconds)
-                    failed[0] = min(failed[0], r)
+                    self.level.failed = min(self.level.failed, r)
             if e.climb <= t:
                 break
             if e.climb >= t_max:  # (an earlier search's climb past this one's κ_max)
@@ -164,112 +209,122 @@ def count_search(fp: FloquetProblem, scan: KappaScan, max_rounds: int = 200, bra
             t, e = e.climb, evals[e.climb]
         return t
 
-    grid = np.linspace(0.0, t_max, max(scan.points, 2))
-    i = good = 0
-    cap = len(grid)  # the lowest grid point whose count failed
-    done = False
-    if seeded and climbs:  # on from the highest count of the earlier searches (none above a failed one)
-        ts, ev = _counted(evals)
-        r = climbed(ts[-1], ev[-1]) if len(ev) == len(evals) else t_max
-        done = r >= t_max
-        # then, as without climbs, a count at κ_max (the rounds split what lies between; where it
-        # fails, the walk steps on from above the climbs)
-        good, i = int(np.searchsorted(grid, max(ts[-1], r), side="right")) - 1, len(grid) - 1
-    while not done:  # ascending; nothing above a failed count
-        e = evaluate(float(grid[i]))
-        if e.count is None and i > good + 1:  # a stride into counts double precision cannot resolve
-            cap, i = i, good + 1  # (the stiff tube above κ_crit): step, strides kept below it
-            continue
-        if e.count is None or (scan.first_only and e.count.count != evals[0.0].count.count) or i + 1 == len(grid):
-            break  # (first: the first bracket is known)
-        r = climbed(float(grid[i]), e)
-        if r >= t_max:
-            break
-        if r > grid[i]:  # resume the walk above the climbs
-            good, i = i, int(np.searchsorted(grid, r, side="right"))
-            continue
-        good, i = i, len(grid) - 1 if seeded and not climbs else min(_stride(grid, i, e, rate0, scan, fp),
-                                                                         max(cap - 1, i + 1))
-    resolved = True
-    passed = set()  # (t_a, t_b) of the intervals already certified: a later round does not test them again
-    for _ in range(max_rounds):
-        ts, ev = _counted(evals)
-        n = [e.count.count for e in ev]
-        change = next((i for i in range(1, len(n)) if n[i] != n[0]), None)
-        last = change if scan.first_only and change is not None else len(ts) - 1
-        if scan.first_only and n and n[0] > 0:
-            last = 0
-        split = []
-        for i in range(last):
-            a, b = ev[i], ev[i + 1]
-            rel = (b.kappa - a.kappa) / b.kappa
-            if rel < scan.rtol or (ts[i], ts[i + 1]) in passed or any(ca <= ts[i] and ts[i + 1] <= cb
-                                                                      for ca, cb in covered):
+    def walk(self) -> None:
+        """The initial walk over the grid in ascending κ, striding over what the last count's
+        rate covers and resuming above the climbs; nothing above a count that failed."""
+        grid, evals, scan = self.grid, self.evals, self.scan
+        i = good = 0
+        cap = len(grid)  # the lowest grid point whose count failed
+        done = False
+        if self.seeded and self.climbs:  # on from the highest count of the earlier searches (none above a failed one)
+            ts, ev = _counted(evals)
+            r = self.climbed(ts[-1], ev[-1]) if len(ev) == len(evals) else self.t_max
+            done = r >= self.t_max
+            # then, as without climbs, a count at κ_max (the rounds split what lies between; where it
+            # fails, the walk steps on from above the climbs)
+            good, i = int(np.searchsorted(grid, max(ts[-1], r), side="right")) - 1, len(grid) - 1
+        while not done:  # ascending; nothing above a failed count
+            e = self.evaluate(float(grid[i]))
+            if e.count is None and i > good + 1:  # a stride into counts double precision cannot resolve
+                cap, i = i, good + 1  # (the stiff tube above κ_crit): step, strides kept below it
                 continue
-            ra, rb = rate0 if a.kappa == 0 else a.count.kappa_rate, b.count.kappa_rate
-            steady = n[i] == n[i + 1] and (b.kappa - a.kappa) * max(ra, rb) <= 0.5
-            if n[i] == n[i + 1] and not steady and a.kappa > 0:  # the rates without the multipliers near the circle
-                need = 0.5 / (b.kappa - a.kappa)
-                ra, rb = _rate_of(fp, a, need), _rate_of(fp, b, need)
-                steady = (b.kappa - a.kappa) * max(ra, rb) <= 0.5
-            if not scan.every and n[i] > 0 and n[i + 1] > 0:
-                L = ts[i + 1] - ts[i]
-                unsafe = not (steady or _stays_unstable(fp, scan, a, b)
-                              or (_stays_out(fp, scan, a, ts[i], L, _hints(ev, i))
-                                  and _stays_out(fp, scan, b, ts[i + 1], L, _hints(ev, i + 1)))
-                              or _climb(fp, scan, a, ts[i], ts[i + 1], _hints(ev, i + 1), b,
-                                        max_step=np.inf, tries=1)[0] >= ts[i + 1])
-            elif n[i] != n[i + 1]:
-                unsafe = rel > bracket_width
-            else:
-                if not steady:
-                    split.append(_reach(scan, ts[i], ts[i + 1], a.kappa, b.kappa, ra, rb))
+            if e.count is None or (scan.first_only and e.count.count != evals[0.0].count.count) or i + 1 == len(grid):
+                break  # (first: the first bracket is known)
+            r = self.climbed(float(grid[i]), e)
+            if r >= self.t_max:
+                break
+            if r > grid[i]:  # resume the walk above the climbs
+                good, i = i, int(np.searchsorted(grid, r, side="right"))
+                continue
+            good, i = i, len(grid) - 1 if self.seeded and not self.climbs else min(
+                _stride(grid, i, e, self.rate0, scan, self.fp), max(cap - 1, i + 1))
+
+    def rounds(self, max_rounds: int, bracket_width: float, max_evaluations: int) -> bool:
+        """Test every interval between evaluations and split those not certified, until none
+        is left (True) or the rounds or evaluations run out (False)."""
+        fp, scan, evals, covered, rate0 = self.fp, self.scan, self.evals, self.covered, self.rate0
+        passed = set()  # (t_a, t_b) of the intervals already certified: a later round does not test them again
+        for _ in range(max_rounds):
+            ts, ev = _counted(evals)
+            n = [e.count.count for e in ev]
+            change = next((i for i in range(1, len(n)) if n[i] != n[0]), None)
+            last = change if scan.first_only and change is not None else len(ts) - 1
+            if scan.first_only and n and n[0] > 0:
+                last = 0
+            split = []
+            for i in range(last):
+                a, b = ev[i], ev[i + 1]
+                rel = (b.kappa - a.kappa) / b.kappa
+                if rel < scan.rtol or (ts[i], ts[i + 1]) in passed or any(ca <= ts[i] and ts[i + 1] <= cb
+                                                                          for ca, cb in covered):
+                    continue
+                ra, rb = rate0 if a.kappa == 0 else a.count.kappa_rate, b.count.kappa_rate
+                steady = n[i] == n[i + 1] and (b.kappa - a.kappa) * max(ra, rb) <= 0.5
+                if n[i] == n[i + 1] and not steady and a.kappa > 0:  # the rates without the multipliers near the circle
+                    need = 0.5 / (b.kappa - a.kappa)
+                    ra, rb = _rate_of(fp, a, need), _rate_of(fp, b, need)
+                    steady = (b.kappa - a.kappa) * max(ra, rb) <= 0.5
+                if not scan.every and n[i] > 0 and n[i + 1] > 0:
+                    L = ts[i + 1] - ts[i]
+                    unsafe = not (steady or _stays_unstable(fp, scan, a, b)
+                                  or (_stays_out(fp, scan, a, ts[i], L, _hints(ev, i))
+                                      and _stays_out(fp, scan, b, ts[i + 1], L, _hints(ev, i + 1)))
+                                  or _climb(fp, scan, a, ts[i], ts[i + 1], _hints(ev, i + 1), b,
+                                            max_step=np.inf, tries=1)[0] >= ts[i + 1])
+                elif n[i] != n[i + 1]:
+                    unsafe = rel > bracket_width
+                else:
+                    if not steady:
+                        split.append(_reach(scan, ts[i], ts[i + 1], a.kappa, b.kappa, ra, rb))
+                    else:
+                        passed.add((ts[i], ts[i + 1]))
+                    continue
+                if unsafe:
+                    split.append(0.5 * (ts[i] + ts[i + 1]))
                 else:
                     passed.add((ts[i], ts[i + 1]))
+            if not split:
+                return True
+            if len(evals) + len(split) > max_evaluations:
+                return False
+            for t in sorted(split):
+                self.evaluate(t)
+        return False
+
+    def result(self, resolved: bool) -> SpeedResult:
+        """The crossings of every bracket that is an edge (or every bracket, ``all``), found
+        by the refiner; certified where the rounds resolved and nothing was left above."""
+        scan, evals, refiner = self.scan, self.evals, self.refiner
+        ts, ev = _counted(evals)
+        top = ev[-1].kappa if len(ev) < len(evals) else scan.kappa_max
+        n = [e.count.count for e in ev]
+        n0 = n[0]
+        found = []
+        for i in range(len(ev) - 1):
+            if n[i] == n[i + 1] or (not scan.every and n[i] > 0 and n[i + 1] > 0):
                 continue
-            if unsafe:
-                split.append(0.5 * (ts[i] + ts[i + 1]))
-            else:
-                passed.add((ts[i], ts[i + 1]))
-        if not split:
-            break
-        if len(evals) + len(split) > max_evaluations:
-            resolved = False
-            break
-        for t in sorted(split):
-            evaluate(t)
-    else:
-        resolved = False
-    ts, ev = _counted(evals)
-    top = ev[-1].kappa if len(ev) < len(evals) else scan.kappa_max
-    n = [e.count.count for e in ev]
-    n0 = n[0]
-    found = []
-    for i in range(len(ev) - 1):
-        if n[i] == n[i + 1] or (not scan.every and n[i] > 0 and n[i + 1] > 0):
-            continue
-        lo, hi = ev[i].kappa, ev[i + 1].kappa
-        inside = []
-        try:
-            refiner.refine(lo, hi, n[i], n[i + 1], [], inside)
-            inside = refiner.verify(inside, n[i], n[i + 1], hi, lo=lo)
-        except ArithmeticError:  # a count inside the bracket double precision cannot resolve
-            top = lo  # (the 1-DOF of fig 5.6 at 900 rpm, `all`, near 1e6 N/m): nothing above is reported
-            break
-        running = n[i]
-        for c in refiner.polish(inside):
-            running += c.direction * c.multiplicity
-            found.append((c, running))
-        if scan.first_only:
-            top = hi
-            break
-    found.sort(key=lambda x: x[0].kappa)
-    res = SpeedResult(np.array([c.kappa for c, _ in found]), np.array([c.direction for c, _ in found], dtype=int),
-                      np.array([max(0, m) for _, m in found], dtype=int), n0,
-                      np.array([c.theta for c, _ in found]), True, float("nan"), len(evals), top)
-    kc = res.kappa_crit
-    certified = resolved and (kc <= top if kc < np.inf else top == scan.kappa_max)
-    return replace(res, certified=bool(certified))
+            lo, hi = ev[i].kappa, ev[i + 1].kappa
+            inside = []
+            try:
+                refiner.refine(lo, hi, n[i], n[i + 1], [], inside)
+                inside = refiner.verify(inside, n[i], n[i + 1], hi, lo=lo)
+            except ArithmeticError:  # a count inside the bracket double precision cannot resolve
+                top = lo  # (the 1-DOF of fig 5.6 at 900 rpm, `all`, near 1e6 N/m): nothing above is reported
+                break
+            running = n[i]
+            for c in refiner.polish(inside):
+                running += c.direction * c.multiplicity
+                found.append((c, running))
+            if scan.first_only:
+                top = hi
+                break
+        found.sort(key=lambda x: x[0].kappa)
+        res = SpeedResult(np.array([c.kappa for c, _ in found]), np.array([c.direction for c, _ in found], dtype=int),
+                          np.array([max(0, m) for _, m in found], dtype=int), n0,
+                          np.array([c.theta for c, _ in found]), True, float("nan"), len(evals), top)
+        kc = res.kappa_crit
+        certified = resolved and (kc <= top if kc < np.inf else top == scan.kappa_max)
+        return replace(res, certified=bool(certified))
 
 
 def _stride(grid: np.ndarray, i: int, e: Evaluation, rate0: float, scan: KappaScan, fp, margin: float = 0.25,
