@@ -150,26 +150,7 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
         cols = {"speed_rpm": rpm, "crossings": [None] * n, "directions": [None] * n,
                 **{name: np.full(n, fill) for name, _, fill in COLUMNS}}
         old = read_result(path, f"lobes/{variant}") if (resume and path.exists()) else None
-        stored = (old or {}).get(ATTRS, {})
-        if old is None:
-            pass
-        elif stored.get("inputs_sha256") != inputs_digest:
-            note(f"lobes {variant}: inputs changed since the stored table "
-                 f"({', '.join(changed(stored.get('inputs'), inputs))}); computing all {n} speeds")
-        elif not np.array_equal(old["speed_rpm"], rpm):
-            note(f"lobes {variant}: speed grid changed; computing all {n} speeds")
-        elif not all(name in old for name, _, _ in COLUMNS):
-            note(f"lobes {variant}: stored table from an older thinwall; computing all {n} speeds")
-        else:
-            keep = old["status"] >= 0
-            if keep.any():
-                note(f"resuming lobes {variant}: {int(keep.sum())} of {n} speeds done")
-            for name, _, _ in COLUMNS:
-                cols[name][keep] = old[name][keep]
-            for i in np.flatnonzero(keep):
-                c = old["crossings"][i]
-                cols["crossings"][i] = c[~np.isnan(c)]
-                cols["directions"][i] = old["crossing_direction"][i][:len(cols["crossings"][i])]
+        _restore(old, cols, inputs, inputs_digest, variant, note)
         todo = spread(np.flatnonzero(cols["status"] == PENDING))
 
         def flush(complete):
@@ -179,36 +160,15 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
 
         if progress:
             progress(variant, n - len(todo), n)
-        start = time.monotonic()
-        state = {"told": False, "warm": 0.0}
+        estimate = _WorkEstimate(variant, model.method, scan.crossings, jobs, len(todo), note, warn)
 
-        def finished(count, i, b, variant=variant, model=model, cols=cols, todo=todo, n=n):
+        def finished(count, i, b, variant=variant, cols=cols, n=n, estimate=estimate):
             for name, attr, _ in COLUMNS:
                 cols[name][i] = getattr(b, attr)
             cols["crossings"][i], cols["directions"][i] = b.crossings, b.directions
             if progress:
                 progress(variant, int(np.sum(cols["status"] >= 0)), n)
-            elapsed = time.monotonic() - start
-            if count == jobs:
-                state["warm"] = elapsed  # every worker started and finished one speed
-            # the work estimate once 5 % of the speeds (and two per worker) are done: a
-            # worker's first speed also pays for starting it, so the rate is taken after each
-            # worker's first speed; the speeds are computed spread over the range
-            # (`resume.spread`), so 5 % is a fair sample of the rest. The estimate is from
-            # measured work only: a timed probe's κ is not the search's.
-            if not state["told"] and count >= max(2 * jobs, 0.05 * len(todo)) and count < len(todo):
-                state["told"] = True
-                left = (elapsed - state["warm"]) * (len(todo) - count) / (count - jobs)
-                if left >= 10:
-                    note(f"lobes {variant} ({model.method}): {count} of {len(todo)} speeds in {elapsed:.0f} s "
-                         f"on {jobs} worker(s); about {duration(left)} to go")
-                if left > SLOW and warn:
-                    warn(f"lobes {variant}: about {duration(left)} to go; cheaper: "
-                         + ("the exact method (lobes.methods: [exact]), whose cost does not grow with the "
-                            "part's frequencies; " if model.method != "exact" else "")
-                         + ("lobes.crossings: first (only the lobe); " if scan.crossings != "first" else "")
-                         + "fewer speeds, a lower lobes.kappa.max, or more --jobs (stopped now, a rerun "
-                           "resumes the finished speeds)")
+            estimate.finished(count)
 
         beat = (lambda items, v=variant: busy(v, items)) if busy else None
         resumable_sweep(model, rpm, todo, scan, jobs, backend, scheduler, speed_boundary, finished,
@@ -223,6 +183,70 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
                                             heartbeat=(lambda items, v=variant: busy(f"{v} trace", items)) if busy else None)
         out[variant] = flush(True)
     return out
+
+
+def _restore(old: dict | None, cols: dict, inputs: dict, inputs_digest: str, variant: str, note) -> None:
+    """Copy into ``cols`` the finished speeds of a stored table computed from the same inputs
+    on the same speed grid; else say why it cannot be resumed."""
+    if old is None:
+        return
+    rpm, n = cols["speed_rpm"], len(cols["speed_rpm"])
+    stored = old.get(ATTRS, {})
+    if stored.get("inputs_sha256") != inputs_digest:
+        note(f"lobes {variant}: inputs changed since the stored table "
+             f"({', '.join(changed(stored.get('inputs'), inputs))}); computing all {n} speeds")
+    elif not np.array_equal(old["speed_rpm"], rpm):
+        note(f"lobes {variant}: speed grid changed; computing all {n} speeds")
+    elif not all(name in old for name, _, _ in COLUMNS):
+        note(f"lobes {variant}: stored table from an older thinwall; computing all {n} speeds")
+    else:
+        keep = old["status"] >= 0
+        if keep.any():
+            note(f"resuming lobes {variant}: {int(keep.sum())} of {n} speeds done")
+        for name, _, _ in COLUMNS:
+            cols[name][keep] = old[name][keep]
+        for i in np.flatnonzero(keep):
+            c = old["crossings"][i]
+            cols["crossings"][i] = c[~np.isnan(c)]
+            cols["directions"][i] = old["crossing_direction"][i][:len(cols["crossings"][i])]
+
+
+class _WorkEstimate:
+    """The time a table's sweep has left, said once 5 % of its speeds (and two per worker)
+    are done, and a warning with what makes it cheaper when that exceeds `SLOW`.
+
+    A worker's first speed also pays for starting it, so the rate is taken after each
+    worker's first speed; the speeds are computed spread over the range (`resume.spread`),
+    so 5 % is a fair sample of the rest. The estimate is from measured work only: a timed
+    probe's κ is not the search's."""
+
+    def __init__(self, variant: str, method: str, crossings: str, jobs: int, todo: int, note, warn):
+        self.variant, self.method, self.crossings, self.jobs, self.todo = variant, method, crossings, jobs, todo
+        self.note, self.warn = note, warn
+        self.start = time.monotonic()
+        self.warm = 0.0
+        self.told = False
+
+    def finished(self, count: int) -> None:
+        """``count`` speeds of the sweep are done."""
+        jobs, todo, variant = self.jobs, self.todo, self.variant
+        elapsed = time.monotonic() - self.start
+        if count == jobs:
+            self.warm = elapsed  # every worker started and finished one speed
+        if self.told or count < max(2 * jobs, 0.05 * todo) or count >= todo:
+            return
+        self.told = True
+        left = (elapsed - self.warm) * (todo - count) / (count - jobs)
+        if left >= 10:
+            self.note(f"lobes {variant} ({self.method}): {count} of {todo} speeds in {elapsed:.0f} s "
+                      f"on {jobs} worker(s); about {duration(left)} to go")
+        if left > SLOW and self.warn:
+            self.warn(f"lobes {variant}: about {duration(left)} to go; cheaper: "
+                      + ("the exact method (lobes.methods: [exact]), whose cost does not grow with the "
+                         "part's frequencies; " if self.method != "exact" else "")
+                      + ("lobes.crossings: first (only the lobe); " if self.crossings != "first" else "")
+                      + "fewer speeds, a lower lobes.kappa.max, or more --jobs (stopped now, a rerun "
+                        "resumes the finished speeds)")
 
 
 def _stored_trace(old) -> dict | None:
