@@ -36,7 +36,7 @@ def test_modes_writes_documented_layout(modes_run):
         assert "case_text" in f.attrs and "numpy_version" in f.attrs and "thinwall_version" in f.attrs
         assert f["modes"].attrs["case_sha256"] == f.attrs["case_sha256"]
     assert "wrote" in run.output
-    for stem in ("fig_3_3_modes", "table_3_2_eigenvalues", "table_3_3_static", "tool_frf"):
+    for stem in ("mode_shapes", "eigenvalues", "static_check", "tool_frf"):
         assert (path.parent / f"table_3_2_{stem}.png").stat().st_size > 10_000
 
 

@@ -74,7 +74,7 @@ def test_pbh_cli_writes_the_map_and_refuses_a_case_without_arm(tmp_path):
 
     with h5py.File(tmp_path / "o" / "fig_4_2.h5") as f:
         assert f["pbh/passive_arm/status"].shape == (2, 3) and f["pbh/passive_arm"].attrs["k"] == 18
-    assert (tmp_path / "o" / "fig_4_2_fig_4_pbh.png").exists()
+    assert (tmp_path / "o" / "fig_4_2_pbh_map.png").exists()
     del data["arm"]
     case.write_text(yaml.safe_dump(data))
     bad = CliRunner().invoke(main, ["pbh", str(case), "--out", str(tmp_path / "b")])

@@ -313,7 +313,7 @@ def test_lobes_cli_on_sdof_case(tmp_path):
                                    "sdof_sdm_k36", "sdof_isolated_k36"}
         assert f["lobes/sdof_exact/kappa_crit"].shape == (4,)
         assert "nyquist" in f["sdof"]
-    for stem in ("fig_5_5_nyquist", "fig_5_6_exact_lobes", "fig_5_8_convergence"):
+    for stem in ("sdof_nyquist", "sdof_lobes", "sdof_convergence"):
         assert (tmp_path / f"sdof_{stem}.png").exists()
 
 

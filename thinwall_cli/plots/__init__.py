@@ -36,7 +36,7 @@ def figures_for(result: dict) -> dict:
     """Every figure the result file has data for, keyed by file-name stem."""
     figs = {}
     if "modes" in result and "inner_radius" in result.get("mesh", {}).get("@attrs", {}):  # the generated tube's
-        figs["fig_3_3_modes"] = plot_mode_shapes(result)
+        figs["mode_shapes"] = plot_mode_shapes(result)
     checks = result.get("checks", {})
     if "frf" in checks:
         figs["tool_frf"] = plot_tool_frf(result)
@@ -44,26 +44,26 @@ def figures_for(result: dict) -> dict:
         figs["stabilisation"] = plot_stabilisation(result)
         figs["frf_fit"] = plot_frf_fit(result)
     if "eigenvalues" in checks:
-        figs["table_3_2_eigenvalues"] = plot_eigenvalues(result)
+        figs["eigenvalues"] = plot_eigenvalues(result)
     if "static" in checks:
-        figs["table_3_3_static"] = plot_static_check(result)
+        figs["static_check"] = plot_static_check(result)
     if "calibration" in result:
         figs["calibration"] = plot_calibration(result)
     lobes = result.get("lobes", {})
     if any(not v.startswith("sdof") and v not in ("controlled", "controlled_limit") for v in lobes):
         figs["lobes"] = plot_tube_lobes(result)
     if "sdof" in result:
-        figs["fig_5_5_nyquist"] = plot_nyquist(result)
+        figs["sdof_nyquist"] = plot_nyquist(result)
         if "sdof_nyquist" in lobes:
-            figs["fig_5_6_exact_lobes"] = plot_sdof_exact(result)
+            figs["sdof_lobes"] = plot_sdof_exact(result)
         if any(v.startswith(("sdof_sdm", "sdof_isolated")) for v in lobes):
-            figs["fig_5_8_convergence"] = plot_sdof_convergence(result)
+            figs["sdof_convergence"] = plot_sdof_convergence(result)
     if fixed_designs(result):
-        figs["fig_4_4_surface"] = plot_cut_surface(result)
+        figs["cut_surface"] = plot_cut_surface(result)
     for key in result.get("settling", {}):
-        figs[f"fig_4_5_settling_{key}rpm"] = plot_settling(result, key)
+        figs[f"settling_{key}rpm"] = plot_settling(result, key)
     if "pbh" in result:
-        figs["fig_4_pbh"] = plot_pbh(result)
+        figs["pbh_map"] = plot_pbh(result)
     if "tune" in result:
         figs.update(tuning_figures(result))
     return figs

@@ -160,3 +160,12 @@ def sweep_title(name: str) -> str:
     if len(parts) >= 4 and parts[0] == "fig" and parts[1].isdigit() and parts[2].isdigit():
         return f"fig {parts[1]}.{parts[2]}: {' '.join(parts[3:])} sweep"
     return name.replace("_", " ")
+
+
+def controller_datasets(c, gains: bool = True) -> dict:
+    """The datasets of a sampled controller (`controllers.lqg.Controller`, or any object
+    with A, B, C, D): A, B, C, D, and with ``gains`` the LQR gain K and the Kalman gain M."""
+    out = {name: np.asarray(getattr(c, name)) for name in "ABCD"}
+    if gains:
+        out |= {"K": c.K, "M": c.M}
+    return out

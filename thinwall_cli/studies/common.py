@@ -48,6 +48,12 @@ def check_plant_warnings(case: Case, work: Workpiece) -> list[str]:
     return out
 
 
+def scan_of(kappa, crossings: str = "edges") -> KappaScan:
+    """The search settings of a case's κ grid section (``max``, ``min``, ``scan_points``,
+    ``rtol`` in N/m)."""
+    return KappaScan(kappa.max, kappa.min, kappa.scan_points, kappa.rtol, crossings=crossings)
+
+
 def uncontrolled_limit(plant, overlap: float, rpm: float, kappa) -> float:
     """κ_crit of ``plant`` without control at ``rpm`` (N/m): the exact Floquet method's
     certified first loss of stability over the section's κ range (``kappa``: its ``max``,
@@ -55,7 +61,7 @@ def uncontrolled_limit(plant, overlap: float, rpm: float, kappa) -> float:
     certified. What a controller's range is to be compared with."""
     from thinwall_cli.methods.boundary import speed_result
 
-    scan = KappaScan(kappa.max, kappa.min, kappa.scan_points, kappa.rtol, crossings="first")
+    scan = scan_of(kappa, crossings="first")
     r = speed_result(Exact(plant, overlap), rpm, scan)
     return float(r.kappa_crit) if r.certified else float("nan")
 

@@ -18,8 +18,10 @@ from thinwall_cli.plant.adapters import (
     plant_variant,
     tool_of,
 )
+from thinwall_cli.results.layout import controller_datasets
 from thinwall_cli.studies.common import (
     one_blas_thread,
+    scan_of,
     uncontrolled_limit,
 )
 from thinwall_cli.studies.events import DesignDone, DesignStarted
@@ -46,7 +48,7 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
     arm, mu = arm_of(case), case.cutting.overlap
     plant = plant_variant(work, "passive_arm", arm, tool_of(case))
     check = plant_variant(dataclasses.replace(work, keep=d.check_modes or work.part.n_modes), "passive_arm", arm, tool_of(case))
-    scan = KappaScan(d.kappa.max, d.kappa.min, d.kappa.scan_points, d.kappa.rtol)
+    scan = scan_of(d.kappa)
     tree, rows = {}, []
     for i, rpm in enumerate(d.speeds):
         free = uncontrolled_limit(plant, mu, rpm, d.kappa)
@@ -76,7 +78,7 @@ def design_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
         err = abs(ranges["converged"].high - ranges["half"].high) / 3 / ranges["converged"].high \
             if np.isfinite(ranges["converged"].high) and np.isfinite(ranges["half"].high) else np.nan
         cm = ctrl.model
-        group = {"A": ctrl.A, "B": ctrl.B, "C": ctrl.C, "D": ctrl.D, "K": ctrl.K, "M": ctrl.M, **surface,
+        group = {**controller_datasets(ctrl), **surface,
                  "@attrs": {"dt": ctrl.dt, "target_kappa": d.target_kappa, "design_rho": ctrl.design_rho,
                             "riccati_residual": ctrl.riccati_residual, "design_time_s": design_time,
                             "force_scale_N": cm.force_scale, "output_scale_m": cm.output_scale,
@@ -118,7 +120,7 @@ def resolved_group(res) -> dict:
     """/design/<rpm>/resolved: the controller of `controllers.lqg.resolved_design`, its ranges on
     its design model and on the exact closed loop, and the resolutions tried."""
     c = res.controller
-    return {"A": c.A, "B": c.B, "C": c.C, "D": c.D, "K": c.K, "M": c.M,
+    return {**controller_datasets(c),
             "range_plant": res.plant_range.group(), "range_design": res.design_range.group(),
             "trials": res.trials,
             "@attrs": {"design_substeps": res.substeps, "agreed": res.agreed, "tolerance": res.tolerance,
@@ -170,7 +172,7 @@ def settling_tree(case: Case, plant, scan: KappaScan) -> dict:
                     {f"settling_time{name}_plant_s": settling_time(time_s, y, st.band), f"plant_substeps{name}": m,
                      f"plant_response_change{name}": change})
 
-    group = {"time_s": time_s, "A": ctrl.A, "B": ctrl.B, "C": ctrl.C, "D": ctrl.D, "K": ctrl.K, "M": ctrl.M}
+    group = {"time_s": time_s, **controller_datasets(ctrl)}
     attrs = {"speed_rpm": rpm, "kappa": kappa, "dt": ctrl.dt, "static_force_N": fs,
              "band": st.band, "design_time_s": design_time, "design_rho": ctrl.design_rho,
              "slowest_time_constant_s": -T / np.log(ctrl.design_rho), "lqg_integral_design_rho": lqg.design_rho,
@@ -204,7 +206,7 @@ def settling_tree(case: Case, plant, scan: KappaScan) -> dict:
         tuned = tune_settling(plant, kappa, mu, rpm, tuning, weights, st.target_s, fs, revs, st.band, m_design)
         c = design_settling(plant, kappa, mu, rpm, tuned.weights, weights, substeps=m_design)
         data, a = on_plant(c)
-        group["tuned"] = {"A": c.A, "B": c.B, "C": c.C, "D": c.D, "K": c.K, "M": c.M, **data, "trials": tuned.trials,
+        group["tuned"] = {**controller_datasets(c), **data, "trials": tuned.trials,
                           "range_plant": plant_range(plant, c, kappa, mu, rpm, scan).group(),
                           "@attrs": {**a, "target_s": st.target_s, "met": tuned.met,
                                      "tuning_settling_s": tuned.settling_s, "design_substeps": m_design,

@@ -23,7 +23,9 @@ from thinwall_cli.plant.adapters import (
     specific_force_of,
     tool_of,
 )
+from thinwall_cli.results.layout import controller_datasets
 from thinwall_cli.studies.common import (
+    scan_of,
     uncontrolled_limit,
 )
 from thinwall_cli.studies.design import settling_tree
@@ -64,7 +66,7 @@ def limit_at_speed(task: LimitTask, rpm: float, scan: KappaScan) -> dict:
             tried = np.array(L.tried, dtype=float).reshape(-1, 2)
             out.append({"kappa": L.kappa, "target": L.target, "tried": tried, "bounded": np.isin(tried[:, 0], L.bounded),
                         "range": L.range, "matrices": None if c is None else
-                        {"A": c.A, "B": c.B, "C": c.C, "D": c.D, "@attrs": {
+                        {**controller_datasets(c, gains=False), "@attrs": {
                             "dt": c.dt, "force_scale_N": c.model.force_scale, "output_scale_m": c.model.output_scale,
                             "controller_states": c.states, "design_rho": c.design_rho}}})
     return {"free": free, "curves": out}
@@ -119,7 +121,7 @@ def limit_tree(case: Case, work: Workpiece | None = None, progress=None, jobs: i
     substeps = tuple(m for _, m in d.limit_curves)
     task = LimitTask(plant, case.cutting.overlap, d.kappa, weights, substeps, d.limit_rtol)
     rpm = np.asarray(d.speeds if d.speeds is not None else speeds(case), dtype=float)
-    scan = KappaScan(d.kappa.max, d.kappa.min, d.kappa.scan_points, d.kappa.rtol)
+    scan = scan_of(d.kappa)
     inputs = limit_inputs(case)
     inputs_digest = digest(inputs)
     rows = [None] * len(rpm)

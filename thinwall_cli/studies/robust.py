@@ -5,9 +5,6 @@ from __future__ import annotations
 import numpy as np
 
 from thinwall_cli.case import Case
-from thinwall_cli.methods.boundary import (
-    KappaScan,
-)
 from thinwall_cli.part.build import (
     Workpiece,
     build_workpiece,
@@ -17,8 +14,9 @@ from thinwall_cli.plant.adapters import (
     plant_variant,
     tool_of,
 )
+from thinwall_cli.results.layout import controller_datasets
 from thinwall_cli.studies.common import (
-    one_blas_thread,
+    scan_of,
     uncontrolled_limit,
 )
 from thinwall_cli.studies.events import (
@@ -28,12 +26,6 @@ from thinwall_cli.studies.events import (
     RobustRangeDone,
     RobustUncontrolled,
 )
-
-
-@one_blas_thread
-def _state_space(K) -> dict:
-    """A controller's A, B, C, D as arrays (a result group's datasets)."""
-    return {name: np.asarray(getattr(K, name)) for name in "ABCD"}
 
 
 def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dict:
@@ -62,7 +54,7 @@ def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
     work = work or build_workpiece(case)
     plant = plant_variant(work, "passive_arm", arm_of(case), tool_of(case))
     rpm, m = rb.speed, rb.check_substeps
-    scan = KappaScan(rb.kappa.max, rb.kappa.min, rb.kappa.scan_points, rb.kappa.rtol)
+    scan = scan_of(rb.kappa)
     group = {"@attrs": {"uncontrolled_kappa_crit": uncontrolled_limit(plant, mu, rpm, rb.kappa)}}
     if progress:
         progress(RobustUncontrolled(group["@attrs"]["uncontrolled_kappa_crit"]))
@@ -90,8 +82,8 @@ def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
         K = dk.K
         edges = [(iv["converged"].low, iv["converged_half"].low), (iv["converged"].high, iv["converged_half"].high)]
         err = max((abs(a - b) / 3 / a for a, b in edges if np.isfinite(a) and np.isfinite(b) and a > 0), default=np.nan)
-        g = {**_state_space(K),
-             "reduced": {**_state_space(ctrl_red.G),
+        g = {**controller_datasets(K, gains=False),
+             "reduced": {**controller_datasets(ctrl_red.G, gains=False),
                          "@attrs": {"states": ctrl_red.states_after, "hankel_tol": rb.reduce_tol,
                                     "response_error": ctrl_red.response_error}},
              "mu": np.array(dk.mu), "gamma": np.array(dk.gamma), "scales_T": dk.T,
@@ -113,7 +105,7 @@ def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
             gp1, _, dk1, t1 = design(f"{i}, as published", lo, hi, 1)
             pub = {"plant": certified_interval(plant, rpm, dk1.K, gp1.kappa0, scan, mu, "exact"),
                    "design": certified_interval(plant, rpm, dk1.K, gp1.kappa0, scan, mu, design_substeps=1)}
-            g["published"] = {**_state_space(dk1.K), "mu": np.array(dk1.mu),
+            g["published"] = {**controller_datasets(dk1.K, gains=False), "mu": np.array(dk1.mu),
                               **{f"interval_{name}": r.group(covers_range=r.covers(lo, hi)) for name, r in pub.items()},
                               "@attrs": {"design_substeps": 1, "design_time_s": t1, "mu_final": float(min(dk1.mu)),
                                          "controller_states": dk1.K.nstates, "kappa0": gp1.kappa0, "dt": dk1.K.dt}}
@@ -128,7 +120,7 @@ def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dic
         r0 = plant_range(plant, ctrl, target, mu, rpm, scan) if rb.exact_plant else None
         r1 = kappa_range(plant, ctrl, target, mu, rpm, scan)
         r2 = kappa_range(plant, ctrl, target, mu, rpm, scan, m)
-        group["lqg"] = {"A": ctrl.A, "B": ctrl.B, "C": ctrl.C, "D": ctrl.D,
+        group["lqg"] = {**controller_datasets(ctrl, gains=False),
                         **({"interval_plant": r0.group(covers_range=r0.covers(target, target))} if r0 else {}),
                         "interval_design": r1.group(covers_range=r1.covers(target, target)),
                         "interval_converged": r2.group(covers_range=r2.covers(target, target)),
