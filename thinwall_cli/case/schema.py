@@ -319,7 +319,7 @@ class Calibration(Section):
 
 class Arm(Section):
     """Two-mass robot arm with piezo actuator (fig 2.4a, (2.13), (2.14)); SI units.
-    ``precompression`` (α1, m) enters the cut-surface simulation of the control stage
+    ``precompression`` (α1, m) enters the cut-surface simulation of the design study
     (ch. 4.3); the lobes do not depend on it."""
 
     m2: PositiveFloat = Field(description="Effective mass of the robot arm (frame), kg.")
@@ -332,13 +332,13 @@ class Arm(Section):
     C4: NonNegativeFloat = Field(description="Actuator damping, N s/m.")
     precompression: FiniteFloat = Field(
         0.0,
-        description="Contact precompression α1, m; used by the cut-surface simulation of the control stage "
+        description="Contact precompression α1, m; used by the cut-surface simulation of the design study "
                     "(ch. 4.3), not by the lobes.")
 
 
 class Cutting(Section):
     """Cutting law (2.15): overlap μ ∈ [0, 1] and static force F_c0 (N). ``static_force``
-    enters the cut-surface simulation of the control stage (ch. 4.3); the lobes do not
+    enters the cut-surface simulation of the design study (ch. 4.3); the lobes do not
     depend on it. The cutting stiffness is κ = K_c · b (the specific cutting force times the
     chip width); with ``specific_force`` the lobes are also given as the limiting width of
     cut b_lim = κ_crit / K_c (mm)."""
@@ -347,7 +347,7 @@ class Cutting(Section):
         1.0, description="Overlap factor μ of successive cuts (1: full overlap, the worst case).")
     static_force: FiniteFloat = Field(
         0.0,
-        description="Static cutting force F_c0, N; used by the cut-surface simulation of the control stage "
+        description="Static cutting force F_c0, N; used by the cut-surface simulation of the design study "
                     "(ch. 4.3), not by the lobes.")
     specific_force: PositiveFloat | str | None = Field(
         None,

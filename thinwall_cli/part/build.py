@@ -1,4 +1,4 @@
-"""The workpiece stage: case → the part's modes at the contacts (`PartModes`), and for a
+"""The part: case → the part's modes at the contacts (`PartModes`), and for a
 meshed part the FE model behind them and its checks.
 
 The sources (``workpiece.source``): the generated tube (here), a mesh file (mesh_file.py),

@@ -1,8 +1,6 @@
-"""Result-file trees of each stage (the layout of docs/result-file.md).
-
-Stage outputs (and, for /checks, the model checks of part/build.py) as the dict trees
-`store.write_result` writes; no I/O here.
-"""
+"""Result-file trees shared by the studies (docs/result-file.md): /mesh, /modes, /contacts,
+/checks and /calibration, a controller's datasets and the titles of tuning sweeps. The
+studies of studies/ build their own groups from these pieces; no I/O here."""
 from __future__ import annotations
 
 import numpy as np

@@ -58,7 +58,7 @@ def write_result(path, tree: dict, case_text: str, case_file: str) -> Path:
     """Write (or replace) the groups of ``tree`` in the result file ``path``.
 
     Keys of ``tree`` are group paths (``"modes"``, ``"lobes/no_arm"``); groups already in the
-    file and not named are kept, so the stages of one case accumulate in one file.
+    file and not named are kept, so the studies of one case accumulate in one file.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

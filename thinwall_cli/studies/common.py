@@ -22,22 +22,22 @@ from thinwall_cli.plant.adapters import (
 
 
 def check_plant_warnings(case: Case, work: Workpiece) -> list[str]:
-    """Warn, before a controller stage, when the sampled check plant (``check_substeps``
+    """Warn, before a controller study, when the sampled check plant (``check_substeps``
     sub-steps per element pass, the "converged plant") gives fewer than 2 steps per period
-    of the plant's fastest mode at the stage's slowest speed: its ranges are then far from
+    of the plant's fastest mode at the study's slowest speed: its ranges are then far from
     the plant's, on either side (on the aluminium tube, modes 2.2-7.5 kHz, an LQG at
     1000 rpm is stable to infinity on m = 4 and loses stability at 7.3e5 N/m on the exact
     closed loop: bench/controllers.py --case alu_tube)."""
     out = []
-    stages = []
+    studies = []
     if case.design is not None and not case.design.limit:
-        stages.append(("design", case.design.check_substeps, min(case.design.speeds), case.design.exact_plant))
+        studies.append(("design", case.design.check_substeps, min(case.design.speeds), case.design.exact_plant))
     if case.robust is not None:
-        stages.append(("robust", case.robust.check_substeps, case.robust.speed, case.robust.exact_plant))
-    if not stages:
+        studies.append(("robust", case.robust.check_substeps, case.robust.speed, case.robust.exact_plant))
+    if not studies:
         return out
     plant = plant_variant(work, "passive_arm", arm_of(case), tool_of(case))
-    for name, m, rpm, exact in stages:
+    for name, m, rpm, exact in studies:
         need = steps_for(plant.fastest_rate(), 60.0 / rpm, plant.positions)
         if m < need:
             out.append(f"{name}.check_substeps: {m} sub-steps per element pass resolve the plant's fastest mode "
@@ -66,15 +66,15 @@ def uncontrolled_limit(plant, overlap: float, rpm: float, kappa) -> float:
     return float(r.kappa_crit) if r.certified else float("nan")
 
 
-def one_blas_thread(stage):
-    """BLAS on one thread for a sequential stage: its controllers and ranges are then the
+def one_blas_thread(study):
+    """BLAS on one thread for a sequential study: its controllers and ranges are then the
     same whatever thread count the machine's BLAS would pick (threaded BLAS changed the D-K
     controllers in their last digits and an edge by 3 %; the matrices are at most a few
     hundred wide, so threads gained little)."""
-    @functools.wraps(stage)
+    @functools.wraps(study)
     def pinned(*args, **kwargs):
         from threadpoolctl import threadpool_limits
 
         with threadpool_limits(limits=1):
-            return stage(*args, **kwargs)
+            return study(*args, **kwargs)
     return pinned

@@ -1,4 +1,4 @@
-"""The tuning stage: case `tune` section → tuned gains, sweeps, responses and metrics (pure)."""
+"""The tuning study: case `tune` section → tuned gains, sweeps, responses and metrics (pure)."""
 from __future__ import annotations
 
 import numpy as np
