@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from thinwall_cli import KappaScan, build_part, build_plant, load_case
 from thinwall_cli.controllers.lqg import Weights, design_lqg, kappa_range, plant_range
 from thinwall_cli.controllers.robust import (
     RobustWeights,
@@ -27,17 +28,13 @@ from thinwall_cli.controllers.robust import (
     generalized_plant,
     reduce,
 )
-from thinwall_cli.methods.search import KappaScan
-from thinwall_cli.part.build import build_workpiece
-from thinwall_cli.part.files import load_case
-from thinwall_cli.plant.adapters import arm_of, plant_variant
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _setup(name):
     case = load_case(next((ROOT / "configs").glob(f"*/{name}.yaml"))).case
-    return case, plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
+    return case, build_plant(case, build_part(case), "passive_arm")
 
 
 def _lqg(name, speeds):

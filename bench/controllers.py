@@ -27,11 +27,8 @@ from pathlib import Path
 
 from threadpoolctl import threadpool_limits
 
+from thinwall_cli import KappaScan, build_part, build_plant, load_case
 from thinwall_cli.controllers.lqg import design_lqg, kappa_range, plant_range
-from thinwall_cli.methods.search import KappaScan
-from thinwall_cli.part.build import build_workpiece
-from thinwall_cli.part.files import load_case
-from thinwall_cli.plant.adapters import arm_of, plant_variant
 from thinwall_cli.studies.common import uncontrolled_limit
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,7 +44,7 @@ def main():
     pin = threadpool_limits(limits=1)
     case = load_case(next((ROOT / "configs").glob(f"*/{args.case}.yaml"))).case
     d, mu = case.design, case.cutting.overlap
-    plant = plant_variant(build_workpiece(case), "passive_arm", arm_of(case))
+    plant = build_plant(case, build_part(case), "passive_arm")
     if d is not None:
         scan = KappaScan(d.kappa.max, d.kappa.min, d.kappa.scan_points, d.kappa.rtol)
         targets = {rpm: d.target_kappa for rpm in [1200, *args.rpm]}

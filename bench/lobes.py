@@ -30,14 +30,11 @@ import numpy as np
 from scipy.optimize import brentq
 from threadpoolctl import threadpool_limits
 
-from thinwall_cli.methods.boundary import boundary_at_speed, speed_boundary
-from thinwall_cli.methods.exact.search import Exact
+from thinwall_cli import Exact, boundary_at_speed, build_part, build_plant, kappa_scan, load_case
+from thinwall_cli.methods.boundary import speed_boundary
 from thinwall_cli.methods.sdm.lobes import SemiDiscretized
 from thinwall_cli.parallel.sweep import sweep
-from thinwall_cli.part.build import build_workpiece
-from thinwall_cli.part.files import load_case
-from thinwall_cli.plant.adapters import arm_of, plant_variant
-from thinwall_cli.studies.lobes import kappa_scan, speeds
+from thinwall_cli.studies.lobes import speeds
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -83,8 +80,8 @@ def main():
                     help="what both searches resolve (default: the stable set's edges)")
     args = ap.parse_args()
     case = load_case(ROOT / "configs" / "paper" / "fig_4_1.yaml").case
-    work = build_workpiece(case)
-    plant = plant_variant(work, "passive_arm", arm_of(case))
+    work = build_part(case)
+    plant = build_plant(case, work, "passive_arm")
     scan = dataclasses.replace(kappa_scan(case), crossings=args.crossings)  # whatever the case says
     mu = case.cutting.overlap
     rpms = args.rpm or ([1500, 2100, 2700] if args.quick else [1000, 1500, 2100, 2700])
@@ -133,7 +130,7 @@ def main():
         rpm_all = speeds(case)
         t0 = time.perf_counter()
         for variant in case.lobes.variants:
-            model = Exact(plant_variant(work, variant, arm_of(case)), mu)
+            model = Exact(build_plant(case, work, variant), mu)
             dict(sweep(model, rpm_all, range(len(rpm_all)), scan, jobs=2, fn=speed_boundary))
         print(f"\n3. demo sweep (exact, {len(case.lobes.variants)} variants x {len(rpm_all)} speeds, 2 workers): "
               f"{time.perf_counter() - t0:.0f} s")

@@ -20,12 +20,8 @@ from pathlib import Path
 
 from threadpoolctl import threadpool_limits
 
+from thinwall_cli import Exact, KappaScan, build_part, build_plant, load_case
 from thinwall_cli.methods.boundary import speed_result, steps_for
-from thinwall_cli.methods.exact.search import Exact
-from thinwall_cli.methods.search import KappaScan
-from thinwall_cli.part.build import build_workpiece
-from thinwall_cli.part.files import load_case
-from thinwall_cli.plant.adapters import arm_of, plant_variant
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -39,12 +35,12 @@ def main():
     totals = {}
     for name in ("fig_4_1", "alu_tube"):
         case = load_case(next((ROOT / "configs").glob(f"*/{name}.yaml"))).case
-        work = build_workpiece(case)
+        work = build_part(case)
         k = case.lobes.kappa
         scan = KappaScan(k.max, k.min, k.scan_points, k.rtol, crossings=args.crossings)
         totals[name] = 0.0
         for variant in ("no_arm", "passive_arm"):
-            plant = plant_variant(work, variant, arm_of(case))
+            plant = build_plant(case, work, variant)
             model = Exact(plant, case.cutting.overlap)
             speed_result(model, 1450.0, scan)  # warm-up
             fmax = plant.fastest_rate(structural=True) / (2 * 3.141592653589793)

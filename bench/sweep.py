@@ -26,13 +26,9 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from thinwall_cli import Exact, KappaScan, build_part, build_plant, load_case
 from thinwall_cli.methods.boundary import speed_result
-from thinwall_cli.methods.exact.search import Exact
-from thinwall_cli.methods.search import KappaScan
 from thinwall_cli.methods.trace import Characteristic, trace_interval
-from thinwall_cli.part.build import build_workpiece
-from thinwall_cli.part.files import load_case
-from thinwall_cli.plant.adapters import arm_of, plant_variant
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -45,13 +41,13 @@ def main():
     args = ap.parse_args()
     pin = threadpool_limits(limits=1)
     case = load_case(ROOT / "configs" / "paper" / "fig_4_1.yaml").case
-    work = build_workpiece(case)
+    work = build_part(case)
     k = case.lobes.kappa
     scan = KappaScan(k.max, k.min, k.scan_points, k.rtol, crossings="first")
     n = int(round((args.stop - args.start) / 30.0)) + 1
     totals = {"traced": 0.0, "independent": 0.0}
     for variant in ("no_arm", "passive_arm"):
-        model = Exact(plant_variant(work, variant, arm_of(case)), case.cutting.overlap)
+        model = Exact(build_plant(case, work, variant), case.cutting.overlap)
         ch = Characteristic.of(model.plant, model.overlap)
         speed_result(model, 1450.0, scan)  # warm-up
         trace_interval(ch, 1450.0, 1460.0, (speed_result(model, 1450.0, scan).kappa_crit,
