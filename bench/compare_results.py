@@ -2,12 +2,13 @@
 
 Every group, dataset and attribute of either file is compared: datasets bit for bit
 (shape, dtype and values; NaN equals NaN), numeric attributes bit for bit, text
-attributes as text. Provenance attributes (package versions, the time, the case file's
-text and path) and the search and trace version attributes are left out by default. Prints
-one line per difference and a last line ``identical: <n> datasets, <m> attributes`` or
-``DIFFERENT: <k> differences``; exit code 1 when they differ.
+attributes as text. Left out: the provenance attributes (package versions, the time
+written, the case file's text, path and hash) and the measured design times
+(``design_time_s``), which no rerun repeats. Prints one line per difference and a last
+line ``identical: <n> datasets, <m> attributes`` or ``DIFFERENT: <k> differences``; exit
+code 1 when they differ.
 
-Run:  .venv/bin/python bench/compare_results.py OLD.h5 NEW.h5 [--text] [--ignore NAME ...]
+Run:  .venv/bin/python bench/compare_results.py OLD.h5 NEW.h5 [--no-text] [--ignore NAME ...]
 """
 from __future__ import annotations
 
@@ -17,6 +18,8 @@ import sys
 import h5py
 import numpy as np
 
+# measured wall times (s) of a design: a rerun never repeats them
+TIMINGS = {"design_time_s"}
 PROVENANCE = {"thinwall_version", "numpy_version", "scipy_version", "control_version", "skfem_version",
               "h5py_version", "written_utc", "case_file", "case_text", "case_sha256"}
 
@@ -49,7 +52,10 @@ def compare(old: str, new: str, text: bool = True, ignore: set[str] = frozenset(
     with h5py.File(old, "r") as fa, h5py.File(new, "r") as fb:
         a, b = _walk(fa), _walk(fb)
     diffs, datasets, attrs = [], 0, 0
+    skip = set(ignore) | TIMINGS
     for path in sorted(set(a) | set(b)):
+        if path.rsplit("/", 1)[-1] in skip:
+            continue
         if path not in a or path not in b:
             diffs.append(f"{path}: only in {'new' if path not in a else 'old'}")
             continue
@@ -60,7 +66,7 @@ def compare(old: str, new: str, text: bool = True, ignore: set[str] = frozenset(
                 diffs.append(f"{path}: dataset differs ({np.shape(va)} {getattr(va, 'dtype', '')} vs "
                              f"{np.shape(vb)} {getattr(vb, 'dtype', '')})")
         for key in sorted(set(aa) | set(ab)):
-            if key in PROVENANCE or key in ignore:
+            if key in PROVENANCE or key in skip:
                 continue
             if key not in aa or key not in ab:
                 diffs.append(f"{path} @{key}: only in {'new' if key not in aa else 'old'}")
