@@ -276,3 +276,44 @@ def test_robust_published_design_beside_the_resolved_one(tmp_path):
 
     bad = CliRunner().invoke(main, ["validate", str(_small_robust_case(tmp_path, published=True, exact_plant=False))])
     assert bad.exit_code == 2 and "published" in bad.output and "exact_plant" in bad.output
+
+
+def _leaves(tree: dict, prefix: str = "") -> dict:
+    out = {}
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            out |= _leaves(value, f"{prefix}/{key}")
+        else:
+            out[f"{prefix}/{key}"] = value
+    return out
+
+
+def _identical(a, b) -> bool:
+    if isinstance(a, str) or isinstance(b, str):
+        return a == b
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
+def test_the_robust_design_is_the_same_on_any_blas_thread_count_and_rerun(tmp_path):
+    """The D-K iteration amplifies rounding: the study pins BLAS to one thread, so the
+    controller, its μ history and every certified interval are bit for bit the same when
+    the caller's BLAS runs 1 or 2 threads, and on a rerun (the design times aside)."""
+    from threadpoolctl import threadpool_limits
+
+    from thinwall_cli import load_case
+    from thinwall_cli.part.build import build_workpiece
+    from thinwall_cli.studies.robust import robust_tree
+
+    case = load_case(_small_robust_case(tmp_path, published=False, lqg_target=None, exact_plant=False,
+                                        check_substeps=2)).case
+    work = build_workpiece(case)
+    runs = []
+    for threads in (1, 2, 1):
+        with threadpool_limits(limits=threads):
+            runs.append(_leaves(robust_tree(case, work)))
+    for other in runs[1:]:
+        assert set(other) == set(runs[0])
+        differ = [k for k in runs[0] if not k.endswith("design_time_s") and not _identical(runs[0][k], other[k])]
+        assert not differ, differ
+    assert "/robust/1450/range_0/A" in runs[0] and "/robust/1450/range_0/interval_converged/high" in runs[0]

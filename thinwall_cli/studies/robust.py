@@ -16,6 +16,7 @@ from thinwall_cli.plant.adapters import (
 )
 from thinwall_cli.results.layout import controller_datasets
 from thinwall_cli.studies.common import (
+    one_blas_thread,
     scan_of,
     uncontrolled_limit,
 )
@@ -28,6 +29,7 @@ from thinwall_cli.studies.events import (
 )
 
 
+@one_blas_thread
 def robust_tree(case: Case, work: Workpiece | None = None, progress=None) -> dict:
     """/robust/<rpm>/range_<i>: the μ-synthesis controller of each κ range (controllers/robust.py),
     its μ history, and the κ intervals it stabilises, certified by the κ sweep on the
