@@ -19,7 +19,7 @@ import click
 import numpy as np
 
 from thinwall_cli.case import LoadedCase
-from thinwall_cli.errors import InputError
+from thinwall_cli.errors import InputError, WorkerDied
 from thinwall_cli.part.files import load_case
 
 INPUT_ERROR = 2
@@ -235,23 +235,19 @@ def run_stages(loaded: LoadedCase, stages, out, plots: bool, missing: str | None
     chosen = [s for s in stages if s.applies(loaded.case)]
     if not chosen:
         fail(missing or f"{loaded.path}: {stages[0].name}: expected {stages[0].needs}; found none")
-    from thinwall_cli.parallel.sweep import WorkerDied
-
-    running = [None]
+    phase, resumable = "setup", False  # what runs, for the message when stopped
     try:
         with stoppable(), writing(loaded, out) as path, contextlib.ExitStack() as stack:
             if options.get("backend") == "dask" and not options.get("scheduler"):
-                from thinwall_cli.parallel.sweep import (
-                    local_dask,  # one local cluster for the whole command
-                )
+                from thinwall_cli.parallel.sweep import local_dask  # one local cluster for the whole command
 
                 options = {**options, "scheduler": stack.enter_context(local_dask(options["jobs"]))}
             for stage in chosen:
-                running[0] = stage
+                phase, resumable = stage.name, stage.resumable
                 stage.run(loaded, path, options)
             click.echo(f"wrote {path}")
             if plots:
-                running[0] = Stage("plots", lambda c: True, None, "")
+                phase, resumable = "plots", False
                 for p in write_plots(path):
                     click.echo(f"wrote {p}")
     except Interrupted as exc:
@@ -261,11 +257,11 @@ def run_stages(loaded: LoadedCase, stages, out, plots: bool, missing: str | None
         path = result_path(loaded, out)
         if not path.exists():
             kept = "nothing was written; rerun: "
-        elif running[0] is not None and running[0].resumable:
+        elif resumable:
             kept = f"the speeds finished so far are in {path}; rerun the same command to resume: "
         else:
             kept = f"the stages before it are in {path}; rerun: "
-        click.echo(f"\nstopped by {exc.name} during {running[0].name if running[0] else 'setup'}: {kept}{command}", err=True)
+        click.echo(f"\nstopped by {exc.name} during {phase}: {kept}{command}", err=True)
         sys.exit(128 + exc.signum)
     except WorkerDied as exc:
         click.echo(f"error: {exc}; rerunning resumes", err=True)
@@ -274,20 +270,12 @@ def run_stages(loaded: LoadedCase, stages, out, plots: bool, missing: str | None
 
 JOBS = click.option("--jobs", "-j", type=click.IntRange(min=1), default=1, show_default=True,
                     help="Worker processes (one speed per task, BLAS pinned to one thread).")
-
-
 BACKEND = click.option("--backend", type=click.Choice(["loky", "dask"]), default="loky", show_default=True,
                        help="joblib backend: loky (local processes) or dask (dask.distributed).")
-
-
 SCHEDULER = click.option("--scheduler", default=None, metavar="ADDR",
                          help="dask scheduler address (tcp://host:8786); default: a LocalCluster of --jobs workers.")
-
-
 RESUME = click.option("--resume/--no-resume", default=True, show_default=True,
                       help="Reuse speeds already computed from the same inputs (comments and descriptions do not count).")
-
-
 QUIET = click.option("--quiet", "-q", is_flag=True, help="No progress on stderr.")
 
 
