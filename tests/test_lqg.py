@@ -391,17 +391,10 @@ def test_the_controlled_limit_on_a_resolved_design_model_is_its_own_curve(tmp_pa
 
 
 def test_the_lqg_design_is_the_same_on_any_blas_thread_count(tmp_path):
-    """The design study pins BLAS to one thread: the controller, its ranges and the cut
-    surface are bit for bit the same when the caller's BLAS runs 1 or 2 threads (the design
-    times aside)."""
-    import numpy as np
-    from threadpoolctl import threadpool_limits
-
-    from thinwall_cli import load_case
-    from thinwall_cli.part.build import build_workpiece
-    from thinwall_cli.studies.design import design_tree
-
-    from .test_robust import _identical, _leaves
+    """The design study pins every BLAS library it uses to one thread: the controller, its
+    ranges and the cut surface are bit for bit the same in a process whose BLAS runs 1 or 2
+    threads."""
+    from .test_robust import differences, study_at_blas_threads
 
     data = yaml.safe_load((CONFIGS / "paper" / "fig_4_1.yaml").read_text())
     data.pop("lobes")
@@ -409,11 +402,5 @@ def test_the_lqg_design_is_the_same_on_any_blas_thread_count(tmp_path):
                       "design_substeps": 1, "kappa": {"max": 3e5, "rtol": 1e-3}}
     case = tmp_path / "d.yaml"
     case.write_text(yaml.safe_dump(data))
-    case = load_case(case).case
-    work = build_workpiece(case)
-    runs = []
-    for threads in (1, 2):
-        with threadpool_limits(limits=threads):
-            runs.append(_leaves(design_tree(case, work)))
-    assert set(runs[0]) == set(runs[1]) and np.size(runs[0]["/design/2000/A"]) > 0
-    assert not [k for k in runs[0] if not k.endswith("design_time_s") and not _identical(runs[0][k], runs[1][k])]
+    runs = study_at_blas_threads(case, "design", "design_tree", (1, 2), tmp_path)
+    assert "/design/2000/A" in runs[0] and not differences(runs)

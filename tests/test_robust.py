@@ -295,25 +295,57 @@ def _identical(a, b) -> bool:
     return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
 
 
-def test_the_robust_design_is_the_same_on_any_blas_thread_count_and_rerun(tmp_path):
-    """The D-K iteration amplifies rounding: the study pins BLAS to one thread, so the
-    controller, its μ history and every certified interval are bit for bit the same when
-    the caller's BLAS runs 1 or 2 threads, and on a rerun (the design times aside)."""
-    from threadpoolctl import threadpool_limits
+STUDY_IN_A_FRESH_PROCESS = """
+import pickle, sys
+from thinwall_cli import load_case
+from thinwall_cli.part.build import build_workpiece
+from thinwall_cli.studies.{module} import {function} as study
+case = load_case(sys.argv[1]).case
+with open(sys.argv[2], "wb") as f:
+    pickle.dump(study(case, build_workpiece(case)), f)
+"""
 
-    from thinwall_cli import load_case
-    from thinwall_cli.part.build import build_workpiece
-    from thinwall_cli.studies.robust import robust_tree
 
-    case = load_case(_small_robust_case(tmp_path, published=False, lqg_target=None, exact_plant=False,
-                                        check_substeps=2)).case
-    work = build_workpiece(case)
-    runs = []
-    for threads in (1, 2, 1):
-        with threadpool_limits(limits=threads):
-            runs.append(_leaves(robust_tree(case, work)))
+def study_at_blas_threads(case, module: str, function: str, runs, tmp_path) -> list[dict]:
+    """The result tree of ``studies.<module>.<function>(case, part)`` computed in a fresh
+    process per entry of ``runs`` (the BLAS thread count of its environment, as a user's
+    machine sets it), two at a time; the trees' leaves by path."""
+    import os
+    import pickle
+    import subprocess
+    import sys
+
+    code = STUDY_IN_A_FRESH_PROCESS.format(module=module, function=function)
+    trees = []
+    for pair in (runs[i:i + 2] for i in range(0, len(runs), 2)):
+        procs = []
+        for threads in pair:
+            out = tmp_path / f"tree_{len(trees) + len(procs)}_{threads}.pkl"
+            env = {**os.environ, "OPENBLAS_NUM_THREADS": str(threads), "OMP_NUM_THREADS": str(threads),
+                   "MKL_NUM_THREADS": str(threads)}
+            procs.append((subprocess.Popen([sys.executable, "-c", code, str(case), str(out)], env=env), out))
+        for proc, out in procs:
+            assert proc.wait() == 0
+            with open(out, "rb") as f:
+                trees.append(_leaves(pickle.load(f)))
+    return trees
+
+
+def differences(runs: list[dict]) -> list[str]:
+    """The leaves that differ between the first run and any other (design times aside)."""
+    out = []
     for other in runs[1:]:
         assert set(other) == set(runs[0])
-        differ = [k for k in runs[0] if not k.endswith("design_time_s") and not _identical(runs[0][k], other[k])]
-        assert not differ, differ
+        out += [k for k in runs[0] if not k.endswith("design_time_s") and not _identical(runs[0][k], other[k])]
+    return out
+
+
+def test_the_robust_design_is_the_same_on_any_blas_thread_count_and_rerun(tmp_path):
+    """The D-K iteration amplifies rounding: the study pins every BLAS library it uses to
+    one thread (slycot's own OpenBLAS included), so the controller, its μ history and every
+    certified interval are bit for bit the same in a process whose BLAS runs 1 or 2
+    threads, and on a rerun."""
+    case = _small_robust_case(tmp_path, published=False, lqg_target=None, exact_plant=False, check_substeps=2)
+    runs = study_at_blas_threads(case, "robust", "robust_tree", (1, 2, 1), tmp_path)
     assert "/robust/1450/range_0/A" in runs[0] and "/robust/1450/range_0/interval_converged/high" in runs[0]
+    assert not differences(runs)

@@ -3,6 +3,7 @@ one thread for a sequential design, and the warning when the sampled check plant
 resolve the part."""
 from __future__ import annotations
 
+import contextlib
 import functools
 
 from thinwall_cli.case import Case
@@ -66,15 +67,26 @@ def uncontrolled_limit(plant, overlap: float, rpm: float, kappa) -> float:
     return float(r.kappa_crit) if r.certified else float("nan")
 
 
+@contextlib.contextmanager
+def blas_on_one_thread():
+    """BLAS on one thread, for a study's controllers and ranges to be the same whatever thread
+    count the machine's BLAS would pick (threaded BLAS changes a D-K controller in its last
+    digits and, through the iteration, its edges by up to 8.7e-4; the matrices are at most a
+    few hundred wide, so threads gain little). Every BLAS library the studies use is loaded
+    first: python-control loads slycot's own OpenBLAS, which a limit set before its import
+    would not cover."""
+    import control  # noqa: F401  (loads slycot and its BLAS)
+    import scipy.linalg  # noqa: F401
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):
+        yield
+
+
 def one_blas_thread(study):
-    """BLAS on one thread for a sequential study: its controllers and ranges are then the
-    same whatever thread count the machine's BLAS would pick (threaded BLAS changed the D-K
-    controllers in their last digits and an edge by 3 %; the matrices are at most a few
-    hundred wide, so threads gained little)."""
+    """``study`` run under `blas_on_one_thread`."""
     @functools.wraps(study)
     def pinned(*args, **kwargs):
-        from threadpoolctl import threadpool_limits
-
-        with threadpool_limits(limits=1):
+        with blas_on_one_thread():
             return study(*args, **kwargs)
     return pinned

@@ -25,6 +25,7 @@ from thinwall_cli.plant.adapters import (
 )
 from thinwall_cli.results.layout import controller_datasets
 from thinwall_cli.studies.common import (
+    blas_on_one_thread,
     scan_of,
     uncontrolled_limit,
 )
@@ -53,11 +54,9 @@ class LimitTask:
 def limit_at_speed(task: LimitTask, rpm: float, scan: KappaScan) -> dict:
     """One speed of `limit_tree` (a worker's task; BLAS on one thread): the uncontrolled
     exact κ_crit and, per weight set, `controllers.lqg.controlled_limit` from it, as plain arrays."""
-    from threadpoolctl import threadpool_limits
-
     from thinwall_cli.controllers.lqg import controlled_limit
 
-    with threadpool_limits(limits=1):
+    with blas_on_one_thread():
         free = uncontrolled_limit(task.plant, task.overlap, rpm, task.free_kappa)
         out = []
         for j, (w, m) in enumerate(zip(task.weights, task.substeps)):  # the whole stable set for the first only
@@ -108,8 +107,6 @@ def limit_tree(case: Case, work: Workpiece | None = None, progress=None, jobs: i
     tree every ``flush_seconds`` and when the sweep is stopped (a signal, an error), so a
     rerun resumes."""
     import dataclasses
-
-    from threadpoolctl import threadpool_limits
 
     from thinwall_cli.controllers.lqg import Weights
 
@@ -174,7 +171,7 @@ def limit_tree(case: Case, work: Workpiece | None = None, progress=None, jobs: i
                     flush_seconds if flush else np.inf)
     out = tree()
     if d.settling is not None:
-        with threadpool_limits(limits=1):
+        with blas_on_one_thread():
             out.update(settling_tree(case, plant, scan))
     return out
 
