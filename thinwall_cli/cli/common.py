@@ -21,6 +21,7 @@ import numpy as np
 from thinwall_cli.case import LoadedCase
 from thinwall_cli.errors import InputError, WorkerDied
 from thinwall_cli.part.files import load_case
+from thinwall_cli.studies.common import blas_on_one_thread
 
 INPUT_ERROR = 2
 
@@ -230,14 +231,16 @@ def limit_text(kappa: float) -> str:
 
 
 def run_stages(loaded: LoadedCase, stages, out, plots: bool, missing: str | None = None, **options) -> None:
-    """The ``stages`` that apply to the case into one locked result file, then the figures.
+    """The ``stages`` that apply to the case into one locked result file, then the figures,
+    with BLAS on one thread (`studies.common.blas_on_one_thread`: the same numbers whatever
+    thread count the machine's BLAS would pick; the parallelism is the --jobs workers').
     None applying is an input error: ``missing``, or what the first stage needs."""
     chosen = [s for s in stages if s.applies(loaded.case)]
     if not chosen:
         fail(missing or f"{loaded.path}: {stages[0].name}: expected {stages[0].needs}; found none")
     phase, resumable = "setup", False  # what runs, for the message when stopped
     try:
-        with stoppable(), writing(loaded, out) as path, contextlib.ExitStack() as stack:
+        with stoppable(), writing(loaded, out) as path, blas_on_one_thread(), contextlib.ExitStack() as stack:
             if options.get("backend") == "dask" and not options.get("scheduler"):
                 from thinwall_cli.parallel.sweep import local_dask  # one local cluster for the whole command
 
