@@ -230,6 +230,15 @@ def limit_text(kappa: float) -> str:
     return "stable to the section's kappa.max" if np.isinf(kappa) else f"kappa_crit {kappa:.4g} N/m"
 
 
+def range_text(r, below: str, at: str) -> str:
+    """A controller's κ range as text: nowhere stable below ``below``, or the range, flagged
+    when it does not hold ``at``."""
+    if np.isnan(r.low):
+        return f"stable nowhere below {below}"
+    text = f"[{r.low:.4g}, {r.high:.4g}]"
+    return text if r.stable_at_target else text + f" (NOT stable at {at})"
+
+
 def run_stages(loaded: LoadedCase, stages, out, plots: bool, missing: str | None = None, **options) -> None:
     """The ``stages`` that apply to the case into one locked result file, then the figures,
     with BLAS on one thread (`studies.common.blas_on_one_thread`: the same numbers whatever

@@ -16,6 +16,7 @@ from thinwall_cli.cli.common import (
     Stage,
     input_errors,
     limit_text,
+    range_text,
     run_stages,
     warn,
 )
@@ -93,10 +94,8 @@ def stage_design(loaded: LoadedCase, path: Path, options: dict) -> None:
                                                                  e.surface, e.resolved)
 
         def show(r):
-            if np.isnan(r.low):
-                return "stable nowhere below the target"
-            text = f"[{r.low:.4g}, {r.high:.4g}]"
-            return text if r.stable_at_target else text + " (NOT stable at the target)"
+            return range_text(r, "the target", "the target")
+
         published = " as published (k = 18)" if d.design_substeps == "auto" else ""
         click.echo(f"design {rpm:g} rpm ({done}/{total}, designed in {seconds:.2f} s):{published} controlled, "
                    "stable for kappa in "

@@ -4,7 +4,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import click
-import numpy as np
 
 from thinwall_cli.case import LoadedCase
 from thinwall_cli.cli.common import (
@@ -14,6 +13,7 @@ from thinwall_cli.cli.common import (
     Stage,
     input_errors,
     limit_text,
+    range_text,
     run_stages,
     warn,
 )
@@ -36,10 +36,7 @@ def stage_robust(loaded: LoadedCase, path: Path, options: dict) -> None:
     rb = loaded.case.robust
 
     def show(r):
-        if np.isnan(r.low):
-            return "stable nowhere below the range's centre"
-        text = f"[{r.low:.4g}, {r.high:.4g}]"
-        return text if r.stable_at_target else text + " (NOT stable at the centre)"
+        return range_text(r, "the range's centre", "the centre")
 
     def report(e):
         if isinstance(e, RobustUncontrolled):
