@@ -244,3 +244,33 @@ def test_a_one_station_pass_with_process_damping_equals_the_damped_lobes(tmp_pat
     plain = read_result(tmp_path / "lobes" / "alu.h5", "lobes/no_arm_regenerative")
     assert np.array_equal(passed["kappa_crit"][0], damped["kappa_crit"])
     assert np.all(damped["kappa_crit"] > plain["kappa_crit"])
+
+
+def test_the_station_form_is_fig_4_4s_cut_surface_with_the_controller_off():
+    """Fig 4.4's cut surface (`controllers.lqg.cut_surface`: the lifted closed loop's steady
+    offset under F_c0, sensor read at the start of each pass) with a zero controller on the
+    plant of the pass's station 0 at fig 4.3's contact: at κ = 0 the lift holds the force
+    exactly, so the two agree to rounding; at κ > 0 the lift's semi-discretized delay term
+    converges to the exact form at second order in the sub-steps."""
+    from pathlib import Path
+
+    from thinwall_cli.controllers.lifted import control_model
+    from thinwall_cli.controllers.lqg import Controller, cut_surface
+
+    text = (Path(__file__).resolve().parents[1] / "configs" / "paper" / "fig_4_3.yaml").read_text()
+    length = parse_case(text).tube.length
+    case = parse_case(text + f"pass: {{stations: [{length / 8}], depth: 0.0}}\n")
+    plant = plant_variant(station_workpiece(case, pass_stations(case)[0]), "passive_arm", arm_of(case))
+    rpm, force, mu, k = 1500.0, case.cutting.static_force, case.cutting.overlap, plant.positions
+    for kappa in (0.0, 3e4):
+        model = control_model(plant, max(kappa, 1.0), mu, rpm)
+        off = Controller(np.zeros((1, 1)), np.zeros((1, k)), np.zeros((k, 1)), np.zeros((k, k)), 60.0 / rpm,
+                         None, None, np.nan, np.nan, model)
+        form = periodic_form(plant, kappa, mu, 60.0 / rpm, force, at=0.0)
+        errors = [np.abs(cut_surface(plant, off, kappa, mu, rpm, force, m) - form).max() / np.abs(form).max()
+                  for m in (4, 8, 16, 32)]
+        if kappa == 0.0:
+            assert max(errors) < 1e-12, errors
+        else:
+            ratios = np.array(errors[:-1]) / np.array(errors[1:])
+            assert np.all((ratios > 3.5) & (ratios < 4.5)) and errors[-1] < 5e-5, errors

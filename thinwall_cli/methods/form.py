@@ -6,7 +6,8 @@ cutting law F = F_c0 − κ(y − μ y(t − T)) becomes F = F_c0 − κ(1 − �
 state obeys Ẋ = (A0_j − κ(1 − μ) e_j f_jᵀ) X + e_j F_c0: with the augmented exponential
 exp([[A_j, e_j F_c0], [0, 0]] τ) the segment maps are X ↦ Φ_j X + γ_j, the revolution's
 X_0 = Φ X_0 + Γ gives X_0 = (I − Φ)⁻¹ Γ, and the form at position j is y = f_jᵀ X at the
-middle of segment j (the tool at that position's angle). Exact: no discretization beyond
+middle of segment j (the tool at that position's angle; ``at`` = 0: where the lifted
+controller's sensor reads it, at the start of the pass, as fig 4.4's cut surface). Exact: no discretization beyond
 the matrix exponential. At low speed each segment settles to its static equilibrium and the
 form tends to the static deflection F_c0 f_jᵀ(−A_j⁻¹)e_j (tests/test_pass.py).
 """
@@ -18,10 +19,14 @@ from scipy.linalg import expm
 from thinwall_cli.plant.periodic import PeriodicPlant
 
 
-def periodic_form(plant: PeriodicPlant, kappa: float, overlap: float, period: float, static_force: float) -> np.ndarray:
+def periodic_form(plant: PeriodicPlant, kappa: float, overlap: float, period: float, static_force: float,
+                  at: float = 0.5) -> np.ndarray:
     """The steady form (m, positive: the wall pushed away from the tool, material left) at
     each of the plant's P positions, at κ (N/m), μ = ``overlap``, revolution ``period`` (s)
-    and F_c0 = ``static_force`` (N)."""
+    and F_c0 = ``static_force`` (N), read at the fraction ``at`` of each segment (0.5: its
+    middle; 0: its start)."""
+    if not 0.0 <= at <= 1.0:
+        raise ValueError(f"at must be in [0, 1], got {at}")
     P, n = plant.positions, plant.n
     tau = period / P
     half, full = [], []
@@ -29,9 +34,13 @@ def periodic_form(plant: PeriodicPlant, kappa: float, overlap: float, period: fl
         M = np.zeros((n + 1, n + 1))
         M[:n, :n] = plant.A0[j] - kappa * (1.0 - overlap) * np.outer(plant.e[j], plant.f[j])
         M[:n, n] = plant.e[j] * static_force
-        h = expm(M * tau / 2)
-        half.append(h)
-        full.append(h @ h)
+        if at == 0.5:
+            h = expm(M * tau / 2)
+            half.append(h)
+            full.append(h @ h)
+        else:
+            half.append(expm(M * tau * at))
+            full.append(expm(M * tau))
     Phi, Gamma = np.eye(n), np.zeros(n)
     for S in full:
         Phi, Gamma = S[:n, :n] @ Phi, S[:n, :n] @ Gamma + S[:n, n]
