@@ -87,3 +87,29 @@ def test_patch_test_constant_strain(element):
     inside = np.all((x > 1e-9) & (x < 1 - 1e-9), axis=0)
     assert np.abs(f[inside]).max() < 1e-12 * np.abs(f).max() + 1e-15
     assert np.abs(f[~inside]).max() > 0
+
+
+@pytest.mark.parametrize("element", ["hex8", "hex20", "hex27", "tet10"])
+def test_the_assembly_is_scikit_fems_elasticity_and_mass_forms(element):
+    """`assemble` (element matrices formed in blocks from the scalar basis) against
+    `skfem.asm` of skfem's own ``linear_elasticity`` and ρ u·v on the vector basis, on a
+    distorted mesh, across several blocks (``chunk`` 5)."""
+    from skfem.helpers import dot
+    from skfem.models.elasticity import lame_parameters, linear_elasticity
+
+    from thinwall_cli.part.fem.modal import INTEGRATION_ORDER, SCALAR_ELEMENTS
+
+    mesh = skfem.MeshHex.init_tensor(*(np.linspace(0, 1, 4),) * 3)
+    rng = np.random.default_rng(1)
+    p = mesh.p + rng.uniform(-0.05, 0.05, mesh.p.shape)
+    mesh = skfem.MeshTet.init_tensor(*(np.linspace(0, 1, 3),) * 3) if element == "tet10" else skfem.MeshHex(p, mesh.t)
+    if element == "hex27":
+        mesh = skfem.MeshHex2.from_mesh(mesh)
+    mat = Material(7800.0, 2e11, 0.3)
+    K, M = assemble(mesh, element, mat, chunk=5)
+    basis = skfem.Basis(mesh, skfem.ElementVector(SCALAR_ELEMENTS[element]()), intorder=INTEGRATION_ORDER[element])
+    lam, mu = lame_parameters(mat.youngs_modulus, mat.poisson_ratio)
+    K0 = skfem.asm(linear_elasticity(lam, mu), basis)
+    M0 = skfem.asm(skfem.BilinearForm(lambda u, v, w: mat.density * dot(u, v)), basis)
+    assert K.shape == K0.shape and np.abs(K - K0).max() <= 1e-12 * np.abs(K0).max()
+    assert np.abs(M - M0).max() <= 1e-12 * np.abs(M0).max()

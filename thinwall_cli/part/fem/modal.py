@@ -17,8 +17,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 import skfem
-from skfem.helpers import dot
-from skfem.models.elasticity import lame_parameters, linear_elasticity
+from skfem.models.elasticity import lame_parameters
 
 
 @dataclass(frozen=True)
@@ -83,24 +82,48 @@ SCALAR_ELEMENTS = {"hex8": skfem.ElementHex1, "hex20": skfem.ElementHexS2, "hex2
 INTEGRATION_ORDER = {"hex8": 3, "hex20": 5, "hex27": 5, "tet10": 4}
 
 
-def assemble(skfem_mesh, element: str, material: Material) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-    """Global K and M of a hex8, hex20, hex27 or tet10 mesh (all DOFs, skfem's interleaved order 3·node + c)."""
+def assemble(skfem_mesh, element: str, material: Material, chunk: int = 256) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """Global K and M of a hex8, hex20, hex27 or tet10 mesh (all DOFs, skfem's interleaved
+    order 3·node + c), from scikit-fem's scalar basis (its quadrature, gradients and
+    Jacobians) with the isotropic element matrices formed in blocks of ``chunk`` elements:
+
+        K_e[(a,i),(b,j)] = Σ_q w_q [λ ∂_i N_a ∂_j N_b + μ ∂_j N_a ∂_i N_b + μ δ_ij ∇N_a·∇N_b]
+        M_e[(a,i),(b,j)] = ρ δ_ij Σ_q w_q N_a N_b
+
+    (2μ ε(u):ε(v) + λ tr ε(u) tr ε(v), skfem's ``linear_elasticity``, with u = N_b e_j,
+    v = N_a e_i). The same matrices as ``skfem.asm`` of that form and of ρ u·v on the vector
+    basis (tests/test_element.py, to rounding), without its loop over the (3·27)² local
+    pairs of a hex27: on the aluminium tube's 16 × 72 hex27 mesh about 8 s there."""
     scalar = SCALAR_ELEMENTS[element]()
-    intorder = INTEGRATION_ORDER[element]
-    basis = skfem.Basis(skfem_mesh, skfem.ElementVector(scalar), intorder=intorder)
-    scalar_basis = skfem.Basis(skfem_mesh, scalar, intorder=intorder)
-    # thinwall's DOF order relies on skfem interleaving vector components node by node
-    if not np.allclose(basis.doflocs, np.repeat(scalar_basis.doflocs, 3, axis=1)):
-        raise RuntimeError("unexpected scikit-fem vector DOF order")
+    basis = skfem.Basis(skfem_mesh, scalar, intorder=INTEGRATION_ORDER[element])
     lam, mu = lame_parameters(material.youngs_modulus, material.poisson_ratio)
     rho = material.density
-
-    @skfem.BilinearForm
-    def mass(u, v, w):
-        return rho * dot(u, v)
-
-    K = skfem.asm(linear_elasticity(lam, mu), basis).tocsr()
-    M = skfem.asm(mass, basis).tocsr()
+    dofs = basis.element_dofs  # (nb, E) scalar DOF of each local function
+    nb, n_el = dofs.shape
+    grad = np.stack([basis.basis[a][0].grad for a in range(nb)])  # (nb, 3, E, Q)
+    value = np.stack([np.asarray(basis.basis[a][0]) for a in range(nb)])  # (nb, E, Q)
+    dx = basis.dx  # (E, Q) quadrature weights times |det J|
+    n = 3 * basis.N
+    eye = np.eye(3)
+    k_parts, m_parts, rows, cols = [], [], [], []
+    local = (3 * dofs[:, None, :] + np.arange(3)[None, :, None]).reshape(3 * nb, n_el)  # (a, i) -> 3·dof + i
+    for lo in range(0, n_el, chunk):
+        e = slice(lo, min(lo + chunk, n_el))
+        G = np.transpose(grad[:, :, e], (2, 3, 0, 1))  # (E, Q, nb, 3)
+        H = np.einsum("eqai,eqbj->eaibj", G * dx[e][:, :, None, None], G, optimize=True)  # Σ_q w ∂_i N_a ∂_j N_b
+        Ke = lam * H + mu * np.transpose(H, (0, 1, 4, 3, 2)) \
+            + mu * np.einsum("eakbk->eab", H)[:, :, None, :, None] * eye[None, None, :, None, :]
+        Nv = np.transpose(value[:, e], (1, 2, 0))  # (E, Q, nb)
+        mass = rho * np.einsum("eqa,eqb->eab", Nv * dx[e][:, :, None], Nv, optimize=True)
+        Me = mass[:, :, None, :, None] * eye[None, None, :, None, :]
+        idx = local[:, e].T  # (E, 3 nb)
+        rows.append(np.repeat(idx, 3 * nb, axis=1).ravel())
+        cols.append(np.tile(idx, (1, 3 * nb)).ravel())
+        k_parts.append(Ke.reshape(len(idx), -1).ravel())
+        m_parts.append(Me.reshape(len(idx), -1).ravel())
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    K = sp.csr_matrix((np.concatenate(k_parts), (r, c)), shape=(n, n))
+    M = sp.csr_matrix((np.concatenate(m_parts), (r, c)), shape=(n, n))
     return K, M
 
 
@@ -168,8 +191,12 @@ def natural_modes(model: StructuralModel, count: int, shift: float | None = None
     """Lowest ``count`` eigenpairs of (K − ω²M) D̄ = 0 (2.6), mass-normalised (2.7).
 
     Shift-invert Lanczos about ``shift`` (default: slightly below zero, so that a free
-    structure with rigid-body modes factorises too). Each mode's sign is fixed so that its
-    largest-magnitude component is positive. Dense for tiny models where ARPACK cannot run.
+    structure with rigid-body modes factorises too), K − σM factorised by SuperLU in its
+    symmetric mode with a minimum-degree ordering of its (symmetric) pattern: on the
+    aluminium tube's 16 × 72 hex27 mesh (40 581 DOF) 1.1 s and 1.8e7 factor entries, where
+    the default column ordering (COLAMD, for unsymmetric matrices) took 19 s and 8.5e7.
+    Each mode's sign is fixed so that its largest-magnitude component is positive. Dense
+    for tiny models where ARPACK cannot run.
 
     Returns
     -------
@@ -188,8 +215,10 @@ def natural_modes(model: StructuralModel, count: int, shift: float | None = None
         w, v = sla.eigh(K.toarray(), M.toarray())
         w, v = w[:count], v[:, :count]
     else:
-        v0 = np.ones(n)
-        w, v = spla.eigsh(K, k=count, M=M, sigma=shift, which="LM", v0=v0)
+        lu = spla.splu((K - shift * M).tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                       options={"SymmetricMode": True})
+        inverse = spla.LinearOperator((n, n), matvec=lu.solve, dtype=float)
+        w, v = spla.eigsh(K, k=count, M=M, sigma=shift, which="LM", v0=np.ones(n), OPinv=inverse)
         order = np.argsort(w)
         w, v = w[order], v[:, order]
     norms = np.sqrt(np.einsum("ij,ij->j", v, M @ v))
