@@ -99,13 +99,15 @@ def test_shipped_configs_are_valid():
         assert CliRunner().invoke(main, ["validate", str(path)]).exit_code == 0, path
 
 
-def test_defaults_reproduce_the_paper_mesh():
+def test_an_omitted_mesh_is_chosen_by_convergence_and_an_empty_one_is_the_papers():
     minimal = "tube: {inner_radius: 0.12, thickness: 0.006, length: 0.3}\n" \
               "material: {density: 7800, youngs_modulus: 2.1e8, poisson_ratio: 0.3}\n" \
               "damping: {ratio: 0.02}\n"
     case = parse_case(minimal)
-    assert (case.mesh.axial, case.mesh.circumferential, case.mesh.radial) == (4, 18, 1)
+    assert case.mesh is None  # part/mesh_choice.py chooses it when the case runs
     assert case.clamp.jaws == 3 and case.modes.keep == 7
+    case = parse_case(minimal + "mesh: {}\n")
+    assert (case.mesh.axial, case.mesh.circumferential, case.mesh.radial) == (4, 18, 1)
     assert re.match("hex8", case.mesh.element)
 
 

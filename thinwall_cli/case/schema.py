@@ -299,7 +299,8 @@ class Checks(Section):
     mesh_error: bool = Field(
         True,
         description="Generated tube: estimate the discretisation error of each exact lobe table's absolute limit "
-                    "on the mesh one refinement finer (stored with the table, printed, warned above 1 %).")
+                    "on the mesh one refinement finer, or, on a mesh chosen by convergence, extrapolated from the "
+                    "previous mesh of its sequence (stored with the table, printed, warned above 1 %).")
 
 
 class Calibration(Section):
@@ -908,7 +909,10 @@ class Case(Section):
         None, description="The generated tube's dimensions; required with workpiece.source generated.")
     material: MaterialSection | None = Field(
         None, description="The part's material; required with workpiece.source generated or mesh.")
-    mesh: MeshSection = Field(MeshSection(), description="The generated tube's mesh.")
+    mesh: MeshSection | None = Field(
+        None, description="The generated tube's mesh; omitted (or `auto`): chosen by convergence of the kept modes, "
+                          "hex27 refined 4 x 18 x 1, 8 x 36 x 1, ... until their estimated error is below 1 % "
+                          "(docs/methods/fem.md). The dissertation's mesh is 4 x 18 x 1 hex8.")
     clamp: Clamp = Field(Clamp(), description="The chuck jaws (or, on an imported mesh, a clamped node set).")
     contact: Contact = Field(Contact(), description="The contact positions of the tool and the arm.")
     modes: Modes = Field(Modes(), description="How many modes are computed and kept.")
@@ -931,6 +935,11 @@ class Case(Section):
     machining_pass: PassSection | None = Field(
         None, alias="pass",
         description="A pass along the bore: the lobes at every station of the in-process part (`thinwall pass`).")
+
+    @field_validator("mesh", mode="before")
+    @classmethod
+    def _auto_mesh(cls, value):
+        return None if value == "auto" else value
 
     @property
     def has_part(self) -> bool:

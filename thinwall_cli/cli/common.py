@@ -259,6 +259,11 @@ def run_stages(loaded: LoadedCase, stages, out, plots: bool, missing: str | None
                 from thinwall_cli.parallel.sweep import local_dask  # one local cluster for the whole command
 
                 options = {**options, "scheduler": stack.enter_context(local_dask(options["jobs"]))}
+            from thinwall_cli.studies.convergence import resolve_mesh
+
+            phase = "the mesh's convergence"
+            quiet = options.get("quiet", False)
+            loaded = resolve_mesh(loaded, path, lambda m: None if quiet else click.echo(m, err=True), warn)
             for stage in chosen:
                 phase, resumable = stage.name, stage.resumable
                 stage.run(loaded, path, options)

@@ -36,12 +36,29 @@ def stage_lobes(loaded: LoadedCase, path: Path, options: dict) -> None:
     from thinwall_cli.studies.convergence import TOLERANCE
 
     warn(band_warnings(loaded.case, tables))
-    warn([f"lobes {v}: the absolute limit moves by {100 * t['@attrs']['mesh_error_estimate']:+.1f} % on a mesh one "
-          f"refinement finer ({t['@attrs']['mesh_refined']}): the mesh does not resolve the part; refine it (mesh.axial, "
-          "mesh.circumferential" + (", or mesh.element: hex27" if loaded.case.mesh.element == "hex8" else "")
-          + "; `thinwall validate --refine` compares the modes)"
-          + (" - on the unsafe side, the reported limit is the higher" if t['@attrs']['mesh_error_estimate'] > 0 else "")
-          for v, t in tables.items() if abs(t.get("@attrs", {}).get("mesh_error_estimate", 0.0)) > TOLERANCE])
+    warn([mesh_error_warning(v, t["@attrs"], loaded.case.mesh) for v, t in tables.items()
+          if abs(t.get("@attrs", {}).get("mesh_error_estimate", 0.0)) > TOLERANCE])
+
+
+def mesh_error_words(attrs: dict) -> str:
+    """How the discretisation error estimate was made, for the summary and the warning."""
+    if attrs.get("mesh_error_method") == "richardson":
+        return (f"extrapolated from the previous mesh of the convergence sequence ({attrs['mesh_refined']}, "
+                f"ratio {attrs['mesh_ratio']:.2f} per refinement)")
+    return f"against a mesh one refinement finer ({attrs['mesh_refined']})"
+
+
+def mesh_error_warning(variant: str, attrs: dict, mesh) -> str:
+    e = attrs["mesh_error_estimate"]
+    if attrs.get("mesh_error_method") == "richardson":
+        hint = "the chosen mesh is the finest within the DOF budget; give mesh: {axial: ..., circumferential: ...} to go finer"
+    else:
+        hex8 = mesh is not None and mesh.element == "hex8"
+        hint = ("refine it (mesh.axial, mesh.circumferential" + (", or mesh.element: hex27" if hex8 else "")
+                + "; omit mesh to have it chosen by convergence; `thinwall validate --refine` compares the modes)")
+    return (f"lobes {variant}: the absolute limit is estimated {100 * e:+.1f} % off the converged part's, "
+            f"{mesh_error_words(attrs)}: the mesh does not resolve the part; {hint}"
+            + (" - on the unsafe side, the reported limit is the higher" if e > 0 else ""))
 
 
 def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list[str]:
@@ -109,9 +126,9 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
                      f"{'below' if i == 0 else 'above'} the range (extend lobes.speed.{'start' if i == 0 else 'stop'})")
     if "mesh_error_estimate" in attrs:
         e = attrs["mesh_error_estimate"]
-        lines.append(f"  mesh: one refinement finer ({attrs['mesh_refined']}) the absolute limit is "
-                     f"{attrs['mesh_refined_kappa']:.4g} N/m near {attrs['mesh_refined_rpm']:.0f} rpm: the reported one "
-                     f"is {100 * e:+.1f} % off it")
+        lines.append(f"  mesh: the absolute limit is estimated {100 * e:+.1f} % off the converged part's, "
+                     f"{mesh_error_words(attrs)}: there {attrs['mesh_refined_kappa']:.4g} N/m near "
+                     f"{attrs['mesh_refined_rpm']:.0f} rpm")
     stable = int(np.sum(ok & np.isinf(t["kappa_crit"])))
     if stable:
         lines.append(f"  no loss of stability up to the search's limit (lobes.kappa.max = {kappa_max:g} N/m) at "

@@ -73,6 +73,11 @@ def validate(case, refine):
             click.echo(f"{case}: valid. Tuning case: {t.model.domain} model with {len(t.model.A)} states, "
                        f"{len(t.sweeps)} regulator and {len(t.estimator_sweeps)} estimator sweeps.")
         return
+    if c.mesh is None:
+        click.echo(f"{case}: valid. Tube L = {c.tube.length:g} m; mesh chosen by convergence of the {c.modes.keep} "
+                   "kept modes when the case runs (hex27 4x18x1, 8x36x1, ... until estimated within 1 %)."
+                   + (f" Flexible tool: {len(c.tool.modes)} mode(s)." if c.tool else ""))
+        return
     mesh, fixed = build_mesh(c)
     warn(size_warnings(mesh) + coarseness_warnings(mesh))
     click.echo(f"{case}: valid. Tube L = {c.tube.length:g} m, mesh {c.mesh.axial}x"

@@ -87,10 +87,27 @@ def material_of(case: Case) -> Material:
     return Material(**case.material.model_dump())
 
 
+def with_mesh(case: Case) -> Case:
+    """A generated tube without a ``mesh`` on the mesh chosen by convergence
+    (part/mesh_choice.py; the commands choose it once and store it, studies/convergence.py);
+    any other case as it is."""
+    if not (case.generated and case.tube is not None and case.mesh is None):
+        return case
+    key = _part_key(case)
+    if key not in _CHOSEN:
+        from thinwall_cli.part.mesh_choice import choose_mesh
+
+        _CHOSEN[key] = choose_mesh(case, build_workpiece).mesh
+    return case.model_copy(update={"mesh": _CHOSEN[key]})
+
+
+_CHOSEN: dict = {}  # the meshes chosen in this process, by `_part_key` of the case without one
+
+
 def build_mesh(case: Case, geometry: TubeGeometry | None = None) -> tuple[TubeMesh, np.ndarray]:
     """Tube mesh and clamped node indices for a case."""
     g = geometry or geometry_of(case)
-    ms = case.mesh
+    ms = with_mesh(case).mesh
     mesh = tube_mesh(
         g, ms.axial, ms.circumferential, ms.radial, ms.element, np.deg2rad(ms.first_element_deg)
     )
@@ -113,7 +130,7 @@ def refined_case(case: Case, factor: int = 2) -> Case:
     """The case on a mesh ``factor`` times finer axially and circumferentially, and through
     the wall too for hex8 (linear bricks lock in bending; a quadratic hex27 already
     represents the through-wall strain); same element, clamp and material."""
-    ms = case.mesh
+    ms = with_mesh(case).mesh
     div = {"axial": factor * ms.axial, "circumferential": factor * ms.circumferential,
            "radial": factor * ms.radial if ms.element == "hex8" else ms.radial}
     return case.model_copy(update={"mesh": ms.model_copy(update=div)})
@@ -145,6 +162,7 @@ def build_workpiece(case: Case, warn=None) -> Workpiece:
         A part file that does not fit the case (an imported mesh's clamp or contact path,
         fewer identified modes than asked).
     """
+    case = with_mesh(case)
     key = _part_key(case)
     if key in _SOLVED:  # the stages of one command share the part: a mesh is solved once per run
         _SOLVED[key] = _SOLVED.pop(key)  # the most recent last

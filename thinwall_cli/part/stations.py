@@ -31,6 +31,7 @@ from thinwall_cli.part.build import (
     material_of,
     mesh_part,
     part_modes,
+    with_mesh,
 )
 from thinwall_cli.part.fem.mesh import clamped_nodes, tube_mesh
 from thinwall_cli.part.fem.modal import modal_model, structural_model
@@ -148,7 +149,7 @@ def _machined_tube(sc: Case, station: Station) -> Workpiece:
     """The generated tube with its bore machined ``station.depth`` deeper from
     ``station.cut_from`` to the tool, solved, the tool on the machined bore."""
     g = geometry_of(sc)
-    ms, c, ct = sc.mesh, sc.clamp, sc.contact
+    ms, c, ct = with_mesh(sc).mesh, sc.clamp, sc.contact
     a, b = sorted((g.length - station.cut_from, g.length - station.distance))
     mesh = tube_mesh(g, ms.axial, ms.circumferential, ms.radial, ms.element, np.deg2rad(ms.first_element_deg),
                      cut=(station.depth, a, b))

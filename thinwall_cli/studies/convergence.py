@@ -11,17 +11,27 @@ the grid's; δ taken in [0.1 %, 10 %]: a mesh whose modes move by more is far fr
 anyway), an upper bound of its lobe minimum there, and the estimate is
 κ_reported / κ_finer − 1 (positive: the reported limit is above the finer mesh's, the
 unsafe side).
+
+A mesh chosen by convergence (part/mesh_choice.py: ``mesh`` omitted) is already as fine as
+the DOF budget allows, so its estimate comes from the previous mesh of its sequence instead:
+the lowest κ_crit there the same way, and Richardson with the kept modes' observed ratio r,
+κ_∞ = κ_reported + (κ_reported − κ_coarser)/(r − 1), the estimate κ_reported / κ_∞ − 1. The
+choice itself is stored in ``/mesh_choice`` and reused by a rerun from the same part inputs.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from thinwall_cli.case import Case
+from thinwall_cli.case import Case, LoadedCase
+from thinwall_cli.case.schema import MeshSection
 from thinwall_cli.methods.boundary import KappaScan, speed_boundary
 from thinwall_cli.methods.exact.search import Exact
 from thinwall_cli.part.build import build_workpiece, refined_case
+from thinwall_cli.part.mesh_choice import MAX_DOFS, SLOWEST_RATIO, MeshChoice, choice_warning, choose_mesh
+from thinwall_cli.part.mesh_choice import TOLERANCE as MODES_TOLERANCE
 from thinwall_cli.plant.adapters import arm_of, plant_variant, process_damping_of, tool_of
-from thinwall_cli.results.store import ATTRS
+from thinwall_cli.results.store import ATTRS, read_result, write_result
+from thinwall_cli.studies.resume import digest
 
 TOLERANCE = 0.01  # a discretisation error estimate above this is warned about
 
@@ -41,10 +51,12 @@ def reported_minimum(table: dict) -> tuple[float, float] | None:
     return float(table["speed_rpm"][i]), float(k[i])
 
 
-def mesh_error(case: Case, tables: dict[str, dict], scan: KappaScan) -> dict[str, dict]:
+def mesh_error(case: Case, tables: dict[str, dict], scan: KappaScan, choice: MeshChoice | None = None) -> dict[str, dict]:
     """Per exact table of a generated tube, the attributes of its discretisation error
     estimate (module docstring): ``mesh_error_estimate``, ``mesh_refined_kappa``,
-    ``mesh_refined_rpm``, ``mesh_refined`` (the finer mesh), ``mesh_frequency_change``."""
+    ``mesh_refined_rpm``, ``mesh_refined`` (the mesh compared with), ``mesh_frequency_change``,
+    ``mesh_error_method`` (``finer``, or ``richardson`` with ``mesh_ratio`` for a mesh chosen
+    by convergence, ``choice``)."""
     if not case.generated:
         return {}
     todo = {v: reported_minimum(t) for v, t in tables.items()
@@ -53,17 +65,19 @@ def mesh_error(case: Case, tables: dict[str, dict], scan: KappaScan) -> dict[str
     if not todo:
         return {}
     coarse = build_workpiece(case)
-    fine_case = refined_case(case)
-    fine = build_workpiece(fine_case)
+    richardson = choice is not None and choice.mesh == case.mesh and choice.coarser is not None \
+        and choice.ratio >= SLOWEST_RATIO
+    other_case = case.model_copy(update={"mesh": choice.coarser}) if richardson else refined_case(case)
+    other = build_workpiece(other_case)
     keep = case.modes.keep
-    delta = float(np.max(np.abs(np.sqrt(fine.part.omega2[:keep] / coarse.part.omega2[:keep]) - 1)))
-    ms = fine_case.mesh
+    delta = float(np.max(np.abs(np.sqrt(other.part.omega2[:keep] / coarse.part.omega2[:keep]) - 1)))
+    ms = other_case.mesh
     words = f"{ms.axial} x {ms.circumferential} x {ms.radial} {ms.element}"
     out = {}
     for v, (rpm, kappa) in todo.items():
         variant = v.removesuffix("_regenerative")  # a process-damping case's regenerative twin
-        damping = 0.0 if v != variant else process_damping_of(case, fine)
-        model = Exact(plant_variant(fine, variant, arm_of(case), tool_of(case), damping), case.cutting.overlap)
+        damping = 0.0 if v != variant else process_damping_of(case, other)
+        model = Exact(plant_variant(other, variant, arm_of(case), tool_of(case), damping), case.cutting.overlap)
         grid = np.asarray(tables[v]["speed_rpm"], dtype=float)
         speeds = rpm * (1 + np.linspace(-2, 2, 9) * min(max(delta, 1e-3), 0.1))  # within ±20 % of the minimum
         speeds = np.unique(np.clip(speeds, grid.min(), grid.max()))  # the table's range: no limit beyond it
@@ -71,7 +85,72 @@ def mesh_error(case: Case, tables: dict[str, dict], scan: KappaScan) -> dict[str
         values = [(b.kappa_crit, r) for b, r in zip(found, speeds) if b.certified and 0 < b.kappa_crit < np.inf]
         if not values:
             continue
-        k_fine, r_fine = min(values)
-        out[v] = {"mesh_error_estimate": kappa / k_fine - 1, "mesh_refined_kappa": k_fine, "mesh_refined_rpm": r_fine,
-                  "mesh_refined": words, "mesh_frequency_change": delta}
+        k_other, r_other = min(values)
+        if richardson:
+            estimate = kappa / (kappa + (kappa - k_other) / (choice.ratio - 1)) - 1
+            method = {"mesh_error_method": "richardson", "mesh_ratio": choice.ratio}
+        else:
+            estimate, method = kappa / k_other - 1, {"mesh_error_method": "finer"}
+        out[v] = {"mesh_error_estimate": estimate, "mesh_refined_kappa": k_other, "mesh_refined_rpm": r_other,
+                  "mesh_refined": words, "mesh_frequency_change": delta, **method}
     return out
+
+
+# --- the mesh chosen by convergence ---------------------------------------------------------
+
+CHOICE = "mesh_choice"
+
+
+def _choice_inputs(case: Case) -> dict:
+    """What the chosen mesh depends on: the part without its mesh, and the rule's constants."""
+    data = case.model_dump(mode="json", include={"tube", "material", "clamp", "contact", "modes", "damping"})
+    return {**data, "tolerance": MODES_TOLERANCE, "max_dofs": MAX_DOFS, "slowest_ratio": SLOWEST_RATIO}
+
+
+def choice_tree(choice: MeshChoice, sha: str) -> dict:
+    """``/mesh_choice``: one row per mesh solved, the chosen one and its estimate."""
+    return {"axial": np.array([m.axial for m in choice.meshes]),
+            "circumferential": np.array([m.circumferential for m in choice.meshes]),
+            "radial": np.array([m.radial for m in choice.meshes]),
+            "dofs": choice.dofs, "seconds": choice.seconds, "change": choice.changes, "estimate": choice.estimates,
+            ATTRS: {"chosen": choice.chosen, "ratio": choice.ratio, "converged": choice.converged,
+                    "element": "hex27", "tolerance": MODES_TOLERANCE, "inputs_sha256": sha}}
+
+
+def choice_of(tree: dict) -> MeshChoice:
+    a = tree[ATTRS]
+    meshes = tuple(MeshSection(axial=int(x), circumferential=int(c), radial=int(r), element=a["element"])
+                   for x, c, r in zip(tree["axial"], tree["circumferential"], tree["radial"]))
+    return MeshChoice(meshes, tree["dofs"], tree["seconds"], tree["change"], tree["estimate"], int(a["chosen"]),
+                      float(a["ratio"]), bool(a["converged"]))
+
+
+def stored_choice(path, case: Case) -> MeshChoice | None:
+    """The choice stored in the result file from the same part inputs, if any."""
+    if not path.exists():
+        return None
+    tree = read_result(path, CHOICE)
+    if tree is None or tree.get(ATTRS, {}).get("inputs_sha256") != digest(_choice_inputs(case)):
+        return None
+    return choice_of(tree)
+
+
+def resolve_mesh(loaded: LoadedCase, path, note, warn) -> LoadedCase:
+    """A generated tube without a ``mesh``: its mesh chosen by convergence (or read back from
+    ``/mesh_choice``), the choice stored and said; any other case as it is."""
+    case = loaded.case
+    if not (case.generated and case.tube is not None and case.mesh is None):
+        return loaded
+    choice = stored_choice(path, case)
+    if choice is None:
+        choice = choose_mesh(case, build_workpiece, note)
+        write_result(path, {CHOICE: choice_tree(choice, digest(_choice_inputs(case)))}, loaded.text, str(loaded.path))
+    ms = choice.mesh
+    est = choice.estimates[choice.chosen]
+    note(f"mesh: {ms.axial} x {ms.circumferential} x {ms.radial} hex27 ({choice.dofs[choice.chosen]} DOF), chosen by "
+         f"convergence: the kept modes estimated within {100 * est:.2f} % of the converged part"
+         if choice.converged else f"mesh: {ms.axial} x {ms.circumferential} x {ms.radial} hex27, the finest tried")
+    message = choice_warning(choice)
+    if message:
+        warn([message])
+    return LoadedCase(case.model_copy(update={"mesh": ms}), loaded.path, loaded.text)

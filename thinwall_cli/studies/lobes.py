@@ -218,21 +218,24 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
                                             heartbeat=(lambda items, v=variant: busy(f"{v} trace", items)) if busy else None)
         out[variant] = flush(True)
     if case.checks.mesh_error and case.generated:
-        for variant, extra in _mesh_error(case, out, scan, note).items():
+        for variant, extra in _mesh_error(case, out, scan, note, path).items():
             out[variant][ATTRS].update(extra)
             write_result(path, {f"lobes/{variant}": out[variant]}, loaded.text, str(loaded.path))
     return out
 
 
-def _mesh_error(case: Case, tables: dict, scan, note) -> dict:
+def _mesh_error(case: Case, tables: dict, scan, note, path) -> dict:
     """The discretisation error estimate of each exact table (studies/convergence.py), kept
     from a stored table whose inputs and limit are the same."""
-    from thinwall_cli.studies.convergence import mesh_error
+    from thinwall_cli.studies.convergence import mesh_error, stored_choice
 
     if all("mesh_error_estimate" in t[ATTRS] for t in tables.values() if t[ATTRS].get("method") == "exact"):
         return {}  # every table (and its estimate) was reused
-    note("lobes: the absolute limit on a mesh one refinement finer (the discretisation error estimate)")
-    return mesh_error(case, tables, scan)
+    choice = stored_choice(path, case)
+    chosen = choice is not None and choice.mesh == case.mesh
+    note("lobes: the absolute limit on " + ("the previous mesh of the convergence sequence" if chosen else
+                                            "a mesh one refinement finer") + " (the discretisation error estimate)")
+    return mesh_error(case, tables, scan, choice if chosen else None)
 
 
 def _restore(old: dict | None, cols: dict, inputs: dict, inputs_digest: str, variant: str, note) -> None:
