@@ -49,7 +49,7 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
     the chatter frequency there), the best speeds (the highest lobe peaks), the counts of
     speeds unstable at κ = 0 or not certified, and a hint when nothing was found."""
     from thinwall_cli.plots.lobes import known
-    from thinwall_cli.results.queries import lobe_highlights, rising_at_ends
+    from thinwall_cli.results.queries import limit_at_range_end, lobe_highlights, rising_at_ends
 
     rpm, done, ok = t["speed_rpm"], np.asarray(t["status"]) >= 0, known(t)
     k = np.where(ok, np.asarray(t["kappa_crit"], dtype=float), np.nan)  # only what was computed and certified
@@ -104,9 +104,11 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
     for j in rising_at_ends(k):
         lines.append(f"  still rising at the {'start' if j == 0 else 'end'} of the speed range ({peak(j)}), above every "
                      f"peak inside it: extend lobes.speed.{'start' if j == 0 else 'stop'} to find the best speed")
-    if i in (0, len(k) - 1) and len(k) > 2:
-        lines.append(f"  the absolute limit sits at the {'first' if i == 0 else 'last'} grid speed: the limit may be lower "
-                     f"{'below' if i == 0 else 'above'} the range (extend lobes.speed.{'start' if i == 0 else 'stop'})")
+    end = limit_at_range_end(k)
+    if end is not None:
+        lines.append(f"  the absolute limit sits at the {'first' if end == 0 else 'last'} grid speed: the limit may be "
+                     f"lower {'below' if end == 0 else 'above'} the range "
+                     f"(extend lobes.speed.{'start' if end == 0 else 'stop'})")
     if "mesh_error_estimate" in attrs:
         e = attrs["mesh_error_estimate"]
         lines.append(f"  mesh: one refinement finer ({attrs['mesh_refined']}) the absolute limit is "

@@ -30,6 +30,17 @@ def rising_at_ends(kappa_crit) -> list[int]:
     return out
 
 
+def limit_at_range_end(kappa_crit) -> int | None:
+    """The grid end (0 or the last index) where the absolute limit (`lobe_highlights`) sits,
+    on a grid of three or more speeds: the limit may be lower beyond the range. None where it
+    lies inside the range or no κ_crit is finite."""
+    k = np.asarray(kappa_crit, dtype=float)
+    if len(k) < 3 or not np.isfinite(k).any():
+        return None
+    i, _ = lobe_highlights(k, 0)
+    return i if i in (0, len(k) - 1) else None
+
+
 def absolute_limit(kappa) -> int | None:
     """Index of the absolute stability limit, the lowest κ over the speeds (NaN entries, not
     computed or not certified, left out); None when every entry is NaN."""
