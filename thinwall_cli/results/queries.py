@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from thinwall_cli.results.store import ATTRS
+
 
 def lobe_highlights(kappa_crit, best: int = 5) -> tuple[int, list[int]]:
     """Index of the absolute limit (the lowest finite κ_crit) and of the ``best`` highest
@@ -30,15 +32,25 @@ def rising_at_ends(kappa_crit) -> list[int]:
     return out
 
 
-def limit_at_range_end(kappa_crit) -> int | None:
+def limit_at_range_end(kappa_crit, speed_rpm=None, at_rpm: float | None = None) -> int | None:
     """The grid end (0 or the last index) where the absolute limit (`lobe_highlights`) sits,
-    on a grid of three or more speeds: the limit may be lower beyond the range. None where it
-    lies inside the range or no κ_crit is finite."""
+    on a grid of three or more speeds: the limit may be lower beyond the range. Given the
+    speed the limit was found at between the grid speeds (``at_rpm``, a traced limit, on the
+    grid ``speed_rpm``), only where that lies in the end's grid interval. None where the
+    limit lies inside the range or no κ_crit is finite."""
     k = np.asarray(kappa_crit, dtype=float)
     if len(k) < 3 or not np.isfinite(k).any():
         return None
     i, _ = lobe_highlights(k, 0)
-    return i if i in (0, len(k) - 1) else None
+    if i not in (0, len(k) - 1):
+        return None
+    if at_rpm is not None:
+        rpm = np.asarray(speed_rpm, dtype=float)
+        lo, hi = sorted((rpm[i], rpm[1 if i == 0 else i - 1]))
+        tol = 1e-9 * hi  # a traced limit at the grid speed itself is found there to rounding
+        if not lo - tol <= at_rpm <= hi + tol:
+            return None
+    return i
 
 
 def absolute_limit(kappa) -> int | None:
@@ -46,6 +58,24 @@ def absolute_limit(kappa) -> int | None:
     computed or not certified, left out); None when every entry is NaN."""
     k = np.asarray(kappa, dtype=float)
     return None if np.isnan(k).all() else int(np.nanargmin(k))
+
+
+def reported_limit(table: dict, positive: bool = False) -> tuple[float, float] | None:
+    """(rpm, κ) of a lobe table's absolute limit as reported: the traced minimum where the
+    table was traced, else the lowest computed and certified grid κ_crit (`absolute_limit`),
+    with ``positive`` leaving out κ = 0 (unstable without cutting); None without a finite one."""
+    attrs = table.get(ATTRS, {})
+    if np.isfinite(attrs.get("traced_absolute_limit_kappa", np.nan)):
+        return float(attrs["traced_absolute_limit_rpm"]), float(attrs["traced_absolute_limit_kappa"])
+    k = np.where(_certified(table), np.asarray(table["kappa_crit"], dtype=float), np.nan)
+    k = np.where(np.isfinite(k) & ((k > 0) if positive else True), k, np.nan)
+    i = absolute_limit(k)
+    return None if i is None else (float(table["speed_rpm"][i]), float(k[i]))
+
+
+def _certified(table: dict) -> np.ndarray:
+    """The speeds whose κ_crit was computed and certified."""
+    return (np.asarray(table["status"]) >= 0) & np.asarray(table["certified"], dtype=bool)
 
 
 def process_damping_speed(damped: dict, regenerative: dict, threshold: float = 0.01) -> float | None:
@@ -57,11 +87,7 @@ def process_damping_speed(damped: dict, regenerative: dict, threshold: float = 0
     rpm = np.asarray(damped["speed_rpm"], dtype=float)
     if not np.array_equal(rpm, np.asarray(regenerative["speed_rpm"], dtype=float)):
         return None
-
-    def certified(t):
-        return (np.asarray(t["status"]) >= 0) & np.asarray(t["certified"], dtype=bool)
-
-    ok = certified(damped) & certified(regenerative)
+    ok = _certified(damped) & _certified(regenerative)
     a = np.asarray(damped["kappa_crit"], dtype=float)
     b = np.asarray(regenerative["kappa_crit"], dtype=float)
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -21,24 +21,10 @@ from thinwall_cli.methods.boundary import KappaScan, speed_boundary
 from thinwall_cli.methods.exact.search import Exact
 from thinwall_cli.part.build import build_workpiece, refined_case
 from thinwall_cli.plant.adapters import arm_of, plant_variant, process_damping_of, tool_of
+from thinwall_cli.results.queries import reported_limit
 from thinwall_cli.results.store import ATTRS
 
 TOLERANCE = 0.01  # a discretisation error estimate above this is warned about
-
-
-def reported_minimum(table: dict) -> tuple[float, float] | None:
-    """(rpm, κ) of a table's absolute limit: the traced one, else the lowest certified grid
-    value; None without a finite one."""
-    attrs = table.get(ATTRS, {})
-    if "traced_absolute_limit_kappa" in attrs and np.isfinite(attrs["traced_absolute_limit_kappa"]):
-        return float(attrs["traced_absolute_limit_rpm"]), float(attrs["traced_absolute_limit_kappa"])
-    ok = (np.asarray(table["status"]) >= 0) & np.asarray(table["certified"], dtype=bool)
-    k = np.where(ok, np.asarray(table["kappa_crit"], dtype=float), np.nan)
-    k = np.where(np.isfinite(k) & (k > 0), k, np.nan)
-    if np.isnan(k).all():
-        return None
-    i = int(np.nanargmin(k))
-    return float(table["speed_rpm"][i]), float(k[i])
 
 
 def mesh_error(case: Case, tables: dict[str, dict], scan: KappaScan) -> dict[str, dict]:
@@ -47,7 +33,7 @@ def mesh_error(case: Case, tables: dict[str, dict], scan: KappaScan) -> dict[str
     ``mesh_refined_rpm``, ``mesh_refined`` (the finer mesh), ``mesh_frequency_change``."""
     if not case.generated:
         return {}
-    todo = {v: reported_minimum(t) for v, t in tables.items()
+    todo = {v: reported_limit(t, positive=True) for v, t in tables.items()
             if t.get(ATTRS, {}).get("method") == "exact" and v.removesuffix("_regenerative") in ("no_arm", "passive_arm")}
     todo = {v: m for v, m in todo.items() if m is not None}
     if not todo:
