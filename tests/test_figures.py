@@ -89,7 +89,8 @@ def results(tmp_path_factory):
     data = yaml.safe_load((CONFIGS / "paper" / "table_3_2.yaml").read_text())
     out["modes"] = _run(tmp, "modes", data, "modes")
     data = yaml.safe_load((CONFIGS / "examples" / "smoke.yaml").read_text())
-    data["lobes"].update(methods=["exact", "sdm"], crossings="first", speed={"start": 1300, "stop": 1500, "count": 3})
+    # a fold (1939 rpm), an interior lobe peak (1920 rpm) and the traced minimum (1946 rpm)
+    data["lobes"].update(methods=["exact", "sdm"], crossings="first", speed={"start": 1890, "stop": 1980, "count": 4})
     out["lobes"] = _run(tmp, "lobes", data, "lobes")
     data = yaml.safe_load((CONFIGS / "paper" / "fig_5_6.yaml").read_text())
     data["sdof"]["steps"] = [18]
@@ -141,3 +142,168 @@ def test_fig_4_5_shows_the_published_and_the_resolved_design_on_the_plant_and_cl
                for s in labels)
     assert "resolved design (design model 8 steps per pass): settles in 20 s" in labels
     assert bottom.get_ylim()[1] == pytest.approx(1.5 * 0.1)  # mm: the design model's peak, not the growth's
+
+
+def _legend_texts(fig) -> list[str]:
+    """Every legend entry of a figure, its wrapped lines joined again."""
+    legends = [*fig.legends, *(ax.get_legend() for ax in fig.axes if ax.get_legend())]
+    return [" ".join(line.strip() for line in t.get_text().split("\n")) for leg in legends for t in leg.get_texts()]
+
+
+def _table(rpm, kappa, **attrs) -> dict:
+    """A grid-only exact lobe table (every speed computed and certified), for figures of shapes
+    no small run gives."""
+    n = len(rpm)
+    return {"speed_rpm": np.asarray(rpm, dtype=float), "kappa_crit": np.asarray(kappa, dtype=float),
+            "status": np.zeros(n, dtype=int), "certified": np.ones(n, dtype=bool),
+            "chatter_frequency_hz": np.full(n, 2300.0),
+            "@attrs": {"method": "exact", "kappa_max": 4e6, "specific_force": 850e6, **attrs}}
+
+
+def canvas_coverage(fig) -> float:
+    """The share of the canvas inside the axes with their ticks, labels and titles (legends
+    not counted): the area of the union of their boxes."""
+    r = FigureCanvasAgg(fig).get_renderer()
+    fig.draw(r)
+    w, h = int(fig.bbox.width), int(fig.bbox.height)
+    covered = np.zeros((h, w), dtype=bool)
+    for ax in fig.axes:
+        for a in (ax, *ax.child_axes):
+            b = a.get_tightbbox(r, bbox_extra_artists=[])
+            covered[max(int(b.y0), 0):min(int(b.y1), h), max(int(b.x0), 0):min(int(b.x1), w)] = True
+    return float(covered.mean())
+
+
+def _contrast_to_white(rgb) -> float:
+    """The WCAG contrast ratio of a colour (r, g, b in 0..1) to white."""
+    c = np.asarray(rgb, dtype=float)
+    lin = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    return 1.05 / (float(lin @ [0.2126, 0.7152, 0.0722]) + 0.05)
+
+
+def test_the_lobe_figure_marks_the_best_speeds_the_summary_names_and_each_absolute_limit_in_n_per_m_and_mm(results):
+    """★ at every interior lobe peak `lobe_highlights` returns (the summary's best speeds),
+    never at a range end; one legend entry per curve with its absolute limit in N/m and as
+    b_lim in mm (the traced minimum where traced) and its best speeds."""
+    from thinwall_cli.plots.lobes import known, plot_tube_lobes, style_of
+    from thinwall_cli.results.queries import lobe_highlights, reported_limit
+
+    result = read_result(results["lobes"])
+    fig = plot_tube_lobes(result)
+    ax = fig.axes[0]
+    stars = np.concatenate([line.get_xdata() for line in ax.get_lines() if line.get_marker() == "*"])
+    texts = _legend_texts(fig)
+    expected = set()
+    for v, t in result["lobes"].items():
+        _, peaks = lobe_highlights(np.where(known(t), t["kappa_crit"], np.nan))
+        assert peaks, v
+        expected |= {float(t["speed_rpm"][j]) for j in peaks}
+        at, kappa = reported_limit(t)
+        mm = 1e3 * kappa / t["@attrs"]["specific_force"]
+        entry = [s for s in texts if s.startswith(style_of(result["lobes"], v)["label"] + ", traced:"
+                                                  if "branches" in t else style_of(result["lobes"], v)["label"] + ":")]
+        assert len(entry) == 1, (v, texts)
+        assert f"absolute limit {kappa:.4g} N/m = b_lim {mm:.3g} mm at {at:.1f} rpm" in entry[0], entry
+        assert "best speed " + ", ".join(f"{t['speed_rpm'][j]:.0f}" for j in peaks) + " rpm" in entry[0], entry
+    assert set(stars.tolist()) == expected
+    rpm = result["lobes"]["no_arm"]["speed_rpm"]
+    assert rpm[0] not in expected and rpm[-1] not in expected
+
+
+def test_a_peak_at_the_range_end_is_no_best_speed_but_an_arrow_and_a_limit_at_the_end_is_flagged():
+    """A curve still rising at the end of the range above every interior peak: the end is
+    marked with an open arrow and "extend lobes.speed.stop", not as a best speed; an absolute
+    limit at the first grid speed says it may be lower beyond the range."""
+    from thinwall_cli.plots.lobes import plot_tube_lobes
+
+    rpm = np.linspace(500, 1500, 11)
+    kappa = np.array([6.6, 7.0, 8.0, 7.5, 7.2, 7.8, 9.0, 8.5, 9.5, 11.0, 14.0]) * 1e5
+    fig = plot_tube_lobes({"lobes": {"no_arm": _table(rpm, kappa)}})
+    ax = fig.axes[0]
+    stars = np.concatenate([line.get_xdata() for line in ax.get_lines() if line.get_marker() == "*"])
+    assert sorted(stars) == [700.0, 1100.0]
+    arrows = [line for line in ax.get_lines() if line.get_marker() == ">"]
+    assert len(arrows) == 1 and list(arrows[0].get_xdata()) == [1500.0]
+    (entry,) = [s for s in _legend_texts(fig) if s.startswith("no arm (exact):")]
+    assert "still rising at 1500 rpm: extend lobes.speed.stop" in entry
+    assert "absolute limit 6.6e+05 N/m = b_lim 0.776 mm at 500.0 rpm (at the range start: may be lower beyond)" in entry
+
+
+def test_a_limit_traced_inside_the_range_is_not_flagged_as_at_its_end():
+    """The smoke grid's lowest κ_crit is its last speed, but the traced limit lies at 1026 rpm:
+    not at the range end; one traced at the grid speed itself (to rounding) is."""
+    from thinwall_cli.results.queries import limit_at_range_end
+
+    kappa, rpm = [4.0e4, 6.4e4, 2.1e4], [800.0, 1200.0, 1600.0]
+    assert limit_at_range_end(kappa) == 2
+    assert limit_at_range_end(kappa, rpm, 1026.3) is None
+    assert limit_at_range_end(kappa, rpm, 1599.9999999999998) == 2
+
+
+def test_the_b_lim_and_kappa_axes_label_three_ticks_or_more_on_a_narrow_range():
+    """The ringed tube's κ_crit spans 6.6e5-1.4e6 N/m (b_lim 0.78-1.6 mm at 850 N/mm²): less
+    than one decade, where 1-2-5 ticks would label one value."""
+    from thinwall_cli.plots.lobes import plot_tube_lobes
+
+    rpm = np.linspace(500, 6000, 12)
+    fig = plot_tube_lobes({"lobes": {"no_arm": _table(rpm, np.linspace(6.6e5, 1.4e6, 12) * (1 + 0.1 * np.sin(rpm)))}})
+    FigureCanvasAgg(fig).draw()
+    ax = fig.axes[0]
+    (b_lim,) = ax.child_axes
+    assert "b_lim (mm)" in b_lim.get_ylabel()
+    for axis in (b_lim.yaxis, ax.yaxis):
+        labels = [t.get_text() for t in _drawn_ticklabels(axis) if t.get_text()]
+        assert len(labels) >= 3, labels
+
+
+def test_the_stable_shading_is_visibly_not_white_and_titles_say_how_to_read_the_figure(results):
+    """The stable region's colour on white has a contrast ratio of at least 1.2:1 (the
+    former (238, 247, 238) had 1.09:1); the titles say in words what is drawn."""
+    from matplotlib.collections import PolyCollection
+    from matplotlib.colors import to_rgba
+
+    fig = figures_for(read_result(results["lobes"]))["lobes"]
+    ax, freq = fig.axes[:2]
+    (shade,) = [c for c in ax.collections if isinstance(c, PolyCollection)]
+    r, g, b, a = to_rgba(shade.get_facecolor()[0])
+    on_white = 1.0 - a * (1.0 - np.array([r, g, b]))
+    assert _contrast_to_white(on_white) >= 1.2
+    assert ax.get_title().startswith("Stable cutting below each curve: the highest cutting stiffness κ without chatter")
+    assert freq.get_title().startswith("the chatter frequency at the stability limit")
+
+
+def test_the_zoom_panel_shows_the_traced_curve_around_the_traced_minimum_only(results):
+    """The zoom panel's speeds hold the traced absolute limit and lie within the run of traced
+    curve around it (no span not traced, no fold, inside)."""
+    from thinwall_cli.plots.lobes import traced_curve
+
+    result = read_result(results["lobes"])
+    fig = figures_for(result)["lobes"]
+    (zoom,) = [ax for ax in fig.axes if ax.get_title().startswith("close-up of the lowest lobe")]
+    t = result["lobes"]["no_arm"]
+    at = t["@attrs"]["traced_absolute_limit_rpm"]
+    r, _, drawn = traced_curve(t)
+    lo, hi = zoom.get_xlim()
+    assert lo <= at <= hi
+    inside = (r > lo) & (r < hi)
+    assert drawn[np.flatnonzero(inside)[0] - 1:np.flatnonzero(inside)[-1] + 1].all()  # every span in view traced
+
+
+def test_folds_are_drawn_and_explained_in_the_legend(results):
+    """The lobe figure draws each fold as a dotted drop from the traced branch to the fold,
+    with a legend entry saying what it is."""
+    result = read_result(results["lobes"])
+    fig = figures_for(result)["lobes"]
+    folds = result["lobes"]["no_arm"]["folds"]
+    assert len(folds["kappa"]) >= 1
+    drops = [line for line in fig.axes[0].get_lines() if line.get_linestyle() == ":" and line.get_label().startswith("fold")]
+    assert drops and np.isclose(np.nanmin(drops[0].get_xdata()), folds["speed_rpm"][0])
+    assert any(s.startswith("fold (dotted drop): an unstable island opens below the curve") for s in _legend_texts(fig))
+
+
+@pytest.mark.parametrize("family, name", [("lobes", "lobes")])
+def test_the_axes_cover_three_quarters_of_the_canvas(results, family, name):
+    """No wasted canvas: the axes (with their labels) cover at least 75 % of the figure; the
+    legends sit in the rest (the lobe figure's right-hand legends left 45 % empty)."""
+    fig = figures_for(read_result(results[family]))[name]
+    assert canvas_coverage(fig) >= 0.75

@@ -197,13 +197,14 @@ def test_a_partial_sweep_is_drawn_summarised_and_exported_as_partial(small, tmp_
     missing = t["speed_rpm"][t["status"] < 0]
     assert len(missing) == 3 and np.all(np.isnan(t["kappa_crit"][t["status"] < 0]))
     assert "INCOMPLETE, over 2 of 5 speeds" in lobe_summary("no_arm_sdm", t, 6e5)[0]
-    ax = plot_tube_lobes(read_result(path)).axes[0]
+    fig = plot_tube_lobes(read_result(path))
+    ax = fig.axes[0]
     for c in ax.collections:
         if isinstance(c, PolyCollection):
             for p in c.get_paths():
                 x = p.vertices[:, 0]
                 assert not np.any((missing >= x.min()) & (missing <= x.max())), (missing, x.min(), x.max())
-    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    labels = [" ".join(line.strip() for line in t.get_text().split("\n")) for leg in fig.legends for t in leg.get_texts()]
     assert any("not computed (3 speeds)" in lab for lab in labels)
     assert any("absolute limit" in lab and "over 2 of 5 speeds" in lab for lab in labels)
     (csv_file,) = export_csv(path, tmp_path / "csv")

@@ -1,12 +1,22 @@
 """Stability-lobe figures (figs 4.1, 4.2, 5.5, 5.6, 5.8, 5.9) from `/lobes` and `/sdof`."""
 from __future__ import annotations
 
+import textwrap
+
 import numpy as np
 from matplotlib import colormaps
 from matplotlib.figure import Figure
-from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+from matplotlib.ticker import FuncFormatter, NullFormatter
 
-from thinwall_cli.results.queries import absolute_limit, process_damping_speed
+from thinwall_cli.plots.layout import ReadableLogTicks, legend_below, legends_right
+from thinwall_cli.results.queries import (
+    absolute_limit,
+    limit_at_range_end,
+    lobe_highlights,
+    process_damping_speed,
+    reported_limit,
+    rising_at_ends,
+)
 
 STYLE = {"no_arm": dict(color="k", ls="-", label="no arm (exact)"),
          "passive_arm": dict(color="C3", ls="-", label="passive arm (exact)"),
@@ -15,6 +25,15 @@ STYLE = {"no_arm": dict(color="k", ls="-", label="no arm (exact)"),
          "no_arm_isolated": dict(color="C0", ls="-", label="no arm, κ-isolated (ch. 5)"),
          "passive_arm_isolated": dict(color="C4", ls="--", label="passive arm, κ-isolated (ch. 5)")}
 
+
+SHADE = dict(color="C2", alpha=0.25, lw=0)  # the stable region: (202, 231, 202) on white, contrast 1.3:1
+
+# the legend's words for what is drawn in each curve's colour (one entry for all curves)
+FOLDS = "fold (dotted drop): an unstable island opens below the curve, which jumps down there"
+MINIMA = "lobe minima of the traced curve"
+LIMIT = "absolute limit (dashed, in the curve's colour): below it the cut is stable at every speed of the range"
+BEST = "best speeds: the highest lobe peaks"
+RISING = "still rising at the end of the range: the best speed may lie beyond it"
 
 REGENERATIVE = "_regenerative"  # a table's regenerative-only twin (process damping; studies/lobes.py)
 
@@ -44,33 +63,6 @@ def method_words(attrs: dict) -> str:
     if rule.startswith("converged"):
         return f"{name}, steps refined to convergence"
     return name
-
-
-def legends_right(fig: Figure, legends: list, right: float = 0.66) -> None:
-    """Lay the axes out in the left ``right`` of the figure, then give each (axes, legend
-    options) a legend just right of everything that axes draws (its b_lim axis and labels
-    included): never over a curve or a label. A legend wider than the room left is given
-    room: the figure is widened by the overflow, the axes keeping their width."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    renderer = FigureCanvasAgg(fig).get_renderer()
-    for _ in range(3):
-        for ax, _options in legends:
-            if ax.get_legend() is not None:
-                ax.get_legend().remove()
-        fig.tight_layout(rect=(0, 0, right, 1))
-        placed = []
-        for ax, options in legends:
-            x1 = ax.get_tightbbox(renderer).x1
-            x = ax.transAxes.inverted().transform((x1, 0.0))[0]
-            placed.append(ax.legend(loc="upper left", bbox_to_anchor=(x + 0.01, 1.0), borderaxespad=0.0, **options))
-        over = max((leg.get_window_extent(renderer).x1 for leg in placed), default=0.0) - fig.bbox.x1
-        if over <= 0:
-            return
-        width = fig.get_figwidth()
-        grown = width + (over + 6.0) / fig.dpi
-        right *= width / grown
-        fig.set_figwidth(grown)
 
 
 def traced_curve(table) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -108,38 +100,45 @@ def grid_curve(table, kappa_max: float) -> np.ndarray:
     return np.where(np.isposinf(k), kappa_max, k)
 
 
-def _curve(ax, table, floor=0.0, kappa_max=np.inf, **style):
+def _curve(ax, table, floor=0.0, kappa_max=np.inf, note="", **style) -> str:
     """κ_crit against speed: the traced curve where the table has one (the grid speeds as
-    dots), else the grid's polyline through the certified speeds; speeds unstable at κ = 0
-    are marked with × at ``floor``, speeds not computed with | and speeds not certified
-    with ? there (never a line through them)."""
+    dots, its lobe minima as ▼ and its folds as dotted drops), else the grid's polyline
+    through the certified speeds; speeds unstable at κ = 0 are marked with × at ``floor``,
+    speeds not computed with | and speeds not certified with ? there (never a line through
+    them). Returns the curve's legend label: its style's, ", traced", and ``note``."""
     rpm = np.asarray(table["speed_rpm"], dtype=float)
     ok = known(table)
     k = grid_curve(table, kappa_max)
     traced = traced_curve(table)
+    name = style.get("label", "")
+    label = name + (", traced" if traced is not None else "") + note
     if traced is None:
         line = _certified_kappa(table)
-        ax.plot(rpm, np.where(np.isfinite(line), line, np.nan), **style)  # breaks where not known or stable to κ_max
+        ax.plot(rpm, np.where(np.isfinite(line), line, np.nan), **{**style, "label": label})  # breaks where not known
         if not ok.all():  # isolated computed speeds have no line to either side
             ax.plot(rpm[ok], k[ok], ".", ms=3, color=style.get("color"))
     else:
         r, kk, drawn = traced
         cut = np.flatnonzero(~drawn[:-1]) + 1  # a NaN after every span not traced breaks the line
-        ax.plot(np.insert(r, cut, np.nan), np.insert(kk, cut, np.nan),
-                **{**style, "label": style.get("label", "") + ", traced"})
+        ax.plot(np.insert(r, cut, np.nan), np.insert(kk, cut, np.nan), **{**style, "label": label})
         ax.plot(rpm[ok], k[ok], ".", ms=2.5, color=style.get("color"))
         m = table.get("minima", {})
         if len(m.get("kappa", ())):
-            ax.plot(m["speed_rpm"], m["kappa"], "v", ms=3, color=style.get("color"), alpha=0.7,
-                    label=style.get("label", "") + ": lobe minima")
+            ax.plot(m["speed_rpm"], m["kappa"], "v", ms=3, color=style.get("color"), alpha=0.7, label=MINIMA)
+        f = table.get("folds", {})
+        if len(f.get("kappa", ())):  # the traced branch above and the fold below it, at one speed
+            x = np.repeat(np.asarray(f["speed_rpm"], dtype=float), 3)
+            x[2::3] = np.nan
+            y = np.column_stack([f["kappa_above"], f["kappa"], np.full(len(f["kappa"]), np.nan)]).ravel()
+            ax.plot(x, y, ":", color=style.get("color"), lw=1.2, label=FOLDS)
     status = np.asarray(table["status"])
-    name = style.get("label", "")
     for mask, marker, what in ((ok & (status == 1), "x", "unstable at κ = 0"),
                                (status < 0, "|", "not computed"),
                                ((status >= 0) & ~ok, "$?$", "not certified")):
         if mask.any():
             ax.plot(rpm[mask], np.full(mask.sum(), floor), marker, color=style.get("color"), ms=7,
                     label=f"{name}: {what} ({int(mask.sum())} speeds)")
+    return label
 
 
 def _tube_variants(lobes):
@@ -222,60 +221,170 @@ def _robust_markers(ax, robust: dict, floor: float):
                     ax.plot([], [], style, color=color, lw=lw, label=f"  {label}: stable nowhere below the centre")
 
 
+def _powers(y, _pos) -> str:
+    """A κ tick label as m×10^e (10^e for m = 1)."""
+    if y <= 0:
+        return ""
+    m, e = f"{y:.2e}".split("e")
+    m = m.rstrip("0").rstrip(".")
+    return f"$10^{{{int(e)}}}$" if m == "1" else f"${m}\\times10^{{{int(e)}}}$"
+
+
+def _window(table: dict, lo: float, hi: float) -> dict:
+    """A lobe table cut to the speeds [lo, hi]: its grid rows and its traced groups."""
+    rpm = np.asarray(table["speed_rpm"], dtype=float)
+    inside = (rpm >= lo) & (rpm <= hi)
+    out = {key: (val[inside] if isinstance(val, np.ndarray) and val.ndim and len(val) == len(rpm) else val)
+           for key, val in table.items()}
+    for group in ("branches", "minima", "cusps", "folds"):
+        g = out.get(group)
+        if isinstance(g, dict) and "speed_rpm" in g:
+            keep = (np.asarray(g["speed_rpm"]) >= lo) & (np.asarray(g["speed_rpm"]) <= hi)
+            out[group] = {key: np.asarray(val)[keep] for key, val in g.items()}
+    return out
+
+
+def _absolute_limit(ax, table, style: dict) -> str | None:
+    """A table's absolute limit (`reported_limit`) as a dashed line in its colour. Returns its words
+    for the curve's legend entry: in N/m and, with a specific cutting force K_c, as b_lim in
+    mm; over how many speeds where not all were computed and certified; and, where it sits
+    at a range end (`limit_at_range_end`), that it may be lower beyond. None where the table
+    has no finite κ_crit."""
+    limit = reported_limit(table)
+    if limit is None:
+        return None
+    at, kappa = limit
+    rpm = np.asarray(table["speed_rpm"], dtype=float)
+    ok = known(table)
+    over = f" over {int(ok.sum())} of {len(ok)} speeds" if not ok.all() else ""
+    end = limit_at_range_end(np.where(ok, np.asarray(table["kappa_crit"], dtype=float), np.nan), rpm, at)
+    beyond = "" if end is None else f" (at the range {'start' if end == 0 else 'end'}: may be lower beyond)"
+    kc = table["@attrs"].get("specific_force")
+    mm = f" = b_lim {1e3 * kappa / kc:.3g} mm" if kc else ""
+    ax.axhline(kappa, color=style.get("color", "k"), lw=0.8, ls=(0, (5, 3)), label=LIMIT)
+    return f"absolute limit {kappa:.4g} N/m{mm} at {at:.1f} rpm{over}{beyond}"
+
+
+def _best_speeds(ax, table, style: dict) -> list[str]:
+    """The best speeds the summary names (`lobe_highlights`: the highest interior lobe peaks
+    of the computed and certified grid) as ★ on the curve, and a range end where the curve
+    still rises above every peak (`rising_at_ends`) as an open arrow there: the best speed
+    may lie beyond the range. Returns their words for the curve's legend entry."""
+    rpm = np.asarray(table["speed_rpm"], dtype=float)
+    k = np.where(known(table), np.asarray(table["kappa_crit"], dtype=float), np.nan)
+    if not np.isfinite(k).any():
+        return []
+    _, peaks = lobe_highlights(k)
+    color = style.get("color", "k")
+    words = []
+    if peaks:
+        ax.plot(rpm[peaks], k[peaks], "*", ls="none", ms=10, color=color, mec="k", mew=0.5, zorder=3, label=BEST)
+        words.append(f"best speed{'s' if len(peaks) > 1 else ''} " + ", ".join(f"{rpm[j]:.0f}" for j in peaks) + " rpm")
+    for j in rising_at_ends(k):
+        ax.plot([rpm[j]], [k[j]], "<" if j == 0 else ">", ls="none", ms=8, color=color, mfc="none", mew=1.2, zorder=3,
+                label=RISING)
+        words.append(f"still rising at {rpm[j]:.0f} rpm: extend lobes.speed.{'start' if j == 0 else 'stop'}")
+    return words
+
+
+def _shade(ax, lobes: dict, v: str, floor: float, kappa_max: float) -> None:
+    """The stable region below table ``v``'s curve: under its traced spans where it was
+    traced, else between its computed, certified grid speeds; never across a span not traced."""
+    table = lobes[v]
+    untraced = int(table["@attrs"].get("traced_gaps", 0))
+    label = (f"stable (shaded): below the {style_of(lobes, v).get('label', v)} curve"
+             + (f"; {untraced} spans not traced" if untraced else ""))
+    traced = traced_curve(table)
+    if traced is None:
+        k = grid_curve(table, kappa_max)
+        ax.fill_between(table["speed_rpm"], floor, k, where=np.isfinite(k), label=label, **SHADE)
+    else:
+        r, kk, drawn = traced
+        cut = np.flatnonzero(~drawn[:-1]) + 1  # no polygon across a span not traced
+        r, kk = np.insert(r, cut, np.nan), np.insert(kk, cut, np.nan)
+        ax.fill_between(r, floor, kk, where=np.isfinite(kk), label=label, **SHADE)
+
+
+def zoom_view(table) -> tuple[float, float, float, float] | None:
+    """The view of the zoom panel, (rpm from, rpm to, κ from, κ to): around the traced
+    absolute limit, from the second cusp below it to the second above (its lobe and a
+    neighbour each side), within the run of traced curve that holds it, so that no span not
+    traced is inside; κ over that run's points in view. None for a table not traced."""
+    traced = traced_curve(table)
+    at = float(table["@attrs"].get("traced_absolute_limit_rpm", np.nan))
+    if traced is None or not np.isfinite(at):
+        return None
+    r, k, drawn = traced
+    breaks = np.flatnonzero(~drawn[:-1])  # the span from point j to j + 1 not traced
+    cusps = np.sort(np.asarray(table.get("cusps", {}).get("speed_rpm", ()), dtype=float))
+    for s, e in zip(np.r_[0, breaks + 1], np.r_[breaks, len(r) - 1]):
+        if e > s and r[s] <= at <= r[e]:
+            below = cusps[(cusps > r[s]) & (cusps < at)]
+            above = cusps[(cusps > at) & (cusps < r[e])]
+            lo = float(below[-2]) if len(below) >= 2 else float(r[s])
+            hi = float(above[1]) if len(above) >= 2 else float(r[e])
+            run = k[s:e + 1][(r[s:e + 1] >= lo) & (r[s:e + 1] <= hi)]
+            return lo, hi, float(run.min()), float(run.max())
+    return None
+
+
+def _zoom(zoom, lobes: dict, variants: list, v: str, view: tuple, floor: float, kappa_max: float) -> None:
+    """The zoom panel: every variant's curve over the speeds of ``view`` (`zoom_view` of
+    table ``v``), with ``v``'s absolute limit; κ over ``v``'s curve there (the others may
+    leave the panel)."""
+    lo, hi, bottom, top = view
+    for u in variants:
+        _curve(zoom, _window(lobes[u], lo, hi), floor, kappa_max, marker="o", ms=2.5, **style_of(lobes, u))
+    at, kappa = reported_limit(lobes[v])
+    style = style_of(lobes, v)
+    zoom.axhline(kappa, color=style.get("color", "k"), lw=0.8, ls=(0, (5, 3)))
+    pad = 0.08 * (top - bottom)
+    zoom.set_xlim(lo, hi)
+    zoom.set_ylim(bottom - pad, top + pad)
+    zoom.set_title(f"close-up of the lowest lobe of {style['label']}: absolute limit {kappa:.4g} N/m at {at:.1f} rpm "
+                   f"(the traced curve, {lo:.5g}-{hi:.5g} rpm)", fontsize=8)
+    zoom.set_xlabel("spindle speed (rpm)")
+    zoom.set_ylabel("κ (N/m)")
+    zoom.grid(True, alpha=0.3)
+
+
 def plot_tube_lobes(result: dict) -> Figure:
-    """Figs 4.1/4.2/5.9: critical κ against speed per variant — the stable region (below the
-    first variant's curve) shaded, the absolute limit (its minimum over speed) marked, b_lim
-    (mm) on a second axis when the case gave a specific cutting force — the chatter
-    frequency at κ_crit, and a zoom on the speed where the first two variants differ most
-    (the inset of fig 4.1)."""
+    """Figs 4.1/4.2/5.9: the critical cutting stiffness κ against speed per variant, the cut
+    stable below a curve: the region below the first variant's curve shaded, each variant's
+    absolute limit (its lowest κ over speed) dashed and its best speeds (highest lobe peaks)
+    as ★, b_lim (mm) on a second axis when the case gave a specific cutting force; below, the
+    chatter frequency at κ_crit and, on a traced table, a close-up of its lowest lobe (the
+    inset of fig 4.1); one legend under the panels."""
     lobes = result["lobes"]
     variants = _tube_variants(lobes)
-    # the zoom needs two variants and enough speeds (on a few it would show one or two points)
-    zoomed = len(variants) >= 2 and len(lobes[variants[0]]["speed_rpm"]) >= 12
-    if zoomed:
-        fig = Figure(figsize=(11, 9))
-        ax, freq, zoom = fig.subplots(3, 1, gridspec_kw={"height_ratios": [3, 1.5, 2]})
-    else:
-        fig = Figure(figsize=(11, 6.5))
-        ax, freq = fig.subplots(2, 1, gridspec_kw={"height_ratios": [3, 1.5]})
+    first = lobes[variants[0]]
+    rpm = first["speed_rpm"]
+    span = float(rpm[-1] - rpm[0])
+    # a close-up narrower than 1 % of the range would show a line, one wider than half of it
+    # what the top panel does
+    zoomed = next(((v, w) for v in variants if (w := zoom_view(lobes[v])) and 0.01 <= (w[1] - w[0]) / span <= 0.5),
+                  None)
+    heights = [3, 1.2] + ([1.8] if zoomed else [])
+    fig = Figure(figsize=(11, 8.4 if zoomed else 6.2))
+    axes = fig.subplots(len(heights), 1, gridspec_kw={"height_ratios": heights})
+    ax, freq = axes[0], axes[1]
     positive = np.concatenate([np.asarray(lobes[v]["kappa_crit"], dtype=float) for v in variants])
     positive = positive[np.isfinite(positive) & (positive > 0)]
     kappa_max = max(float(lobes[v]["@attrs"].get("kappa_max", 1.0)) for v in variants)
     floor = 0.7 * positive.min() if positive.size else 0.1 * kappa_max
+    _shade(ax, lobes, variants[0], floor, kappa_max)
+    entries, limits = [], []  # one legend entry per curve, with its absolute limit and best speeds
     for v in variants:
-        _curve(ax, lobes[v], floor, kappa_max, **style_of(lobes, v))
-        t = lobes[v]
+        t, style = lobes[v], style_of(lobes, v)
+        limits.append(_absolute_limit(ax, t, style))
+        folds = len(t.get("folds", {}).get("kappa", ()))
+        words = [w for w in (limits[-1], *_best_speeds(ax, t, style)) if w]
+        words += [f"{folds} fold{'s' if folds > 1 else ''}"] if folds else []
+        entries.append(_curve(ax, t, floor, kappa_max, note=": " + "; ".join(words) if words else "", **style))
         ok = np.isfinite(t["chatter_frequency_hz"])
-        style = style_of(lobes, v)
         twin = dict(marker="o", ms=3, mfc="none", mew=0.6) if v.endswith(REGENERATIVE) else dict(marker=".", ms=3)
-        freq.plot(t["speed_rpm"][ok], t["chatter_frequency_hz"][ok], ls="none", color=style.get("color"),
-                  label=style["label"], **twin)
-    first = lobes[variants[0]]
-    rpm = first["speed_rpm"]
-    traced = traced_curve(first)
-    untraced = int(first["@attrs"].get("traced_gaps", 0))
-    shade = dict(color="C2", alpha=0.08, lw=0,
-                 label=f"stable (shaded): below the {style_of(lobes, variants[0]).get('label', variants[0])} curve"
-                 + (f"; {untraced} spans not traced" if untraced else ""))
-    if traced is None:  # only between computed, certified speeds
-        k = grid_curve(first, kappa_max)
-        ax.fill_between(rpm, floor, k, where=np.isfinite(k), **shade)
-    else:  # shaded only under traced spans
-        r, kk, drawn = traced
-        cut = np.flatnonzero(~drawn[:-1]) + 1  # no polygon across a span not traced
-        r, kk = np.insert(r, cut, np.nan), np.insert(kk, cut, np.nan)
-        ax.fill_between(r, floor, kk, where=np.isfinite(kk), **shade)
-    finite = np.isfinite(first["kappa_crit"]) & known(first)
-    if finite.any():
-        i = absolute_limit(np.where(finite, first["kappa_crit"], np.nan))
-        kmin, at = float(first["kappa_crit"][i]), float(rpm[i])
-        attrs = first["@attrs"]
-        if "traced_absolute_limit_kappa" in attrs:
-            kmin, at = float(attrs["traced_absolute_limit_kappa"]), float(attrs["traced_absolute_limit_rpm"])
-        n_known = int(known(first).sum())
-        over = f" over {n_known} of {len(rpm)} speeds" if n_known < len(rpm) else ""
-        ax.axhline(kmin, color="C2", lw=0.8, ls="--", label=f"absolute limit {kmin:.4g} N/m at {at:.1f} rpm{over}")
-    else:
+        freq.plot(t["speed_rpm"][ok], t["chatter_frequency_hz"][ok], ls="none", color=style.get("color"), **twin)
+    if not any(limits):
         ax.text(0.5, 0.5, f"no boundary up to κ_max = {kappa_max:.3g} N/m at any speed:\n"
                 "stable in the whole range (raise lobes.kappa.max)", transform=ax.transAxes,
                 ha="center", va="center", fontsize=10)
@@ -296,43 +405,35 @@ def plot_tube_lobes(result: dict) -> Figure:
     ax.set_xlabel("spindle speed (rpm)")
     ax.set_ylabel("critical cutting stiffness κ (N/m)")
     ax.set_yscale("log")
+    ax.yaxis.set_major_locator(ReadableLogTicks())
+    ax.yaxis.set_major_formatter(FuncFormatter(_powers))
+    ax.yaxis.set_minor_formatter(NullFormatter())
     ax.grid(True, which="both", alpha=0.3)
     kc = first["@attrs"].get("specific_force")
     if kc:
         b = ax.secondary_yaxis("right", functions=(lambda x: 1e3 * x / kc, lambda y: 1e-3 * y * kc))
-        b.set_ylabel(f"limiting width of cut b_lim (mm), K_c = {kc / 1e6:.0f} N/mm²")
-        b.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        b.set_ylabel(f"width of cut b_lim (mm), K_c {kc / 1e6:.0f} N/mm²")
+        b.yaxis.set_major_locator(ReadableLogTicks())
         b.yaxis.set_major_formatter(FuncFormatter(lambda y, _: f"{y:g}"))  # plain mm, not 2×10⁻²
         b.yaxis.set_minor_formatter(NullFormatter())
-    words = sorted({method_words(lobes[v]["@attrs"]) for v in variants})
-    ax.set_title("stability lobes: " + (";\n".join(words) if sum(map(len, words)) > 90 else "; ".join(words)), fontsize=8)
+    words = "; ".join(sorted({method_words(lobes[v]["@attrs"]) for v in variants}))
+    ax.set_title("Stable cutting below each curve: the highest cutting stiffness κ without chatter at each spindle "
+                 "speed" + (" (right: as the width of cut b_lim)" if kc else "") + "\n"
+                 + textwrap.fill(f"computed {words}", 150), fontsize=8)
+    twins = any(v.endswith(REGENERATIVE) for v in variants)
+    freq.set_title("the chatter frequency at the stability limit (colours as above"
+                   + ("; hollow: regenerative only" if twins else "") + ")", fontsize=8)
     freq.set_ylabel("chatter (Hz)")
     freq.set_xlabel("spindle speed (rpm)")
     freq.grid(True, alpha=0.3)
     freq.set_xlim(ax.get_xlim())
-    legends = []
     if zoomed:
-        a, bb = (np.array(lobes[v]["kappa_crit"], dtype=float) for v in variants[:2])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            rel = np.abs(np.log(bb / a))
-        rel[~np.isfinite(rel)] = -1
-        i = int(np.argmax(rel))
-        lo, hi = max(0, i - len(rpm) // 12), min(len(rpm), i + len(rpm) // 12 + 1)
-        for v in variants[:2]:
-            t = {key: (val[lo:hi] if isinstance(val, np.ndarray) and val.ndim and len(val) == len(rpm) else val)
-                 for key, val in lobes[v].items()}
-            for group in ("branches", "minima"):  # the traced curve within the window
-                if isinstance(t.get(group), dict) and "speed_rpm" in t[group]:
-                    keep = (t[group]["speed_rpm"] >= rpm[lo]) & (t[group]["speed_rpm"] <= rpm[hi - 1])
-                    t[group] = {key: np.asarray(val)[keep] for key, val in t[group].items()}
-            _curve(zoom, t, floor, kappa_max, marker="o", ms=3, **style_of(lobes, v))
-        names = [style_of(lobes, v)["label"] for v in variants[:2]]
-        zoom.set_title(f"zoom: where '{names[0]}' and '{names[1]}' differ most", fontsize=9)
-        zoom.set_xlabel("spindle speed (rpm)")
-        zoom.set_ylabel("κ (N/m)")
-        zoom.grid(True, alpha=0.3)
-        legends = [(zoom, dict(fontsize=7))]
-    legends_right(fig, [(ax, dict(fontsize=7)), (freq, dict(fontsize=7, markerscale=3))] + legends)
+        _zoom(axes[2], lobes, variants, *zoomed, floor, kappa_max)
+    labelled = {}  # one entry per label, with its first artist
+    for handle, label in zip(*ax.get_legend_handles_labels()):
+        labelled.setdefault(label, handle)
+    key = [lab for lab in labelled if lab not in entries]  # the symbols, the shading, the markers
+    legend_below(fig, ([labelled[lab] for lab in entries], entries), ([labelled[lab] for lab in key], key), wrap=(88, 62))
     return fig
 
 
