@@ -301,7 +301,16 @@ def test_folds_are_drawn_and_explained_in_the_legend(results):
     assert any(s.startswith("fold (dotted drop): an unstable island opens below the curve") for s in _legend_texts(fig))
 
 
-@pytest.mark.parametrize("family, name", [("lobes", "lobes")])
+def test_the_natural_frequency_lines_of_the_tool_frf_are_named_in_the_legend(results):
+    modes = read_result(results["modes"])
+    frf = figures_for(modes)["tool_frf"]
+    kept = int(modes["checks"]["frf"]["@attrs"]["modes"])
+    grey = [line for line in frf.axes[0].get_lines() if line.get_color() == "0.7"]
+    assert len(grey) == kept
+    assert f"natural frequencies of the part's {kept} kept modes" in _legend_texts(frf)
+
+
+@pytest.mark.parametrize("family, name", [("lobes", "lobes"), ("modes", "tool_frf")])
 def test_the_axes_cover_three_quarters_of_the_canvas(results, family, name):
     """No wasted canvas: the axes (with their labels) cover at least 75 % of the figure; the
     legends sit in the rest (the lobe figure's right-hand legends left 45 % empty)."""

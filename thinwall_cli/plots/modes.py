@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from thinwall_cli.plots.layout import legend_below
+
 
 def _outer_lines(points, outer_radius, decimals=9):
     """Polylines along the outer surface: closed rings (fixed z) and axial lines (fixed θ)."""
@@ -147,12 +149,13 @@ def plot_calibration(result: dict) -> Figure:
 
 def plot_tool_frf(result: dict) -> Figure:
     """The kept modes' radial driving-point receptance at the tool (position 1): magnitude
-    and phase, with the natural frequencies marked, over the band of /checks/frf."""
+    and phase over the band of /checks/frf, the natural frequencies as grey lines; one
+    legend under the panels."""
     g = result["checks"]["frf"]
     a = g["@attrs"]
     G = g["receptance_real"] + 1j * g["receptance_imag"]
     f = g["frequency_hz"]
-    fig = Figure(figsize=(7, 5))
+    fig = Figure(figsize=(7, 4.6))
     ax, ax2 = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [2, 1]})
     ax.semilogy(f, np.abs(G), color="C0", label="wall")
     curves = [(G, "C0")]
@@ -161,18 +164,18 @@ def plot_tool_frf(result: dict) -> Figure:
         ax.semilogy(f, np.abs(Gt), color="C1", lw=0.9, label="tool")
         ax.semilogy(f, np.abs(G + Gt), color="k", lw=1.2, label="relative (wall + tool)")
         curves += [(Gt, "C1"), (G + Gt, "k")]
-        ax.legend(fontsize=8)
-    for fn in result["modes"]["frequency_hz"][: int(a["modes"])]:
-        ax.axvline(fn, color="0.7", lw=0.6, zorder=0)
+    for j, fn in enumerate(result["modes"]["frequency_hz"][: int(a["modes"])]):
+        ax.axvline(fn, color="0.7", lw=0.6, zorder=0, label=f"natural frequencies of the part's {a['modes']} kept modes"
+                   if j == 0 else None)
     ax.set_ylabel("|G| (m/N)")
-    ax.set_title(f"radial receptance at the tool, position {a['position']}: {a['modes']} kept modes ({a['source']})",
-                 fontsize=9)
+    ax.set_title(f"How far the part gives at the tool per newton of cutting force: the radial receptance at "
+                 f"position {a['position']},\n{a['modes']} kept modes ({a['source']})", fontsize=9)
     for H, color in curves:
         ax2.plot(f, np.rad2deg(np.angle(H)), color=color, lw=0.9)
     ax2.set_ylabel("phase (deg)")
     ax2.set_xlabel("frequency (Hz)")
     ax2.set_yticks([-180, -90, 0])
-    fig.tight_layout()
+    legend_below(fig, ax.get_legend_handles_labels(), fontsize=8)
     return fig
 
 
