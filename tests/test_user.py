@@ -160,6 +160,18 @@ def test_summary_names_the_limit_the_best_speeds_and_a_hint_when_empty():
     assert "raise lobes.kappa.max" in lobe_summary("v", empty, 10.0)[0]
 
 
+def test_a_limit_at_the_range_end_is_flagged_unless_the_traced_one_lies_inside():
+    t = {"speed_rpm": np.array([100.0, 200, 300]), "kappa_crit": np.array([5.0, 9, 4]),
+         "chatter_frequency_hz": np.full(3, 40.0), "status": np.zeros(3, dtype=int), "certified": np.ones(3, dtype=bool),
+         "@attrs": {"method": "exact"}}
+    assert any("sits at the last grid speed" in line for line in lobe_summary("v", t, 10.0))
+    traced = {**t, "minima": {"kappa": np.array([3.0])}, "cusps": {"kappa": np.array([])},
+              "@attrs": {"method": "exact", "traced_absolute_limit_kappa": 3.0, "traced_absolute_limit_rpm": 150.0}}
+    assert not any("sits at" in line for line in lobe_summary("v", traced, 10.0))  # the traced minimum is inside
+    traced["@attrs"]["traced_absolute_limit_rpm"] = 280.0  # in the last grid interval: may be lower beyond
+    assert any("sits at the last grid speed" in line for line in lobe_summary("v", traced, 10.0))
+
+
 def test_a_mesh_beyond_the_dof_budget_warns_with_its_memory_before_assembly(tmp_path):
     from thinwall_cli.part.fem.mesh import TubeGeometry, size_warnings, tube_mesh
 
@@ -240,3 +252,21 @@ def test_damaged_and_foreign_result_files_get_one_message_and_exit_2_and_nothing
     run = invoke("lobes", case, "--out", out, "-q")
     assert run.exit_code == 2 and "move it away" in run.output
     assert target.read_bytes() == bad["truncated"].read_bytes() and sorted(p.name for p in out.iterdir()) == [target.name]
+
+
+def test_a_message_ends_an_open_progress_line_and_prints_no_blank_line_otherwise(capsys):
+    from thinwall_cli.cli.common import Progress, warn
+
+    p = Progress(False)
+    p.tty = True  # the terminal: the count line is rewritten in place
+    p("no_arm", 1, 3)
+    p.note("a note")
+    warn(["a warning"])
+    p("no_arm", 3, 3)
+    err = capsys.readouterr().err
+    assert err.count("\n") == 4 and "\n\n" not in err and "a note\nwarning: a warning\n" in err, repr(err)
+    off = Progress(False)  # a pipe: every line ends itself
+    off("no_arm", 3, 3)
+    off.note("a note")
+    warn(["a warning"])
+    assert "\n\n" not in capsys.readouterr().err

@@ -28,6 +28,7 @@ INPUT_ERROR = 2
 
 
 def fail(message: str) -> None:
+    end_line()
     click.echo(f"error: {message}", err=True)
     sys.exit(INPUT_ERROR)
 
@@ -114,9 +115,30 @@ def stoppable():
             signal.signal(s, h)
 
 
+_OPEN_LINE = []  # a progress line rewritten in place on the terminal, not yet ended
+
+
+def end_line() -> None:
+    """End a progress line left open on the terminal, so that a message starts on a line of
+    its own (and no blank line is printed where none was open)."""
+    if _OPEN_LINE:
+        _OPEN_LINE.clear()
+        click.echo("", err=True)
+
+
+def progress_line(text: str, done: bool) -> None:
+    """A progress line rewritten in place on the terminal, ended when ``done``."""
+    click.echo("\r" + text + "   ", err=True, nl=done)
+    if done:
+        _OPEN_LINE.clear()
+    elif not _OPEN_LINE:
+        _OPEN_LINE.append(True)
+
+
 def warn(messages) -> None:
     for m in messages:
         if m:
+            end_line()
             click.echo(f"warning: {m}", err=True)
 
 
@@ -181,6 +203,7 @@ class Progress:
 
     def note(self, message: str) -> None:
         if not self.quiet:
+            end_line()
             click.echo(message, err=True)
 
     def __call__(self, variant: str, done: int, total: int) -> None:
@@ -201,7 +224,7 @@ class Progress:
             line += f", {rate:.2f} {unit}/s, ETA {(total - done) / rate:.0f} s"
         self.line[variant] = line
         if self.tty:
-            click.echo("\r" + line + "   ", err=True, nl=done == total)
+            progress_line(line, done == total)
         elif done == total or now - self.last.get(variant, t0) >= self.every:
             self.last[variant] = now
             click.echo(line, err=True)
@@ -222,7 +245,10 @@ class Progress:
         shown = "; ".join(f"{label} for {seconds:.0f} s: {text}" for label, seconds, text in items[:2])
         more = f" (+{len(items) - 2} more)" if len(items) > 2 else ""
         line = f"{self.line.get(variant, f'{self.stage} {variant}')}; in flight: {shown}{more}"
-        click.echo(("\r" + line[:200] + "   ") if self.tty else line, err=True, nl=not self.tty)
+        if self.tty:
+            progress_line(line[:200], False)
+        else:
+            click.echo(line, err=True)
 
 
 def limit_text(kappa: float) -> str:
@@ -263,7 +289,7 @@ def run_stages(loaded: LoadedCase, stages, out, plots: bool, missing: str | None
 
             phase = "the mesh's convergence"
             quiet = options.get("quiet", False)
-            loaded = resolve_mesh(loaded, path, lambda m: None if quiet else click.echo(m, err=True), warn)
+            loaded = resolve_mesh(loaded, path, Progress(quiet).note, warn)
             for stage in chosen:
                 phase, resumable = stage.name, stage.resumable
                 stage.run(loaded, path, options)
@@ -283,7 +309,8 @@ def run_stages(loaded: LoadedCase, stages, out, plots: bool, missing: str | None
             kept = f"the speeds finished so far are in {path}; rerun the same command to resume: "
         else:
             kept = f"the stages before it are in {path}; rerun: "
-        click.echo(f"\nstopped by {exc.name} during {phase}: {kept}{command}", err=True)
+        end_line()
+        click.echo(f"stopped by {exc.name} during {phase}: {kept}{command}", err=True)
         sys.exit(128 + exc.signum)
     except WorkerDied as exc:
         click.echo(f"error: {exc}; rerunning resumes", err=True)

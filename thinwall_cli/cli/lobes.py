@@ -121,7 +121,8 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
     for j in rising_at_ends(k):
         lines.append(f"  still rising at the {'start' if j == 0 else 'end'} of the speed range ({peak(j)}), above every "
                      f"peak inside it: extend lobes.speed.{'start' if j == 0 else 'stop'} to find the best speed")
-    end = limit_at_range_end(k)
+    traced = attrs.get("traced_absolute_limit_rpm", np.nan)
+    end = limit_at_range_end(k, rpm, traced if np.isfinite(traced) else None)  # a traced limit: where it lies
     if end is not None:
         lines.append(f"  the absolute limit sits at the {'first' if end == 0 else 'last'} grid speed: the limit may be "
                      f"lower {'below' if end == 0 else 'above'} the range "
