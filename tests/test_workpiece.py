@@ -693,3 +693,47 @@ def test_a_mesh_in_mm_read_as_metres_or_off_its_axis_is_refused(tmp_path):
 
     back, ref = read_mesh(tmp_path / "off.msh", origin=case.workpiece.origin), read_mesh(src)
     assert np.allclose(back.points, ref.points, atol=1e-12)
+
+
+@pytest.mark.parametrize("config", ["paper/fig_4_1.yaml", "examples/alu_tube.yaml"])
+def test_a_mesh_file_refined_once_is_the_same_part_on_nested_spaces(tmp_path, config):
+    """`refined_mesh` (each element split into 8, the new nodes on the parent's map): the
+    quadratic geometry keeps its volume (skfem's own refinement of a quadratic mesh does
+    not), and with the whole chuck-end face clamped the coarse space lies in the fine one,
+    so by Rayleigh-Ritz every fine eigenvalue is at most the coarse one."""
+    import skfem
+
+    from thinwall_cli.part.build import mesh_workpiece
+    from thinwall_cli.part.mesh_file import read_mesh, refined_mesh
+
+    gen = build_workpiece(load_case(CONFIGS / config).case)
+    face = {"jaws": 1, "first_jaw_deg": 0.0, "jaw_width_deg": 360.0, "length_fraction": 1e-6}
+    case = load_case(_mesh_case(tmp_path, config, _write_mesh(gen.mesh.skfem_mesh, tmp_path / "t.msh"),
+                                clamp=face)).case
+    coarse = read_mesh(case.workpiece.file)
+    fine = refined_mesh(coarse)
+    assert fine.skfem_mesh.t.shape[1] == 8 * coarse.skfem_mesh.t.shape[1]
+
+    def volume(m):
+        return skfem.Basis(m, m.elem(), intorder=6).dx.sum()
+
+    assert volume(fine.skfem_mesh) == pytest.approx(volume(coarse.skfem_mesh), rel=1e-13)
+    if isinstance(coarse.skfem_mesh, skfem.MeshHex2):
+        naive = coarse.skfem_mesh.refined()
+        assert abs(volume(naive) / volume(coarse.skfem_mesh) - 1) > 1e-6
+    w2_coarse = mesh_workpiece(case).part.omega2[:case.modes.keep]
+    w2_fine = mesh_workpiece(case, fine).part.omega2[:case.modes.keep]
+    assert np.all(w2_fine <= w2_coarse * (1 + 1e-10)) and np.any(w2_fine < w2_coarse * (1 - 1e-4))
+
+
+def test_lobes_on_a_mesh_file_carry_the_error_estimate_of_its_refinement(tmp_path):
+    gen = build_workpiece(load_case(CONFIGS / "paper/fig_4_1.yaml").case)
+    lobes = {"variants": ["no_arm"], "speed": {"start": 1000, "stop": 1400, "count": 3},
+             "kappa": {"max": 6.0e5, "min": 1.0e2}, "trace": "none"}
+    path = _mesh_case(tmp_path, "paper/fig_4_1.yaml", _write_mesh(gen.mesh.skfem_mesh, tmp_path / "t.msh"),
+                      lobes=lobes)
+    r = CliRunner().invoke(main, ["lobes", str(path), "--out", str(tmp_path / "o"), "--no-plots"])
+    assert r.exit_code == 0, r.output
+    a = read_result(tmp_path / "o" / "meshed.h5", "lobes/no_arm")["@attrs"]
+    assert a["mesh_error_method"] == "finer" and a["mesh_refined"].startswith("every element of t.msh split into 8")
+    assert a["mesh_error_estimate"] > 0.01 and "warning: lobes no_arm: the absolute limit is estimated" in r.output

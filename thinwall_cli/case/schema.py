@@ -298,9 +298,10 @@ class Checks(Section):
         None, description="A static radial load check (table 3.3); generated tube only.")
     mesh_error: bool = Field(
         True,
-        description="Generated tube: estimate the discretisation error of each exact lobe table's absolute limit "
-                    "on the mesh one refinement finer, or, on a mesh chosen by convergence, extrapolated from the "
-                    "previous mesh of its sequence (stored with the table, printed, warned above 1 %).")
+        description="Generated tube or mesh file: estimate the discretisation error of each exact lobe table's "
+                    "absolute limit on the mesh one refinement finer (a mesh file's elements split into 8 on its own "
+                    "geometry, up to 300000 DOF, jaw clamps), or, on a mesh chosen by convergence, extrapolated from "
+                    "the previous mesh of its sequence (stored with the table, printed, warned above 1 %).")
 
 
 class Calibration(Section):

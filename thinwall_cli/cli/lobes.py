@@ -36,7 +36,7 @@ def stage_lobes(loaded: LoadedCase, path: Path, options: dict) -> None:
     from thinwall_cli.studies.convergence import TOLERANCE
 
     warn(band_warnings(loaded.case, tables))
-    warn([mesh_error_warning(v, t["@attrs"], loaded.case.mesh) for v, t in tables.items()
+    warn([mesh_error_warning(v, t["@attrs"], loaded.case) for v, t in tables.items()
           if abs(t.get("@attrs", {}).get("mesh_error_estimate", 0.0)) > TOLERANCE])
 
 
@@ -48,9 +48,12 @@ def mesh_error_words(attrs: dict) -> str:
     return f"against a mesh one refinement finer ({attrs['mesh_refined']})"
 
 
-def mesh_error_warning(variant: str, attrs: dict, mesh) -> str:
+def mesh_error_warning(variant: str, attrs: dict, case) -> str:
     e = attrs["mesh_error_estimate"]
-    if attrs.get("mesh_error_method") == "richardson":
+    mesh = case.mesh
+    if not case.generated:
+        hint = "mesh the part finer in the mesher that made the file (or with quadratic elements)"
+    elif attrs.get("mesh_error_method") == "richardson":
         hint = "the chosen mesh is the finest within the DOF budget; give mesh: {axial: ..., circumferential: ...} to go finer"
     else:
         hex8 = mesh is not None and mesh.element == "hex8"

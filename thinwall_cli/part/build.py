@@ -273,12 +273,13 @@ def tool_from_frf(tf) -> ToolModes:
     return ToolModes(part.omega / (2 * np.pi), part.damping_ratio, part.omega2 / part.tool[0] ** 2)
 
 
-def mesh_part(case: Case, arm_distance: float | None = None):
+def mesh_part(case: Case, arm_distance: float | None = None, mesh=None):
     """The imported mesh of a ``workpiece.source: mesh`` case, its clamped nodes and, per
     contact position, the angle and the (element, reference point, point) of the tool
     (first boundary the ray from the axis meets) and of the arm (last); relative to the
     mesh's axial extent (the chuck end its lowest axial coordinate, the free end its highest).
-    ``arm_distance``: the arm's distance from the free end (m; default the tool's).
+    ``arm_distance``: the arm's distance from the free end (m; default the tool's); ``mesh``:
+    an `ImportedMesh` to use instead of the file's (its one-step refinement).
 
     Raises
     ------
@@ -286,7 +287,7 @@ def mesh_part(case: Case, arm_distance: float | None = None):
         The clamp selects no node (with jaws), or a contact ray meets no surface of the part.
     """
     wp = case.workpiece
-    mesh = read_mesh(wp.file, wp.units, wp.axis, wp.origin)
+    mesh = read_mesh(wp.file, wp.units, wp.axis, wp.origin) if mesh is None else mesh
     z0, z1 = mesh.axial_extent
     length = z1 - z0
     c = case.clamp
@@ -327,10 +328,11 @@ def mesh_part(case: Case, arm_distance: float | None = None):
     return mesh, fixed, hits
 
 
-def mesh_workpiece(case: Case) -> Workpiece:
-    """The part of a ``workpiece.source: mesh`` case (`mesh_part`), assembled and solved as
-    the generated tube is; γ of each contact from its element's shape functions."""
-    mesh, fixed, hits = mesh_part(case)
+def mesh_workpiece(case: Case, mesh=None) -> Workpiece:
+    """The part of a ``workpiece.source: mesh`` case (`mesh_part`; ``mesh``: an
+    `ImportedMesh` instead of the file's), assembled and solved as the generated tube is; γ
+    of each contact from its element's shape functions."""
+    mesh, fixed, hits = mesh_part(case, mesh=mesh)
     material = material_of(case)
     structure = structural_model(mesh.skfem_mesh, mesh.element, material, fixed)
     modes = modal_model(structure, case.modes.compute, case.damping.ratio)

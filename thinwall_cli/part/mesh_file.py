@@ -22,7 +22,7 @@ as the CAE writes it is read without what is not the part's volume: the assembly
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -170,6 +170,55 @@ def read_mesh(path, units: str = "m", axis: str = "z", origin=(0.0, 0.0, 0.0)) -
     basis = skfem.Basis(skm, SCALAR_ELEMENTS[name]())
     return ImportedMesh(name, skm, basis.doflocs.T.copy(), basis.element_dofs.T.copy(), str(path), units, axis,
                         _groups(m, points))
+
+
+def refined_mesh(mesh: ImportedMesh) -> ImportedMesh:
+    """Every element split into 8 on the file's own geometry (the one-step refinement of the
+    discretisation error estimate, studies/convergence.py): the vertices' mesh is refined,
+    and every node of the refined quadratic mesh is placed by its parent element's map (the
+    parent found from the child's centre), so a curved bore stays the same curve. (skfem's
+    own refinement of a quadratic mesh puts the new nodes on straight-sided elements: it
+    changes the part.) The named sets are not carried over (their new nodes are unknown)."""
+    skm = mesh.skfem_mesh
+    if isinstance(skm, (skfem.MeshTet2, skfem.MeshHex2)):
+        corners, t = np.unique(skm.t, return_inverse=True)  # the vertices only (p may hold every node)
+        linear = (skfem.MeshTet if isinstance(skm, skfem.MeshTet2) else skfem.MeshHex)(np.ascontiguousarray(skm.p[:, corners]),
+                                                                                     t.reshape(skm.t.shape))
+        fine_linear = linear.refined()
+        parent = _parents(linear, fine_linear)
+        fine = type(skm).from_mesh(fine_linear)
+        geometry = skfem.Basis(fine, skfem.ElementTetP2() if isinstance(skm, skfem.MeshTet2) else skfem.ElementHex2())
+        dofs = geometry.element_dofs  # (nb, E): the geometry's nodes, in the mesh's own DOF order
+        straight = geometry.doflocs[:, dofs]  # (3, nb, E)
+        X = linear.mapping().invF(np.transpose(straight, (0, 2, 1)), tind=parent)  # (3, E, nb) in the parent
+        curved = skm.mapping().F(X, tind=parent)
+        doflocs = np.empty_like(geometry.doflocs)
+        doflocs[:, dofs] = np.transpose(curved, (0, 2, 1))
+        fine = replace(fine, doflocs=doflocs)
+    else:  # hex8: straight-sided already
+        fine = skm.refined()
+    basis = skfem.Basis(fine, SCALAR_ELEMENTS[mesh.element]())
+    return ImportedMesh(mesh.element, fine, basis.doflocs.T.copy(), basis.element_dofs.T.copy(), mesh.file, mesh.units,
+                        mesh.axis, {})
+
+
+def _parents(coarse, fine) -> np.ndarray:
+    """The element of ``coarse`` each element of its uniform refinement ``fine`` lies in:
+    a brick's eight children are numbered parent + k·E; a tetrahedron's are found by their
+    centre's barycentric coordinates among the ten coarse elements of the nearest centres."""
+    E = coarse.t.shape[1]
+    if isinstance(coarse, skfem.MeshHex):
+        return np.arange(fine.t.shape[1]) % E
+    from scipy.spatial import cKDTree
+
+    centres = fine.p[:, fine.t].mean(axis=1).T  # (F, 3)
+    _, near = cKDTree(coarse.p[:, coarse.t].mean(axis=1).T).query(centres, k=min(10, E))
+    near = near.reshape(len(centres), -1)
+    v = coarse.p[:, coarse.t]  # (3, 4, E)
+    J = np.transpose(v[:, 1:] - v[:, :1], (2, 0, 1))  # (E, 3, 3): columns the edges from vertex 0
+    lam = np.einsum("fkij,fkj->fki", np.linalg.inv(J)[near], centres[:, None, :] - v[:, 0].T[near])
+    inside = np.minimum(lam.min(axis=2), 1.0 - lam.sum(axis=2))  # the smallest barycentric coordinate
+    return near[np.arange(len(near)), np.argmax(inside, axis=1)]
 
 
 # VTK (meshio) order of the 20-node brick: corners 0-7, mid-edges 8-19; the 27-node brick adds

@@ -20,6 +20,8 @@ choice itself is stored in ``/mesh_choice`` and reused by a rerun from the same 
 """
 from __future__ import annotations
 
+import json
+
 import numpy as np
 
 from thinwall_cli.case import Case, LoadedCase
@@ -43,7 +45,7 @@ def mesh_error(case: Case, tables: dict[str, dict], scan: KappaScan, choice: Mes
     ``mesh_refined_rpm``, ``mesh_refined`` (the mesh compared with), ``mesh_frequency_change``,
     ``mesh_error_method`` (``finer``, or ``richardson`` with ``mesh_ratio`` for a mesh chosen
     by convergence, ``choice``)."""
-    if not case.generated:
+    if not case.meshed or (not case.generated and refined_part(case)[0] is None):
         return {}
     todo = {v: reported_limit(t, positive=True) for v, t in tables.items()
             if t.get(ATTRS, {}).get("method") == "exact" and v.removesuffix("_regenerative") in ("no_arm", "passive_arm")}
@@ -53,12 +55,15 @@ def mesh_error(case: Case, tables: dict[str, dict], scan: KappaScan, choice: Mes
     coarse = build_workpiece(case)
     richardson = choice is not None and choice.mesh == case.mesh and choice.coarser is not None \
         and choice.ratio >= SLOWEST_RATIO
-    other_case = case.model_copy(update={"mesh": choice.coarser}) if richardson else refined_case(case)
-    other = build_workpiece(other_case)
+    if case.generated:
+        other_case = case.model_copy(update={"mesh": choice.coarser}) if richardson else refined_case(case)
+        other = build_workpiece(other_case)
+        ms = other_case.mesh
+        words = f"{ms.axial} x {ms.circumferential} x {ms.radial} {ms.element}"
+    else:
+        other, words = refined_part(case)
     keep = case.modes.keep
     delta = float(np.max(np.abs(np.sqrt(other.part.omega2[:keep] / coarse.part.omega2[:keep]) - 1)))
-    ms = other_case.mesh
-    words = f"{ms.axial} x {ms.circumferential} x {ms.radial} {ms.element}"
     out = {}
     for v, (rpm, kappa) in todo.items():
         variant = v.removesuffix("_regenerative")  # a process-damping case's regenerative twin
@@ -80,6 +85,41 @@ def mesh_error(case: Case, tables: dict[str, dict], scan: KappaScan, choice: Mes
         out[v] = {"mesh_error_estimate": estimate, "mesh_refined_kappa": k_other, "mesh_refined_rpm": r_other,
                   "mesh_refined": words, "mesh_frequency_change": delta, **method}
     return out
+
+
+IMPORTED_MAX_DOFS = 300_000  # the refined ringed tube (tet10, 276 576 DOF): 146 s and 5.2 GB
+
+
+def refined_part(case: Case):
+    """An imported mesh's part on its one-step refinement (`part.mesh_file.refined_mesh`:
+    every element split into 8 on the file's geometry) and the words for it; (None, why not)
+    for a clamp by a named set (the refined set is not known) or beyond IMPORTED_MAX_DOFS.
+    Kept for the process: the lobes stage asks for it twice."""
+    from pathlib import Path
+
+    from thinwall_cli.part.build import file_sha256, mesh_workpiece
+    from thinwall_cli.part.mesh_file import read_mesh, refined_mesh
+
+    wp = case.workpiece
+    key = (file_sha256(wp.file), json.dumps(case.model_dump(mode="json", include={"workpiece", "material", "clamp",
+                                                                                   "contact", "modes", "damping"}),
+                                           sort_keys=True))
+    if key not in _REFINED:
+        _REFINED.clear()
+        if case.clamp.group is not None:
+            _REFINED[key] = (None, "the clamp is a named set of the file, whose nodes on the refined mesh are not known")
+        else:
+            fine = refined_mesh(read_mesh(wp.file, wp.units, wp.axis, wp.origin))
+            if 3 * fine.n_nodes > IMPORTED_MAX_DOFS:
+                _REFINED[key] = (None, f"its one-step refinement would have about {3 * fine.n_nodes} DOF, over "
+                                       f"{IMPORTED_MAX_DOFS}")
+            else:
+                work = mesh_workpiece(case, fine)
+                _REFINED[key] = (work, f"every element of {Path(wp.file).name} split into 8 ({work.structure.n_dofs} DOF)")
+    return _REFINED[key]
+
+
+_REFINED: dict = {}
 
 
 # --- the mesh chosen by convergence ---------------------------------------------------------

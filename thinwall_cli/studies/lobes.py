@@ -217,7 +217,7 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
                                             warn=warn, mode=case.lobes.trace,
                                             heartbeat=(lambda items, v=variant: busy(f"{v} trace", items)) if busy else None)
         out[variant] = flush(True)
-    if case.checks.mesh_error and case.generated:
+    if case.checks.mesh_error and case.meshed:
         for variant, extra in _mesh_error(case, out, scan, note, path).items():
             out[variant][ATTRS].update(extra)
             write_result(path, {f"lobes/{variant}": out[variant]}, loaded.text, str(loaded.path))
@@ -227,10 +227,18 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
 def _mesh_error(case: Case, tables: dict, scan, note, path) -> dict:
     """The discretisation error estimate of each exact table (studies/convergence.py), kept
     from a stored table whose inputs and limit are the same."""
-    from thinwall_cli.studies.convergence import mesh_error, stored_choice
+    from thinwall_cli.studies.convergence import mesh_error, refined_part, stored_choice
 
     if all("mesh_error_estimate" in t[ATTRS] for t in tables.values() if t[ATTRS].get("method") == "exact"):
         return {}  # every table (and its estimate) was reused
+    if not case.generated:
+        work, words = refined_part(case)
+        if work is None:
+            note(f"lobes: no discretisation error estimate for the imported mesh ({words}): compare two meshes "
+                 "of the part from your mesher")
+            return {}
+        note(f"lobes: the absolute limit on the mesh refined once, {words} (the discretisation error estimate)")
+        return mesh_error(case, tables, scan)
     choice = stored_choice(path, case)
     chosen = choice is not None and choice.mesh == case.mesh
     note("lobes: the absolute limit on " + ("the previous mesh of the convergence sequence" if chosen else
