@@ -737,3 +737,12 @@ def test_lobes_on_a_mesh_file_carry_the_error_estimate_of_its_refinement(tmp_pat
     a = read_result(tmp_path / "o" / "meshed.h5", "lobes/no_arm")["@attrs"]
     assert a["mesh_error_method"] == "finer" and a["mesh_refined"].startswith("every element of t.msh split into 8")
     assert a["mesh_error_estimate"] > 0.01 and "warning: lobes no_arm: the absolute limit is estimated" in r.output
+
+
+def test_reading_a_gmsh_file_prints_nothing_on_standard_output(capsys):
+    """meshio prints every format it tries and fails for .msh (an empty line for ANSYS):
+    the summary on standard output starts with the summary."""
+    from thinwall_cli.part.mesh_file import read_mesh
+
+    read_mesh(CONFIGS / "examples" / "parts" / "ringed_tube.msh")
+    assert capsys.readouterr().out == ""

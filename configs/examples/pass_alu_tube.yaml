@@ -13,7 +13,7 @@ material:
   density: 2700          # kg/m^3, aluminium
   youngs_modulus: 7.0e10 # Pa, aluminium
   poisson_ratio: 0.33
-mesh: {axial: 4, circumferential: 18, radial: 1, element: hex27, first_element_deg: -90}
+mesh: {axial: 4, circumferential: 18, radial: 1, element: hex27, first_element_deg: -90}  # coarse on purpose (fast); its lobes are about 13 % high on this tube (docs/methods/fem.md): omit mesh for the converged choice (32 x 144 x 1)
 clamp: {jaws: 3, first_jaw_deg: -50, jaw_width_deg: 20, length_fraction: 0.25}  # ASSUMPTION: the fig 4.1 clamp
 modes: {compute: 10, keep: 7}
 damping:

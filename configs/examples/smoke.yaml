@@ -9,7 +9,7 @@ material:
   density: 7800          # kg/m^3; table 3.1
   youngs_modulus: 2.1e8  # Pa; table 3.1, as printed
   poisson_ratio: 0.3
-mesh: {axial: 4, circumferential: 18, radial: 1, element: hex8, first_element_deg: -90}
+mesh: {axial: 4, circumferential: 18, radial: 1, element: hex8, first_element_deg: -90}  # the paper mesh, for speed: far from converged (the run warns)
 clamp: {jaws: 3, first_jaw_deg: -50, jaw_width_deg: 20, length_fraction: 0.25}  # ASSUMPTION (docs/assumptions.md)
 modes: {compute: 10, keep: 7}
 damping:

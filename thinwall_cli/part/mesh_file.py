@@ -22,6 +22,8 @@ as the CAE writes it is read without what is not the part's volume: the assembly
 """
 from __future__ import annotations
 
+import contextlib
+import io
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -139,7 +141,8 @@ def read_mesh(path, units: str = "m", axis: str = "z", origin=(0.0, 0.0, 0.0)) -
     if not path.is_file():
         _fail(path, "a readable mesh file", "no such file")
     try:
-        m = _read_abaqus(path) if path.suffix.lower() == ".inp" else meshio.read(path)
+        with contextlib.redirect_stdout(io.StringIO()):  # meshio prints each format it tried and failed (.msh)
+            m = _read_abaqus(path) if path.suffix.lower() == ".inp" else meshio.read(path)
     except Exception as exc:  # meshio raises many kinds; say what it said
         _fail(path, "a mesh file meshio can read (.msh, .inp, .vtu, ...)", f"{type(exc).__name__}: {exc}")
     blocks = [b for b in m.cells if b.type in ELEMENTS or b.type in REFUSED]
