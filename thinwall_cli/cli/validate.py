@@ -77,6 +77,9 @@ def validate(case, refine):
         click.echo(f"{case}: valid. Tube L = {c.tube.length:g} m; mesh chosen by convergence of the {c.modes.keep} "
                    "kept modes when the case runs (hex27 4x18x1, 8x36x1, ... until estimated within 1 %)."
                    + (f" Flexible tool: {len(c.tool.modes)} mode(s)." if c.tool else ""))
+        if refine:
+            click.echo("--refine: the mesh's convergence is what chooses it; the run stores the meshes it compared "
+                       "in /mesh_choice")
         return
     mesh, fixed = build_mesh(c)
     warn(size_warnings(mesh) + coarseness_warnings(mesh))
