@@ -113,3 +113,24 @@ def test_the_assembly_is_scikit_fems_elasticity_and_mass_forms(element):
     M0 = skfem.asm(skfem.BilinearForm(lambda u, v, w: mat.density * dot(u, v)), basis)
     assert K.shape == K0.shape and np.abs(K - K0).max() <= 1e-12 * np.abs(K0).max()
     assert np.abs(M - M0).max() <= 1e-12 * np.abs(M0).max()
+
+
+def test_a_degenerate_pair_comes_out_in_one_basis_whatever_the_solver():
+    """The fig 4.1 tube keeps exactly degenerate n-wave pairs (the three jaws leave them):
+    shift-invert Lanczos and a dense generalised eigensolver (LAPACK) return different bases
+    of each pair; after `canonical_pairs` and the sign rule both give the same mode shapes."""
+    import scipy.linalg as sla
+
+    from thinwall_cli.part.fem.modal import canonical_pairs
+
+    g = TubeGeometry(0.12, 0.006, 0.3191)
+    mesh = tube_mesh(g, 4, 18, 1, "hex8")
+    model = structural_model(mesh.skfem_mesh, "hex8", Material(7800.0, 2.1e8, 0.3),
+                             clamped_nodes(mesh, 3, np.deg2rad(20.0), np.deg2rad(-50.0), 0.25 * g.length))
+    w, v = natural_modes(model, 6)
+    assert abs(w[1] / w[0] - 1) < 1e-9  # a degenerate pair
+    wd, vd = sla.eigh(model.K.toarray(), model.M.toarray(), subset_by_index=[0, 5])
+    vd = canonical_pairs(wd, vd / np.sqrt(np.einsum("ij,ij->j", vd, model.M @ vd)))
+    vd *= np.sign(vd[np.argmax(np.abs(vd), axis=0), np.arange(6)])
+    assert np.allclose(wd, w, rtol=1e-10)
+    assert np.abs(vd - v).max() < 1e-6 * np.abs(v).max()

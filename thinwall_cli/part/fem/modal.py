@@ -222,10 +222,36 @@ def natural_modes(model: StructuralModel, count: int, shift: float | None = None
         order = np.argsort(w)
         w, v = w[order], v[:, order]
     norms = np.sqrt(np.einsum("ij,ij->j", v, M @ v))
-    v = v / norms
+    v = canonical_pairs(w, v / norms)
     signs = np.sign(v[np.argmax(np.abs(v), axis=0), np.arange(v.shape[1])])
     v = v * np.where(signs == 0, 1.0, signs)
     return w, v
+
+
+DEGENERATE = 1e-9  # eigenvalues this close (relative) span one eigenspace: its basis is chosen, not computed
+
+
+def canonical_pairs(omega2: np.ndarray, phi: np.ndarray) -> np.ndarray:
+    """Each cluster of equal eigenvalues (the n-wave pairs an axisymmetric part keeps where the
+    clamp leaves them degenerate) in one basis fixed by the space alone: the eigenvectors of
+    the cluster's restriction of a fixed diagonal form Σ_d c_d x_d² (c_d = cos(0.7 d + 0.3)
+    over the DOF index d), ascending. Any M-orthonormal basis of the eigenspace is a solution,
+    and which one an eigensolver returns depends on its rounding (the LU's ordering, the
+    BLAS): the lobes do not depend on it, but a controller designed on the modal states can,
+    through its iterations and searches. With this basis the same part gives the same modes."""
+    out = phi.copy()
+    c = np.cos(0.7 * np.arange(phi.shape[0]) + 0.3)
+    i = 0
+    while i < len(omega2):
+        j = i + 1
+        while j < len(omega2) and abs(omega2[j] - omega2[i]) <= DEGENERATE * max(abs(omega2[i]), 1e-300):
+            j += 1
+        if j - i > 1:
+            V = phi[:, i:j]
+            _, Q = np.linalg.eigh(V.T @ (c[:, None] * V))
+            out[:, i:j] = V @ Q
+        i = j
+    return out
 
 
 def modal_model(model: StructuralModel, count: int, damping_ratio) -> ModalModel:
