@@ -298,7 +298,10 @@ def test_settling_response_ends_at_the_steady_state_and_integral_action_zeroes_i
 def test_rk4_closed_loop_confirms_a_lower_edge_of_the_range():
     """Arm set 2 at 1800 rpm, designed for 2e5 N/m: the converged plant (m = 4) is stable on
     [3.9e4, 2.2e5]. The RK4 simulation of the DDE with the sampled controller decays 3 %
-    above the lower edge and grows 3 % below it (the triangles of fig 4.2)."""
+    above the lower edge and grows 3 % below it (the triangles of fig 4.2). Over 300
+    revolutions, the growth fitted on the last 100: a controller mode at |z| = 0.998, nearly
+    independent of κ and excited far more by the initial history, hides the crossing pair
+    (|z| = 1.0047 at 0.97 of the edge) for the first hundred."""
     from thinwall_cli.part.build import build_workpiece
     from thinwall_cli.part.files import load_case
     from thinwall_cli.plant.adapters import arm_of, plant_variant
@@ -308,7 +311,8 @@ def test_rk4_closed_loop_confirms_a_lower_edge_of_the_range():
     ctrl = design_lqg(set2, 2e5, 1.0, 1800)
     r = kappa_range(set2, ctrl, 2e5, 1.0, 1800, SCAN, substeps=4)
     assert r.stable_at_target and 3e4 < r.low < 5e4
-    above, below = (simulated_closed_loop_growth(set2, ctrl, f * r.low, 1800) for f in (1.03, 0.97))
+    above, below = (simulated_closed_loop_growth(set2, ctrl, f * r.low, 1800, revolutions=300, skip=200)
+                    for f in (1.03, 0.97))
     assert above < 1 < below, (r.low, above, below)
 
 
