@@ -430,6 +430,72 @@ def test_a_tool_identified_from_its_tip_frf(tube, tmp_path):
     assert "bar.yaml: tool.frf.file" in _error(tmp_path / "bar.yaml")
 
 
+def test_the_reduced_refinement_gives_the_poles_of_the_direct_least_squares(tube):
+    """The pole refinement on reduced normal equations (one product over the lines, then
+    q × q blocks per FRF) against the refinement it replaced: MINPACK's Levenberg-Marquardt
+    on the full residual, one real least-squares solve per FRF and call, from the same LSCF
+    starts and weights on the fig 4.1 tube's 108 FRFs (2 % noise): the same poles to 1e-7."""
+    from scipy.optimize import least_squares
+
+    from thinwall_cli.part.frf import _basis, _lscf_start, _refined_poles
+
+    frfs = simulated_frfs(tube[1].part.truncate(7), REFERENCES, LINES, noise=0.02, seed=1)
+    starts, _ = _lscf_start(frfs, (30.0, 140.0), 40)
+    H = frfs.data
+    weights = 1.0 / np.abs(H)
+    w, z = _refined_poles(LINES, H, weights, starts, True)
+
+    def residual(x):
+        n = x.size // 2
+        D = _basis(LINES, np.exp(x[:n]), np.exp(x[n:]), True)
+        out = []
+        for k in range(H.shape[0]):
+            A, b = D * weights[k][:, None], H[k] * weights[k]
+            A, b = np.vstack([A.real, A.imag]), np.concatenate([b.real, b.imag])
+            out.append(A @ np.linalg.lstsq(A, b, rcond=None)[0] - b)
+        return np.concatenate(out)
+
+    x0 = np.log(np.concatenate([2 * np.pi * np.array([s[0] for s in starts]), [s[1] for s in starts]]))
+    direct = least_squares(residual, x0, method="lm", x_scale=np.full(x0.size, 1e-2), xtol=1e-12, ftol=1e-12)
+    n = len(starts)
+    assert n == w.size == 4
+    assert np.allclose(np.sort(np.exp(direct.x[:n])), w, rtol=1e-7)
+    assert np.allclose(np.exp(direct.x[n:])[np.argsort(direct.x[:n])], z, rtol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def steel_tube(tmp_path_factory):
+    """A stiff chucked tube as a shop brings to a tap test: steel, 110 mm bore, 3 mm wall,
+    250 mm long (configs/examples/alu_tube.yaml's mesh and clamp, 6 element rows), its 24
+    FE modes (1.07-6.8 kHz; 11 of them in 900-4100 Hz, the band of the tap test)."""
+    data = yaml.safe_load((CONFIGS / "examples" / "alu_tube.yaml").read_text())
+    data.update(name="steel_tube", tube={"inner_radius": 0.055, "thickness": 0.003, "length": 0.25},
+                material={"density": 7850, "youngs_modulus": 2.1e11, "poisson_ratio": 0.3},
+                modes={"compute": 24, "keep": 24}, mesh={**data["mesh"], "axial": 6})
+    path = tmp_path_factory.mktemp("steel") / "steel_tube.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return build_workpiece(load_case(path).case).part
+
+
+STEEL_BAND = (900.0, 4100.0)
+
+
+def test_a_stiff_tubes_108_frfs_at_2_hz_lines_identify_in_seconds(steel_tube):
+    """The tap test of issue 35: 18 tool and 18 arm positions from three references (108
+    FRFs), 2 Hz lines over 900-4100 Hz (1601 lines), 2 % noise, the steel tube's modes
+    (those above the band too) in the FRFs: identified within the issue's 30 s (the
+    refinement on the full residual took 66 s here)."""
+    import time
+
+    from thinwall_cli.part.frf import identify
+
+    frfs = simulated_frfs(steel_tube, REFERENCES, np.arange(900.0, 4100.0001, 2.0), noise=0.02, seed=0)
+    assert frfs.data.shape == (108, 1601)
+    start = time.perf_counter()
+    identify(frfs, STEEL_BAND, 18)
+    assert time.perf_counter() - start < 30.0
+
+
 def test_a_mesh_clamped_by_a_named_set_and_contacted_at_listed_points(tube, tmp_path):
     """Abaqus NSET / ELSET clamps (the generated tube's jaw nodes; the nodes of its first
     element row's cells) and a contact path given as points (the generated tool points): the

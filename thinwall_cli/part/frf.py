@@ -18,7 +18,12 @@ How modes are identified (`identify`):
    LSFD step for real, proportionally damped modes), each point weighted by 1/|H| (a
    relative error): first the measured |H|, then, refitted once, the model's (weights from
    the measurement correlate with its noise; with two references and 2 % noise the refit
-   lowered the largest κ_crit error from 2.0 % to 1.8 %);
+   lowered the largest κ_crit error from 2.0 % to 1.8 %). The refinement works on reduced
+   normal equations (`_Projection`): the weighted inner products of the basis and its
+   derivatives with itself and with each FRF are formed once per step by one matrix product
+   over the lines, then each FRF is a q × q problem (q = poles + residuals + 2 · poles);
+   Levenberg-Marquardt on the exact gradient and Kaufman's Gauss-Newton matrix. 108 FRFs at
+   1601 lines: about 1 s (the per-FRF least squares with finite differences took 66 s);
 3. shapes: per pole the constants form M_ir = Σ_k φ_ik φ_jk over the references j. Its rank
    (singular values above 5 % of the largest, and as many driving-point eigenvalues above
    0.25 %) is the pole's multiplicity: a repeated pair of an axisymmetric part needs two
@@ -37,7 +42,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from thinwall_cli.errors import FrfFileError
 from thinwall_cli.part.modes import PartModes
@@ -45,6 +49,7 @@ from thinwall_cli.part.modes import PartModes
 STABLE_FREQUENCY, STABLE_DAMPING = 0.01, 0.05
 CLUSTER_WIDTH, PERSISTENCE = 0.005, 0.25
 RANK_RATIO = 0.05
+RCOND = 1e-13  # the constants' normal equations: eigenvalues below this fraction of the largest are dropped (columns scaled to 1)
 SPURIOUS = 1e-3  # a pole whose modal constants are below this fraction of the largest pole's is noise
 _CONVERT = {8: lambda w: 1.0, 11: lambda w: 1.0 / (1j * w), 12: lambda w: -1.0 / w ** 2}  # displacement, velocity, acceleration
 
@@ -226,20 +231,120 @@ def _constants(D, H, weights):
     return out, np.concatenate(res)
 
 
+def _apply(vecs, inverse, B):
+    """The pseudo-inverse V diag(inverse) Vᵀ of a batch of symmetric matrices, applied to B."""
+    return vecs @ (inverse[:, :, None] * (np.swapaxes(vecs, 1, 2) @ B))
+
+
+class _Projection:
+    """The variable-projection problem of the pole refinement in reduced form.
+
+    For poles x = (log ω_r, log ζ_r) the misfit is Φ(x) = Σ_k min_c ‖W_k (D(x) c − h_k)‖²
+    (real c, W_k the weights of FRF k). Every quantity it needs is an inner product over the
+    lines, Q_k = Re(Zᴴ W_k² Z) and y_k = Re(Zᴴ W_k² h_k) with Z = [D, ∂D/∂x] (F × q), formed
+    for all FRFs by one matrix product (N × F)·(F × q²): after that the work is per FRF on
+    q × q blocks, independent of the number of lines (the reduced normal equations of
+    pLSCF/PolyMAX applied to the nonlinear step). ``misfit(x)`` gives Φ; ``gauss_newton(x)``
+    also the gradient ∇Φ and Kaufman's approximation JᵀJ of the Gauss-Newton matrix
+    (J = (I − P_k) ∂(W_k D)/∂x c_k; the gradient is exact)."""
+
+    def __init__(self, freq_hz, H, weights, lower: bool):
+        self.w = 2 * np.pi * np.asarray(freq_hz, dtype=float)
+        self.w2 = np.asarray(weights, dtype=float) ** 2
+        self.w2H = self.w2 * H
+        self.s = np.sum(self.w2 * np.abs(H) ** 2, axis=1)
+        self.lower = lower
+
+    def _columns(self, x, derivatives: bool):
+        n = x.size // 2
+        om, ze = np.exp(x[:n]), np.exp(x[n:])
+        w = self.w[:, None]
+        d = 1.0 / (om ** 2 - w ** 2 + 2j * ze * om * w)
+        cols = [d, np.ones((w.size, 1))] + ([-1.0 / w ** 2] if self.lower else [])
+        if derivatives:  # ∂d_r/∂log ω_r, ∂d_r/∂log ζ_r
+            cols += [-d ** 2 * (2 * om ** 2 + 2j * ze * om * w), -d ** 2 * (2j * ze * om * w)]
+        return np.hstack(cols), n + 1 + int(self.lower)
+
+    def _reduced(self, x, derivatives: bool):
+        Z, p = self._columns(x, derivatives)
+        q = Z.shape[1]
+        outer = (Z.conj()[:, :, None] * Z[:, None, :]).real.reshape(Z.shape[0], q * q)
+        Q = (self.w2 @ outer).reshape(-1, q, q)
+        y = (self.w2H @ Z.conj()).real
+        G, b = Q[:, :p, :p], y[:, :p]
+        scale = 1.0 / np.sqrt(np.maximum(np.einsum("kii->ki", G), np.finfo(float).tiny))
+        Gs = G * scale[:, :, None] * scale[:, None, :]
+        vals, vecs = np.linalg.eigh(Gs)
+        inverse = np.where(vals > RCOND * vals[:, -1:], 1.0 / np.where(vals > 0, vals, 1.0), 0.0)
+        c = scale * _apply(vecs, inverse, (b * scale)[:, :, None])[:, :, 0]
+        return Q, y, p, c, (vecs, inverse), scale
+
+    def misfit(self, x) -> float:
+        """Φ(x); infinite where the basis is not finite (a trial step too far)."""
+        with np.errstate(all="ignore"):
+            Z, _ = self._columns(x, False)
+        if not np.isfinite(Z).all():
+            return np.inf
+        _, y, p, c, _, _ = self._reduced(x, False)
+        return float(np.sum(self.s - np.einsum("ki,ki->k", y[:, :p], c)))
+
+    def gauss_newton(self, x):
+        Q, y, p, c, eig, scale = self._reduced(x, True)
+        n = x.size // 2
+        phi = float(np.sum(self.s - np.einsum("ki,ki->k", y[:, :p], c)))
+        cE = np.tile(c[:, :n], 2)  # the constant each derivative column multiplies
+        QDE, QEE = Q[:, :p, p:], Q[:, p:, p:]
+        grad = 2.0 * np.sum(cE * (np.einsum("ki,kij->kj", c, QDE) - y[:, p:]), axis=0)
+        AtV = QDE * cE[:, None, :]
+        GinvAtV = scale[:, :, None] * _apply(*eig, AtV * scale[:, :, None])
+        JtJ = np.einsum("kij,ki,kj->ij", QEE, cE, cE) - np.einsum("kij,kil->jl", AtV, GinvAtV)
+        return phi, grad, 0.5 * (JtJ + JtJ.T)
+
+
+def _levenberg_marquardt(problem: _Projection, x0, xtol: float = 1e-10, max_step: float = 0.2,
+                         max_iter: int = 500):
+    """min Φ(x) by Levenberg-Marquardt on ``problem`` (Marquardt's diagonal scaling, Nielsen's
+    damping update; a step changing a log ω or log ζ by more than ``max_step`` is refused as
+    one that does not decrease Φ); stops when a step changes none by more than ``xtol``."""
+    x = np.asarray(x0, dtype=float).copy()
+    phi, g, JtJ = problem.gauss_newton(x)
+    lam, nu = 1e-3, 2.0
+    for _ in range(max_iter):
+        diag = np.maximum(np.diag(JtJ), 1e-12 * max(np.diag(JtJ).max(), np.finfo(float).tiny))
+        try:
+            step = np.linalg.solve(JtJ + lam * np.diag(diag), -0.5 * g)
+        except np.linalg.LinAlgError:
+            lam, nu = lam * nu, 2 * nu
+            continue
+        predicted = -(g @ step + step @ JtJ @ step)
+        trial = problem.misfit(x + step) if np.max(np.abs(step)) <= max_step else np.inf
+        rho = (phi - trial) / predicted if predicted > 0 else -1.0
+        small = np.max(np.abs(step)) < xtol
+        if rho > 0:
+            x = x + step
+            if small or phi - trial <= 1e-15 * phi:
+                break
+            phi, g, JtJ = problem.gauss_newton(x)
+            lam *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+            nu = 2.0
+        else:
+            if small or lam > 1e16:
+                break
+            lam, nu = lam * nu, 2 * nu
+    return x
+
+
 def _refined_poles(f, H, weights, starts, lower: bool):
     """Poles by variable projection from the LSCF starts; two poles that end closer than
     CLUSTER_WIDTH are one (a repeated pole is found once, its multiplicity from the shapes):
     they are merged and the refinement repeated."""
     w0 = np.array([2 * np.pi * s[0] for s in starts])
     z0 = np.array([s[1] for s in starts])
+    problem = _Projection(f, H, weights, lower)
     while True:
         n = w0.size
-
-        def residual(x):
-            return _constants(_basis(f, np.exp(x[:n]), np.exp(x[n:]), lower), H, weights)[1]
-
-        sol = least_squares(residual, np.log(np.concatenate([w0, z0])), method="lm", x_scale=np.full(2 * n, 1e-2))
-        w, z = np.exp(sol.x[:n]), np.exp(sol.x[n:])
+        x = _levenberg_marquardt(problem, np.log(np.concatenate([w0, z0])))
+        w, z = np.exp(x[:n]), np.exp(x[n:])
         order = np.argsort(w)
         w, z = w[order], z[order]
         close = np.flatnonzero(np.diff(w) < CLUSTER_WIDTH * w[:-1])
