@@ -443,7 +443,8 @@ def test_the_reduced_refinement_gives_the_poles_of_the_direct_least_squares(tube
     starts, _ = _lscf_start(frfs, (30.0, 140.0), 40)
     H = frfs.data
     weights = 1.0 / np.abs(H)
-    w, z = _refined_poles(LINES, H, weights, starts, True)
+    w, z, w_out, _ = _refined_poles(LINES, H, weights, starts, True, (30.0, 140.0))
+    assert w_out.size == 0
 
     def residual(x):
         n = x.size // 2
@@ -494,6 +495,45 @@ def test_a_stiff_tubes_108_frfs_at_2_hz_lines_identify_in_seconds(steel_tube):
     start = time.perf_counter()
     identify(frfs, STEEL_BAND, 18)
     assert time.perf_counter() - start < 30.0
+
+
+def _fe_groups(part, band, references):
+    """The FE modes in ``band`` as the tap test can see them: modes within 0.5 % of each
+    other are one pole; a pole is seen when its peak receptance φ²/ω² reaches 0.5 % of the
+    largest in the band; its multiplicity is the rank of its rows at the references."""
+    f = part.omega / (2 * np.pi)
+    inside = np.flatnonzero((f >= band[0]) & (f <= band[1]))
+    groups = [[inside[0]]]
+    for r in inside[1:]:
+        (groups[-1].append(r) if f[r] < f[groups[-1][-1]] * 1.005 else groups.append([r]))
+    peak = np.array([np.max(part.tool[:, g] ** 2 / part.omega2[g]) for g in groups])
+    out = []
+    for g, p in zip(groups, peak):
+        s = np.linalg.svd(part.tool[list(references)][:, g], compute_uv=False)
+        out.append((float(np.mean(f[g])), float(np.mean(part.damping_ratio[g])), int(np.sum(s > 0.05 * s[0])),
+                    bool(p > 0.005 * peak.max())))
+    return out
+
+
+def test_a_strong_mode_above_the_band_does_not_take_a_pole_from_it(steel_tube):
+    """The steel tube's n = 4 pair at 4272 Hz, 4 % above the band and its strongest modes:
+    the residual terms cannot fit it, and the refinement took the 3656 Hz pair's pole out
+    of the band for it (one pole at 4286 Hz of multiplicity 3, the 3656 Hz pair lost). Now
+    that pole stays in the fit outside the band and the start it left is refined again:
+    every FE pole seen in the band is identified within 0.1 % in frequency and 5 % in
+    damping, with the multiplicity of its rows at the references, nothing else."""
+    from thinwall_cli.part.frf import identify
+
+    frfs = simulated_frfs(steel_tube, REFERENCES, np.arange(900.0, 4100.0001, 2.0), noise=0.02, seed=0)
+    ident = identify(frfs, STEEL_BAND, 18)
+    f_id = np.unique(np.round(ident.part.omega / (2 * np.pi), 6))
+    z_id = [ident.part.damping_ratio[np.argmin(np.abs(ident.part.omega / (2 * np.pi) - f))] for f in f_id]
+    seen = [g for g in _fe_groups(steel_tube, STEEL_BAND, REFERENCES) if g[3]]
+    assert len(seen) == f_id.size == len(ident.multiplicity[ident.multiplicity > 0]) == 6, (seen, f_id)
+    for (f, z, rank, _), fi, zi, m in zip(seen, f_id, z_id, ident.multiplicity[ident.multiplicity > 0]):
+        assert abs(fi / f - 1) < 1e-3 and abs(zi / z - 1) < 0.05 and m == rank, (f, fi, z, zi, rank, m)
+    above = steel_tube.omega[steel_tube.omega > 2 * np.pi * STEEL_BAND[1]] / (2 * np.pi)
+    assert ident.outside_hz.size and abs(ident.outside_hz[0] / above[0] - 1) < 0.01, ident.outside_hz
 
 
 def test_a_mesh_clamped_by_a_named_set_and_contacted_at_listed_points(tube, tmp_path):

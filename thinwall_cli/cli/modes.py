@@ -42,6 +42,10 @@ def print_identification(g: dict) -> None:
     click.echo(f"{'mode':>4} {'f (Hz)':>10} {'zeta':>8} {'modal mass (kg)':>16}")
     for i, (f, z, m) in enumerate(zip(g["frequency_hz"], g["damping_ratio"], g["modal_mass"]), 1):
         click.echo(f"{i:>4} {f:10.4f} {z:8.5f} {m:16.5g}")
+    outside = g.get("outside_frequency_hz", ())
+    if len(outside):
+        click.echo("poles the fit needed outside the band: " + ", ".join(f"{f:.4g}" for f in outside)
+                   + " Hz (modes beyond it that show in its FRFs; not in the model: widen workpiece.band to keep them)")
     err = g["fit_error"]
     worst = np.argsort(err)[::-1][:5]
     click.echo(f"fit: relative rms misfit per FRF (all {len(err)} in /identification/fit_error): median "

@@ -12,7 +12,10 @@ How modes are identified (`identify`):
    a mode is a cluster of stable poles (0.5 % wide) present at a quarter of the orders or
    more: its median frequency and damping start the next step;
 2. poles refined by nonlinear least squares on all FRFs at once (variable projection; two
-   poles ending within 0.5 % of each other are merged and the fit repeated): for
+   poles ending within 0.5 % of each other are merged and the fit repeated; a pole that
+   ends outside the band fits a mode beyond it, which the constant residuals cannot: it
+   stays in the fit, is not a mode of the model, and the start it left is refined again
+   once): for
    given poles the real modal constants R_ij,r of H_ij = Σ_r R_ij,r/(ω_r² − ω² + 2iζ_rω_rω)
    + U_ij − L_ij/ω² (upper and lower residuals) solve a linear least-squares problem (the
    LSFD step for real, proportionally damped modes), each point weighted by 1/|H| (a
@@ -159,7 +162,8 @@ class Identification:
     ``measured`` and ``fitted`` (N, F_band) the FRFs and the model's there; ``frfs`` what was
     read; the stabilisation chart as
     ``chart_frequency_hz``, ``chart_order``, ``chart_stable`` of every LSCF pole in the band;
-    ``multiplicity`` per identified pole.
+    ``multiplicity`` per identified pole; ``outside_hz`` the poles the fit needed outside the
+    band (modes beyond it that show in the band's FRFs: not modes of the model).
     """
 
     part: PartModes
@@ -173,6 +177,7 @@ class Identification:
     chart_order: np.ndarray
     chart_stable: np.ndarray
     multiplicity: np.ndarray
+    outside_hz: np.ndarray
 
 
 def _lscf_start(frfs: FrfSet, band, max_order):
@@ -334,26 +339,44 @@ def _levenberg_marquardt(problem: _Projection, x0, xtol: float = 1e-10, max_step
     return x
 
 
-def _refined_poles(f, H, weights, starts, lower: bool):
-    """Poles by variable projection from the LSCF starts; two poles that end closer than
-    CLUSTER_WIDTH are one (a repeated pole is found once, its multiplicity from the shapes):
-    they are merged and the refinement repeated."""
-    w0 = np.array([2 * np.pi * s[0] for s in starts])
-    z0 = np.array([s[1] for s in starts])
+def _refined_poles(f, H, weights, starts, lower: bool, band, outside=()):
+    """Poles by variable projection from the LSCF ``starts`` (Hz, ζ) and the poles ``outside``
+    the band found before. Two poles in the band that end closer than CLUSTER_WIDTH are one
+    (a repeated pole is found once, its multiplicity from the shapes): they are merged and
+    the refinement repeated. A pole that ends outside ``band`` fits a mode beyond it (the
+    upper and lower residuals are constants; a strong mode just above the band is not): it
+    stays in the fit as an outside pole, and the start it left is refined again once.
+    Returns the poles in the band and those outside (ω_n, ζ each, ascending)."""
+    lo, hi = 2 * np.pi * np.asarray(band, dtype=float)
+    start_w = np.array([2 * np.pi * s[0] for s in starts])
+    start_z = np.array([s[1] for s in starts])
+    w0, z0, origin = start_w, start_z, np.arange(len(starts))  # origin: the start a pole came from (-1: none)
+    wo = np.array([w for w, _ in outside], dtype=float)
+    zo = np.array([z for _, z in outside], dtype=float)
     problem = _Projection(f, H, weights, lower)
+    restored = set()
     while True:
-        n = w0.size
-        x = _levenberg_marquardt(problem, np.log(np.concatenate([w0, z0])))
-        w, z = np.exp(x[:n]), np.exp(x[n:])
-        order = np.argsort(w)
-        w, z = w[order], z[order]
-        close = np.flatnonzero(np.diff(w) < CLUSTER_WIDTH * w[:-1])
+        x = _levenberg_marquardt(problem, np.log(np.concatenate([w0, wo, z0, zo])))
+        w, z = np.split(np.exp(x), 2)
+        came = np.concatenate([origin, np.full(wo.size, -1)])
+        out = (w < lo) | (w > hi)
+        left = sorted({int(k) for k in came[out] if k >= 0 and int(k) not in restored})
+        wo, zo = w[out], z[out]
+        order = np.argsort(w[~out])
+        w0, z0, origin = w[~out][order], z[~out][order], came[~out][order]
+        if left:  # refine again with the starts the outside poles left
+            restored.update(left)
+            w0, z0 = np.concatenate([w0, start_w[left]]), np.concatenate([z0, start_z[left]])
+            origin = np.concatenate([origin, left])
+            continue
+        close = np.flatnonzero(np.diff(w0) < CLUSTER_WIDTH * w0[:-1])
         if close.size == 0:
-            return w, z
+            order = np.argsort(wo)
+            return w0, z0, wo[order], zo[order]
         k = int(close[0])
-        w0 = np.delete(w, k + 1)
-        w0[k] = 0.5 * (w[k] + w[k + 1])
-        z0 = np.delete(z, k + 1)
+        merged = 0.5 * (w0[k] + w0[k + 1])
+        w0, z0, origin = np.delete(w0, k + 1), np.delete(z0, k + 1), np.delete(origin, k + 1)
+        w0[k] = merged
 
 
 def identify(frfs: FrfSet, band, positions: int, max_order: int = 40) -> Identification:
@@ -366,15 +389,19 @@ def identify(frfs: FrfSet, band, positions: int, max_order: int = 40) -> Identif
     sel = (frfs.frequency_hz >= lo) & (frfs.frequency_hz <= hi) & (frfs.frequency_hz > 0)
     f, H = frfs.frequency_hz[sel], frfs.data[:, sel]
     weights = 1.0 / np.maximum(np.abs(H), 1e-3 * np.abs(H).max(axis=1, keepdims=True))
-    omega_n, zeta = _refined_poles(f, H, weights, starts, lo > 0)
+    omega_n, zeta, w_out, z_out = _refined_poles(f, H, weights, starts, lo > 0, band)
     # weights from the measured |H| correlate with its noise and bias the constants; once
     # refined, the fit is repeated with weights from the model's |H| (one reweighting)
-    D = _basis(f, omega_n, zeta, lo > 0)
+    D = _basis(f, np.concatenate([omega_n, w_out]), np.concatenate([zeta, z_out]), lo > 0)
     fitted = _constants(D, H, weights)[0] @ D.T
     weights = 1.0 / np.maximum(np.abs(fitted), 1e-3 * np.abs(fitted).max(axis=1, keepdims=True))
-    omega_n, zeta = _refined_poles(f, H, weights, list(zip(omega_n / (2 * np.pi), zeta)), lo > 0)
+    omega_n, zeta, w_out, z_out = _refined_poles(f, H, weights, list(zip(omega_n / (2 * np.pi), zeta)), lo > 0, band,
+                                                 list(zip(w_out, z_out)))
+    if omega_n.size == 0:
+        _fail(frfs.file, f"modes in the band {lo:g}-{hi:g} Hz", "only poles the fit moved outside it, at "
+              + ", ".join(f"{w / (2 * np.pi):.4g}" for w in w_out) + " Hz")
     n = omega_n.size
-    D = _basis(f, omega_n, zeta, lo > 0)
+    D = _basis(f, np.concatenate([omega_n, w_out]), np.concatenate([zeta, z_out]), lo > 0)
     C, _ = _constants(D, H, weights)
     fitted = C @ D.T
     fit_error = np.sqrt(np.mean(np.abs(fitted - H) ** 2, axis=1) / np.mean(np.abs(H) ** 2, axis=1))
@@ -416,7 +443,8 @@ def identify(frfs: FrfSet, band, positions: int, max_order: int = 40) -> Identif
     part = PartModes(np.asarray(omega)[order] ** 2, np.asarray(damping)[order], tool, arm,
                      360.0 * np.arange(positions) / positions, f"FRFs {Path(frfs.file).name}")
     modal_mass = 1.0 / tool[refs[0]] ** 2
-    return Identification(part, modal_mass, fit_error, f, H, fitted, frfs, *chart, np.array(mult))
+    return Identification(part, modal_mass, fit_error, f, H, fitted, frfs, *chart, np.array(mult),
+                          w_out / (2 * np.pi))
 
 
 def simulated_frfs(part: PartModes, references, frequency_hz, noise: float = 0.0, seed: int = 0,

@@ -103,7 +103,7 @@ def identification_tree(ident) -> dict:
     frfs, part = ident.frfs, ident.part
     return {
         "frequency_hz": part.omega / (2 * np.pi), "damping_ratio": part.damping_ratio,
-        "modal_mass": ident.modal_mass, "multiplicity": ident.multiplicity,
+        "modal_mass": ident.modal_mass, "multiplicity": ident.multiplicity, "outside_frequency_hz": ident.outside_hz,
         "frf_face": np.array([f == "arm" for f in frfs.face], dtype=np.int8),
         "frf_position": frfs.position + 1, "frf_reference": frfs.reference + 1, "fit_error": ident.fit_error,
         "band_frequency_hz": ident.band_hz,
