@@ -437,10 +437,10 @@ def test_the_reduced_refinement_gives_the_poles_of_the_direct_least_squares(tube
     starts and weights on the fig 4.1 tube's 108 FRFs (2 % noise): the same poles to 1e-7."""
     from scipy.optimize import least_squares
 
-    from thinwall_cli.part.frf import _basis, _lscf_start, _refined_poles
+    from thinwall_cli.part.frf import _basis, _refined_poles, stabilisation
 
     frfs = simulated_frfs(tube[1].part.truncate(7), REFERENCES, LINES, noise=0.02, seed=1)
-    starts, _ = _lscf_start(frfs, (30.0, 140.0), 40)
+    starts = stabilisation(frfs, (30.0, 140.0), 40).starts
     H = frfs.data
     weights = 1.0 / np.abs(H)
     w, z, w_out, _ = _refined_poles(LINES, H, weights, starts, True, (30.0, 140.0))
@@ -490,7 +490,7 @@ def test_a_stiff_tubes_108_frfs_at_2_hz_lines_identify_in_seconds(steel_tube):
 
     from thinwall_cli.part.frf import identify
 
-    frfs = simulated_frfs(steel_tube, REFERENCES, np.arange(900.0, 4100.0001, 2.0), noise=0.02, seed=0)
+    frfs = simulated_frfs(steel_tube, REFERENCES, np.arange(900.0, 4100.0001, 2.0), noise=0.02, seed=1)
     assert frfs.data.shape == (108, 1601)
     start = time.perf_counter()
     identify(frfs, STEEL_BAND, 18)
@@ -534,6 +534,36 @@ def test_a_strong_mode_above_the_band_does_not_take_a_pole_from_it(steel_tube):
         assert abs(fi / f - 1) < 1e-3 and abs(zi / z - 1) < 0.05 and m == rank, (f, fi, z, zi, rank, m)
     above = steel_tube.omega[steel_tube.omega > 2 * np.pi * STEEL_BAND[1]] / (2 * np.pi)
     assert ident.outside_hz.size and abs(ident.outside_hz[0] / above[0] - 1) < 0.01, ident.outside_hz
+
+
+def test_more_modes_kept_than_a_tap_test_gives_fail_when_the_case_is_loaded(tube, tmp_path, monkeypatch):
+    """`modes.keep` above the modes identified is a case error naming the case file, the key
+    and its line, what the FRFs give and what was asked (exit code 2), when the case is
+    loaded (`validate`), not after the lobes' stage has built the part. Above what the
+    stabilisation chart can give at all (stable poles × references) it fails before the
+    refinement runs."""
+    from thinwall_cli.part import frf
+
+    frfs = simulated_frfs(tube[1].part.truncate(7), REFERENCES, LINES, noise=0.02, seed=2)
+    uff = write_uff(tmp_path / "tap.uff", frfs, range(1, 19), range(101, 119))
+    path = _tap_case(tmp_path, uff.name)
+    n = build_workpiece(load_case(path).case).part.n_modes
+    path.write_text(path.read_text().replace("keep: 6", f"keep: {n + 1}"))
+    line = 1 + next(i for i, t in enumerate(path.read_text().splitlines()) if t.strip().startswith("keep:"))
+    msg = _error(path)
+    assert f"tap.yaml: modes.keep (line {line}): expected at most the {n} modes identified from tap.uff in 30-140 Hz; " \
+           f"found {n + 1}" in msg, msg
+    out = CliRunner().invoke(main, ["validate", str(path)])
+    assert out.exit_code == 2 and "modes.keep" in out.output
+    poles = len(frf.stabilisation(frfs, (30.0, 140.0), 40).starts)
+
+    def no_fit(*args, **kwargs):
+        raise AssertionError("the refinement ran")
+
+    monkeypatch.setattr(frf, "_refined_poles", no_fit)
+    path.write_text(path.read_text().replace(f"keep: {n + 1}", f"keep: {3 * poles + 1}"))
+    msg = _error(path)
+    assert f"modes.keep (line {line}): expected at most {3 * poles} modes (the {poles} stable poles" in msg, msg
 
 
 def test_a_mesh_clamped_by_a_named_set_and_contacted_at_listed_points(tube, tmp_path):

@@ -9,7 +9,7 @@ from thinwall_cli.case.checks import band_problem, frf_file_checks, modal_file_c
 from thinwall_cli.case.load import LoadedCase
 from thinwall_cli.case.schema import Case
 from thinwall_cli.errors import PartFileError
-from thinwall_cli.part.frf import read_uff
+from thinwall_cli.part.frf import identify, read_uff, stabilisation
 from thinwall_cli.part.mesh_file import placement_problems, read_mesh
 from thinwall_cli.part.modal_file import read_modal_file
 
@@ -62,13 +62,36 @@ def _with_part_file(case: Case, base: Path | None, where):
             return case, [f"{where(('workpiece', key))}: expected {expected}; found {found}"
                           for key, expected, found in placement_problems(mesh, wp.origin)]
         if wp.source == "frf":
-            checks = frf_file_checks(case, read_uff(target, frf_nodes(case), wp.arm_nodes))
+            frfs = read_uff(target.resolve(), frf_nodes(case), wp.arm_nodes)  # as the part is built: one identification
+            checks = list(frf_file_checks(case, frfs)) or list(_mode_count_checks(case, frfs))
         else:
             checks = modal_file_checks(case, read_modal_file(target, None if case.damping is None else case.damping.ratio))
         problems = [f"{where(path)}: expected {expected}; found {found}" for path, expected, found in checks]
     except PartFileError as exc:
         return case, [f"{where(('workpiece', 'file'))}: {exc}"]
     return case, problems
+
+
+def _mode_count_checks(case: Case, frfs):
+    """``modes.compute`` and ``modes.keep`` of a tap-test case against the modes its FRFs give:
+    first against the most its stabilisation chart can give (before the refinement), then
+    against the modes identified (the identification is kept: building the part reuses it)."""
+    wp = case.workpiece
+    asked = [(key, value) for key, value in (("compute", case.modes.compute), ("keep", case.modes.keep))
+             if key == "keep" or "compute" in case.modes.model_fields_set]
+    band = f"{wp.band[0]:g}-{wp.band[1]:g} Hz"
+    chart = stabilisation(frfs, wp.band, wp.max_order)
+    most = chart.most_modes(len(frfs.references))
+    too_many = [(("modes", key), f"at most {most} modes (the {len(chart.starts)} stable poles of the LSCF chart in "
+                 f"{band}, each seen at most once per reference, {len(frfs.references)})", str(value))
+                for key, value in asked if value > most]
+    if too_many:
+        yield from too_many
+        return
+    n = identify(frfs, wp.band, len(frf_nodes(case)), wp.max_order, chart).part.n_modes
+    for key, value in asked:
+        if value > n:
+            yield (("modes", key), f"at most the {n} modes identified from {Path(frfs.file).name} in {band}", str(value))
 
 
 def _with_tool_frf(case: Case, base: Path | None, where):

@@ -38,6 +38,7 @@ How modes are identified (`identify`):
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import io
 import os
 import warnings
@@ -180,7 +181,26 @@ class Identification:
     outside_hz: np.ndarray
 
 
-def _lscf_start(frfs: FrfSet, band, max_order):
+@dataclass(frozen=True)
+class Stabilisation:
+    """The LSCF stabilisation chart in the band: ``starts`` (Hz, ζ) of the clusters of
+    stable poles (step 1 of the module docstring), and every pole's ``frequency_hz``,
+    ``order`` and ``stable`` flag."""
+
+    starts: tuple[tuple[float, float], ...]
+    frequency_hz: np.ndarray
+    order: np.ndarray
+    stable: np.ndarray
+
+    def most_modes(self, references: int) -> int:
+        """The most modes an identification from this chart can give: each start one pole,
+        each pole at most one mode per reference."""
+        return len(self.starts) * references
+
+
+def stabilisation(frfs: FrfSet, band, max_order: int) -> Stabilisation:
+    """Step 1: LSCF poles of every FRF in ``band`` (Hz) to ``max_order``, their chart and the
+    starts of the refinement."""
     from sdypy import EMA
     from sdypy.EMA import stabilization
 
@@ -212,7 +232,7 @@ def _lscf_start(frfs: FrfSet, band, max_order):
         if len(group) >= PERSISTENCE * max_order:
             starts.append((float(np.median(f[group])), float(np.median(z[group]))))
         group = [k]
-    return starts, (fn[inside], order[inside], stable[inside])
+    return Stabilisation(tuple(starts), fn[inside], order[inside], stable[inside])
 
 
 def _basis(freq_hz, omega_n, zeta, lower: bool):
@@ -379,11 +399,37 @@ def _refined_poles(f, H, weights, starts, lower: bool, band, outside=()):
         w0[k] = merged
 
 
-def identify(frfs: FrfSet, band, positions: int, max_order: int = 40) -> Identification:
+def identify(frfs: FrfSet, band, positions: int, max_order: int = 40,
+             chart: Stabilisation | None = None) -> Identification:
     """Modes of ``frfs`` in ``band`` (Hz), at ``positions`` tool (and arm) positions (module
-    docstring). Raises `FrfFileError` when no pole is stable in the band."""
+    docstring), from ``chart`` (default: `stabilisation` of the same FRFs). The last few
+    identifications are kept: the same FRFs and settings give the same object back (a case
+    checked when loaded and then built identifies once). Raises `FrfFileError` when no pole
+    is stable in the band."""
+    key = _frf_key(frfs, tuple(band), positions, max_order)
+    if key in _IDENTIFIED:
+        return _IDENTIFIED[key]
+    _IDENTIFIED[key] = _identify(frfs, band, positions, max_order, chart)
+    while len(_IDENTIFIED) > 4:
+        _IDENTIFIED.pop(next(iter(_IDENTIFIED)))
+    return _IDENTIFIED[key]
+
+
+_IDENTIFIED: dict = {}  # the last identifications in this process, by `_frf_key`, oldest first
+
+
+def _frf_key(frfs: FrfSet, *settings) -> str:
+    h = hashlib.sha256()
+    for a in (frfs.frequency_hz, frfs.data, frfs.position, frfs.reference):
+        h.update(np.ascontiguousarray(a).tobytes())
+    h.update(repr((frfs.face, frfs.file, settings)).encode())
+    return h.hexdigest()
+
+
+def _identify(frfs: FrfSet, band, positions: int, max_order: int, chart: Stabilisation | None) -> Identification:
     lo, hi = band
-    starts, chart = _lscf_start(frfs, band, max_order)
+    chart = chart or stabilisation(frfs, band, max_order)
+    starts = list(chart.starts)
     if not starts:
         _fail(frfs.file, f"stable poles in the band {lo:g}-{hi:g} Hz (LSCF to order {max_order})", "none")
     sel = (frfs.frequency_hz >= lo) & (frfs.frequency_hz <= hi) & (frfs.frequency_hz > 0)
@@ -443,7 +489,8 @@ def identify(frfs: FrfSet, band, positions: int, max_order: int = 40) -> Identif
     part = PartModes(np.asarray(omega)[order] ** 2, np.asarray(damping)[order], tool, arm,
                      360.0 * np.arange(positions) / positions, f"FRFs {Path(frfs.file).name}")
     modal_mass = 1.0 / tool[refs[0]] ** 2
-    return Identification(part, modal_mass, fit_error, f, H, fitted, frfs, *chart, np.array(mult),
+    return Identification(part, modal_mass, fit_error, f, H, fitted, frfs, chart.frequency_hz, chart.order,
+                          chart.stable, np.array(mult),
                           w_out / (2 * np.pi))
 
 
