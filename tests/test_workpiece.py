@@ -536,6 +536,21 @@ def test_a_strong_mode_above_the_band_does_not_take_a_pole_from_it(steel_tube):
     assert ident.outside_hz.size and abs(ident.outside_hz[0] / above[0] - 1) < 0.01, ident.outside_hz
 
 
+def test_every_pole_the_chart_holds_starts_the_refinement(steel_tube):
+    """The steel tube from references at tool positions 1, 5, 8 (seed 0): the 3344 Hz mode's
+    stable poles spread over 0.8 % (3322-3348 Hz); a left-to-right sweep of 0.5 % cut them
+    into two clusters too thin to count, the mode had no start and the refinement took the
+    3181 Hz pole for it (κ_crit 3.2 % off). Each FE pole seen in the band now has a start
+    within 0.5 %, and nothing else does."""
+    from thinwall_cli.part.frf import stabilisation
+
+    refs = (0, 4, 7)
+    frfs = simulated_frfs(steel_tube, refs, np.arange(900.0, 4100.0001, 2.0), noise=0.02, seed=0)
+    starts = np.array([s[0] for s in stabilisation(frfs, STEEL_BAND, 40).starts])
+    seen = np.array([g[0] for g in _fe_groups(steel_tube, STEEL_BAND, refs) if g[3]])
+    assert starts.size == seen.size and np.all(np.abs(starts / seen - 1) < 0.005), (starts, seen)
+
+
 def test_more_modes_kept_than_a_tap_test_gives_fail_when_the_case_is_loaded(tube, tmp_path, monkeypatch):
     """`modes.keep` above the modes identified is a case error naming the case file, the key
     and its line, what the FRFs give and what was asked (exit code 2), when the case is

@@ -9,8 +9,9 @@ How modes are identified (`identify`):
 
 1. poles by LSCF (sdypy-EMA) on every FRF in the case's band, orders up to ``max_order``;
    the stabilisation chart (frequency within 1 %, damping within 5 % of the order below);
-   a mode is a cluster of stable poles (0.5 % wide) present at a quarter of the orders or
-   more: its median frequency and damping start the next step;
+   a mode is a cluster of stable poles (0.5 % wide, centred on a pole, the densest first)
+   present at a quarter of the orders or more: its median frequency and damping start the
+   next step;
 2. poles refined by nonlinear least squares on all FRFs at once (variable projection; two
    poles ending within 0.5 % of each other are merged and the fit repeated; a pole that
    ends outside the band fits a mode beyond it, which the constant residuals cannot: it
@@ -221,18 +222,32 @@ def stabilisation(frfs: FrfSet, band, max_order: int) -> Stabilisation:
     order = np.broadcast_to(np.arange(fn.shape[1])[None, :], fn.shape)
     inside = (fn >= lo) & (fn <= hi) & np.isfinite(fn)
     stable = inside & (tfn > 0) & (txi > 0) & (xi > 0)
-    f, z = fn[stable], xi[stable]
-    idx = np.argsort(f)
-    f, z = f[idx], z[idx]
-    starts, group = [], [0] if f.size else []
-    for k in range(1, f.size + 1):
-        if k < f.size and f[k] <= f[group[0]] * (1 + CLUSTER_WIDTH):
-            group.append(k)
-            continue
-        if len(group) >= PERSISTENCE * max_order:
-            starts.append((float(np.median(f[group])), float(np.median(z[group]))))
-        group = [k]
+    starts = _clusters(fn[stable], xi[stable], order[stable], PERSISTENCE * max_order)
     return Stabilisation(tuple(starts), fn[inside], order[inside], stable[inside])
+
+
+def _clusters(f, z, order, persistence):
+    """The starts of the refinement (ascending): the stable poles (``f`` Hz, ``z`` ζ at
+    ``order``) present at ``persistence`` orders or more within a window CLUSTER_WIDTH wide;
+    the densest window first, its poles taken out, until no window is dense enough (the
+    window centred on a pole: a left-to-right sweep split a cluster spread over 0.8 % into
+    two too thin to count, and lost the mode)."""
+    idx = np.argsort(f)
+    f, z, order = f[idx], z[idx], order[idx]
+    left = np.ones(f.size, dtype=bool)
+    starts = []
+    while left.any():
+        k = np.flatnonzero(left)
+        lo = np.searchsorted(f[k], f[k] * (1 - CLUSTER_WIDTH / 2), side="left")
+        hi = np.searchsorted(f[k], f[k] * (1 + CLUSTER_WIDTH / 2), side="right")
+        counts = np.array([np.unique(order[k[a:b]]).size for a, b in zip(lo, hi)])
+        best = int(np.argmax(counts))
+        if counts[best] < persistence:
+            break
+        members = k[lo[best]:hi[best]]
+        starts.append((float(np.median(f[members])), float(np.median(z[members]))))
+        left[members] = False
+    return sorted(starts)
 
 
 def _basis(freq_hz, omega_n, zeta, lower: bool):
@@ -269,15 +284,16 @@ class _Projection:
     lines, Q_k = Re(Zᴴ W_k² Z) and y_k = Re(Zᴴ W_k² h_k) with Z = [D, ∂D/∂x] (F × q), formed
     for all FRFs by one matrix product (N × F)·(F × q²): after that the work is per FRF on
     q × q blocks, independent of the number of lines (the reduced normal equations of
-    pLSCF/PolyMAX applied to the nonlinear step). ``misfit(x)`` gives Φ; ``gauss_newton(x)``
+    pLSCF/PolyMAX applied to the nonlinear step); Φ itself is summed from the residuals (one
+    more product of the same size as y's). ``misfit(x)`` gives Φ; ``gauss_newton(x)``
     also the gradient ∇Φ and Kaufman's approximation JᵀJ of the Gauss-Newton matrix
     (J = (I − P_k) ∂(W_k D)/∂x c_k; the gradient is exact)."""
 
     def __init__(self, freq_hz, H, weights, lower: bool):
         self.w = 2 * np.pi * np.asarray(freq_hz, dtype=float)
         self.w2 = np.asarray(weights, dtype=float) ** 2
+        self.H = H
         self.w2H = self.w2 * H
-        self.s = np.sum(self.w2 * np.abs(H) ** 2, axis=1)
         self.lower = lower
 
     def _columns(self, x, derivatives: bool):
@@ -302,7 +318,12 @@ class _Projection:
         vals, vecs = np.linalg.eigh(Gs)
         inverse = np.where(vals > RCOND * vals[:, -1:], 1.0 / np.where(vals > 0, vals, 1.0), 0.0)
         c = scale * _apply(vecs, inverse, (b * scale)[:, :, None])[:, :, 0]
-        return Q, y, p, c, (vecs, inverse), scale
+        return Q, y, p, c, (vecs, inverse), scale, Z[:, :p]
+
+    def _phi(self, c, D) -> float:
+        """Φ from the residuals themselves (s − bᵀc would lose the digits that tell the last
+        steps apart: s is 1/noise² times Φ)."""
+        return float(np.sum(self.w2 * np.abs(c @ D.T - self.H) ** 2))
 
     def misfit(self, x) -> float:
         """Φ(x); infinite where the basis is not finite (a trial step too far)."""
@@ -310,13 +331,13 @@ class _Projection:
             Z, _ = self._columns(x, False)
         if not np.isfinite(Z).all():
             return np.inf
-        _, y, p, c, _, _ = self._reduced(x, False)
-        return float(np.sum(self.s - np.einsum("ki,ki->k", y[:, :p], c)))
+        *_, c, _, _, D = self._reduced(x, False)
+        return self._phi(c, D)
 
     def gauss_newton(self, x):
-        Q, y, p, c, eig, scale = self._reduced(x, True)
+        Q, y, p, c, eig, scale, D = self._reduced(x, True)
         n = x.size // 2
-        phi = float(np.sum(self.s - np.einsum("ki,ki->k", y[:, :p], c)))
+        phi = self._phi(c, D)
         cE = np.tile(c[:, :n], 2)  # the constant each derivative column multiplies
         QDE, QEE = Q[:, :p, p:], Q[:, p:, p:]
         grad = 2.0 * np.sum(cE * (np.einsum("ki,kij->kj", c, QDE) - y[:, p:]), axis=0)
@@ -347,7 +368,7 @@ def _levenberg_marquardt(problem: _Projection, x0, xtol: float = 1e-10, max_step
         small = np.max(np.abs(step)) < xtol
         if rho > 0:
             x = x + step
-            if small or phi - trial <= 1e-15 * phi:
+            if small:
                 break
             phi, g, JtJ = problem.gauss_newton(x)
             lam *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
