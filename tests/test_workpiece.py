@@ -581,6 +581,51 @@ def test_more_modes_kept_than_a_tap_test_gives_fail_when_the_case_is_loaded(tube
     assert f"modes.keep (line {line}): expected at most {3 * poles} modes (the {poles} stable poles" in msg, msg
 
 
+def test_a_pair_whose_partner_has_nodes_at_every_reference_is_warned(steel_tube, tube):
+    """The steel tube's n = 3 pair at 2212/2218 Hz: references at tool positions 1, 4, 7
+    (0°, 60°, 120°: 3 · 60° = 180°) sit on the nodes of one combination of the pair, so the
+    pole is seen once and the model lacks a mode: κ_crit off by more than 1 %. That is
+    warned, with a tool position where the FE pair's rows at the references and there have
+    rank 2. References at positions 1, 5, 8 (the docs' advice) see every FE pole with its
+    FE multiplicity, give κ_crit within 1 % of the FE in-band modes' at 3 speeds, and no
+    warning; nor has the shipped tap test of the fig 4.1 tube one."""
+    from thinwall_cli.part.build import pair_warnings
+    from thinwall_cli.part.frf import blind_waves, identify, unseen_partners
+    from thinwall_cli.part.modes import PartModes
+
+    f = steel_tube.omega / (2 * np.pi)
+    inside = np.flatnonzero((f >= STEEL_BAND[0]) & (f <= STEEL_BAND[1]))
+    fe = PartModes(steel_tube.omega2[inside], steel_tube.damping_ratio[inside], steel_tube.tool[:, inside],
+                   None, steel_tube.angle_deg)
+    pair = inside[np.abs(f[inside] / 2215.0 - 1) < 0.005]
+    waves = int(np.argmax(np.abs(np.fft.rfft(steel_tube.tool[:, pair[0]]))))
+    assert pair.size == 2 and waves == 3 and blind_waves(steel_tube.angle_deg, REFERENCES) == (3, 6)
+    scan = KappaScan(4e7, 1e3, 40, 1e-4, crossings="first")
+    rpms = (1000.0, 3000.0, 6000.0)
+    k_fe = np.array([speed_result(Exact(tube_plant(fe, fe.tool, None, None)), r, scan).kappa_crit for r in rpms])
+    lines = np.arange(900.0, 4100.0001, 2.0)
+    errors = {}
+    for refs in (REFERENCES, (0, 4, 7)):
+        ident = identify(simulated_frfs(steel_tube, refs, lines, noise=0.02, seed=0), STEEL_BAND, 18)
+        part = ident.part
+        k = np.array([speed_result(Exact(tube_plant(part, part.tool, None, None)), r, scan).kappa_crit for r in rpms])
+        errors[refs] = np.abs(k / k_fe - 1)
+        unseen = unseen_partners(ident)
+        if refs == REFERENCES:
+            assert [u.waves for u in unseen] == [3] and abs(unseen[0].frequency_hz / f[pair].mean() - 1) < 0.005
+            rows = steel_tube.tool[list(refs) + [unseen[0].positions[0]]][:, pair]
+            s = np.linalg.svd(rows, compute_uv=False)
+            assert s[1] > 0.2 * s[0], s
+            msg = pair_warnings(ident)
+            assert len(msg) == 1 and "2213.8 Hz mode (3 waves around" in msg[0] and "tool positions 1, 4, 7" in msg[0]
+        else:
+            assert unseen == [] and pair_warnings(ident) == []
+            seen = [g for g in _fe_groups(steel_tube, STEEL_BAND, refs) if g[3]]
+            assert [g[2] for g in seen] == list(ident.multiplicity[ident.multiplicity > 0])
+    assert errors[REFERENCES].max() > 0.01 and errors[(0, 4, 7)].max() < 0.01, errors
+    assert unseen_partners(build_workpiece(load_case(CONFIGS / "examples" / "tap_test.yaml").case).identification) == []
+
+
 def test_a_mesh_clamped_by_a_named_set_and_contacted_at_listed_points(tube, tmp_path):
     """Abaqus NSET / ELSET clamps (the generated tube's jaw nodes; the nodes of its first
     element row's cells) and a contact path given as points (the generated tool points): the

@@ -1,7 +1,9 @@
 name: tap_test
 description: >
   A part known only by a tap test (workpiece.source: frf): UFF type-58 receptances from a
-  hammer at tool positions 1, 4 and 7 to the 18 tool and 18 arm positions
+  hammer at tool positions 1, 4 and 7 to the 18 tool and 18 arm positions (0, 60 and 120
+  degrees see this tube's pairs; they would miss one mode of any pair with 3 or 6 waves
+  around: docs/your-own-part.md advises 1, 5, 8)
   (configs/examples/parts/paper_tube_tap.uff; simulated from the fig 4.1 tube's first 7 FE modes with
   2 % noise by docs/scripts/synthetic_tap_test.py, so the identified model can be checked).
   Modes identified by LSCF (sdypy-EMA) and a least-squares refinement, then lobes as fig 4.1.

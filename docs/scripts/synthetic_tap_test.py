@@ -2,8 +2,9 @@
 user would on the machine, written as UFF type 58 (configs/examples/parts/paper_tube_tap.uff).
 
 A hammer at tool positions 1, 4 and 7 (0°, 60°, 120° from position 1: three references see
-both modes of every repeated pair of the axisymmetric part; two 60° apart leave the 59 Hz
-pair's second mode at 12 % of the first and κ_crit 2-4 % off), responses radial at the 18 tool
+both modes of this tube's pairs, n = 1 and 2, and its n = 3 modes, split by the jaws into
+separate poles; they would miss one mode of an unsplit n = 3 or 6 pair; two 60° apart leave
+the 59 Hz pair's second mode at 12 % of the first and κ_crit 2-4 % off), responses radial at the 18 tool
 positions (UFF nodes 1-18) and the 18 arm positions (nodes 101-118), 30-140 Hz every 0.2 Hz,
 2 % relative noise (seed 0).
 

@@ -54,7 +54,9 @@ def validate(case, refine):
     if c.has_part and not c.generated:
         from thinwall_cli.part.build import build_workpiece
 
-        part = build_workpiece(c).part
+        work = build_workpiece(c)
+        warn(work.warnings)
+        part = work.part
         f = part.omega / (2 * np.pi)
         click.echo(f"{case}: valid. {part.source}: {part.n_modes} modes ({f[0]:.5g}-{f[-1]:.5g} Hz, "
                    f"{c.modes.keep} kept), {part.positions} contact positions, "

@@ -44,7 +44,7 @@ from thinwall_cli.part.fem.shape import (
     rotation,
     shape_matrix,
 )
-from thinwall_cli.part.frf import FrfFileError, Identification, identify, read_uff
+from thinwall_cli.part.frf import FrfFileError, Identification, identify, read_uff, unseen_partners
 from thinwall_cli.part.mesh_file import (
     MeshFileError,
     aspect_warnings,
@@ -240,7 +240,24 @@ def frf_workpiece(case: Case) -> Workpiece:
         if value > part.n_modes:
             raise CaseError(f"{wp.file}: modes.{key}: expected at most the {part.n_modes} modes identified in "
                             f"{wp.band[0]:g}-{wp.band[1]:g} Hz; found {value}")
-    return Workpiece(part.truncate(compute), case.modes.keep, identification=ident)
+    return Workpiece(part.truncate(compute), case.modes.keep, tuple(pair_warnings(ident)), identification=ident)
+
+
+def pair_warnings(ident: Identification) -> list[str]:
+    """A warning per identified mode whose axisymmetric partner the references cannot see
+    (`frf.unseen_partners`): the model may lack a mode there."""
+    out = []
+    angles = ident.part.angle_deg
+    for u in unseen_partners(ident):
+        blind = ", ".join(str(n) for n in u.blind_waves)
+        out.append(f"the {u.frequency_hz:.5g} Hz mode ({u.waves} waves around: its shape is cos({u.waves}θ) to "
+                   f"{100 * u.fit:.0f} %) was seen once; the other mode of its pair has nodes near every reference "
+                   f"(tool positions {', '.join(str(r + 1) for r in u.references)}), so the model may lack a mode at "
+                   f"or near {u.frequency_hz:.5g} Hz. A reference at tool position "
+                   + " or ".join(f"{k + 1} ({angles[k]:g}°)" for k in u.positions[:2]) + " would see it. References "
+                   "whose angles differ by multiples of 180°/n see one mode only of each pair of n waves"
+                   + (f" (these: n = {blind})" if blind else "") + "; docs/your-own-part.md, References")
+    return out
 
 
 @functools.lru_cache(maxsize=8)  # every plant variant of a case asks for its tool

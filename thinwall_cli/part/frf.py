@@ -31,7 +31,9 @@ How modes are identified (`identify`):
 3. shapes: per pole the constants form M_ir = Σ_k φ_ik φ_jk over the references j. Its rank
    (singular values above 5 % of the largest, and as many driving-point eigenvalues above
    0.25 %) is the pole's multiplicity: a repeated pair of an axisymmetric part needs two
-   references or more to be seen (three, 60° apart, in configs/examples/tap_test.yaml). Φ_R (references × multiplicity)
+   references or more to be seen, at angles θ_j not all equal modulo π/n for its n waves
+   (`blind_waves`; a mode seen once whose partner has nodes at every reference:
+   `unseen_partners`). Φ_R (references × multiplicity)
    solves Φ_R Φ_Rᵀ = M_RR (the driving points), and Φ = M Φ_R (Φ_RᵀΦ_R)⁻¹: mass-normalised
    because H is a receptance in SI units. A pole whose constants are below 1e-3 of the
    largest pole's is a noise pole and is dropped (multiplicity 0).
@@ -513,6 +515,72 @@ def _identify(frfs: FrfSet, band, positions: int, max_order: int, chart: Stabili
     return Identification(part, modal_mass, fit_error, f, H, fitted, frfs, chart.frequency_hz, chart.order,
                           chart.stable, np.array(mult),
                           w_out / (2 * np.pi))
+
+
+HARMONIC_FIT = 0.8  # a mode whose shape over the tool positions is this much cos(nθ − β) is one of an n-wave pair
+PARTNER_UNSEEN = 0.25  # the pair's other mode, sin(nθ − β), below this at every reference: the FRFs cannot show it
+
+
+@dataclass(frozen=True)
+class UnseenPartner:
+    """A mode seen once (a pole of multiplicity 1) whose shape is one of an axisymmetric
+    pair's, cos(nθ − β) over the tool positions to ``fit`` (the fraction of its square
+    norm), while the pair's other mode sin(nθ − β) is below ``PARTNER_UNSEEN`` of its
+    amplitude at every reference: the FRFs cannot show that mode, at or near
+    ``frequency_hz``. ``positions`` (0-based): the tool positions where it is largest, a
+    reference there sees it; ``blind_waves``: the wave numbers n < P/2 of which these
+    references see one mode of a pair only (all n θ_j equal modulo π)."""
+
+    frequency_hz: float
+    waves: int
+    fit: float
+    references: tuple[int, ...]
+    positions: tuple[int, ...]
+    blind_waves: tuple[int, ...]
+
+
+def blind_waves(angles_deg, references) -> tuple[int, ...]:
+    """The wave numbers n (1 ≤ n < P/2, P positions) of which references at tool positions
+    ``references`` (0-based, of the positions at ``angles_deg``) see one mode of a pair
+    only: cos(nθ) and sin(nθ) at the references are parallel (n Δθ a multiple of π for every
+    two references)."""
+    theta = np.deg2rad(np.asarray(angles_deg, dtype=float))[list(references)]
+    out = []
+    for n in range(1, (len(angles_deg) + 1) // 2):
+        pair = np.array([np.cos(n * theta), np.sin(n * theta)])
+        s = np.linalg.svd(pair, compute_uv=False)
+        if s.size < 2 or s[1] < 1e-6 * s[0]:
+            out.append(n)
+    return tuple(out)
+
+
+def unseen_partners(ident: Identification) -> list[UnseenPartner]:
+    """The identified modes that are one of an axisymmetric pair whose other mode the
+    references cannot see (`UnseenPartner`): a tube's modes come in pairs of n waves
+    around, and references at angles n Δθ ≡ 0 (mod π) apart all sit on the nodes of one
+    of them (three references 60° apart: n = 3, 6)."""
+    part, refs = ident.part, ident.frfs.references
+    theta = np.deg2rad(part.angle_deg)
+    per_mode = np.repeat(ident.multiplicity[ident.multiplicity > 0], ident.multiplicity[ident.multiplicity > 0])
+    blind = blind_waves(part.angle_deg, refs)
+    out = []
+    for j in np.flatnonzero(per_mode == 1):
+        phi = part.tool[:, j]
+        best = (0.0, 0, 0.0)
+        for n in range(1, (part.positions + 1) // 2):  # n < P/2: the pair's two modes differ at the positions
+            basis = np.column_stack([np.cos(n * theta), np.sin(n * theta)])
+            ab = np.linalg.lstsq(basis, phi, rcond=None)[0]
+            fit = float(np.sum((basis @ ab) ** 2) / np.sum(phi ** 2))
+            if fit > best[0]:
+                best = (fit, n, float(np.arctan2(ab[1], ab[0])))
+        fit, n, beta = best
+        partner = np.sin(n * theta - beta)
+        if fit >= HARMONIC_FIT and np.max(np.abs(partner[refs])) < PARTNER_UNSEEN:
+            where = np.argsort(-np.abs(partner), kind="stable")
+            where = where[np.abs(partner[where]) > 0.9 * np.abs(partner).max()]
+            out.append(UnseenPartner(float(part.omega[j] / (2 * np.pi)), n, fit, tuple(refs),
+                                     tuple(int(k) for k in sorted(where)), blind))
+    return out
 
 
 def simulated_frfs(part: PartModes, references, frequency_hz, noise: float = 0.0, seed: int = 0,
