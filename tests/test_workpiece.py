@@ -465,17 +465,10 @@ def test_the_reduced_refinement_gives_the_poles_of_the_direct_least_squares(tube
 
 
 @pytest.fixture(scope="module")
-def steel_tube(tmp_path_factory):
-    """A stiff chucked tube as a shop brings to a tap test: steel, 110 mm bore, 3 mm wall,
-    250 mm long (configs/examples/alu_tube.yaml's mesh and clamp, 6 element rows), its 24
-    FE modes (1.07-6.8 kHz; 11 of them in 900-4100 Hz, the band of the tap test)."""
-    data = yaml.safe_load((CONFIGS / "examples" / "alu_tube.yaml").read_text())
-    data.update(name="steel_tube", tube={"inner_radius": 0.055, "thickness": 0.003, "length": 0.25},
-                material={"density": 7850, "youngs_modulus": 2.1e11, "poisson_ratio": 0.3},
-                modes={"compute": 24, "keep": 24}, mesh={**data["mesh"], "axial": 6})
-    path = tmp_path_factory.mktemp("steel") / "steel_tube.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return build_workpiece(load_case(path).case).part
+def steel_tube():
+    """configs/examples/steel_tube.yaml: a stiff chucked tube as a shop brings to a tap test,
+    its 24 FE modes (1.07-6.8 kHz; the 11 kept in 900-4100 Hz, the band of the tap test)."""
+    return build_workpiece(load_case(CONFIGS / "examples" / "steel_tube.yaml").case).part
 
 
 STEEL_BAND = (900.0, 4100.0)
@@ -542,13 +535,18 @@ def test_every_pole_the_chart_holds_starts_the_refinement(steel_tube):
     into two clusters too thin to count, the mode had no start and the refinement took the
     3181 Hz pole for it (κ_crit 3.2 % off). Each FE pole seen in the band now has a start
     within 0.5 %, and nothing else does."""
-    from thinwall_cli.part.frf import stabilisation
+    from thinwall_cli.part.frf import identify, resampled, stabilisation
 
     refs = (0, 4, 7)
     frfs = simulated_frfs(steel_tube, refs, np.arange(900.0, 4100.0001, 2.0), noise=0.02, seed=0)
-    starts = np.array([s[0] for s in stabilisation(frfs, STEEL_BAND, 40).starts])
     seen = np.array([g[0] for g in _fe_groups(steel_tube, STEEL_BAND, refs) if g[3]])
-    assert starts.size == seen.size and np.all(np.abs(starts / seen - 1) < 0.005), (starts, seen)
+    # a bootstrap sample of it (the model's FRFs with 2.5 % noise): the 3344 Hz mode's poles
+    # are stable in frequency at 15 orders, in damping (5 %) too at 8 only, below the
+    # quarter of 40 orders: the starts count poles stable in frequency
+    again = resampled(identify(frfs, STEEL_BAND, 18), 1000)
+    for data in (frfs, again):
+        starts = np.array([s[0] for s in stabilisation(data, STEEL_BAND, 40).starts])
+        assert starts.size == seen.size and np.all(np.abs(starts / seen - 1) < 0.005), (starts, seen)
 
 
 def test_more_modes_kept_than_a_tap_test_gives_fail_when_the_case_is_loaded(tube, tmp_path, monkeypatch):

@@ -9,9 +9,11 @@ How modes are identified (`identify`):
 
 1. poles by LSCF (sdypy-EMA) on every FRF in the case's band, orders up to ``max_order``;
    the stabilisation chart (frequency within 1 %, damping within 5 % of the order below);
-   a mode is a cluster of stable poles (0.5 % wide, centred on a pole, the densest first)
-   present at a quarter of the orders or more: its median frequency and damping start the
-   next step;
+   a mode is a cluster of poles stable in frequency (ζ below 0.2; 0.5 % wide, centred on a
+   pole, the densest first) present at a quarter of the orders or more: its median
+   frequency and damping start the next step (a weak mode's damping wanders by more than
+   5 % between orders at 2 % noise: a steel tube's 3344 Hz mode was stable in both at 8 of
+   40 orders, in frequency at 15);
 2. poles refined by nonlinear least squares on all FRFs at once (variable projection; two
    poles ending within 0.5 % of each other are merged and the fit repeated; a pole that
    ends outside the band fits a mode beyond it, which the constant residuals cannot: it
@@ -45,7 +47,7 @@ import hashlib
 import io
 import os
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -55,6 +57,7 @@ from thinwall_cli.part.modes import PartModes
 
 STABLE_FREQUENCY, STABLE_DAMPING = 0.01, 0.05
 CLUSTER_WIDTH, PERSISTENCE = 0.005, 0.25
+MAX_DAMPING = 0.2  # a pole damped more than this is not a start
 RANK_RATIO = 0.05
 RCOND = 1e-13  # the constants' normal equations: eigenvalues below this fraction of the largest are dropped (columns scaled to 1)
 SPURIOUS = 1e-3  # a pole whose modal constants are below this fraction of the largest pole's is noise
@@ -224,7 +227,8 @@ def stabilisation(frfs: FrfSet, band, max_order: int) -> Stabilisation:
     order = np.broadcast_to(np.arange(fn.shape[1])[None, :], fn.shape)
     inside = (fn >= lo) & (fn <= hi) & np.isfinite(fn)
     stable = inside & (tfn > 0) & (txi > 0) & (xi > 0)
-    starts = _clusters(fn[stable], xi[stable], order[stable], PERSISTENCE * max_order)
+    steady = inside & (tfn > 0) & (xi > 0) & (xi < MAX_DAMPING)  # stable in frequency: what the starts count
+    starts = _clusters(fn[steady], xi[steady], order[steady], PERSISTENCE * max_order)
     return Stabilisation(tuple(starts), fn[inside], order[inside], stable[inside])
 
 
@@ -515,6 +519,19 @@ def _identify(frfs: FrfSet, band, positions: int, max_order: int, chart: Stabili
     return Identification(part, modal_mass, fit_error, f, H, fitted, frfs, chart.frequency_hz, chart.order,
                           chart.stable, np.array(mult),
                           w_out / (2 * np.pi))
+
+
+def resampled(ident: Identification, seed: int) -> FrfSet:
+    """A parametric bootstrap sample of the tap test: the identified model's FRFs in the band,
+    each times (1 + e_k n) with e_k its relative misfit (``fit_error``) and n complex Gaussian
+    of unit rms per line (seeded). Identifications of such samples spread as the noise
+    makes them spread (not by the model's own bias: a mode the references cannot see is
+    missing from every sample)."""
+    rng = np.random.default_rng(seed)
+    shape = ident.fitted.shape
+    noise = (rng.standard_normal(shape) + 1j * rng.standard_normal(shape)) / np.sqrt(2)
+    return replace(ident.frfs, frequency_hz=ident.band_hz, data=ident.fitted * (1 + ident.fit_error[:, None] * noise),
+                   file=f"{ident.frfs.file} (bootstrap {seed})")
 
 
 HARMONIC_FIT = 0.8  # a mode whose shape over the tool positions is this much cos(nθ − β) is one of an n-wave pair
