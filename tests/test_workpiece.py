@@ -549,6 +549,24 @@ def test_every_pole_the_chart_holds_starts_the_refinement(steel_tube):
         assert starts.size == seen.size and np.all(np.abs(starts / seen - 1) < 0.005), (starts, seen)
 
 
+def test_a_mode_the_chart_misses_is_found_in_what_the_fit_leaves(steel_tube):
+    """The steel tube's tap test at 4 % noise (references 1, 5, 8, seed 1): its chart holds
+    the 3344 Hz mode at too few orders for a start, and the refinement took the 3181 Hz
+    pole for it (as in 1 of 80 bootstrap samples at 2.5 %). The chart of the residual FRFs
+    after the first refinement holds it: every FE pole seen is identified within 0.5 %,
+    with its FE multiplicity."""
+    from thinwall_cli.part.frf import identify, stabilisation
+
+    refs = (0, 4, 7)
+    sample = simulated_frfs(steel_tube, refs, np.arange(900.0, 4100.0001, 2.0), noise=0.04, seed=1)
+    seen = [g for g in _fe_groups(steel_tube, STEEL_BAND, refs) if g[3]]
+    assert len(stabilisation(sample, STEEL_BAND, 40).starts) < len(seen)
+    ident = identify(sample, STEEL_BAND, 18)
+    f_id = np.unique(np.round(ident.part.omega / (2 * np.pi), 6))
+    assert f_id.size == len(seen) and [g[2] for g in seen] == list(ident.multiplicity[ident.multiplicity > 0])
+    assert all(abs(fi / g[0] - 1) < 0.005 for fi, g in zip(f_id, seen)), (f_id, seen)
+
+
 def test_more_modes_kept_than_a_tap_test_gives_fail_when_the_case_is_loaded(tube, tmp_path, monkeypatch):
     """`modes.keep` above the modes identified is a case error naming the case file, the key
     and its line, what the FRFs give and what was asked (exit code 2), when the case is
@@ -585,8 +603,9 @@ def test_a_pair_whose_partner_has_nodes_at_every_reference_is_warned(steel_tube,
     pole is seen once and the model lacks a mode: κ_crit off by more than 1 %. That is
     warned, with a tool position where the FE pair's rows at the references and there have
     rank 2. References at positions 1, 5, 8 (the docs' advice) see every FE pole with its
-    FE multiplicity, give κ_crit within 1 % of the FE in-band modes' at 3 speeds, and no
-    warning; nor has the shipped tap test of the fig 4.1 tube one."""
+    FE multiplicity, give κ_crit within 0.2 % of the FE in-band modes' at 3 speeds (+0.2 …
+    +0.4 % before a pole started above the band for its strong n = 4 pair), and no warning;
+    nor has the shipped tap test of the fig 4.1 tube one."""
     from thinwall_cli.part.build import pair_warnings
     from thinwall_cli.part.frf import blind_waves, identify, unseen_partners
     from thinwall_cli.part.modes import PartModes
@@ -620,7 +639,7 @@ def test_a_pair_whose_partner_has_nodes_at_every_reference_is_warned(steel_tube,
             assert unseen == [] and pair_warnings(ident) == []
             seen = [g for g in _fe_groups(steel_tube, STEEL_BAND, refs) if g[3]]
             assert [g[2] for g in seen] == list(ident.multiplicity[ident.multiplicity > 0])
-    assert errors[REFERENCES].max() > 0.01 and errors[(0, 4, 7)].max() < 0.01, errors
+    assert errors[REFERENCES].max() > 0.01 and errors[(0, 4, 7)].max() < 0.002, errors
     assert unseen_partners(build_workpiece(load_case(CONFIGS / "examples" / "tap_test.yaml").case).identification) == []
 
 

@@ -42,8 +42,9 @@ def print_identification(g: dict) -> None:
     click.echo(f"{'mode':>4} {'f (Hz)':>10} {'zeta':>8} {'modal mass (kg)':>16}")
     for i, (f, z, m) in enumerate(zip(g["frequency_hz"], g["damping_ratio"], g["modal_mass"]), 1):
         click.echo(f"{i:>4} {f:10.4f} {z:8.5f} {m:16.5g}")
-    outside = g.get("outside_frequency_hz", ())
-    if len(outside):
+    lines = g["band_frequency_hz"]  # beyond 1.5 times the band's edges an outside pole is a residual term, not a mode
+    outside = [f for f in g.get("outside_frequency_hz", ()) if lines.min() / 1.5 <= f <= 1.5 * lines.max()]
+    if outside:
         click.echo("poles the fit needed outside the band: " + ", ".join(f"{f:.4g}" for f in outside)
                    + " Hz (modes beyond it that show in its FRFs; not in the model: widen workpiece.band to keep them)")
     err = g["fit_error"]

@@ -18,7 +18,9 @@ How modes are identified (`identify`):
    poles ending within 0.5 % of each other are merged and the fit repeated; a pole that
    ends outside the band fits a mode beyond it, which the constant residuals cannot: it
    stays in the fit, is not a mode of the model, and the start it left is refined again
-   once): for
+   once; one such pole starts 5 % above the band, for a strong mode just beyond it, and is
+   dropped if the fit brings it into the band; after the first refinement the chart of the
+   residual FRFs gives the starts of modes the first chart missed): for
    given poles the real modal constants R_ij,r of H_ij = Σ_r R_ij,r/(ω_r² − ω² + 2iζ_rω_rω)
    + U_ij − L_ij/ω² (upper and lower residuals) solve a linear least-squares problem (the
    LSFD step for real, proportionally damped modes), each point weighted by 1/|H| (a
@@ -58,6 +60,7 @@ from thinwall_cli.part.modes import PartModes
 STABLE_FREQUENCY, STABLE_DAMPING = 0.01, 0.05
 CLUSTER_WIDTH, PERSISTENCE = 0.005, 0.25
 MAX_DAMPING = 0.2  # a pole damped more than this is not a start
+EDGE = 0.05  # a pole starts this fraction above the band, for a mode beyond it (the residuals are constants)
 RANK_RATIO = 0.05
 RCOND = 1e-13  # the constants' normal equations: eigenvalues below this fraction of the largest are dropped (columns scaled to 1)
 SPURIOUS = 1e-3  # a pole whose modal constants are below this fraction of the largest pole's is noise
@@ -354,10 +357,12 @@ class _Projection:
 
 
 def _levenberg_marquardt(problem: _Projection, x0, xtol: float = 1e-10, max_step: float = 0.2,
-                         max_iter: int = 500):
+                         max_iter: int = 500, abandon=None):
     """min Φ(x) by Levenberg-Marquardt on ``problem`` (Marquardt's diagonal scaling, Nielsen's
     damping update; a step changing a log ω or log ζ by more than ``max_step`` is refused as
-    one that does not decrease Φ); stops when a step changes none by more than ``xtol``."""
+    one that does not decrease Φ); stops when a step changes none by more than ``xtol``, or
+    by 1e-7 at most while Φ falls by 1e-13 of itself or less (a pole the data hardly fix),
+    or as soon as ``abandon(x)`` holds after a step."""
     x = np.asarray(x0, dtype=float).copy()
     phi, g, JtJ = problem.gauss_newton(x)
     lam, nu = 1e-3, 2.0
@@ -374,7 +379,7 @@ def _levenberg_marquardt(problem: _Projection, x0, xtol: float = 1e-10, max_step
         small = np.max(np.abs(step)) < xtol
         if rho > 0:
             x = x + step
-            if small:
+            if small or (phi - trial <= 1e-13 * phi and np.max(np.abs(step)) < 1e-7) or (abandon and abandon(x)):
                 break
             phi, g, JtJ = problem.gauss_newton(x)
             lam *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
@@ -392,8 +397,10 @@ def _refined_poles(f, H, weights, starts, lower: bool, band, outside=()):
     (a repeated pole is found once, its multiplicity from the shapes): they are merged and
     the refinement repeated. A pole that ends outside ``band`` fits a mode beyond it (the
     upper and lower residuals are constants; a strong mode just above the band is not): it
-    stays in the fit as an outside pole, and the start it left is refined again once.
-    Returns the poles in the band and those outside (ω_n, ζ each, ascending)."""
+    stays in the fit as an outside pole, and the start it left is refined again once; an
+    outside pole the fit brings into the band is dropped (it would be a mode no start
+    holds: on the fig 4.1 tube a spurious pair at 117 Hz). Returns the poles in the band and
+    those outside (ω_n, ζ each, ascending)."""
     lo, hi = 2 * np.pi * np.asarray(band, dtype=float)
     start_w = np.array([2 * np.pi * s[0] for s in starts])
     start_z = np.array([s[1] for s in starts])
@@ -403,18 +410,27 @@ def _refined_poles(f, H, weights, starts, lower: bool, band, outside=()):
     problem = _Projection(f, H, weights, lower)
     restored = set()
     while True:
-        x = _levenberg_marquardt(problem, np.log(np.concatenate([w0, wo, z0, zo])))
+        n, m = w0.size, wo.size
+
+        def entered(x, n=n, m=m):  # an outside pole in the band: it is dropped, the rest of its run is waste
+            w = np.exp(x[n:n + m])
+            return bool(np.any((w >= lo) & (w <= hi)))
+
+        x = _levenberg_marquardt(problem, np.log(np.concatenate([w0, wo, z0, zo])), abandon=entered)
         w, z = np.split(np.exp(x), 2)
         came = np.concatenate([origin, np.full(wo.size, -1)])
         out = (w < lo) | (w > hi)
+        back = ~out & (came < 0)  # an outside pole the fit brought into the band: no start of a mode, dropped
         left = sorted({int(k) for k in came[out] if k >= 0 and int(k) not in restored})
         wo, zo = w[out], z[out]
-        order = np.argsort(w[~out])
-        w0, z0, origin = w[~out][order], z[~out][order], came[~out][order]
+        inside = ~out & ~back
+        order = np.argsort(w[inside])
+        w0, z0, origin = w[inside][order], z[inside][order], came[inside][order]
         if left:  # refine again with the starts the outside poles left
             restored.update(left)
             w0, z0 = np.concatenate([w0, start_w[left]]), np.concatenate([z0, start_z[left]])
             origin = np.concatenate([origin, left])
+        if left or back.any():
             continue
         close = np.flatnonzero(np.diff(w0) < CLUSTER_WIDTH * w0[:-1])
         if close.size == 0:
@@ -462,11 +478,21 @@ def _identify(frfs: FrfSet, band, positions: int, max_order: int, chart: Stabili
     sel = (frfs.frequency_hz >= lo) & (frfs.frequency_hz <= hi) & (frfs.frequency_hz > 0)
     f, H = frfs.frequency_hz[sel], frfs.data[:, sel]
     weights = 1.0 / np.maximum(np.abs(H), 1e-3 * np.abs(H).max(axis=1, keepdims=True))
-    omega_n, zeta, w_out, z_out = _refined_poles(f, H, weights, starts, lo > 0, band)
+    edge = float(np.median([s[1] for s in starts]))
+    omega_n, zeta, w_out, z_out = _refined_poles(f, H, weights, starts, lo > 0, band,
+                                                 [(2 * np.pi * hi * (1 + EDGE), edge)])
     # weights from the measured |H| correlate with its noise and bias the constants; once
     # refined, the fit is repeated with weights from the model's |H| (one reweighting)
     D = _basis(f, np.concatenate([omega_n, w_out]), np.concatenate([zeta, z_out]), lo > 0)
     fitted = _constants(D, H, weights)[0] @ D.T
+    # a mode the chart did not hold is what the fit leaves: its chart of the residual FRFs
+    missed = [s for s in stabilisation(replace(frfs, frequency_hz=f, data=H - fitted), band, max_order).starts
+              if np.all(np.abs(2 * np.pi * s[0] / omega_n - 1) > CLUSTER_WIDTH)]
+    if missed:
+        omega_n, zeta, w_out, z_out = _refined_poles(f, H, weights, list(zip(omega_n / (2 * np.pi), zeta)) + missed,
+                                                     lo > 0, band, list(zip(w_out, z_out)))
+        D = _basis(f, np.concatenate([omega_n, w_out]), np.concatenate([zeta, z_out]), lo > 0)
+        fitted = _constants(D, H, weights)[0] @ D.T
     weights = 1.0 / np.maximum(np.abs(fitted), 1e-3 * np.abs(fitted).max(axis=1, keepdims=True))
     omega_n, zeta, w_out, z_out = _refined_poles(f, H, weights, list(zip(omega_n / (2 * np.pi), zeta)), lo > 0, band,
                                                  list(zip(w_out, z_out)))
