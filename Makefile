@@ -7,7 +7,7 @@ TW     := $(BIN)/thinwall
 OUT    := results
 
 .PHONY: venv demo test lint smoke figures bench bench-sweep bench-stiff bench-modes bench-control bench-edges pbh clean fig-3.3 table-3.2 table-3.3 modes-converged \
-        part-modal part-mesh part-frf part-boring-bar part-pass bench-pass \
+        part-modal part-mesh part-frf part-boring-bar part-pass bench-pass bench-taptest \
         fig-4.1 fig-4.2 fig-4.3 fig-4.3-limit fig-4.4 fig-4.5 fig-5.5 fig-5.6 fig-5.8 fig-5.9 \
         fig-7.3 fig-7.4 fig-7.5 fig-7.6 fig-7.7 fig-7.8 \
         fig-7.10 fig-7.11 fig-7.12 fig-7.13 fig-7.14 fig-7.15 fig-7.16 fig-7.17 fig-7.18
@@ -80,6 +80,10 @@ bench-stiff: $(STAMP)
 ## bench-pass: the pass map against one thinwall lobes run per station (prints "pass speedup: <ratio>" last)
 bench-pass: $(STAMP)
 	$(BIN)/python bench/pass.py
+
+## bench-taptest: a steel tube's tap test, 8 seeds, references 1, 5, 8 and 1, 4, 7: kappa_crit error and bootstrap band, FRFs and seconds (prints one summary line per test last)
+bench-taptest: $(STAMP)
+	$(BIN)/python bench/taptest.py
 
 ## bench-modes: the exact search on the aluminium tube with 7, 14, 28, 56 kept modes, new and original exponentials (prints "modes cost ratio 56/7: <ratio>" last)
 bench-modes: $(STAMP)
