@@ -430,6 +430,219 @@ def test_a_tool_identified_from_its_tip_frf(tube, tmp_path):
     assert "bar.yaml: tool.frf.file" in _error(tmp_path / "bar.yaml")
 
 
+def test_the_reduced_refinement_gives_the_poles_of_the_direct_least_squares(tube):
+    """The pole refinement on reduced normal equations (one product over the lines, then
+    q × q blocks per FRF) against the refinement it replaced: MINPACK's Levenberg-Marquardt
+    on the full residual, one real least-squares solve per FRF and call, from the same LSCF
+    starts and weights on the fig 4.1 tube's 108 FRFs (2 % noise): the same poles to 1e-7."""
+    from scipy.optimize import least_squares
+
+    from thinwall_cli.part.frf import _basis, _refined_poles, stabilisation
+
+    frfs = simulated_frfs(tube[1].part.truncate(7), REFERENCES, LINES, noise=0.02, seed=1)
+    starts = stabilisation(frfs, (30.0, 140.0), 40).starts
+    H = frfs.data
+    weights = 1.0 / np.abs(H)
+    w, z, w_out, _ = _refined_poles(LINES, H, weights, starts, True, (30.0, 140.0))
+    assert w_out.size == 0
+
+    def residual(x):
+        n = x.size // 2
+        D = _basis(LINES, np.exp(x[:n]), np.exp(x[n:]), True)
+        out = []
+        for k in range(H.shape[0]):
+            A, b = D * weights[k][:, None], H[k] * weights[k]
+            A, b = np.vstack([A.real, A.imag]), np.concatenate([b.real, b.imag])
+            out.append(A @ np.linalg.lstsq(A, b, rcond=None)[0] - b)
+        return np.concatenate(out)
+
+    x0 = np.log(np.concatenate([2 * np.pi * np.array([s[0] for s in starts]), [s[1] for s in starts]]))
+    direct = least_squares(residual, x0, method="lm", x_scale=np.full(x0.size, 1e-2), xtol=1e-12, ftol=1e-12)
+    n = len(starts)
+    assert n == w.size == 4
+    assert np.allclose(np.sort(np.exp(direct.x[:n])), w, rtol=1e-7)
+    assert np.allclose(np.exp(direct.x[n:])[np.argsort(direct.x[:n])], z, rtol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def steel_tube():
+    """configs/examples/steel_tube.yaml: a stiff chucked tube as a shop brings to a tap test,
+    its 24 FE modes (1.07-6.8 kHz; the 11 kept in 900-4100 Hz, the band of the tap test)."""
+    return build_workpiece(load_case(CONFIGS / "examples" / "steel_tube.yaml").case).part
+
+
+STEEL_BAND = (900.0, 4100.0)
+
+
+def test_a_stiff_tubes_108_frfs_at_2_hz_lines_identify_in_seconds(steel_tube):
+    """The tap test of issue 35: 18 tool and 18 arm positions from three references (108
+    FRFs), 2 Hz lines over 900-4100 Hz (1601 lines), 2 % noise, the steel tube's modes
+    (those above the band too) in the FRFs: identified within the issue's 30 s (the
+    refinement on the full residual took 66 s here)."""
+    import time
+
+    from thinwall_cli.part.frf import identify
+
+    frfs = simulated_frfs(steel_tube, REFERENCES, np.arange(900.0, 4100.0001, 2.0), noise=0.02, seed=1)
+    assert frfs.data.shape == (108, 1601)
+    start = time.perf_counter()
+    identify(frfs, STEEL_BAND, 18)
+    assert time.perf_counter() - start < 30.0
+
+
+def _fe_groups(part, band, references):
+    """The FE modes in ``band`` as the tap test can see them: modes within 0.5 % of each
+    other are one pole; a pole is seen when its peak receptance φ²/ω² reaches 0.5 % of the
+    largest in the band; its multiplicity is the rank of its rows at the references."""
+    f = part.omega / (2 * np.pi)
+    inside = np.flatnonzero((f >= band[0]) & (f <= band[1]))
+    groups = [[inside[0]]]
+    for r in inside[1:]:
+        (groups[-1].append(r) if f[r] < f[groups[-1][-1]] * 1.005 else groups.append([r]))
+    peak = np.array([np.max(part.tool[:, g] ** 2 / part.omega2[g]) for g in groups])
+    out = []
+    for g, p in zip(groups, peak):
+        s = np.linalg.svd(part.tool[list(references)][:, g], compute_uv=False)
+        out.append((float(np.mean(f[g])), float(np.mean(part.damping_ratio[g])), int(np.sum(s > 0.05 * s[0])),
+                    bool(p > 0.005 * peak.max())))
+    return out
+
+
+def test_a_strong_mode_above_the_band_does_not_take_a_pole_from_it(steel_tube):
+    """The steel tube's n = 4 pair at 4272 Hz, 4 % above the band and its strongest modes:
+    the residual terms cannot fit it, and the refinement took the 3656 Hz pair's pole out
+    of the band for it (one pole at 4286 Hz of multiplicity 3, the 3656 Hz pair lost). Now
+    that pole stays in the fit outside the band and the start it left is refined again:
+    every FE pole seen in the band is identified within 0.1 % in frequency and 5 % in
+    damping, with the multiplicity of its rows at the references, nothing else."""
+    from thinwall_cli.part.frf import identify
+
+    frfs = simulated_frfs(steel_tube, REFERENCES, np.arange(900.0, 4100.0001, 2.0), noise=0.02, seed=0)
+    ident = identify(frfs, STEEL_BAND, 18)
+    f_id = np.unique(np.round(ident.part.omega / (2 * np.pi), 6))
+    z_id = [ident.part.damping_ratio[np.argmin(np.abs(ident.part.omega / (2 * np.pi) - f))] for f in f_id]
+    seen = [g for g in _fe_groups(steel_tube, STEEL_BAND, REFERENCES) if g[3]]
+    assert len(seen) == f_id.size == len(ident.multiplicity[ident.multiplicity > 0]) == 6, (seen, f_id)
+    for (f, z, rank, _), fi, zi, m in zip(seen, f_id, z_id, ident.multiplicity[ident.multiplicity > 0]):
+        assert abs(fi / f - 1) < 1e-3 and abs(zi / z - 1) < 0.05 and m == rank, (f, fi, z, zi, rank, m)
+    above = steel_tube.omega[steel_tube.omega > 2 * np.pi * STEEL_BAND[1]] / (2 * np.pi)
+    assert ident.outside_hz.size and abs(ident.outside_hz[0] / above[0] - 1) < 0.01, ident.outside_hz
+
+
+def test_every_pole_the_chart_holds_starts_the_refinement(steel_tube):
+    """The steel tube from references at tool positions 1, 5, 8 (seed 0): the 3344 Hz mode's
+    stable poles spread over 0.8 % (3322-3348 Hz); a left-to-right sweep of 0.5 % cut them
+    into two clusters too thin to count, the mode had no start and the refinement took the
+    3181 Hz pole for it (κ_crit 3.2 % off). Each FE pole seen in the band now has a start
+    within 0.5 %, and nothing else does."""
+    from thinwall_cli.part.frf import identify, resampled, stabilisation
+
+    refs = (0, 4, 7)
+    frfs = simulated_frfs(steel_tube, refs, np.arange(900.0, 4100.0001, 2.0), noise=0.02, seed=0)
+    seen = np.array([g[0] for g in _fe_groups(steel_tube, STEEL_BAND, refs) if g[3]])
+    # a bootstrap sample of it (the model's FRFs with 2.5 % noise): the 3344 Hz mode's poles
+    # are stable in frequency at 15 orders, in damping (5 %) too at 8 only, below the
+    # quarter of 40 orders: the starts count poles stable in frequency
+    again = resampled(identify(frfs, STEEL_BAND, 18), 1000)
+    for data in (frfs, again):
+        starts = np.array([s[0] for s in stabilisation(data, STEEL_BAND, 40).starts])
+        assert starts.size == seen.size and np.all(np.abs(starts / seen - 1) < 0.005), (starts, seen)
+
+
+def test_a_mode_the_chart_misses_is_found_in_what_the_fit_leaves(steel_tube):
+    """The steel tube's tap test at 4 % noise (references 1, 5, 8, seed 1): its chart holds
+    the 3344 Hz mode at too few orders for a start, and the refinement took the 3181 Hz
+    pole for it (as in 1 of 80 bootstrap samples at 2.5 %). The chart of the residual FRFs
+    after the first refinement holds it: every FE pole seen is identified within 0.5 %,
+    with its FE multiplicity."""
+    from thinwall_cli.part.frf import identify, stabilisation
+
+    refs = (0, 4, 7)
+    sample = simulated_frfs(steel_tube, refs, np.arange(900.0, 4100.0001, 2.0), noise=0.04, seed=1)
+    seen = [g for g in _fe_groups(steel_tube, STEEL_BAND, refs) if g[3]]
+    assert len(stabilisation(sample, STEEL_BAND, 40).starts) < len(seen)
+    ident = identify(sample, STEEL_BAND, 18)
+    f_id = np.unique(np.round(ident.part.omega / (2 * np.pi), 6))
+    assert f_id.size == len(seen) and [g[2] for g in seen] == list(ident.multiplicity[ident.multiplicity > 0])
+    assert all(abs(fi / g[0] - 1) < 0.005 for fi, g in zip(f_id, seen)), (f_id, seen)
+
+
+def test_more_modes_kept_than_a_tap_test_gives_fail_when_the_case_is_loaded(tube, tmp_path, monkeypatch):
+    """`modes.keep` above the modes identified is a case error naming the case file, the key
+    and its line, what the FRFs give and what was asked (exit code 2), when the case is
+    loaded (`validate`), not after the lobes' stage has built the part. Above what the
+    stabilisation chart can give at all (stable poles × references) it fails before the
+    refinement runs."""
+    from thinwall_cli.part import frf
+
+    frfs = simulated_frfs(tube[1].part.truncate(7), REFERENCES, LINES, noise=0.02, seed=2)
+    uff = write_uff(tmp_path / "tap.uff", frfs, range(1, 19), range(101, 119))
+    path = _tap_case(tmp_path, uff.name)
+    n = build_workpiece(load_case(path).case).part.n_modes
+    path.write_text(path.read_text().replace("keep: 6", f"keep: {n + 1}"))
+    line = 1 + next(i for i, t in enumerate(path.read_text().splitlines()) if t.strip().startswith("keep:"))
+    msg = _error(path)
+    assert f"tap.yaml: modes.keep (line {line}): expected at most the {n} modes identified from tap.uff in 30-140 Hz; " \
+           f"found {n + 1}" in msg, msg
+    out = CliRunner().invoke(main, ["validate", str(path)])
+    assert out.exit_code == 2 and "modes.keep" in out.output
+    poles = len(frf.stabilisation(frfs, (30.0, 140.0), 40).starts)
+
+    def no_fit(*args, **kwargs):
+        raise AssertionError("the refinement ran")
+
+    monkeypatch.setattr(frf, "_refined_poles", no_fit)
+    path.write_text(path.read_text().replace(f"keep: {n + 1}", f"keep: {3 * poles + 1}"))
+    msg = _error(path)
+    assert f"modes.keep (line {line}): expected at most {3 * poles} modes (the {poles} stable poles" in msg, msg
+
+
+def test_a_pair_whose_partner_has_nodes_at_every_reference_is_warned(steel_tube, tube):
+    """The steel tube's n = 3 pair at 2212/2218 Hz: references at tool positions 1, 4, 7
+    (0°, 60°, 120°: 3 · 60° = 180°) sit on the nodes of one combination of the pair, so the
+    pole is seen once and the model lacks a mode: κ_crit off by more than 1 %. That is
+    warned, with a tool position where the FE pair's rows at the references and there have
+    rank 2. References at positions 1, 5, 8 (the docs' advice) see every FE pole with its
+    FE multiplicity, give κ_crit within 0.2 % of the FE in-band modes' at 3 speeds (+0.2 …
+    +0.4 % before a pole started above the band for its strong n = 4 pair), and no warning;
+    nor has the shipped tap test of the fig 4.1 tube one."""
+    from thinwall_cli.part.build import pair_warnings
+    from thinwall_cli.part.frf import blind_waves, identify, unseen_partners
+    from thinwall_cli.part.modes import PartModes
+
+    f = steel_tube.omega / (2 * np.pi)
+    inside = np.flatnonzero((f >= STEEL_BAND[0]) & (f <= STEEL_BAND[1]))
+    fe = PartModes(steel_tube.omega2[inside], steel_tube.damping_ratio[inside], steel_tube.tool[:, inside],
+                   None, steel_tube.angle_deg)
+    pair = inside[np.abs(f[inside] / 2215.0 - 1) < 0.005]
+    waves = int(np.argmax(np.abs(np.fft.rfft(steel_tube.tool[:, pair[0]]))))
+    assert pair.size == 2 and waves == 3 and blind_waves(steel_tube.angle_deg, REFERENCES) == (3, 6)
+    scan = KappaScan(4e7, 1e3, 40, 1e-4, crossings="first")
+    rpms = (1000.0, 3000.0, 6000.0)
+    k_fe = np.array([speed_result(Exact(tube_plant(fe, fe.tool, None, None)), r, scan).kappa_crit for r in rpms])
+    lines = np.arange(900.0, 4100.0001, 2.0)
+    errors = {}
+    for refs in (REFERENCES, (0, 4, 7)):
+        ident = identify(simulated_frfs(steel_tube, refs, lines, noise=0.02, seed=0), STEEL_BAND, 18)
+        part = ident.part
+        k = np.array([speed_result(Exact(tube_plant(part, part.tool, None, None)), r, scan).kappa_crit for r in rpms])
+        errors[refs] = np.abs(k / k_fe - 1)
+        unseen = unseen_partners(ident)
+        if refs == REFERENCES:
+            assert [u.waves for u in unseen] == [3] and abs(unseen[0].frequency_hz / f[pair].mean() - 1) < 0.005
+            rows = steel_tube.tool[list(refs) + [unseen[0].positions[0]]][:, pair]
+            s = np.linalg.svd(rows, compute_uv=False)
+            assert s[1] > 0.2 * s[0], s
+            msg = pair_warnings(ident)
+            assert len(msg) == 1 and "2213.8 Hz mode (3 waves around" in msg[0] and "tool positions 1, 4, 7" in msg[0]
+        else:
+            assert unseen == [] and pair_warnings(ident) == []
+            seen = [g for g in _fe_groups(steel_tube, STEEL_BAND, refs) if g[3]]
+            assert [g[2] for g in seen] == list(ident.multiplicity[ident.multiplicity > 0])
+    assert errors[REFERENCES].max() > 0.01 and errors[(0, 4, 7)].max() < 0.002, errors
+    assert unseen_partners(build_workpiece(load_case(CONFIGS / "examples" / "tap_test.yaml").case).identification) == []
+
+
 def test_a_mesh_clamped_by_a_named_set_and_contacted_at_listed_points(tube, tmp_path):
     """Abaqus NSET / ELSET clamps (the generated tube's jaw nodes; the nodes of its first
     element row's cells) and a contact path given as points (the generated tool points): the
