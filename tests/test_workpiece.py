@@ -550,18 +550,22 @@ def test_every_pole_the_chart_holds_starts_the_refinement(steel_tube):
 
 
 def test_a_mode_the_chart_misses_is_found_in_what_the_fit_leaves(steel_tube):
-    """The steel tube's tap test at 4 % noise (references 1, 5, 8, seed 1): its chart holds
-    the 3344 Hz mode at too few orders for a start, and the refinement took the 3181 Hz
-    pole for it (as in 1 of 80 bootstrap samples at 2.5 %). The chart of the residual FRFs
-    after the first refinement holds it: every FE pole seen is identified within 0.5 %,
-    with its FE multiplicity."""
+    """The steel tube's tap test at 4 % noise (references 1, 5, 8, seed 1), its chart without
+    the start of the 3344 Hz mode (a chart that holds a mode at too few orders for a start,
+    as in 1 of 80 bootstrap samples at 2.5 %: whether one sample's chart holds it turns on
+    the last digits of the FRFs). The chart of the residual FRFs after the first refinement
+    holds it: every FE pole seen is identified within 0.5 %, with its FE multiplicity."""
+    import dataclasses
+
     from thinwall_cli.part.frf import identify, stabilisation
 
     refs = (0, 4, 7)
     sample = simulated_frfs(steel_tube, refs, np.arange(900.0, 4100.0001, 2.0), noise=0.04, seed=1)
     seen = [g for g in _fe_groups(steel_tube, STEEL_BAND, refs) if g[3]]
-    assert len(stabilisation(sample, STEEL_BAND, 40).starts) < len(seen)
-    ident = identify(sample, STEEL_BAND, 18)
+    chart = stabilisation(sample, STEEL_BAND, 40)
+    chart = dataclasses.replace(chart, starts=tuple(s for s in chart.starts if abs(s[0] / 3344.0 - 1) > 0.01))
+    assert len(chart.starts) < len(seen)
+    ident = identify(sample, STEEL_BAND, 18, chart=chart)
     f_id = np.unique(np.round(ident.part.omega / (2 * np.pi), 6))
     assert f_id.size == len(seen) and [g[2] for g in seen] == list(ident.multiplicity[ident.multiplicity > 0])
     assert all(abs(fi / g[0] - 1) < 0.005 for fi, g in zip(f_id, seen)), (f_id, seen)

@@ -449,7 +449,7 @@ def identify(frfs: FrfSet, band, positions: int, max_order: int = 40,
     identifications are kept: the same FRFs and settings give the same object back (a case
     checked when loaded and then built identifies once). Raises `FrfFileError` when no pole
     is stable in the band."""
-    key = _frf_key(frfs, tuple(band), positions, max_order)
+    key = _frf_key(frfs, tuple(band), positions, max_order, None if chart is None else chart.starts)
     if key in _IDENTIFIED:
         return _IDENTIFIED[key]
     _IDENTIFIED[key] = _identify(frfs, band, positions, max_order, chart)
