@@ -963,3 +963,32 @@ def test_reading_a_gmsh_file_prints_nothing_on_standard_output(capsys):
 
     read_mesh(CONFIGS / "examples" / "parts" / "ringed_tube.msh")
     assert capsys.readouterr().out == ""
+
+
+def test_lobes_from_a_tap_test_carry_the_spread_of_its_noise_and_a_conservative_limit(tube, tmp_path):
+    """Bootstrap identifications of the FE tube's noisy tap test (`studies.identification`):
+    the band of the absolute limit brackets the reported one's neighbourhood, the
+    conservative value is the band's lower end or the reported limit, and it is at or below
+    the FE part's own limit there (the truth the FRFs were made from) to 0.3 %."""
+    case, work = tube
+    frfs = simulated_frfs(work.part.truncate(7), REFERENCES, LINES, noise=0.02, seed=0)
+    uff = write_uff(tmp_path / "tap.uff", frfs, range(1, 19), range(101, 119))
+    data = yaml.safe_load(_tap_case(tmp_path, uff.name).read_text())
+    data["lobes"] = {"variants": ["no_arm"], "speed": {"start": 1000, "stop": 1050, "count": 3},
+                     "kappa": {"max": 6.0e5, "min": 1.0e2}, "trace": "none"}
+    data["checks"] = {"identification_samples": 4}
+    path = tmp_path / "tap.yaml"
+    path.write_text(yaml.safe_dump(data))
+    r = CliRunner().invoke(main, ["lobes", str(path), "--out", str(tmp_path / "o"), "--no-plots"])
+    assert r.exit_code == 0, r.output
+    t = read_result(tmp_path / "o" / "tap.h5", "lobes/no_arm")
+    a = t["@attrs"]
+    lo, hi = a["identification_band_kappa"]
+    reported = np.nanmin(t["kappa_crit"])
+    assert a["identification_samples"] == 4 and lo <= hi and hi / lo - 1 < 0.02
+    assert a["identification_conservative_kappa"] == min(lo, reported)
+    rpm = t["speed_rpm"][np.nanargmin(t["kappa_crit"])]
+    fe = speed_result(Exact(tube_plant(work.part.truncate(7), work.part.truncate(7).tool, None, None)), rpm,
+                      KappaScan(6e5, 1e2, 40, 1e-4, crossings="first")).kappa_crit
+    assert a["identification_conservative_kappa"] <= fe * 1.003, (a["identification_conservative_kappa"], fe)
+    assert "tap test: over 4 bootstrap identifications" in r.output

@@ -302,6 +302,11 @@ class Checks(Section):
                     "absolute limit on the mesh one refinement finer (a mesh file's elements split into 8 on its own "
                     "geometry, up to 300000 DOF, jaw clamps), or, on a mesh chosen by convergence, extrapolated from "
                     "the previous mesh of its sequence (stored with the table, printed, warned above 1 %).")
+    identification_samples: Annotated[int, Field(ge=0, le=100)] = Field(
+        10,
+        description="Tap test (workpiece.source: frf): bootstrap identifications of the FRFs resampled with the "
+                    "fit's own noise, whose spread of each exact lobe table's absolute limit is stored and printed "
+                    "with a conservative value (the lowest); 0: none.")
 
 
 class Calibration(Section):

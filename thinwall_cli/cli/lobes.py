@@ -135,6 +135,13 @@ def lobe_summary(variant: str, t: dict, kappa_max: float, best: int = 5) -> list
         lines.append(f"  mesh: the absolute limit is estimated {100 * e:+.1f} % off the converged part's, "
                      f"{mesh_error_words(attrs)}: there {attrs['mesh_refined_kappa']:.4g} N/m near "
                      f"{attrs['mesh_refined_rpm']:.0f} rpm")
+    if "identification_band_kappa" in attrs:
+        lo, hi = attrs["identification_band_kappa"]
+        c = attrs["identification_conservative_kappa"]
+        kc = attrs.get("specific_force")
+        lines.append(f"  tap test: over {attrs['identification_samples']} bootstrap identifications (the FRFs' noise "
+                     f"only) the absolute limit is {lo:.4g}-{hi:.4g} N/m; conservative {c:.4g} N/m"
+                     + (f" (b_lim {1e3 * c / kc:.3g} mm)" if kc else ""))
     stable = int(np.sum(ok & np.isinf(t["kappa_crit"])))
     if stable:
         lines.append(f"  no loss of stability up to the search's limit (lobes.kappa.max = {kappa_max:g} N/m) at "

@@ -207,7 +207,8 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
         resumable_sweep(model, rpm, todo, scan, jobs, backend, scheduler, speed_boundary, finished,
                         lambda: flush(False), flush_seconds, warn=warn, heartbeat=beat)
         if not len(todo) and old is not None:  # every speed reused: so is the discretisation error estimate
-            cols["kept_attrs"] = {k: v for k, v in old.get(ATTRS, {}).items() if k.startswith("mesh_")}
+            cols["kept_attrs"] = {k: v for k, v in old.get(ATTRS, {}).items()
+                                  if k.startswith(("mesh_", "identification_"))}
         if case.lobes.trace != "none" and model.method == "exact":
             cols["trace"] = _stored_trace(old) if not len(todo) else None
             if cols["trace"] is None:
@@ -221,6 +222,16 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
         for variant, extra in _mesh_error(case, out, scan, note, path).items():
             out[variant][ATTRS].update(extra)
             write_result(path, {f"lobes/{variant}": out[variant]}, loaded.text, str(loaded.path))
+    if case.workpiece.source == "frf" and case.checks.identification_samples:
+        exact = [t for t in out.values() if t[ATTRS].get("method") == "exact"]
+        if not all("identification_band_kappa" in t[ATTRS] for t in exact):  # (else every table was reused)
+            from thinwall_cli.studies.identification import identification_band
+
+            note(f"lobes: the absolute limit over {case.checks.identification_samples} bootstrap identifications "
+                 "of the tap test (its noise's spread)")
+            for variant, extra in identification_band(case, out, scan).items():
+                out[variant][ATTRS].update(extra)
+                write_result(path, {f"lobes/{variant}": out[variant]}, loaded.text, str(loaded.path))
     return out
 
 
