@@ -270,3 +270,13 @@ def test_a_message_ends_an_open_progress_line_and_prints_no_blank_line_otherwise
     off.note("a note")
     warn(["a warning"])
     assert "\n\n" not in capsys.readouterr().err
+
+
+def test_a_warning_is_printed_once_per_command(capsys):
+    """`thinwall run` shows the part's warnings after its modes and again would after its
+    lobes stage (which prints them for `thinwall lobes`): once is enough."""
+    from thinwall_cli.cli.common import warn
+
+    warn(["printed once per command", "printed once per command", "another of this command"])
+    warn(["printed once per command"])
+    assert capsys.readouterr().err == "warning: printed once per command\nwarning: another of this command\n"

@@ -39,6 +39,7 @@ def input_errors(fn):
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
+        _SAID.clear()  # a new command
         try:
             return fn(*args, **kwargs)
         except InputError as exc:
@@ -135,9 +136,14 @@ def progress_line(text: str, done: bool) -> None:
         _OPEN_LINE.append(True)
 
 
+_SAID: set = set()  # the warnings this command has printed (each stage may see the same part)
+
+
 def warn(messages) -> None:
+    """Each message once per command, as ``warning: …`` on stderr."""
     for m in messages:
-        if m:
+        if m and m not in _SAID:
+            _SAID.add(m)
             end_line()
             click.echo(f"warning: {m}", err=True)
 

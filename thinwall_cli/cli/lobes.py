@@ -26,6 +26,10 @@ def stage_lobes(loaded: LoadedCase, path: Path, options: dict) -> None:
     progress = Progress(options["quiet"])
     tables = run_lobes(loaded, path, options["jobs"], options["backend"], options["scheduler"],
                        options["resume"], progress, warn=lambda m: warn([m]), note=progress.note, busy=progress.busy)
+    if loaded.case.has_part:  # what the part's build found (a coarse mesh, a pair a tap test saw once)
+        from thinwall_cli.part.build import build_workpiece
+
+        warn(build_workpiece(loaded.case).warnings)
     kappa_max = loaded.case.lobes.kappa.max
     for variant, t in tables.items():
         for line in lobe_summary(variant, t, kappa_max):
