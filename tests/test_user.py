@@ -261,14 +261,14 @@ def test_a_message_ends_an_open_progress_line_and_prints_no_blank_line_otherwise
     p.tty = True  # the terminal: the count line is rewritten in place
     p("no_arm", 1, 3)
     p.note("a note")
-    warn(["a warning"])
+    warn(["a warning on the terminal"])
     p("no_arm", 3, 3)
     err = capsys.readouterr().err
-    assert err.count("\n") == 4 and "\n\n" not in err and "a note\nwarning: a warning\n" in err, repr(err)
+    assert err.count("\n") == 4 and "\n\n" not in err and "a note\nwarning: a warning on the terminal\n" in err, err
     off = Progress(False)  # a pipe: every line ends itself
     off("no_arm", 3, 3)
     off.note("a note")
-    warn(["a warning"])
+    warn(["a warning in a pipe"])
     assert "\n\n" not in capsys.readouterr().err
 
 
