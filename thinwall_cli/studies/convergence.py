@@ -69,14 +69,10 @@ def mesh_error(case: Case, tables: dict[str, dict], scan: KappaScan, choice: Mes
         variant = v.removesuffix("_regenerative")  # a process-damping case's regenerative twin
         damping = 0.0 if v != variant else process_damping_of(case, other)
         model = Exact(plant_variant(other, variant, arm_of(case), tool_of(case), damping), case.cutting.overlap)
-        grid = np.asarray(tables[v]["speed_rpm"], dtype=float)
-        speeds = rpm * (1 + np.linspace(-2, 2, 9) * min(max(delta, 1e-3), 0.1))  # within ±20 % of the minimum
-        speeds = np.unique(np.clip(speeds, grid.min(), grid.max()))  # the table's range: no limit beyond it
-        found = [speed_boundary(model, float(r), scan) for r in speeds]
-        values = [(b.kappa_crit, r) for b, r in zip(found, speeds) if b.certified and 0 < b.kappa_crit < np.inf]
-        if not values:
+        lowest = lowest_near(model, rpm, delta, tables[v]["speed_rpm"], scan)
+        if lowest is None:
             continue
-        k_other, r_other = min(values)
+        k_other, r_other = lowest
         if richardson:
             estimate = kappa / (kappa + (kappa - k_other) / (choice.ratio - 1)) - 1
             method = {"mesh_error_method": "richardson", "mesh_ratio": choice.ratio}
@@ -85,6 +81,19 @@ def mesh_error(case: Case, tables: dict[str, dict], scan: KappaScan, choice: Mes
         out[v] = {"mesh_error_estimate": estimate, "mesh_refined_kappa": k_other, "mesh_refined_rpm": r_other,
                   "mesh_refined": words, "mesh_frequency_change": delta, **method}
     return out
+
+
+def lowest_near(model, rpm: float, delta: float, grid, scan: KappaScan, points: int = 9) -> tuple[float, float] | None:
+    """(κ, rpm) of the lowest certified κ_crit of ``model`` at ``points`` speeds over
+    Ω(1 ± 2δ) (δ in [0.1 %, 10 %]: a lobe minimum moves in speed with the frequencies, by
+    about their relative change δ) within the speed ``grid``'s range (no limit beyond it);
+    an upper bound of its lobe minimum there. None where no speed gives one."""
+    grid = np.asarray(grid, dtype=float)
+    speeds = rpm * (1 + np.linspace(-2, 2, points) * min(max(delta, 1e-3), 0.1))
+    speeds = np.unique(np.clip(speeds, grid.min(), grid.max()))
+    found = [speed_boundary(model, float(r), scan) for r in speeds]
+    values = [(b.kappa_crit, float(r)) for b, r in zip(found, speeds) if b.certified and 0 < b.kappa_crit < np.inf]
+    return min(values) if values else None
 
 
 IMPORTED_MAX_DOFS = 300_000  # the refined ringed tube (tet10, 276 576 DOF): 146 s and 5.2 GB

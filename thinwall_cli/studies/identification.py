@@ -19,13 +19,14 @@ from __future__ import annotations
 import numpy as np
 
 from thinwall_cli.case import Case
-from thinwall_cli.methods.boundary import KappaScan, speed_boundary
+from thinwall_cli.methods.boundary import KappaScan
 from thinwall_cli.methods.exact.search import Exact
 from thinwall_cli.part.build import Workpiece, build_workpiece
 from thinwall_cli.part.frf import FrfFileError, identify, resampled
 from thinwall_cli.plant.adapters import arm_of, plant_variant, process_damping_of, tool_of
 from thinwall_cli.results.queries import reported_limit
 from thinwall_cli.results.store import ATTRS
+from thinwall_cli.studies.convergence import lowest_near
 
 
 def sample_parts(case: Case, samples: int) -> list[Workpiece]:
@@ -61,18 +62,13 @@ def identification_band(case: Case, tables: dict[str, dict], scan: KappaScan) ->
     keep = case.modes.keep
     out = {}
     for v, (rpm, kappa) in todo.items():
-        grid = np.asarray(tables[v]["speed_rpm"], dtype=float)
         lows = []
         for work in parts:
             delta = float(np.max(np.abs(np.sqrt(work.part.omega2[:keep] / base.part.omega2[:keep]) - 1)))
-            speeds = np.unique(np.clip(rpm * (1 + np.linspace(-2, 2, 5) * min(max(delta, 1e-3), 0.1)),
-                                       grid.min(), grid.max()))
             plant = plant_variant(work, v, arm_of(case), tool_of(case), process_damping_of(case, work))
-            model = Exact(plant, case.cutting.overlap)
-            found = [speed_boundary(model, float(r), scan) for r in speeds]
-            values = [b.kappa_crit for b in found if b.certified and 0 < b.kappa_crit < np.inf]
-            if values:
-                lows.append(min(values))
+            lowest = lowest_near(Exact(plant, case.cutting.overlap), rpm, delta, tables[v]["speed_rpm"], scan, 5)
+            if lowest is not None:
+                lows.append(lowest[0])
         if lows:
             out[v] = {"identification_band_kappa": np.array([min(lows), max(lows)]),
                       "identification_conservative_kappa": min(kappa, min(lows)),
