@@ -21,6 +21,7 @@ choice itself is stored in ``/mesh_choice`` and reused by a rerun from the same 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 
@@ -28,9 +29,10 @@ from thinwall_cli.case import Case, LoadedCase
 from thinwall_cli.case.schema import MeshSection
 from thinwall_cli.methods.boundary import KappaScan, speed_boundary
 from thinwall_cli.methods.exact.search import Exact
-from thinwall_cli.part.build import build_workpiece, refined_case
+from thinwall_cli.part.build import build_workpiece, file_sha256, mesh_workpiece, refined_case
 from thinwall_cli.part.mesh_choice import MAX_DOFS, SLOWEST_RATIO, MeshChoice, choice_warning, choose_mesh
 from thinwall_cli.part.mesh_choice import TOLERANCE as MODES_TOLERANCE
+from thinwall_cli.part.mesh_file import read_mesh, refined_mesh
 from thinwall_cli.plant.adapters import arm_of, plant_variant, process_damping_of, tool_of
 from thinwall_cli.results.queries import reported_limit
 from thinwall_cli.results.store import ATTRS, read_result, write_result
@@ -104,11 +106,6 @@ def refined_part(case: Case):
     every element split into 8 on the file's geometry) and the words for it; (None, why not)
     for a clamp by a named set (the refined set is not known) or beyond IMPORTED_MAX_DOFS.
     Kept for the process: the lobes stage asks for it twice."""
-    from pathlib import Path
-
-    from thinwall_cli.part.build import file_sha256, mesh_workpiece
-    from thinwall_cli.part.mesh_file import read_mesh, refined_mesh
-
     wp = case.workpiece
     key = (file_sha256(wp.file), json.dumps(case.model_dump(mode="json", include={"workpiece", "material", "clamp",
                                                                                    "contact", "modes", "damping"}),
