@@ -293,7 +293,8 @@ def form_tree(plants, variants, stations: int, static_force: float, rpm: float, 
     tree = {ATTRS: {"speed_rpm": float(rpm), "static_force_N": static_force}}
     for v in variants:
         form = np.array([periodic_form(plants[(v, s)], 0.0, overlap, 60.0 / rpm, static_force) for s in range(stations)])
-        peak = np.unravel_index(np.argmax(np.abs(form)), form.shape)
+        size = np.abs(form)  # the first of equal peaks (a three-jaw part repeats every third position)
+        peak = np.unravel_index(int(np.argmax(size >= size.max() * (1 - 1e-9))), form.shape)
         tree[v] = {"form_m": form, ATTRS: {"peak_m": float(form[peak]), "peak_station": int(peak[0]),
                                            "peak_position": int(peak[1])}}
     return tree
