@@ -184,13 +184,13 @@ def refined_mesh(mesh: ImportedMesh) -> ImportedMesh:
     changes the part.) The named sets are not carried over (their new nodes are unknown)."""
     skm = mesh.skfem_mesh
     if isinstance(skm, (skfem.MeshTet2, skfem.MeshHex2)):
+        tet = isinstance(skm, skfem.MeshTet2)
         corners, t = np.unique(skm.t, return_inverse=True)  # the vertices only (p may hold every node)
-        linear = (skfem.MeshTet if isinstance(skm, skfem.MeshTet2) else skfem.MeshHex)(np.ascontiguousarray(skm.p[:, corners]),
-                                                                                     t.reshape(skm.t.shape))
+        linear = (skfem.MeshTet if tet else skfem.MeshHex)(np.ascontiguousarray(skm.p[:, corners]), t.reshape(skm.t.shape))
         fine_linear = linear.refined()
         parent = _parents(linear, fine_linear)
         fine = type(skm).from_mesh(fine_linear)
-        geometry = skfem.Basis(fine, skfem.ElementTetP2() if isinstance(skm, skfem.MeshTet2) else skfem.ElementHex2())
+        geometry = skfem.Basis(fine, skfem.ElementTetP2() if tet else skfem.ElementHex2())
         dofs = geometry.element_dofs  # (nb, E): the geometry's nodes, in the mesh's own DOF order
         straight = geometry.doflocs[:, dofs]  # (3, nb, E)
         X = linear.mapping().invF(np.transpose(straight, (0, 2, 1)), tind=parent)  # (3, E, nb) in the parent

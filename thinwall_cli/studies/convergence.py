@@ -41,12 +41,21 @@ from thinwall_cli.studies.resume import digest
 TOLERANCE = 0.01  # a discretisation error estimate above this is warned about
 
 
+def extrapolating(choice: MeshChoice | None, case: Case) -> MeshChoice | None:
+    """The stored ``choice`` where the case runs on its chosen mesh and the estimate can be
+    extrapolated from the previous one (a previous mesh, and changes that fall); else None
+    (the estimate then refines once)."""
+    if choice is None or choice.mesh != case.mesh or choice.coarser is None or not choice.ratio >= SLOWEST_RATIO:
+        return None
+    return choice
+
+
 def mesh_error(case: Case, tables: dict[str, dict], scan: KappaScan, choice: MeshChoice | None = None) -> dict[str, dict]:
     """Per exact table of a generated tube, the attributes of its discretisation error
     estimate (module docstring): ``mesh_error_estimate``, ``mesh_refined_kappa``,
     ``mesh_refined_rpm``, ``mesh_refined`` (the mesh compared with), ``mesh_frequency_change``,
-    ``mesh_error_method`` (``finer``, or ``richardson`` with ``mesh_ratio`` for a mesh chosen
-    by convergence, ``choice``)."""
+    ``mesh_error_method`` (``finer``, or ``richardson`` with ``mesh_ratio`` with a ``choice``
+    to extrapolate from, `extrapolating`)."""
     if not case.meshed or (not case.generated and refined_part(case)[0] is None):
         return {}
     todo = {v: reported_limit(t, positive=True) for v, t in tables.items()
@@ -55,8 +64,7 @@ def mesh_error(case: Case, tables: dict[str, dict], scan: KappaScan, choice: Mes
     if not todo:
         return {}
     coarse = build_workpiece(case)
-    richardson = choice is not None and choice.mesh == case.mesh and choice.coarser is not None \
-        and choice.ratio >= SLOWEST_RATIO
+    richardson = choice is not None
     if case.generated:
         other_case = case.model_copy(update={"mesh": choice.coarser}) if richardson else refined_case(case)
         other = build_workpiece(other_case)

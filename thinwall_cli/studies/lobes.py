@@ -238,7 +238,7 @@ def run_lobes(loaded: LoadedCase, path: Path, jobs: int = 1, backend: str = "lok
 def _mesh_error(case: Case, tables: dict, scan, note, path) -> dict:
     """The discretisation error estimate of each exact table (studies/convergence.py), kept
     from a stored table whose inputs and limit are the same."""
-    from thinwall_cli.studies.convergence import mesh_error, refined_part, stored_choice
+    from thinwall_cli.studies.convergence import extrapolating, mesh_error, refined_part, stored_choice
 
     if all("mesh_error_estimate" in t[ATTRS] for t in tables.values() if t[ATTRS].get("method") == "exact"):
         return {}  # every table (and its estimate) was reused
@@ -250,11 +250,10 @@ def _mesh_error(case: Case, tables: dict, scan, note, path) -> dict:
             return {}
         note(f"lobes: the absolute limit on the mesh refined once, {words} (the discretisation error estimate)")
         return mesh_error(case, tables, scan)
-    choice = stored_choice(path, case)
-    chosen = choice is not None and choice.mesh == case.mesh
-    note("lobes: the absolute limit on " + ("the previous mesh of the convergence sequence" if chosen else
+    choice = extrapolating(stored_choice(path, case), case)
+    note("lobes: the absolute limit on " + ("the previous mesh of the convergence sequence" if choice else
                                             "a mesh one refinement finer") + " (the discretisation error estimate)")
-    return mesh_error(case, tables, scan, choice if chosen else None)
+    return mesh_error(case, tables, scan, choice)
 
 
 def _restore(old: dict | None, cols: dict, inputs: dict, inputs_digest: str, variant: str, note) -> None:
